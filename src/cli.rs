@@ -1,0 +1,378 @@
+//! The command-line interface (DESIGN.md §6). Names of commands, flags and CSV columns are a
+//! contract: extend them, never rename them.
+
+use crate::config::{Config, DetectorKind};
+use crate::filter::FilterKind;
+use crate::geometry::BBox;
+use crate::pipeline::{run_track, RunOptions};
+use crate::synth::{PanBehaviour, Scenario, SynthOptions};
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "ellitrack",
+    version,
+    about = "Track a vehicle in video from a panning camera, with an ellipse guaranteed to contain it.",
+    long_about = "Track a vehicle in video from a panning camera. Every frame gets a box, a velocity and an \
+                  ellipse that is guaranteed to contain the vehicle's true centre as long as the noise bounds \
+                  in the configuration hold (ellipsoidal set-membership estimation)."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Track the target through a video file, a frame folder, a printf pattern or a camera.
+    Track(TrackArgs),
+    /// Run `track` on the embedded demo clip and write the annotated clip, CSV and a report.
+    Demo(DemoArgs),
+    /// Generate a synthetic turntable clip with exact ground truth.
+    Synth(SynthArgs),
+    /// Score an estimate CSV against OTB ground truth.
+    Eval(EvalArgs),
+    /// Print or check configuration.
+    Config(ConfigArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TrackArgs {
+    /// Video file, folder of frames (sorted by name), printf pattern like img/%04d.jpg, or camera:N.
+    #[arg(value_name = "INPUT")]
+    pub input: String,
+    /// Write the annotated clip here; the codec follows the extension (.mp4, .avi, .mkv).
+    #[arg(short = 'o', long = "output", value_name = "OUT")]
+    pub output: Option<PathBuf>,
+    /// Write per-frame estimates as CSV (one row per input frame; columns in DESIGN.md §6).
+    #[arg(long, value_name = "EST.csv")]
+    pub csv: Option<PathBuf>,
+    /// Write every annotated frame as PNG into this folder (frame_000001.png, …).
+    #[arg(long, value_name = "DIR")]
+    pub frames_dir: Option<PathBuf>,
+    /// Write a JSON summary of the run (frames, statuses, speed, parameters).
+    #[arg(long, value_name = "FILE")]
+    pub summary_json: Option<PathBuf>,
+    /// Write the track in MOT format (frame,id,x,y,w,h,conf,-1,-1,-1).
+    #[arg(long, value_name = "FILE")]
+    pub mot: Option<PathBuf>,
+    /// Start from this box in the first frame, as X,Y,W,H in pixels (top-left corner and size).
+    #[arg(long, value_name = "X,Y,W,H")]
+    pub init_box: Option<BBox>,
+    /// Which detector finds the target (overrides the config).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub detector: Option<DetectorKind>,
+    /// Which estimator drives the track (overrides the config).
+    #[arg(long, value_enum, value_name = "KIND")]
+    pub filter: Option<FilterKind>,
+    /// Also run the Kalman baseline on the same detections and draw its 99% ellipse.
+    #[arg(long)]
+    pub compare: bool,
+    /// Read bounds and thresholds from this TOML file (see `ellitrack config --print-default`).
+    #[arg(long, value_name = "CFG.toml")]
+    pub config: Option<PathBuf>,
+    /// Frame rate of the input, when the source has none or it is wrong.
+    #[arg(long, value_name = "F")]
+    pub fps: Option<f64>,
+    /// Do not show a progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+    /// Print nothing but errors and warnings.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Folder for the demo's outputs.
+    #[arg(long, value_name = "DIR", default_value = "ellitrack-demo")]
+    pub out: PathBuf,
+    /// Do not show a progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// Folder to write the clip, groundtruth_rect.txt and state.csv into.
+    #[arg(value_name = "OUTDIR")]
+    pub outdir: PathBuf,
+    /// Random seed; the same options and seed give the same clip.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Number of frames.
+    #[arg(long, default_value_t = 250)]
+    pub frames: usize,
+    /// Frame width in px.
+    #[arg(long, default_value_t = 480)]
+    pub width: i32,
+    /// Frame height in px.
+    #[arg(long, default_value_t = 270)]
+    pub height: i32,
+    /// Frames per second.
+    #[arg(long, default_value_t = 25.0)]
+    pub fps: f64,
+    /// How the turntable follows the vehicle.
+    #[arg(long, value_enum, default_value = "overshoot")]
+    pub pan: PanBehaviour,
+    /// Pan servo time constant in seconds (lag), a quarter of the overshoot period.
+    #[arg(long, default_value_t = 0.35)]
+    pub pan_lag: f64,
+    /// Turntable jitter, px per frame (standard deviation).
+    #[arg(long, default_value_t = 0.3)]
+    pub pan_jitter: f64,
+    /// Mean vehicle speed, scene px/s.
+    #[arg(long, default_value_t = 90.0)]
+    pub speed: f64,
+    /// Largest vehicle acceleration, px/s².
+    #[arg(long, default_value_t = 60.0)]
+    pub accel: f64,
+    /// Vehicle size in px, as WxH.
+    #[arg(long, default_value = "56x26", value_name = "WxH")]
+    pub vehicle_size: String,
+    /// Sensor noise, grey levels (standard deviation).
+    #[arg(long, default_value_t = 3.0)]
+    pub noise: f64,
+    /// Relative amplitude of the slow exposure drift (0.2 = ±20%).
+    #[arg(long, default_value_t = 0.2)]
+    pub exposure_drift: f64,
+    /// Number of lamp posts passing in front of the vehicle.
+    #[arg(long, default_value_t = 4)]
+    pub occluders: usize,
+    /// How much faster than the background the lamp posts shift (1 = pure rotation).
+    #[arg(long, default_value_t = 1.0)]
+    pub parallax: f64,
+    /// File name of the clip inside OUTDIR; the extension picks the codec.
+    #[arg(long, default_value = "clip.avi", value_name = "NAME")]
+    pub clip_name: String,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// OTB ground truth: one x,y,w,h line per frame.
+    #[arg(long, value_name = "GT.txt")]
+    pub gt: PathBuf,
+    /// Estimates written by `ellitrack track --csv`.
+    #[arg(long, value_name = "EST.csv")]
+    pub est: PathBuf,
+    /// Print the metrics as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ConfigArgs {
+    /// Print the whole default configuration as TOML.
+    #[arg(long)]
+    pub print_default: bool,
+    /// Check a configuration file and say what is wrong with it.
+    #[arg(long, value_name = "CFG.toml")]
+    pub check: Option<PathBuf>,
+}
+
+/// The demo asset, compiled into the binary so `demo` works from anywhere.
+pub const DEMO_CLIP: &[u8] = include_bytes!("../assets/demo/clip.mp4");
+pub const DEMO_GT: &str = include_str!("../assets/demo/groundtruth_rect.txt");
+pub const DEMO_CONFIG: &str = include_str!("../assets/demo/config.toml");
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli, interrupt: &AtomicBool) -> Result<()> {
+    match cli.command {
+        Command::Track(a) => track(a, interrupt),
+        Command::Demo(a) => demo(a, interrupt),
+        Command::Synth(a) => synth(a),
+        Command::Eval(a) => eval(a),
+        Command::Config(a) => config(a),
+    }
+}
+
+fn load_config(path: Option<&Path>) -> Result<Config> {
+    Ok(match path {
+        Some(p) => Config::load(p)?,
+        None => Config::default(),
+    })
+}
+
+fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
+    let mut cfg = load_config(a.config.as_deref())?;
+    if let Some(d) = a.detector {
+        cfg.detector.kind = d;
+    }
+    if let Some(f) = a.filter {
+        cfg.filter.kind = f;
+    }
+    if let Some(f) = a.fps {
+        if !(f.is_finite() && f > 0.0) {
+            bail!("--fps must be a positive number, got {f}");
+        }
+    }
+    if a.output.is_none()
+        && a.csv.is_none()
+        && a.frames_dir.is_none()
+        && a.summary_json.is_none()
+        && a.mot.is_none()
+        && !a.quiet
+    {
+        eprintln!("note: no output requested (-o, --csv, --frames-dir, --summary-json, --mot); tracking only");
+    }
+    let opts = RunOptions {
+        input: a.input.clone(),
+        output_clip: a.output.clone(),
+        csv: a.csv.clone(),
+        frames_dir: a.frames_dir.clone(),
+        summary_json: a.summary_json.clone(),
+        mot: a.mot.clone(),
+        init_box: a.init_box,
+        fps: a.fps,
+        compare: a.compare,
+        progress: !a.no_progress && !a.quiet,
+    };
+    let s = run_track(cfg, &opts, interrupt)?;
+    if s.interrupted {
+        eprintln!("interrupted: outputs are complete for the {} frames processed", s.frames);
+    }
+    if !a.quiet {
+        let st: Vec<String> = s.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        eprintln!(
+            "{}: {} frames ({}x{}, {:.1} fps input) in {:.1} s = {:.1} fps; {}",
+            s.input,
+            s.frames,
+            s.width,
+            s.height,
+            s.fps_input,
+            s.elapsed_s,
+            s.fps_processing,
+            st.join(", ")
+        );
+    }
+    Ok(())
+}
+
+fn demo(a: DemoArgs, interrupt: &AtomicBool) -> Result<()> {
+    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
+    let input = a.out.join("input.mp4");
+    crate::output::write_bytes(&input, DEMO_CLIP).with_context(|| format!("writing {}", input.display()))?;
+    let gt_path = a.out.join("groundtruth_rect.txt");
+    crate::output::write_text(&gt_path, DEMO_GT).with_context(|| format!("writing {}", gt_path.display()))?;
+    let cfg = Config::from_toml(DEMO_CONFIG, "assets/demo/config.toml")?;
+    let gt = crate::eval::read_groundtruth(&gt_path)?;
+    let init = gt.first().copied().flatten().context("the demo ground truth has no first box")?;
+    let csv = a.out.join("estimates.csv");
+    let clip = a.out.join("annotated.mp4");
+    let opts = RunOptions {
+        input: input.display().to_string(),
+        output_clip: Some(clip.clone()),
+        csv: Some(csv.clone()),
+        summary_json: Some(a.out.join("summary.json")),
+        init_box: Some(init),
+        progress: !a.no_progress,
+        ..Default::default()
+    };
+    let s = run_track(cfg, &opts, interrupt)?;
+    let est = crate::eval::read_estimates(&csv)?;
+    let m = crate::eval::evaluate(&gt, &est);
+    let report = format!(
+        "ellitrack demo: synthetic turntable clip (assets/demo), OTB protocol (--init-box from line 1)\n\
+         {} frames {}x{} in {:.1} s ({:.1} fps, codec {})\n\n{}\n\
+         outputs: {} (annotated), {} (per-frame CSV)\n",
+        s.frames,
+        s.width,
+        s.height,
+        s.elapsed_s,
+        s.fps_processing,
+        s.clip_codec.as_deref().unwrap_or("-"),
+        m.to_text(),
+        clip.display(),
+        csv.display()
+    );
+    let report_path = a.out.join("report.txt");
+    crate::output::write_text(&report_path, &report)?;
+    print!("{report}");
+    if s.interrupted {
+        eprintln!("interrupted: outputs are complete for the {} frames processed", s.frames);
+    }
+    Ok(())
+}
+
+fn parse_size(s: &str) -> Result<(i32, i32)> {
+    let (w, h) = s.split_once(['x', 'X']).with_context(|| format!("--vehicle-size: expected WxH, got {s:?}"))?;
+    Ok((
+        w.trim().parse().with_context(|| format!("--vehicle-size: bad width {w:?}"))?,
+        h.trim().parse().with_context(|| format!("--vehicle-size: bad height {h:?}"))?,
+    ))
+}
+
+fn synth(a: SynthArgs) -> Result<()> {
+    let (vw, vh) = parse_size(&a.vehicle_size)?;
+    let opts = SynthOptions {
+        seed: a.seed,
+        frames: a.frames,
+        width: a.width,
+        height: a.height,
+        fps: a.fps,
+        pan: a.pan,
+        pan_lag_s: a.pan_lag,
+        pan_jitter_px: a.pan_jitter,
+        speed_px_s: a.speed,
+        accel_px_s2: a.accel,
+        vehicle_w: vw,
+        vehicle_h: vh,
+        noise: a.noise,
+        exposure_drift: a.exposure_drift,
+        occluders: a.occluders,
+        parallax: a.parallax,
+    };
+    let mut sc = Scenario::new(opts)?;
+    let (clip, codec) = sc.write_all(&a.outdir, &a.clip_name)?;
+    let first = sc.truth()[0];
+    eprintln!(
+        "wrote {} ({} frames, {codec}), groundtruth_rect.txt and state.csv in {}; first box {:.2},{:.2},{:.2},{:.2}",
+        clip.display(),
+        sc.len(),
+        a.outdir.display(),
+        first.box_x,
+        first.box_y,
+        first.box_w,
+        first.box_h
+    );
+    Ok(())
+}
+
+fn eval(a: EvalArgs) -> Result<()> {
+    let gt = crate::eval::read_groundtruth(&a.gt)?;
+    let est = crate::eval::read_estimates(&a.est)?;
+    let m = crate::eval::evaluate(&gt, &est);
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&m)?);
+    } else {
+        print!("{}", m.to_text());
+    }
+    Ok(())
+}
+
+fn config(a: ConfigArgs) -> Result<()> {
+    if let Some(p) = &a.check {
+        Config::load(p)?;
+        println!("{}: ok", p.display());
+        return Ok(());
+    }
+    if a.print_default {
+        print!("{}", Config::default_toml());
+        return Ok(());
+    }
+    bail!("config: say --print-default or --check CFG.toml")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn verify_cli() {
+        Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,322 @@
+//! Run configuration: every bound and threshold, as TOML (`ellitrack config --print-default`).
+//! Unknown keys are rejected; values are validated with messages that name the key.
+
+use crate::filter::FilterKind;
+use crate::geometry::SumCriterion;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// The whole configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    pub filter: FilterConfig,
+    pub detector: DetectorConfig,
+    pub egomotion: EgoMotionConfig,
+    pub tracking: TrackingConfig,
+    pub overlay: OverlayConfig,
+}
+
+/// Motion model of the target in scene coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionModel {
+    /// [x, y, vx, vy], bounded acceleration.
+    #[default]
+    ConstantVelocity,
+    /// [x, y, vx, vy, ax, ay], bounded jerk.
+    ConstantAcceleration,
+}
+
+/// The estimator and the noise bounds it is guaranteed under.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FilterConfig {
+    /// Which estimator drives the track: setmember, kalman or paper.
+    pub kind: FilterKind,
+    /// constant_velocity or constant_acceleration.
+    pub model: MotionModel,
+    /// Bound on the target's acceleration in scene px/s² (per axis), constant-velocity model.
+    pub accel_bound_px_s2: f64,
+    /// Bound on the target's jerk in scene px/s³ (per axis), constant-acceleration model.
+    pub jerk_bound_px_s3: f64,
+    /// Bound on the detector's centre error in px (per axis): the strip half-width σ.
+    pub sigma_px: f64,
+    /// Bound on the per-frame camera-motion (ego-motion) error in px, added to the process bound.
+    pub ego_bound_px: f64,
+    /// Bound on the target's speed in scene px/s when a track starts (initial set).
+    pub init_speed_bound_px_s: f64,
+    /// Bound on the target's acceleration in px/s² when a track starts (constant-acceleration).
+    pub init_accel_bound_px_s2: f64,
+    /// Weight criterion of the predict step: volume or trace.
+    pub predict_criterion: SumCriterion,
+    /// Weight criterion of the strip update: volume or trace.
+    pub update_criterion: SumCriterion,
+}
+
+impl Default for FilterConfig {
+    fn default() -> Self {
+        Self {
+            kind: FilterKind::SetMembership,
+            model: MotionModel::ConstantVelocity,
+            accel_bound_px_s2: 400.0,
+            jerk_bound_px_s3: 4000.0,
+            sigma_px: 4.0,
+            ego_bound_px: 0.5,
+            init_speed_bound_px_s: 400.0,
+            init_accel_bound_px_s2: 400.0,
+            predict_criterion: SumCriterion::Volume,
+            update_criterion: SumCriterion::Volume,
+        }
+    }
+}
+
+/// Which detector runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum DetectorKind {
+    /// Appearance while locked, motion to acquire.
+    #[default]
+    Auto,
+    /// Moving blobs on ego-motion-compensated frame differences.
+    Motion,
+    /// Normalised cross-correlation template search in the gated window.
+    Appearance,
+    /// HSV colour range.
+    Color,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectorConfig {
+    /// auto, motion, appearance or color.
+    pub kind: DetectorKind,
+    /// Lowest normalised cross-correlation accepted as a detection (−1…1).
+    pub min_score: f64,
+    /// Extra pixels searched beyond the gated window, so a peak on the gate's edge is seen as
+    /// such (and rejected) rather than clipped.
+    pub search_margin_px: f64,
+    /// Relative template scales tried every frame (1.0 = the current size).
+    pub scales: Vec<f64>,
+    /// Blend rate of the template towards the matched patch, per accepted frame.
+    pub template_update_rate: f64,
+    /// Lowest score at which the template is updated.
+    pub template_update_min_score: f64,
+    /// Smoothing of the box size towards the best scale (0 = never change, 1 = jump).
+    pub scale_smoothing: f64,
+    /// Grey-level difference that counts as motion, 0–255.
+    pub motion_threshold: f64,
+    /// Smallest moving blob in px².
+    pub motion_min_area_px: f64,
+    /// Frames a moving blob must persist, near the same place, before a track starts on it.
+    pub acquire_frames: u32,
+    /// HSV lower bound for the color detector (H 0–180, S and V 0–255).
+    pub color_hsv_low: [f64; 3],
+    /// HSV upper bound for the color detector.
+    pub color_hsv_high: [f64; 3],
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        Self {
+            kind: DetectorKind::Auto,
+            min_score: 0.5,
+            search_margin_px: 6.0,
+            scales: vec![0.98, 1.0, 1.02],
+            template_update_rate: 0.03,
+            template_update_min_score: 0.85,
+            scale_smoothing: 0.3,
+            motion_threshold: 30.0,
+            motion_min_area_px: 80.0,
+            acquire_frames: 3,
+            color_hsv_low: [15.0, 100.0, 100.0],
+            color_hsv_high: [35.0, 255.0, 255.0],
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EgoMotionConfig {
+    /// Estimate camera motion; off means a static camera (scene = image).
+    pub enabled: bool,
+    /// Frames wider than this are shrunk (by powers of two) before the motion is estimated.
+    pub max_width_px: u32,
+    /// Lowest phase-correlation peak response trusted; below it the previous motion is reused.
+    pub min_response: f64,
+    /// Pixels around the target's gated region left out of the estimate.
+    pub target_margin_px: f64,
+}
+
+impl Default for EgoMotionConfig {
+    fn default() -> Self {
+        Self { enabled: true, max_width_px: 640, min_response: 0.03, target_margin_px: 12.0 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrackingConfig {
+    /// Consecutive outliers after which the track is re-initialised on the detection (`reset`).
+    pub reset_after_outliers: u32,
+    /// Consecutive frames without an accepted detection after which the track is `lost`.
+    pub lost_after_misses: u32,
+    /// The track is `lost` when the position set's area exceeds this multiple of the box area.
+    pub lost_area_ratio: f64,
+}
+
+impl Default for TrackingConfig {
+    fn default() -> Self {
+        Self { reset_after_outliers: 2, lost_after_misses: 60, lost_area_ratio: 4.0 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OverlayConfig {
+    /// Past centres drawn as a trail.
+    pub trail_length: usize,
+    /// Draw the heads-up text.
+    pub hud: bool,
+    /// Draw the predicted (pre-update) ellipse.
+    pub show_prediction: bool,
+    /// Draw the accepted detection's box.
+    pub show_detection: bool,
+}
+
+impl Default for OverlayConfig {
+    fn default() -> Self {
+        Self { trail_length: 30, hud: true, show_prediction: true, show_detection: true }
+    }
+}
+
+/// A configuration problem, naming the file or the key.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read config {path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("config {path}: {message}")]
+    Parse { path: String, message: String },
+    #[error("config {path}: {key} {message}")]
+    Invalid { path: String, key: &'static str, message: String },
+}
+
+impl Config {
+    /// Reads and validates a TOML file; missing keys take their defaults.
+    pub fn load(path: &Path) -> Result<Config, ConfigError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: p.clone(), source })?;
+        Self::from_toml(&text, &p)
+    }
+
+    /// Parses and validates TOML text; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Config, ConfigError> {
+        let cfg: Config = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: origin.to_string(),
+            message: e.message().to_string()
+                + &e.span()
+                    .map(|s| {
+                        let line = text[..s.start.min(text.len())].lines().count().max(1);
+                        format!(" (line {line})")
+                    })
+                    .unwrap_or_default(),
+        })?;
+        cfg.validate(origin)?;
+        Ok(cfg)
+    }
+
+    /// The default configuration as commented TOML.
+    pub fn default_toml() -> String {
+        let body = toml::to_string_pretty(&Config::default()).expect("default config serialises");
+        format!(
+            "# ellitrack configuration (all keys optional; these are the defaults).\n\
+             # Bounds are per axis, in scene pixels; see DESIGN.md §3 for what they guarantee.\n\n{body}"
+        )
+    }
+
+    pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
+        let bad = |key: &'static str, message: String| ConfigError::Invalid { path: origin.to_string(), key, message };
+        let positive = |key: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(bad(key, format!("must be a positive number, got {v}")))
+            }
+        };
+        let non_negative = |key: &'static str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(bad(key, format!("must be zero or positive, got {v}")))
+            }
+        };
+        let f = &self.filter;
+        positive("filter.accel_bound_px_s2", f.accel_bound_px_s2)?;
+        positive("filter.jerk_bound_px_s3", f.jerk_bound_px_s3)?;
+        positive("filter.sigma_px", f.sigma_px)?;
+        non_negative("filter.ego_bound_px", f.ego_bound_px)?;
+        positive("filter.init_speed_bound_px_s", f.init_speed_bound_px_s)?;
+        positive("filter.init_accel_bound_px_s2", f.init_accel_bound_px_s2)?;
+        let d = &self.detector;
+        if !(d.min_score.is_finite() && (-1.0..=1.0).contains(&d.min_score)) {
+            return Err(bad("detector.min_score", format!("must be in -1…1, got {}", d.min_score)));
+        }
+        non_negative("detector.search_margin_px", d.search_margin_px)?;
+        if d.scales.is_empty() || d.scales.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(bad("detector.scales", "must be a non-empty list of positive numbers".into()));
+        }
+        for (key, v) in
+            [("detector.template_update_rate", d.template_update_rate), ("detector.scale_smoothing", d.scale_smoothing)]
+        {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(bad(key, format!("must be in 0…1, got {v}")));
+            }
+        }
+        positive("detector.motion_threshold", d.motion_threshold)?;
+        positive("detector.motion_min_area_px", d.motion_min_area_px)?;
+        if d.acquire_frames == 0 {
+            return Err(bad("detector.acquire_frames", "must be at least 1".into()));
+        }
+        positive("egomotion.min_response", self.egomotion.min_response.max(1e-300))?;
+        non_negative("egomotion.target_margin_px", self.egomotion.target_margin_px)?;
+        if self.egomotion.max_width_px < 32 {
+            return Err(bad("egomotion.max_width_px", "must be at least 32".into()));
+        }
+        let t = &self.tracking;
+        if t.reset_after_outliers == 0 {
+            return Err(bad("tracking.reset_after_outliers", "must be at least 1".into()));
+        }
+        if t.lost_after_misses == 0 {
+            return Err(bad("tracking.lost_after_misses", "must be at least 1".into()));
+        }
+        positive("tracking.lost_area_ratio", t.lost_area_ratio)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_toml_round_trips() {
+        let text = Config::default_toml();
+        let cfg = Config::from_toml(&text, "default").unwrap();
+        assert_eq!(cfg, Config::default());
+    }
+
+    #[test]
+    fn rejects_unknown_keys_and_bad_bounds() {
+        let e = Config::from_toml("[filter]\nsigma = 3\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("unknown field"), "{e}");
+        let e = Config::from_toml("[filter]\nsigma_px = -1\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("filter.sigma_px"), "{e}");
+        let e = Config::from_toml("[filter]\naccel_bound_px_s2 = 0\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("accel_bound_px_s2"), "{e}");
+        let e = Config::from_toml("[filter\n", "x.toml").unwrap_err();
+        assert!(e.to_string().starts_with("config x.toml:"), "{e}");
+        let cfg = Config::from_toml("[filter]\nsigma_px = 2.5\n", "x.toml").unwrap();
+        assert_eq!(cfg.filter.sigma_px, 2.5);
+        assert_eq!(cfg.detector, DetectorConfig::default());
+    }
+}

@@ -1,0 +1,223 @@
+//! Appearance detector: normalised cross-correlation (`TM_CCOEFF_NORMED`, invariant to gain and
+//! offset, so exposure drift does not matter) of a grey template inside the gated window, over a
+//! few scales, with a parabolic sub-pixel peak. The template follows slow appearance changes by
+//! blending in the matched patch only when the match is confident, so a passing occluder is not
+//! learned.
+//!
+//! Pixel convention: a box's centre is `x + w/2` (OTB); pixel j covers [j, j+1), so OpenCV's
+//! pixel-index coordinates are continuous coordinates minus ½.
+
+use super::{DetectInput, Detection, Detector, Gate};
+use crate::config::DetectorConfig;
+use crate::error::{CvContext, Result};
+use crate::geometry::BBox;
+use nalgebra::Vector2;
+use opencv::core::{self, Mat, Point, Point2f, Rect, Size, CV_32F};
+use opencv::imgproc;
+use opencv::prelude::*;
+
+/// Smallest template side in px.
+const MIN_TEMPLATE_PX: i32 = 4;
+
+pub struct Appearance {
+    cfg: DetectorConfig,
+    /// Running template, f32 grey, at the base size.
+    template: Mat,
+    base_w: f64,
+    base_h: f64,
+    /// Current box size relative to the base size.
+    scale: f64,
+    scaled: Mat,
+    roi_f: Mat,
+    result: Mat,
+    patch: Mat,
+    patch_f: Mat,
+    /// Scale of the last match.
+    last_scale: f64,
+}
+
+impl Appearance {
+    pub fn new(cfg: DetectorConfig) -> Self {
+        Self {
+            cfg,
+            template: Mat::default(),
+            base_w: 0.0,
+            base_h: 0.0,
+            scale: 1.0,
+            scaled: Mat::default(),
+            roi_f: Mat::default(),
+            result: Mat::default(),
+            patch: Mat::default(),
+            patch_f: Mat::default(),
+            last_scale: 1.0,
+        }
+    }
+
+    pub fn is_seeded(&self) -> bool {
+        !self.template.empty()
+    }
+
+    /// Current box size in px.
+    pub fn box_size(&self) -> (f64, f64) {
+        (self.base_w * self.scale, self.base_h * self.scale)
+    }
+
+    fn extract(grey: &Mat, centre: Vector2<f64>, w: i32, h: i32, out: &mut Mat) -> Result<()> {
+        imgproc::get_rect_sub_pix(
+            grey,
+            Size::new(w, h),
+            Point2f::new((centre.x - 0.5) as f32, (centre.y - 0.5) as f32),
+            out,
+            CV_32F,
+        )
+        .cv("appearance: extracting a patch")
+    }
+
+    /// Best match of the template at relative scale `s` in the centre range of `gate`.
+    fn match_at(&mut self, grey: &Mat, gate: &Gate, s: f64) -> Result<Option<(Vector2<f64>, f64)>> {
+        let tw = ((self.base_w * s).round() as i32).max(MIN_TEMPLATE_PX);
+        let th = ((self.base_h * s).round() as i32).max(MIN_TEMPLATE_PX);
+        let m = self.cfg.search_margin_px;
+        // Template top-left positions whose centre lies in the gate (plus margin).
+        let lo_x = (gate.centre.x - gate.half.x - m - tw as f64 / 2.0).floor() as i32;
+        let hi_x = (gate.centre.x + gate.half.x + m - tw as f64 / 2.0).ceil() as i32;
+        let lo_y = (gate.centre.y - gate.half.y - m - th as f64 / 2.0).floor() as i32;
+        let hi_y = (gate.centre.y + gate.half.y + m - th as f64 / 2.0).ceil() as i32;
+        let x0 = lo_x.max(0);
+        let y0 = lo_y.max(0);
+        let x1 = (hi_x + tw).min(grey.cols());
+        let y1 = (hi_y + th).min(grey.rows());
+        if x1 - x0 < tw || y1 - y0 < th {
+            return Ok(None);
+        }
+        imgproc::resize(&self.template, &mut self.scaled, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_LINEAR)
+            .cv("appearance: scaling the template")?;
+        let roi = Mat::roi(grey, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("appearance: search window")?;
+        roi.convert_to(&mut self.roi_f, CV_32F, 1.0, 0.0).cv("appearance: search window")?;
+        imgproc::match_template(
+            &self.roi_f,
+            &self.scaled,
+            &mut self.result,
+            imgproc::TM_CCOEFF_NORMED,
+            &core::no_array(),
+        )
+        .cv("appearance: matching")?;
+        let mut max_val = 0.0;
+        let mut max_loc = Point::default();
+        core::min_max_loc(&self.result, None, Some(&mut max_val), None, Some(&mut max_loc), &core::no_array())
+            .cv("appearance: peak")?;
+        if !max_val.is_finite() {
+            return Ok(None);
+        }
+        let (rx, ry) = (self.result.cols(), self.result.rows());
+        let at = |x: i32, y: i32| -> Result<f64> { Ok(*self.result.at_2d::<f32>(y, x).cv("appearance: peak")? as f64) };
+        let parabola = |l: f64, c: f64, r: f64| {
+            let d = l - 2.0 * c + r;
+            if d < 0.0 {
+                (0.5 * (l - r) / d).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        };
+        let dx = if max_loc.x > 0 && max_loc.x < rx - 1 {
+            parabola(at(max_loc.x - 1, max_loc.y)?, max_val, at(max_loc.x + 1, max_loc.y)?)
+        } else {
+            0.0
+        };
+        let dy = if max_loc.y > 0 && max_loc.y < ry - 1 {
+            parabola(at(max_loc.x, max_loc.y - 1)?, max_val, at(max_loc.x, max_loc.y + 1)?)
+        } else {
+            0.0
+        };
+        let centre = Vector2::new(
+            x0 as f64 + max_loc.x as f64 + dx + tw as f64 / 2.0,
+            y0 as f64 + max_loc.y as f64 + dy + th as f64 / 2.0,
+        );
+        Ok(Some((centre, max_val)))
+    }
+
+    /// Search the whole frame (re-acquisition); expensive, so only when lost.
+    pub fn full_frame_gate(grey: &Mat) -> Gate {
+        let (w, h) = (grey.cols() as f64, grey.rows() as f64);
+        Gate { centre: Vector2::new(w / 2.0, h / 2.0), half: Vector2::new(w / 2.0, h / 2.0) }
+    }
+}
+
+impl Detector for Appearance {
+    fn name(&self) -> &'static str {
+        "appearance"
+    }
+
+    fn detect(&mut self, input: &DetectInput<'_>, gate: Option<&Gate>) -> Result<Vec<Detection>> {
+        if !self.is_seeded() {
+            return Ok(Vec::new());
+        }
+        let full;
+        let gate = match gate {
+            Some(g) => g,
+            None => {
+                full = Self::full_frame_gate(input.grey);
+                &full
+            }
+        };
+        let mut best: Option<(Vector2<f64>, f64, f64)> = None;
+        let scales = self.cfg.scales.clone();
+        for rel in scales {
+            let s = self.scale * rel;
+            if let Some((c, score)) = self.match_at(input.grey, gate, s)? {
+                if best.map(|b| score > b.1).unwrap_or(true) {
+                    best = Some((c, score, s));
+                }
+            }
+        }
+        let Some((centre, score, s)) = best else {
+            return Ok(Vec::new());
+        };
+        self.last_scale = s;
+        if score < self.cfg.min_score {
+            return Ok(Vec::new());
+        }
+        let (w, h) = (self.base_w * s, self.base_h * s);
+        Ok(vec![Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score }])
+    }
+
+    fn seed(&mut self, input: &DetectInput<'_>, bbox: &BBox) -> Result<()> {
+        let w = (bbox.w.round() as i32).max(MIN_TEMPLATE_PX);
+        let h = (bbox.h.round() as i32).max(MIN_TEMPLATE_PX);
+        let (cx, cy) = bbox.centre();
+        let mut t = Mat::default();
+        Self::extract(input.grey, Vector2::new(cx, cy), w, h, &mut t)?;
+        self.template = t;
+        self.base_w = w as f64;
+        self.base_h = h as f64;
+        self.scale = 1.0;
+        self.last_scale = 1.0;
+        Ok(())
+    }
+
+    fn accepted(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()> {
+        let a = self.cfg.scale_smoothing;
+        self.scale = self.scale * (1.0 - a) + self.last_scale * a;
+        if det.score < self.cfg.template_update_min_score || self.cfg.template_update_rate <= 0.0 {
+            return Ok(());
+        }
+        let tw = ((self.base_w * self.last_scale).round() as i32).max(MIN_TEMPLATE_PX);
+        let th = ((self.base_h * self.last_scale).round() as i32).max(MIN_TEMPLATE_PX);
+        Self::extract(input.grey, det.centre, tw, th, &mut self.patch)?;
+        imgproc::resize(
+            &self.patch,
+            &mut self.patch_f,
+            Size::new(self.base_w as i32, self.base_h as i32),
+            0.0,
+            0.0,
+            imgproc::INTER_LINEAR,
+        )
+        .cv("appearance: template update")?;
+        let r = self.cfg.template_update_rate;
+        let mut blended = Mat::default();
+        core::add_weighted(&self.template, 1.0 - r, &self.patch_f, r, 0.0, &mut blended, -1)
+            .cv("appearance: template update")?;
+        self.template = blended;
+        Ok(())
+    }
+}

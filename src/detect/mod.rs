@@ -1,0 +1,68 @@
+//! Detectors behind one trait (DESIGN.md §5). A detector proposes candidate boxes in image px;
+//! the tracker gates them with the filter's predicted set and picks one.
+//!
+//! - [`appearance`]: normalised cross-correlation template search inside the gated window,
+//!   with a scale search and a slow, score-gated template update;
+//! - [`motion`]: moving blobs in ego-motion-compensated frame differences (acquisition);
+//! - [`color`]: blobs in an HSV range.
+
+pub mod appearance;
+pub mod color;
+pub mod motion;
+
+pub use appearance::Appearance;
+pub use color::ColorBlobs;
+pub use motion::MotionBlobs;
+
+use crate::error::Result;
+use crate::geometry::{Affine2, BBox};
+use nalgebra::Vector2;
+use opencv::core::Mat;
+
+/// A candidate target in image px.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Detection {
+    pub bbox: BBox,
+    /// Centre in image px (for the appearance detector, the sub-pixel correlation peak).
+    pub centre: Vector2<f64>,
+    /// Detector-specific confidence (NCC score, or blob fill).
+    pub score: f64,
+}
+
+impl Detection {
+    pub fn from_box(bbox: BBox, score: f64) -> Self {
+        let (cx, cy) = bbox.centre();
+        Self { bbox, centre: Vector2::new(cx, cy), score }
+    }
+}
+
+/// Where the target may be this frame: centres in `centre ± half` (image px) are consistent with
+/// the predicted set and the measurement bound.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gate {
+    pub centre: Vector2<f64>,
+    pub half: Vector2<f64>,
+}
+
+/// What a detector sees of a frame.
+pub struct DetectInput<'a> {
+    pub bgr: &'a Mat,
+    pub grey: &'a Mat,
+    /// Camera motion from the previous frame to this one.
+    pub image_from_prev: Affine2,
+}
+
+/// One detection stage.
+pub trait Detector {
+    fn name(&self) -> &'static str;
+    /// Candidates in this frame; a gate, when given, limits where to look.
+    fn detect(&mut self, input: &DetectInput<'_>, gate: Option<&Gate>) -> Result<Vec<Detection>>;
+    /// Learn the target from a known box in this frame (initialisation, reset).
+    fn seed(&mut self, input: &DetectInput<'_>, bbox: &BBox) -> Result<()>;
+    /// The tracker accepted `det` this frame (e.g. to update a template).
+    fn accepted(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()>;
+    /// Called once per frame after detection (e.g. to remember the frame for differencing).
+    fn end_frame(&mut self, _input: &DetectInput<'_>) -> Result<()> {
+        Ok(())
+    }
+}

@@ -1,0 +1,143 @@
+//! The ellipsoidal set-membership filter (DESIGN.md §3): predict by the outer ellipsoid of the
+//! Minkowski sum A·E ⊕ E(w̄, Q), update by sequential trimmed strips, one per output row.
+//! Whenever the true noise lies in its bounds, the returned set contains the true state.
+
+#![allow(non_snake_case)]
+
+use super::{Estimate, LinearModel, Measurement, Result, StateFilter, StepStatus};
+use crate::geometry::{Ellipsoid, StripOutcome, SumCriterion};
+use nalgebra::SVector;
+
+/// Set-membership filter for a linear model.
+#[derive(Debug, Clone)]
+pub struct SetMembership<const N: usize, const M: usize> {
+    pub model: LinearModel<N, M>,
+    /// Weight criterion of the predict step.
+    pub predict_criterion: SumCriterion,
+    /// Weight criterion of the strip update.
+    pub update_criterion: SumCriterion,
+}
+
+impl<const N: usize, const M: usize> SetMembership<N, M> {
+    pub fn new(model: LinearModel<N, M>) -> Self {
+        Self { model, predict_criterion: SumCriterion::Volume, update_criterion: SumCriterion::Volume }
+    }
+
+    pub fn with_criteria(mut self, predict: SumCriterion, update: SumCriterion) -> Self {
+        self.predict_criterion = predict;
+        self.update_criterion = update;
+        self
+    }
+
+    /// Checks each present row of `z` against `set` without changing it: true when every strip
+    /// meets the set (the gating test of DESIGN.md §4).
+    pub fn consistent(&self, set: &Ellipsoid<N>, z: &Measurement<M>) -> bool {
+        (0..M).all(|i| match z[i] {
+            None => true,
+            Some(y) => {
+                let h: SVector<f64, N> = self.model.C.row(i).transpose();
+                let e = y - h.dot(&set.centre);
+                e.abs() <= self.model.sigma[i] + set.extent_along(&h)
+            }
+        })
+    }
+}
+
+impl<const N: usize, const M: usize> StateFilter<N, M> for SetMembership<N, M> {
+    fn initial(&self, set: &Ellipsoid<N>) -> Estimate<N> {
+        Estimate::from_set(set, StepStatus::Update)
+    }
+
+    fn predict(&self, prior: &Estimate<N>) -> Result<Estimate<N>> {
+        let mapped = prior.as_set().map(&self.model.A);
+        let mut sum = mapped.minkowski_sum(&self.model.Q, self.predict_criterion)?;
+        sum.centre += self.model.w_centre;
+        Ok(Estimate::from_set(&sum, StepStatus::Coast))
+    }
+
+    fn update(&self, predicted: &Estimate<N>, z: &Measurement<M>) -> Result<Estimate<N>> {
+        let mut set = predicted.as_set();
+        let mut any = false;
+        for (i, y) in z.iter().enumerate() {
+            let Some(y) = *y else { continue };
+            any = true;
+            let h: SVector<f64, N> = self.model.C.row(i).transpose();
+            match set.intersect_strip(&h, y, self.model.sigma[i], self.update_criterion)? {
+                StripOutcome::Cut(next) => set = next,
+                StripOutcome::Unchanged => {}
+                // An empty intersection: the data contradict the bounds. Nothing is applied.
+                StripOutcome::Miss => return Ok(Estimate { status: StepStatus::Outlier, ..*predicted }),
+            }
+        }
+        let status = if any { StepStatus::Update } else { StepStatus::Coast };
+        Ok(Estimate::from_set(&set, status))
+    }
+
+    fn region(&self, est: &Estimate<N>) -> Ellipsoid<N> {
+        est.as_set()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::model::constant_velocity_2d;
+    use nalgebra::Vector4;
+    use rand::{Rng, SeedableRng};
+
+    /// Worst-case bounded noise: measurement noise at ±σ, bang-bang acceleration, gaps.
+    #[test]
+    fn worst_case_cv_run_keeps_the_truth_inside() {
+        let dt = 1.0 / 25.0;
+        let (a_max, sigma) = (300.0, 3.0);
+        let f = SetMembership::new(constant_velocity_2d(dt, a_max, 0.0, sigma));
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut x = Vector4::new(100.0, 50.0, 40.0, -10.0);
+        let mut est = f.initial(&Ellipsoid::from_box(
+            Vector4::new(x[0] + sigma, x[1] - sigma, 0.0, 0.0),
+            Vector4::new(sigma, sigma, 100.0, 100.0),
+        ));
+        let mut shrunk = 0;
+        for k in 0..5000 {
+            // bang-bang acceleration switching within the frame (sub-steps), at the bound
+            let sub = 8;
+            for s in 0..sub {
+                let sign = if (k / 7 + s / 4) % 2 == 0 { 1.0 } else { -1.0 };
+                let a = [sign * a_max, -sign * a_max];
+                let h = dt / sub as f64;
+                for i in 0..2 {
+                    x[i] += x[i + 2] * h + 0.5 * a[i] * h * h;
+                    x[i + 2] += a[i] * h;
+                }
+            }
+            let z = if k % 50 < 5 {
+                None
+            } else {
+                let pick = |r: &mut rand_chacha::ChaCha8Rng| if r.gen_bool(0.5) { sigma } else { -sigma };
+                Some([Some(x[0] + pick(&mut r)), Some(x[1] + pick(&mut r))])
+            };
+            est = f.step(&est, z.as_ref()).unwrap();
+            assert_ne!(est.status, StepStatus::Outlier, "step {k}");
+            assert!(est.as_set().contains(&x, 1e-7), "truth left the set at step {k}");
+            let pos = est.as_set().project2(0, 1);
+            if pos.area() < std::f64::consts::PI * 4.0 * sigma * sigma {
+                shrunk += 1;
+            }
+        }
+        // the set is tight, not merely large: most of the time well within a 2σ disc
+        assert!(shrunk > 4000, "{shrunk}");
+    }
+
+    #[test]
+    fn inconsistent_measurement_is_an_outlier_and_not_applied() {
+        let f = SetMembership::new(constant_velocity_2d(0.04, 100.0, 0.0, 2.0));
+        let est = f.initial(&Ellipsoid::from_box(Vector4::zeros(), Vector4::new(2.0, 2.0, 10.0, 10.0)));
+        let pred = f.predict(&est).unwrap();
+        let out = f.update(&pred, &[Some(50.0), Some(0.0)]).unwrap();
+        assert_eq!(out.status, StepStatus::Outlier);
+        assert_eq!(out.centre, pred.centre);
+        assert_eq!(out.shape, pred.shape);
+        assert!(!f.consistent(&pred.as_set(), &[Some(50.0), None]));
+        assert!(f.consistent(&pred.as_set(), &[Some(1.0), None]));
+    }
+}

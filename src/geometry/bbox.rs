@@ -1,0 +1,125 @@
+//! Axis-aligned boxes in image pixels: `x, y` is the top-left corner, `w, h` the size (the OTB
+//! convention, so the centre is `(x + w/2, y + h/2)`).
+
+use std::fmt;
+use std::str::FromStr;
+
+/// An axis-aligned box in pixels (top-left corner and size).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BBox {
+    pub x: f64,
+    pub y: f64,
+    pub w: f64,
+    pub h: f64,
+}
+
+impl BBox {
+    pub fn new(x: f64, y: f64, w: f64, h: f64) -> Self {
+        Self { x, y, w, h }
+    }
+
+    /// The box of size `w × h` centred on `(cx, cy)`.
+    pub fn from_centre(cx: f64, cy: f64, w: f64, h: f64) -> Self {
+        Self::new(cx - w / 2.0, cy - h / 2.0, w, h)
+    }
+
+    pub fn centre(&self) -> (f64, f64) {
+        (self.x + self.w / 2.0, self.y + self.h / 2.0)
+    }
+
+    pub fn area(&self) -> f64 {
+        self.w.max(0.0) * self.h.max(0.0)
+    }
+
+    /// Intersection over union; 0 for disjoint or empty boxes.
+    pub fn iou(&self, other: &BBox) -> f64 {
+        let x0 = self.x.max(other.x);
+        let y0 = self.y.max(other.y);
+        let x1 = (self.x + self.w).min(other.x + other.w);
+        let y1 = (self.y + self.h).min(other.y + other.h);
+        let inter = (x1 - x0).max(0.0) * (y1 - y0).max(0.0);
+        let union = self.area() + other.area() - inter;
+        if union <= 0.0 {
+            0.0
+        } else {
+            inter / union
+        }
+    }
+
+    /// True when the whole box lies inside a `width × height` image.
+    pub fn inside(&self, width: f64, height: f64) -> bool {
+        self.x >= 0.0 && self.y >= 0.0 && self.x + self.w <= width && self.y + self.h <= height
+    }
+
+    /// True when all four numbers are finite and the size is positive.
+    pub fn is_valid(&self) -> bool {
+        [self.x, self.y, self.w, self.h].iter().all(|v| v.is_finite()) && self.w > 0.0 && self.h > 0.0
+    }
+}
+
+impl fmt::Display for BBox {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{},{},{},{}", self.x, self.y, self.w, self.h)
+    }
+}
+
+/// Why a box string did not parse.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParseBBoxError {
+    #[error("expected four numbers X,Y,W,H separated by commas, got {0:?}")]
+    Count(String),
+    #[error("{0:?} is not a number")]
+    Number(String),
+    #[error("width and height must be positive, got {0}x{1}")]
+    Size(f64, f64),
+}
+
+impl FromStr for BBox {
+    type Err = ParseBBoxError;
+
+    /// Parses `X,Y,W,H` (also tab- or space-separated, as OTB files sometimes are).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let parts: Vec<&str> = s.split(|c: char| c == ',' || c == '\t' || c == ' ').filter(|p| !p.is_empty()).collect();
+        if parts.len() != 4 {
+            return Err(ParseBBoxError::Count(s.trim().to_string()));
+        }
+        let mut v = [0.0; 4];
+        for (slot, p) in v.iter_mut().zip(&parts) {
+            *slot = p
+                .trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| ParseBBoxError::Number(p.trim().to_string()))?;
+        }
+        if v[2] <= 0.0 || v[3] <= 0.0 {
+            return Err(ParseBBoxError::Size(v[2], v[3]));
+        }
+        Ok(BBox::new(v[0], v[1], v[2], v[3]))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_commas_and_tabs() {
+        assert_eq!("1,2,3,4".parse::<BBox>().unwrap(), BBox::new(1.0, 2.0, 3.0, 4.0));
+        assert_eq!("1\t2\t3\t4\n".parse::<BBox>().unwrap(), BBox::new(1.0, 2.0, 3.0, 4.0));
+        assert!(matches!("1,2,3".parse::<BBox>(), Err(ParseBBoxError::Count(_))));
+        assert!(matches!("1,2,x,4".parse::<BBox>(), Err(ParseBBoxError::Number(_))));
+        assert!(matches!("1,2,0,4".parse::<BBox>(), Err(ParseBBoxError::Size(..))));
+        assert!(matches!("1,2,NaN,4".parse::<BBox>(), Err(ParseBBoxError::Number(_))));
+    }
+
+    #[test]
+    fn iou_hand_computed() {
+        let a = BBox::new(0.0, 0.0, 10.0, 10.0);
+        let b = BBox::new(5.0, 0.0, 10.0, 10.0);
+        // overlap 5x10 = 50, union 150
+        assert!((a.iou(&b) - 50.0 / 150.0).abs() < 1e-12);
+        assert_eq!(a.iou(&BBox::new(20.0, 20.0, 1.0, 1.0)), 0.0);
+        assert!((a.iou(&a) - 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,12 @@
+//! Pure geometry: ellipsoids and their outer-bounding operations, 2-D affine maps between the
+//! named coordinate spaces, and axis-aligned boxes.
+//!
+//! This module depends on nalgebra only; it knows nothing about frames, OpenCV or files.
+
+pub mod bbox;
+pub mod ellipsoid;
+pub mod transform;
+
+pub use bbox::BBox;
+pub use ellipsoid::{Ellipse2, Ellipsoid, GeometryError, StripOutcome, SumCriterion};
+pub use transform::Affine2;

@@ -1,0 +1,59 @@
+//! 2-D affine maps between named coordinate spaces, `p_b = M p_a + t`, named `b_from_a`.
+//!
+//! For a panning camera `scene_from_image` is the composition of the per-frame camera motions;
+//! an ellipse maps through an affine map exactly: E(c, S) ↦ E(Mc + t, M S Mᵀ).
+
+use nalgebra::{Matrix2, Vector2};
+
+/// An affine map of the plane, `p ↦ M p + t`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Affine2 {
+    pub m: Matrix2<f64>,
+    pub t: Vector2<f64>,
+}
+
+impl Default for Affine2 {
+    fn default() -> Self {
+        Self::identity()
+    }
+}
+
+impl Affine2 {
+    pub fn identity() -> Self {
+        Self { m: Matrix2::identity(), t: Vector2::zeros() }
+    }
+
+    pub fn translation(dx: f64, dy: f64) -> Self {
+        Self { m: Matrix2::identity(), t: Vector2::new(dx, dy) }
+    }
+
+    pub fn apply(&self, p: &Vector2<f64>) -> Vector2<f64> {
+        self.m * p + self.t
+    }
+
+    /// `self ∘ other`: first `other`, then `self` (so `c_from_a = c_from_b.compose(&b_from_a)`).
+    pub fn compose(&self, other: &Affine2) -> Affine2 {
+        Affine2 { m: self.m * other.m, t: self.m * other.t + self.t }
+    }
+
+    /// The inverse map, or `None` when the linear part is singular.
+    pub fn inverse(&self) -> Option<Affine2> {
+        let mi = self.m.try_inverse()?;
+        Some(Affine2 { m: mi, t: -(mi * self.t) })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn compose_and_inverse_round_trip() {
+        let a = Affine2 { m: Matrix2::new(0.9, -0.1, 0.1, 0.9), t: Vector2::new(3.0, -2.0) };
+        let b = Affine2::translation(-5.0, 7.0);
+        let p = Vector2::new(1.5, 2.5);
+        assert!((a.compose(&b).apply(&p) - a.apply(&b.apply(&p))).norm() < 1e-12);
+        let ai = a.inverse().unwrap();
+        assert!((ai.apply(&a.apply(&p)) - p).norm() < 1e-12);
+    }
+}

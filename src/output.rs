@@ -1,0 +1,177 @@
+//! Outputs that must never look complete when they are not: every file is written under a
+//! temporary name beside its target and renamed into place only when complete.
+//! Also the per-frame CSV of DESIGN.md §6 and the JSON summary.
+
+use crate::pipeline::FrameResult;
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+/// The temporary name used for `target` while it is being written: hidden, beside it, with the
+/// same extension (OpenCV picks the container from it), unique to this process.
+pub fn partial_path(target: &Path) -> PathBuf {
+    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let ext = target.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    let tmp = format!(".{name}.partial-{}{ext}", std::process::id());
+    target.with_file_name(tmp)
+}
+
+/// A file written to a temporary name and renamed onto its target by [`AtomicFile::commit`].
+/// Dropped without a commit (an error, a panic, an interrupt), the temporary file is removed
+/// and the target is left untouched.
+pub struct AtomicFile {
+    target: PathBuf,
+    tmp: PathBuf,
+    out: Option<BufWriter<File>>,
+}
+
+impl AtomicFile {
+    pub fn create(target: &Path) -> io::Result<AtomicFile> {
+        let tmp = partial_path(target);
+        let f = File::create(&tmp)
+            .map_err(|e| io::Error::new(e.kind(), format!("cannot write {}: {e}", target.display())))?;
+        Ok(AtomicFile { target: target.to_path_buf(), tmp, out: Some(BufWriter::new(f)) })
+    }
+
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Flushes, syncs and renames onto the target.
+    pub fn commit(mut self) -> io::Result<()> {
+        let out = self.out.take().expect("not yet committed");
+        let f = out.into_inner().map_err(|e| e.into_error())?;
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&self.tmp, &self.target).map_err(|e| {
+            io::Error::new(e.kind(), format!("cannot move output into place at {}: {e}", self.target.display()))
+        })
+    }
+}
+
+impl Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.out.as_mut().expect("not yet committed").write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.out.as_mut().expect("not yet committed").flush()
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// The per-frame CSV header (DESIGN.md §6): a contract, never reorder or rename.
+pub const CSV_HEADER: [&str; 20] = [
+    "frame", "time_s", "status", "det_x", "det_y", "det_w", "det_h", "est_x", "est_y", "est_vx", "est_vy", "box_x",
+    "box_y", "box_w", "box_h", "ell_cx", "ell_cy", "ell_sxx", "ell_sxy", "ell_syy",
+];
+
+/// Writes the per-frame CSV, one row per input frame, atomically.
+pub struct CsvWriter {
+    inner: csv::Writer<AtomicFile>,
+}
+
+fn num(v: f64, decimals: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.decimals$}")
+    } else {
+        String::new()
+    }
+}
+
+impl CsvWriter {
+    pub fn create(path: &Path) -> io::Result<CsvWriter> {
+        let mut inner = csv::Writer::from_writer(AtomicFile::create(path)?);
+        inner.write_record(CSV_HEADER)?;
+        Ok(CsvWriter { inner })
+    }
+
+    pub fn write(&mut self, r: &FrameResult) -> io::Result<()> {
+        let mut rec: Vec<String> = Vec::with_capacity(CSV_HEADER.len());
+        rec.push((r.index + 1).to_string());
+        rec.push(num(r.time_s, 4));
+        rec.push(r.status.as_str().to_string());
+        match &r.detection {
+            Some(d) => rec.extend([d.x, d.y, d.w, d.h].map(|v| num(v, 2))),
+            None => rec.extend(std::iter::repeat_n(String::new(), 4)),
+        }
+        match &r.estimate {
+            Some(e) => {
+                rec.extend(
+                    [e.centre_in_image.x, e.centre_in_image.y, e.velocity_scene.x, e.velocity_scene.y]
+                        .map(|v| num(v, 3)),
+                );
+                rec.extend([e.bbox.x, e.bbox.y, e.bbox.w, e.bbox.h].map(|v| num(v, 2)));
+                let el = &e.ellipse_in_image;
+                rec.extend([el.centre.x, el.centre.y].map(|v| num(v, 3)));
+                rec.extend([el.shape[(0, 0)], el.shape[(0, 1)], el.shape[(1, 1)]].map(|v| num(v, 4)));
+            }
+            None => rec.extend(std::iter::repeat_n(String::new(), 13)),
+        }
+        self.inner.write_record(&rec)?;
+        Ok(())
+    }
+
+    pub fn finish(self) -> io::Result<()> {
+        let f = self.inner.into_inner().map_err(|e| e.into_error())?;
+        f.commit()
+    }
+}
+
+/// Writes `value` as pretty JSON to `path`, atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> io::Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    serde_json::to_writer_pretty(&mut f, value)?;
+    writeln!(f)?;
+    f.commit()
+}
+
+/// Writes bytes to `path`, atomically.
+pub fn write_bytes(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes)?;
+    f.commit()
+}
+
+/// Writes text to `path`, atomically.
+pub fn write_text(path: &Path, text: &str) -> io::Result<()> {
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(text.as_bytes())?;
+    f.commit()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uncommitted_file_leaves_nothing_behind() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("out.csv");
+        {
+            let mut f = AtomicFile::create(&target).unwrap();
+            writeln!(f, "half a file").unwrap();
+            // dropped without commit
+        }
+        assert!(!target.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        let mut f = AtomicFile::create(&target).unwrap();
+        writeln!(f, "whole").unwrap();
+        f.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "whole\n");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn partial_name_keeps_the_extension() {
+        let p = partial_path(Path::new("/x/y/out.mp4"));
+        assert!(p.to_string_lossy().ends_with(".mp4"));
+        assert!(p.file_name().unwrap().to_string_lossy().starts_with(".out.mp4.partial-"));
+    }
+}

@@ -1,0 +1,214 @@
+//! Drawing only: the annotated frame is drawn from the [`FrameResult`] — the same values the CSV
+//! holds — so the picture and the numbers never disagree.
+//!
+//! - red rectangle: the estimated target box;
+//! - cyan ellipse: the position ellipse (the set's shadow, guaranteed under the bounds);
+//! - thin grey ellipse: the prediction before this frame's update;
+//! - thin green box: the accepted detection; orange ellipse: the Kalman 99% region (`--compare`);
+//! - a fading trail of past centres, a velocity arrow, and a heads-up text block.
+//!
+//! Line widths and text scale with the frame size so 320×240 and 1280×720 both read well.
+
+use crate::config::OverlayConfig;
+use crate::error::{CvContext, Result};
+use crate::geometry::{BBox, Ellipse2};
+use crate::pipeline::{FrameResult, TrackStatus};
+use nalgebra::Vector2;
+use opencv::core::{self, Mat, Point, Rect, Scalar, Size};
+use opencv::imgproc;
+use opencv::prelude::*;
+use std::collections::VecDeque;
+
+/// BGR colours.
+pub const RED: Scalar = Scalar::new(0.0, 0.0, 255.0, 0.0);
+pub const CYAN: Scalar = Scalar::new(255.0, 255.0, 0.0, 0.0);
+pub const GREEN: Scalar = Scalar::new(0.0, 220.0, 0.0, 0.0);
+pub const GREY: Scalar = Scalar::new(200.0, 200.0, 200.0, 0.0);
+pub const ORANGE: Scalar = Scalar::new(0.0, 140.0, 255.0, 0.0);
+pub const WHITE: Scalar = Scalar::new(255.0, 255.0, 255.0, 0.0);
+
+/// Fractional bits for sub-pixel drawing.
+const SHIFT: i32 = 4;
+const ONE: f64 = (1 << SHIFT) as f64;
+
+fn fp(p: Vector2<f64>) -> Point {
+    Point::new((p.x * ONE).round() as i32, (p.y * ONE).round() as i32)
+}
+
+/// Draws annotations on frames; keeps the trail (in scene px, so it stays on the ground while
+/// the camera pans).
+pub struct Overlay {
+    cfg: OverlayConfig,
+    trail: VecDeque<Vector2<f64>>,
+    blend: Mat,
+}
+
+impl Overlay {
+    pub fn new(cfg: OverlayConfig) -> Self {
+        Self { cfg, trail: VecDeque::new(), blend: Mat::default() }
+    }
+
+    /// Line width unit for a frame: 1 px at 320×240, 3 px at 1280×720.
+    pub fn unit(width: i32, height: i32) -> f64 {
+        (width.min(height) as f64 / 240.0).max(1.0)
+    }
+
+    pub fn draw(&mut self, img: &mut Mat, r: &FrameResult) -> Result<()> {
+        let u = Self::unit(img.cols(), img.rows());
+        let thick = u.round().max(1.0) as i32;
+        let thin = (u * 0.6).round().max(1.0) as i32;
+        let image_from_scene = r.ego.scene_from_image.inverse().unwrap_or_default();
+        let scene_from_image = r.ego.scene_from_image;
+
+        // trail
+        if let Some(e) = &r.estimate {
+            self.trail.push_back(scene_from_image.apply(&e.centre_in_image));
+        }
+        while self.trail.len() > self.cfg.trail_length {
+            self.trail.pop_front();
+        }
+        if r.estimate.is_none() {
+            self.trail.clear();
+        }
+        let n = self.trail.len();
+        for (i, w) in self.trail.iter().collect::<Vec<_>>().windows(2).enumerate() {
+            let a = image_from_scene.apply(w[0]);
+            let b = image_from_scene.apply(w[1]);
+            let fade = (i + 1) as f64 / n.max(1) as f64;
+            let c = Scalar::new(255.0 * fade, 255.0 * fade, 80.0 + 175.0 * fade, 0.0);
+            imgproc::line(img, fp(a), fp(b), c, thin, imgproc::LINE_AA, SHIFT).cv("overlay: trail")?;
+        }
+
+        if self.cfg.show_prediction {
+            if let Some(p) = &r.predicted_in_image {
+                draw_dashed_ellipse(img, p, GREY, thin)?;
+            }
+        }
+        if self.cfg.show_detection {
+            if let Some(d) = &r.detection {
+                draw_box(img, d, GREEN, thin)?;
+            }
+        }
+        if let Some(k) = &r.compare {
+            draw_ellipse(img, &k.ellipse_in_image, ORANGE, thin)?;
+        }
+        if let Some(e) = &r.estimate {
+            draw_ellipse(img, &e.ellipse_in_image, CYAN, thick)?;
+            draw_box(img, &e.bbox, RED, thick)?;
+            // velocity arrow: where the target will be in 0.5 s (image px/s ≈ scene px/s for a pan)
+            let v = image_from_scene.m * e.velocity_scene;
+            let tip = e.centre_in_image + v * 0.5;
+            if (tip - e.centre_in_image).norm() > 2.0 {
+                imgproc::arrowed_line(img, fp(e.centre_in_image), fp(tip), WHITE, thin, imgproc::LINE_AA, SHIFT, 0.25)
+                    .cv("overlay: arrow")?;
+            }
+        }
+        if self.cfg.hud {
+            self.draw_hud(img, r, u)?;
+        }
+        Ok(())
+    }
+
+    fn draw_hud(&mut self, img: &mut Mat, r: &FrameResult, u: f64) -> Result<()> {
+        let mut lines =
+            vec![format!("frame {}  t {:.2} s  {}", r.index + 1, r.time_s, r.status.as_str().to_uppercase())];
+        match &r.estimate {
+            Some(e) => {
+                let s = &e.ellipse_in_image.shape;
+                lines.push(format!(
+                    "x {:.1}+-{:.1}  y {:.1}+-{:.1} px",
+                    e.centre_in_image.x,
+                    s[(0, 0)].max(0.0).sqrt(),
+                    e.centre_in_image.y,
+                    s[(1, 1)].max(0.0).sqrt()
+                ));
+                lines.push(format!("speed {:.0} px/s", e.velocity_scene.norm()));
+            }
+            None => lines.push("no estimate".to_string()),
+        }
+        let font = imgproc::FONT_HERSHEY_SIMPLEX;
+        let scale = 0.38 * u;
+        let tt = (u * 0.9).round().max(1.0) as i32;
+        let mut base = 0;
+        let sizes: Vec<Size> = lines
+            .iter()
+            .map(|l| imgproc::get_text_size(l, font, scale, tt, &mut base).cv("overlay: text"))
+            .collect::<Result<_>>()?;
+        let line_h = sizes.iter().map(|s| s.height).max().unwrap_or(10) + (4.0 * u) as i32;
+        let box_w = sizes.iter().map(|s| s.width).max().unwrap_or(10) + (8.0 * u) as i32;
+        let box_h = line_h * lines.len() as i32 + (4.0 * u) as i32;
+        let rect = Rect::new(0, 0, box_w.min(img.cols()), box_h.min(img.rows()));
+        // translucent dark panel
+        {
+            let mut roi = Mat::roi_mut(img, rect).cv("overlay: panel")?;
+            roi.convert_to(&mut self.blend, -1, 0.45, 0.0).cv("overlay: panel")?;
+            self.blend.copy_to(&mut roi).cv("overlay: panel")?;
+        }
+        for (i, l) in lines.iter().enumerate() {
+            let colour = if i == 0 { status_colour(r.status) } else { WHITE };
+            let org = Point::new((4.0 * u) as i32, line_h * (i as i32 + 1));
+            imgproc::put_text(img, l, org, font, scale, colour, tt, imgproc::LINE_AA, false).cv("overlay: text")?;
+        }
+        Ok(())
+    }
+}
+
+fn status_colour(s: TrackStatus) -> Scalar {
+    match s {
+        TrackStatus::Update | TrackStatus::Init => Scalar::new(120.0, 255.0, 120.0, 0.0),
+        TrackStatus::Coast => Scalar::new(120.0, 230.0, 255.0, 0.0),
+        TrackStatus::Outlier | TrackStatus::Reset => Scalar::new(80.0, 160.0, 255.0, 0.0),
+        TrackStatus::Lost => Scalar::new(100.0, 100.0, 255.0, 0.0),
+    }
+}
+
+/// The box's border, drawn on its edges (x, y top-left; w × h).
+pub fn draw_box(img: &mut Mat, b: &BBox, colour: Scalar, thickness: i32) -> Result<()> {
+    let pts = [
+        Vector2::new(b.x, b.y),
+        Vector2::new(b.x + b.w, b.y),
+        Vector2::new(b.x + b.w, b.y + b.h),
+        Vector2::new(b.x, b.y + b.h),
+    ];
+    let poly: core::Vector<Point> = pts.iter().map(|p| fp(*p)).collect();
+    let mut polys = core::Vector::<core::Vector<Point>>::new();
+    polys.push(poly);
+    imgproc::polylines(img, &polys, true, colour, thickness, imgproc::LINE_AA, SHIFT).cv("overlay: box")
+}
+
+/// The ellipse's boundary; a degenerate one is drawn at least a pixel wide.
+pub fn draw_ellipse(img: &mut Mat, e: &Ellipse2, colour: Scalar, thickness: i32) -> Result<()> {
+    let (a, b, ang) = e.axes();
+    if !(a.is_finite() && b.is_finite()) || a > 1e5 {
+        return Ok(());
+    }
+    let axes = Size::new((a.max(0.5) * ONE).round() as i32, (b.max(0.5) * ONE).round() as i32);
+    imgproc::ellipse(img, fp(e.centre), axes, ang.to_degrees(), 0.0, 360.0, colour, thickness, imgproc::LINE_AA, SHIFT)
+        .cv("overlay: ellipse")
+}
+
+fn draw_dashed_ellipse(img: &mut Mat, e: &Ellipse2, colour: Scalar, thickness: i32) -> Result<()> {
+    let (a, b, _) = e.axes();
+    if !(a.is_finite() && b.is_finite()) || a > 1e5 {
+        return Ok(());
+    }
+    let segments = 24;
+    for k in 0..segments {
+        if k % 2 == 1 {
+            continue;
+        }
+        let t0 = k as f64 / segments as f64 * std::f64::consts::TAU;
+        let t1 = (k as f64 + 1.0) / segments as f64 * std::f64::consts::TAU;
+        imgproc::line(
+            img,
+            fp(e.boundary_point(t0)),
+            fp(e.boundary_point(t1)),
+            colour,
+            thickness,
+            imgproc::LINE_AA,
+            SHIFT,
+        )
+        .cv("overlay: prediction")?;
+    }
+    Ok(())
+}

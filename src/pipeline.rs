@@ -1,0 +1,757 @@
+//! The per-frame tracker (`Tracker::process`) and the run loop the CLI is built on.
+//!
+//! ```text
+//! Frame ─▶ grey ─▶ EgoMotion (scene_from_image) ─▶ predict (scene) ─▶ gate (image)
+//!       ─▶ Detector candidates ─▶ consistent with the set? ─▶ update / outlier / coast
+//!       ─▶ FrameResult (image px) ─▶ overlay, CSV, clip
+//! ```
+
+use crate::config::{Config, DetectorKind, MotionModel};
+use crate::detect::{Appearance, ColorBlobs, DetectInput, Detection, Detector, Gate, MotionBlobs};
+use crate::egomotion::{EgoMotion, EgoStep};
+use crate::error::{CvContext, Error, Result};
+use crate::filter::{model, AnyFilter, Estimate, FilterKind, StateFilter, StepStatus};
+use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid};
+use crate::video::Frame;
+use nalgebra::{SVector, Vector2};
+use opencv::core::Mat;
+use opencv::imgproc;
+use opencv::prelude::*;
+
+/// What the tracker did this frame (the CSV's `status`, DESIGN.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackStatus {
+    /// The track started on this frame.
+    Init,
+    /// A consistent detection was applied.
+    Update,
+    /// No detection: predicted only.
+    Coast,
+    /// A detection contradicted the set and was not applied.
+    Outlier,
+    /// The track was re-initialised on a detection after repeated outliers or loss.
+    Reset,
+    /// No valid estimate (not yet acquired, or the set grew past use).
+    Lost,
+}
+
+impl TrackStatus {
+    pub const ALL: [TrackStatus; 6] = [
+        TrackStatus::Init,
+        TrackStatus::Update,
+        TrackStatus::Coast,
+        TrackStatus::Outlier,
+        TrackStatus::Reset,
+        TrackStatus::Lost,
+    ];
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            TrackStatus::Init => "init",
+            TrackStatus::Update => "update",
+            TrackStatus::Coast => "coast",
+            TrackStatus::Outlier => "outlier",
+            TrackStatus::Reset => "reset",
+            TrackStatus::Lost => "lost",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|t| t.as_str() == s)
+    }
+}
+
+/// The target's estimate in this frame's image pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TargetEstimate {
+    pub centre_in_image: Vector2<f64>,
+    /// Velocity in scene px/s.
+    pub velocity_scene: Vector2<f64>,
+    /// Estimated box (image px).
+    pub bbox: BBox,
+    /// Position ellipse in image px: the set's shadow (guaranteed for `setmember`), or the 99%
+    /// region for `kalman`.
+    pub ellipse_in_image: Ellipse2,
+}
+
+/// Everything known about one frame after it was processed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameResult {
+    pub index: usize,
+    pub time_s: f64,
+    pub status: TrackStatus,
+    /// The accepted detection (image px), if any.
+    pub detection: Option<BBox>,
+    pub detection_score: Option<f64>,
+    pub estimate: Option<TargetEstimate>,
+    /// The predicted position ellipse before this frame's update (image px).
+    pub predicted_in_image: Option<Ellipse2>,
+    /// The Kalman baseline run on the same detections (`--compare`).
+    pub compare: Option<TargetEstimate>,
+    pub ego: EgoStep,
+    pub frame_width: i32,
+    pub frame_height: i32,
+}
+
+/// One filter with its current estimate, for state size N (positions at 0, 1; velocities at 2, 3).
+#[derive(Debug, Clone)]
+struct Track<const N: usize> {
+    filter: AnyFilter<N, 2>,
+    est: Option<Estimate<N>>,
+    predicted: Option<Estimate<N>>,
+}
+
+impl<const N: usize> Track<N> {
+    fn new(filter: AnyFilter<N, 2>) -> Self {
+        Self { filter, est: None, predicted: None }
+    }
+
+    fn init(&mut self, centre_scene: Vector2<f64>, half_widths: SVector<f64, N>) {
+        let mut c = SVector::<f64, N>::zeros();
+        c[0] = centre_scene.x;
+        c[1] = centre_scene.y;
+        self.est = Some(self.filter.initial(&Ellipsoid::from_box(c, half_widths)));
+        self.predicted = None;
+    }
+
+    fn predict(&mut self) -> Result<()> {
+        self.predicted = match &self.est {
+            Some(e) => Some(self.filter.predict(e)?),
+            None => None,
+        };
+        Ok(())
+    }
+
+    /// The predicted region's position shadow (scene px).
+    fn predicted_position(&self) -> Option<Ellipse2> {
+        self.predicted.as_ref().map(|p| self.filter.region(p).project2(0, 1))
+    }
+
+    /// True when the measured centre's strips meet the predicted region (DESIGN.md §4 gating).
+    fn consistent(&self, z_scene: Vector2<f64>, sigma: f64) -> bool {
+        let Some(p) = self.predicted.as_ref() else { return false };
+        let r = self.filter.region(p);
+        (0..2).all(|i| {
+            let mut h = SVector::<f64, N>::zeros();
+            h[i] = 1.0;
+            (z_scene[i] - r.centre[i]).abs() <= sigma + r.extent_along(&h)
+        })
+    }
+
+    fn apply(&mut self, z: Option<Vector2<f64>>) -> Result<StepStatus> {
+        let Some(pred) = self.predicted.take() else {
+            return Ok(StepStatus::Coast);
+        };
+        let next = match z {
+            Some(z) => self.filter.update(&pred, &[Some(z.x), Some(z.y)])?,
+            None => pred,
+        };
+        let status = next.status;
+        self.est = Some(next);
+        Ok(status)
+    }
+
+    fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64)) -> Option<TargetEstimate> {
+        let e = self.est.as_ref()?;
+        let centre_scene = Vector2::new(e.centre[0], e.centre[1]);
+        let centre_in_image = image_from_scene.apply(&centre_scene);
+        let ellipse_in_image = self.filter.region(e).project2(0, 1).transformed(image_from_scene);
+        Some(TargetEstimate {
+            centre_in_image,
+            velocity_scene: Vector2::new(e.centre[2], e.centre[3]),
+            bbox: BBox::from_centre(centre_in_image.x, centre_in_image.y, size.0, size.1),
+            ellipse_in_image,
+        })
+    }
+}
+
+/// The tracking filter for the configured motion model.
+#[derive(Debug, Clone)]
+enum AnyTrack {
+    Cv(Track<4>),
+    Ca(Track<6>),
+}
+
+macro_rules! with_track {
+    ($t:expr, $v:ident => $body:expr) => {
+        match $t {
+            AnyTrack::Cv($v) => $body,
+            AnyTrack::Ca($v) => $body,
+        }
+    };
+}
+
+impl AnyTrack {
+    fn new(cfg: &Config, kind: FilterKind, fps: f64) -> Result<Self> {
+        let f = &cfg.filter;
+        let dt = 1.0 / fps;
+        Ok(match f.model {
+            MotionModel::ConstantVelocity => {
+                let m = model::constant_velocity_2d(dt, f.accel_bound_px_s2, f.ego_bound_px, f.sigma_px);
+                m.validate()?;
+                let mut filt = AnyFilter::new(kind, m);
+                if let AnyFilter::SetMembership(s) = &mut filt {
+                    s.predict_criterion = f.predict_criterion;
+                    s.update_criterion = f.update_criterion;
+                }
+                AnyTrack::Cv(Track::new(filt))
+            }
+            MotionModel::ConstantAcceleration => {
+                let m = model::constant_acceleration_2d(dt, f.jerk_bound_px_s3, f.ego_bound_px, f.sigma_px);
+                m.validate()?;
+                let mut filt = AnyFilter::new(kind, m);
+                if let AnyFilter::SetMembership(s) = &mut filt {
+                    s.predict_criterion = f.predict_criterion;
+                    s.update_criterion = f.update_criterion;
+                }
+                AnyTrack::Ca(Track::new(filt))
+            }
+        })
+    }
+
+    fn init(&mut self, cfg: &Config, centre_scene: Vector2<f64>) {
+        let f = &cfg.filter;
+        match self {
+            AnyTrack::Cv(t) => t.init(
+                centre_scene,
+                SVector::from([f.sigma_px, f.sigma_px, f.init_speed_bound_px_s, f.init_speed_bound_px_s]),
+            ),
+            AnyTrack::Ca(t) => t.init(
+                centre_scene,
+                SVector::from([
+                    f.sigma_px,
+                    f.sigma_px,
+                    f.init_speed_bound_px_s,
+                    f.init_speed_bound_px_s,
+                    f.init_accel_bound_px_s2,
+                    f.init_accel_bound_px_s2,
+                ]),
+            ),
+        }
+    }
+
+    fn active(&self) -> bool {
+        with_track!(self, t => t.est.is_some())
+    }
+    fn clear(&mut self) {
+        with_track!(self, t => { t.est = None; t.predicted = None; })
+    }
+    fn predict(&mut self) -> Result<()> {
+        with_track!(self, t => t.predict())
+    }
+    fn predicted_position(&self) -> Option<Ellipse2> {
+        with_track!(self, t => t.predicted_position())
+    }
+    fn consistent(&self, z: Vector2<f64>, sigma: f64) -> bool {
+        with_track!(self, t => t.consistent(z, sigma))
+    }
+    fn apply(&mut self, z: Option<Vector2<f64>>) -> Result<StepStatus> {
+        with_track!(self, t => t.apply(z))
+    }
+    fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64)) -> Option<TargetEstimate> {
+        with_track!(self, t => t.estimate_in_image(image_from_scene, size))
+    }
+}
+
+/// Options beyond the config file.
+#[derive(Debug, Clone, Default)]
+pub struct TrackerOptions {
+    /// Frame rate of the input (sets the model's dt).
+    pub fps: f64,
+    /// Seed box in the first frame (OTB protocol); without it the motion detector acquires.
+    pub init_box: Option<BBox>,
+    /// Also run the Kalman baseline on the same detections.
+    pub compare: bool,
+}
+
+/// The per-frame tracker: value in (a frame), value out (a [`FrameResult`]).
+pub struct Tracker {
+    cfg: Config,
+    opts: TrackerOptions,
+    track: AnyTrack,
+    compare: Option<AnyTrack>,
+    ego: EgoMotion,
+    appearance: Appearance,
+    motion: MotionBlobs,
+    color: ColorBlobs,
+    grey: Mat,
+    misses: u32,
+    outliers: u32,
+    box_size: (f64, f64),
+    last_box: Option<BBox>,
+    acquire_history: Vec<Detection>,
+    frames_seen: usize,
+}
+
+impl Tracker {
+    pub fn new(cfg: Config, opts: TrackerOptions) -> Result<Self> {
+        if !(opts.fps.is_finite() && opts.fps > 0.0) {
+            return Err(Error::Usage(format!("frame rate must be positive, got {}", opts.fps)));
+        }
+        cfg.validate("configuration")?;
+        let track = AnyTrack::new(&cfg, cfg.filter.kind, opts.fps)?;
+        let compare = if opts.compare && cfg.filter.kind != FilterKind::Kalman {
+            Some(AnyTrack::new(&cfg, FilterKind::Kalman, opts.fps)?)
+        } else {
+            None
+        };
+        Ok(Self {
+            ego: EgoMotion::new(cfg.egomotion.clone()),
+            appearance: Appearance::new(cfg.detector.clone()),
+            motion: MotionBlobs::new(cfg.detector.clone())?,
+            color: ColorBlobs::new(cfg.detector.clone())?,
+            cfg,
+            opts,
+            track,
+            compare,
+            grey: Mat::default(),
+            misses: 0,
+            outliers: 0,
+            box_size: (0.0, 0.0),
+            last_box: None,
+            acquire_history: Vec::new(),
+            frames_seen: 0,
+        })
+    }
+
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Processes one frame.
+    pub fn process(&mut self, frame: &Frame) -> Result<FrameResult> {
+        let img = &frame.image;
+        if img.empty() || img.typ() != opencv::core::CV_8UC3 {
+            return Err(Error::input(format!("frame {}", frame.index + 1), "expected a non-empty 8-bit BGR image"));
+        }
+        let (fw, fh) = (img.cols(), img.rows());
+        imgproc::cvt_color(img, &mut self.grey, imgproc::COLOR_BGR2GRAY, 0).cv("converting to grey")?;
+
+        // Camera motion, leaving out where the target is expected.
+        let ego = self.ego.update(&self.grey, self.last_box.as_ref())?;
+        let scene_from_image = ego.scene_from_image;
+        let image_from_scene = scene_from_image.inverse().unwrap_or_default();
+        let grey = std::mem::take(&mut self.grey);
+        let input = DetectInput { bgr: img, grey: &grey, image_from_prev: ego.image_from_prev };
+        let first_frame = self.frames_seen == 0;
+        self.frames_seen += 1;
+        let sigma = self.cfg.filter.sigma_px;
+
+        let mut status;
+        let mut accepted: Option<Detection> = None;
+        let mut predicted_in_image = None;
+
+        if !self.track.active() {
+            status = TrackStatus::Lost;
+            if let (true, Some(b)) = (first_frame, self.opts.init_box) {
+                self.start(&input, &b, &scene_from_image, TrackStatus::Init)?;
+                accepted = Some(Detection::from_box(b, 1.0));
+                status = TrackStatus::Init;
+            } else if self.opts.init_box.is_none() || !first_frame {
+                if let Some(d) = self.acquire(&input)? {
+                    let st = if self.opts.init_box.is_none() && !self.any_track_started() {
+                        TrackStatus::Init
+                    } else {
+                        TrackStatus::Reset
+                    };
+                    self.start(&input, &d.bbox, &scene_from_image, st)?;
+                    accepted = Some(d);
+                    status = st;
+                }
+            }
+        } else {
+            self.track.predict()?;
+            if let Some(c) = self.compare.as_mut() {
+                c.predict()?;
+            }
+            let pred_scene = self.track.predicted_position().expect("predicted after predict");
+            let pred_img = pred_scene.transformed(&image_from_scene);
+            predicted_in_image = Some(pred_img);
+            let gate = Gate {
+                centre: pred_img.centre,
+                half: Vector2::new(pred_img.shape[(0, 0)].sqrt() + sigma, pred_img.shape[(1, 1)].sqrt() + sigma),
+            };
+            let candidates = self.detect(&input, &gate)?;
+            let mut best: Option<(f64, Detection)> = None;
+            for d in &candidates {
+                let z = scene_from_image.apply(&d.centre);
+                if self.track.consistent(z, sigma) {
+                    let m = pred_scene.mahalanobis2(&z);
+                    if best.as_ref().map(|b| m < b.0).unwrap_or(true) {
+                        best = Some((m, *d));
+                    }
+                }
+            }
+            match best {
+                Some((_, d)) => {
+                    let z = scene_from_image.apply(&d.centre);
+                    let st = self.track.apply(Some(z))?;
+                    if let Some(c) = self.compare.as_mut() {
+                        c.apply(Some(z))?;
+                    }
+                    if st == StepStatus::Outlier {
+                        status = TrackStatus::Outlier;
+                        self.outliers += 1;
+                    } else {
+                        status = TrackStatus::Update;
+                        self.detector_accepted(&input, &d)?;
+                        self.outliers = 0;
+                        self.misses = 0;
+                        accepted = Some(d);
+                    }
+                }
+                None => {
+                    self.track.apply(None)?;
+                    if let Some(c) = self.compare.as_mut() {
+                        c.apply(None)?;
+                    }
+                    if candidates.is_empty() {
+                        status = TrackStatus::Coast;
+                        self.misses += 1;
+                    } else {
+                        status = TrackStatus::Outlier;
+                        self.outliers += 1;
+                        self.misses += 1;
+                    }
+                }
+            }
+            if status == TrackStatus::Outlier && self.outliers >= self.cfg.tracking.reset_after_outliers {
+                // Repeated confident detections that contradict the set: the model was violated
+                // (a manoeuvre beyond the bound, a camera jump). Start again on the detection.
+                if let Some(d) = candidates.iter().max_by(|a, b| a.score.total_cmp(&b.score)).copied() {
+                    self.start(&input, &d.bbox, &scene_from_image, TrackStatus::Reset)?;
+                    self.detector_accepted(&input, &d)?;
+                    accepted = Some(d);
+                    status = TrackStatus::Reset;
+                }
+            }
+            // Lost: too many frames without a detection, or the set is too large to mean anything.
+            if matches!(status, TrackStatus::Coast | TrackStatus::Outlier) {
+                let too_long = self.misses >= self.cfg.tracking.lost_after_misses;
+                let est = self.track.estimate_in_image(&image_from_scene, self.box_size);
+                let too_big = est
+                    .map(|e| e.ellipse_in_image.area() > self.cfg.tracking.lost_area_ratio * e.bbox.area().max(1.0))
+                    .unwrap_or(true);
+                let outside = est
+                    .map(|e| {
+                        let c = e.centre_in_image;
+                        c.x < 0.0 || c.y < 0.0 || c.x > fw as f64 || c.y > fh as f64
+                    })
+                    .unwrap_or(true);
+                if too_long || too_big || outside {
+                    self.track.clear();
+                    if let Some(c) = self.compare.as_mut() {
+                        c.clear();
+                    }
+                    status = TrackStatus::Lost;
+                }
+            }
+        }
+
+        let estimate = if status == TrackStatus::Lost {
+            None
+        } else {
+            self.track.estimate_in_image(&image_from_scene, self.box_size)
+        };
+        let compare = self.compare.as_ref().and_then(|c| c.estimate_in_image(&image_from_scene, self.box_size));
+        self.last_box = estimate.map(|e| e.bbox);
+        self.end_frame(&input)?;
+        self.grey = grey;
+        Ok(FrameResult {
+            index: frame.index,
+            time_s: frame.time_s,
+            status,
+            detection: accepted.map(|d| d.bbox),
+            detection_score: accepted.map(|d| d.score),
+            estimate,
+            predicted_in_image,
+            compare,
+            ego,
+            frame_width: fw,
+            frame_height: fh,
+        })
+    }
+
+    fn any_track_started(&self) -> bool {
+        self.box_size.0 > 0.0
+    }
+
+    fn start(&mut self, input: &DetectInput<'_>, b: &BBox, scene_from_image: &Affine2, _st: TrackStatus) -> Result<()> {
+        let (cx, cy) = b.centre();
+        let z = scene_from_image.apply(&Vector2::new(cx, cy));
+        self.track.init(&self.cfg, z);
+        if let Some(c) = self.compare.as_mut() {
+            c.init(&self.cfg, z);
+        }
+        self.appearance.seed(input, b)?;
+        self.box_size = (b.w, b.h);
+        self.misses = 0;
+        self.outliers = 0;
+        self.acquire_history.clear();
+        Ok(())
+    }
+
+    fn detect(&mut self, input: &DetectInput<'_>, gate: &Gate) -> Result<Vec<Detection>> {
+        match self.cfg.detector.kind {
+            DetectorKind::Auto | DetectorKind::Appearance => self.appearance.detect(input, Some(gate)),
+            DetectorKind::Motion => self.motion.detect(input, Some(gate)),
+            DetectorKind::Color => self.color.detect(input, Some(gate)),
+        }
+    }
+
+    fn detector_accepted(&mut self, input: &DetectInput<'_>, d: &Detection) -> Result<()> {
+        if matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance) {
+            self.appearance.accepted(input, d)?;
+            self.box_size = self.appearance.box_size();
+        } else {
+            let a = self.cfg.detector.scale_smoothing;
+            self.box_size = (self.box_size.0 * (1.0 - a) + d.bbox.w * a, self.box_size.1 * (1.0 - a) + d.bbox.h * a);
+        }
+        Ok(())
+    }
+
+    /// Finds a target to start on: the largest blob that stayed near the same place for
+    /// `acquire_frames` frames (motion, or colour for the colour detector); after a loss, the
+    /// appearance detector searches the whole frame first.
+    fn acquire(&mut self, input: &DetectInput<'_>) -> Result<Option<Detection>> {
+        if self.appearance.is_seeded()
+            && matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance)
+        {
+            let found = self.appearance.detect(input, None)?;
+            if let Some(d) = found.into_iter().find(|d| d.score >= self.cfg.detector.template_update_min_score) {
+                return Ok(Some(d));
+            }
+            if self.cfg.detector.kind == DetectorKind::Appearance {
+                return Ok(None);
+            }
+        }
+        let mut found = match self.cfg.detector.kind {
+            DetectorKind::Color => self.color.detect(input, None)?,
+            _ => self.motion.detect(input, None)?,
+        };
+        found.sort_by(|a, b| b.bbox.area().total_cmp(&a.bbox.area()));
+        let Some(best) = found.into_iter().next() else {
+            self.acquire_history.clear();
+            return Ok(None);
+        };
+        // Persistence: the blob's centre moved less than half its size since the last frame.
+        if let Some(last) = self.acquire_history.last() {
+            let moved = (best.centre - last.centre).norm();
+            if moved > 0.5 * best.bbox.w.min(best.bbox.h).max(4.0) {
+                self.acquire_history.clear();
+            }
+        }
+        self.acquire_history.push(best);
+        if self.acquire_history.len() >= self.cfg.detector.acquire_frames as usize {
+            Ok(Some(best))
+        } else {
+            Ok(None)
+        }
+    }
+
+    fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {
+        self.motion.end_frame(input)?;
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The run loop: source → tracker → overlay → sinks, CSV, summary.
+
+use crate::output::{AtomicFile, CsvWriter};
+use crate::overlay::Overlay;
+use crate::video::{FrameSink, FrameSource, PngDirSink, VideoSink};
+use std::collections::BTreeMap;
+use std::io::{IsTerminal, Write as _};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// What `track` reads and writes.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    pub input: String,
+    pub output_clip: Option<PathBuf>,
+    pub csv: Option<PathBuf>,
+    pub frames_dir: Option<PathBuf>,
+    pub summary_json: Option<PathBuf>,
+    pub mot: Option<PathBuf>,
+    pub init_box: Option<BBox>,
+    pub fps: Option<f64>,
+    pub compare: bool,
+    /// Show a progress bar (only when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// What a run did (the JSON summary).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    pub input: String,
+    pub frames: usize,
+    pub width: i32,
+    pub height: i32,
+    pub fps_input: f64,
+    /// Frames processed per second of wall time (decode, track, draw, encode).
+    pub fps_processing: f64,
+    pub elapsed_s: f64,
+    pub statuses: BTreeMap<String, usize>,
+    pub interrupted: bool,
+    pub filter: String,
+    pub detector: String,
+    pub clip_codec: Option<String>,
+    pub config: Config,
+}
+
+/// Runs the tracker over a whole input. `interrupt` is polled between frames: when it is set,
+/// the current frame is finished and every output is closed so it is complete for the frames done.
+pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Result<RunSummary> {
+    let mut source: Box<dyn FrameSource> = crate::video::open_source(&opts.input, opts.fps)?;
+    let fps = source.fps();
+    // Open every file output before the first frame, so a bad path fails before any work.
+    let mut csv =
+        opts.csv.as_deref().map(CsvWriter::create).transpose().map_err(|e| out_err(opts.csv.as_deref(), e))?;
+    let mut mot =
+        opts.mot.as_deref().map(AtomicFile::create).transpose().map_err(|e| out_err(opts.mot.as_deref(), e))?;
+    let mut pngs = opts.frames_dir.as_deref().map(PngDirSink::create).transpose()?;
+    let mut clip: Option<VideoSink> = None;
+    if let Some(p) = &opts.output_clip {
+        crate::video::codecs_for(p)?;
+    }
+    let tracker_opts = TrackerOptions { fps, init_box: opts.init_box, compare: opts.compare };
+    let detector = format!("{:?}", cfg.detector.kind).to_lowercase();
+    let filter = cfg.filter.kind.name().to_string();
+    let mut tracker = Tracker::new(cfg.clone(), tracker_opts)?;
+    let mut overlay = Overlay::new(cfg.overlay.clone());
+    let draw = opts.output_clip.is_some() || opts.frames_dir.is_some();
+
+    let bar = progress_bar(source.len_hint(), opts.progress);
+    let start = std::time::Instant::now();
+    let mut frame = Frame::default();
+    let mut statuses: BTreeMap<String, usize> = BTreeMap::new();
+    let (mut width, mut height) = (0, 0);
+    let mut n = 0usize;
+    let mut interrupted = false;
+    while source.read(&mut frame)? {
+        if n == 0 {
+            width = frame.image.cols();
+            height = frame.image.rows();
+            if let Some(b) = &opts.init_box {
+                if !b.inside(width as f64, height as f64) {
+                    return Err(Error::Usage(format!(
+                        "--init-box {b} lies outside the {width}x{height} first frame of {}",
+                        opts.input
+                    )));
+                }
+            }
+            if let Some(p) = &opts.output_clip {
+                clip = Some(VideoSink::create(p, fps, opencv::core::Size::new(width, height))?);
+            }
+        } else if frame.image.cols() != width || frame.image.rows() != height {
+            return Err(Error::input(
+                &opts.input,
+                format!(
+                    "frame {} is {}x{}, the first was {width}x{height}",
+                    n + 1,
+                    frame.image.cols(),
+                    frame.image.rows()
+                ),
+            ));
+        }
+        let r = tracker.process(&frame)?;
+        *statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+        if let Some(w) = csv.as_mut() {
+            w.write(&r).map_err(|e| out_err(opts.csv.as_deref(), e))?;
+        }
+        if let (Some(m), Some(e)) = (mot.as_mut(), &r.estimate) {
+            writeln!(m, "{},1,{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1", r.index + 1, e.bbox.x, e.bbox.y, e.bbox.w, e.bbox.h)
+                .map_err(|e| out_err(opts.mot.as_deref(), e))?;
+        }
+        if draw {
+            overlay.draw(&mut frame.image, &r)?;
+            if let Some(c) = clip.as_mut() {
+                c.write(&frame.image)?;
+            }
+            if let Some(p) = pngs.as_mut() {
+                p.write(&frame.image)?;
+            }
+        }
+        n += 1;
+        bar.inc(1);
+        if interrupt.load(Ordering::SeqCst) {
+            interrupted = true;
+            break;
+        }
+    }
+    bar.finish_and_clear();
+    if n == 0 {
+        return Err(Error::input(&opts.input, "no frames could be read"));
+    }
+    if !interrupted {
+        if let Some(len) = source.len_hint() {
+            if n + 1 < len {
+                eprintln!(
+                    "warning: {}: decoding stopped after {n} of {len} frames (truncated or damaged); outputs cover those {n}",
+                    opts.input
+                );
+            }
+        }
+    }
+    let clip_codec = match clip.take() {
+        Some(c) => {
+            let codec = c.fourcc().to_string();
+            Box::new(c).finish()?;
+            Some(codec)
+        }
+        None => None,
+    };
+    if let Some(w) = csv.take() {
+        w.finish().map_err(|e| out_err(opts.csv.as_deref(), e))?;
+    }
+    if let Some(m) = mot.take() {
+        m.commit().map_err(|e| out_err(opts.mot.as_deref(), e))?;
+    }
+    if let Some(p) = pngs.take() {
+        Box::new(p).finish()?;
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let summary = RunSummary {
+        input: opts.input.clone(),
+        frames: n,
+        width,
+        height,
+        fps_input: fps,
+        fps_processing: n as f64 / elapsed.max(1e-9),
+        elapsed_s: elapsed,
+        statuses,
+        interrupted,
+        filter,
+        detector,
+        clip_codec,
+        config: cfg,
+    };
+    if let Some(p) = &opts.summary_json {
+        crate::output::write_json(p, &summary).map_err(|e| out_err(Some(p), e))?;
+    }
+    Ok(summary)
+}
+
+fn out_err(p: Option<&std::path::Path>, e: std::io::Error) -> Error {
+    Error::output(p.map(|p| p.display().to_string()).unwrap_or_default(), e.to_string())
+}
+
+/// A progress bar on stderr that hides itself when stderr is not a terminal or when disabled,
+/// so callers never branch on it.
+pub fn progress_bar(len: Option<usize>, enabled: bool) -> indicatif::ProgressBar {
+    if !enabled || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = match len {
+        Some(n) => indicatif::ProgressBar::new(n as u64),
+        None => indicatif::ProgressBar::new_spinner(),
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}

@@ -1,0 +1,693 @@
+//! Synthetic turntable scenario: a camera on a turntable pans to follow a vehicle driving across
+//! a textured scene, so the background moves. Produces the clip, the OTB ground truth and the
+//! exact state per frame. Used for the demo asset, for tests and by `ellitrack synth`.
+//!
+//! Spaces: **scene** px are panorama pixels; the camera's view is the window whose left edge is
+//! at the pan offset `pan_px` (a pure rotation about the vertical axis, small field of view, is
+//! a horizontal shift of the panorama). **image** px = scene px − (pan_px, 0). Lamp posts stand
+//! nearer the camera than the road, so they shift by `parallax` × the pan.
+
+use anyhow::{Context, Result};
+use opencv::core::{self, Mat, Point, Rect, Scalar, Size, Vec3b, CV_8UC1, CV_8UC3};
+use opencv::imgproc;
+use opencv::prelude::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// How the turntable follows the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum PanBehaviour {
+    /// Keeps the vehicle exactly centred.
+    Exact,
+    /// First-order lag behind the vehicle (time constant `pan_lag_s`).
+    Lag,
+    /// Under-damped second-order servo that overshoots the vehicle.
+    Overshoot,
+    /// The camera does not move.
+    Static,
+}
+
+/// Everything that defines a synthetic clip; the same options and seed give the same clip.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SynthOptions {
+    pub seed: u64,
+    pub frames: usize,
+    pub width: i32,
+    pub height: i32,
+    pub fps: f64,
+    pub pan: PanBehaviour,
+    /// Time constant of the lagging pan, s; natural period of the overshooting one is 4× this.
+    pub pan_lag_s: f64,
+    /// Random jitter of the turntable, px per frame (standard deviation).
+    pub pan_jitter_px: f64,
+    /// Mean vehicle speed along the road, scene px/s.
+    pub speed_px_s: f64,
+    /// Bound on the vehicle's acceleration, px/s² (the profile reaches it).
+    pub accel_px_s2: f64,
+    /// Vehicle size in px.
+    pub vehicle_w: i32,
+    pub vehicle_h: i32,
+    /// Standard deviation of Gaussian sensor noise, grey levels.
+    pub noise: f64,
+    /// Relative amplitude of the slow exposure (gain) drift, e.g. 0.25 = ±25%.
+    pub exposure_drift: f64,
+    /// Number of lamp posts passing in front of the vehicle's road.
+    pub occluders: usize,
+    /// How much faster than the background the (nearer) lamp posts shift under the pan.
+    pub parallax: f64,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        Self {
+            seed: 1,
+            frames: 250,
+            width: 480,
+            height: 270,
+            fps: 25.0,
+            pan: PanBehaviour::Overshoot,
+            pan_lag_s: 0.35,
+            pan_jitter_px: 0.3,
+            speed_px_s: 90.0,
+            accel_px_s2: 60.0,
+            vehicle_w: 56,
+            vehicle_h: 26,
+            noise: 3.0,
+            exposure_drift: 0.2,
+            occluders: 4,
+            parallax: 1.0,
+        }
+    }
+}
+
+/// The exact state of one frame.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TruthRow {
+    pub frame: usize,
+    pub time_s: f64,
+    /// Vehicle centre in image px.
+    pub cx: f64,
+    pub cy: f64,
+    /// Vehicle velocity in image px/s.
+    pub vx: f64,
+    pub vy: f64,
+    pub scene_x: f64,
+    pub scene_y: f64,
+    pub scene_vx: f64,
+    pub scene_vy: f64,
+    pub pan_px: f64,
+    /// Share of the vehicle's pixels hidden by lamp posts.
+    pub occluded: f64,
+    pub box_x: f64,
+    pub box_y: f64,
+    pub box_w: f64,
+    pub box_h: f64,
+}
+
+/// A generated scenario: trajectories precomputed, frames rendered on demand.
+pub struct Scenario {
+    pub opts: SynthOptions,
+    panorama: Mat,
+    sprite: Mat,
+    sprite_alpha: Vec<f32>,
+    posts_scene_x: Vec<f64>,
+    post_top: f64,
+    post_bottom: f64,
+    truth: Vec<TruthRow>,
+    pan_y: Vec<f64>,
+    noise_rng: ChaCha8Rng,
+    scratch: Mat,
+}
+
+const SUBSTEPS: usize = 20;
+
+impl Scenario {
+    pub fn new(opts: SynthOptions) -> Result<Self> {
+        anyhow::ensure!(opts.frames > 0, "synth: --frames must be at least 1");
+        anyhow::ensure!(
+            opts.width >= 64 && opts.height >= 48,
+            "synth: the frame must be at least 64x48, got {}x{}",
+            opts.width,
+            opts.height
+        );
+        anyhow::ensure!(opts.fps > 0.0 && opts.fps.is_finite(), "synth: --fps must be positive");
+        anyhow::ensure!(
+            opts.vehicle_w >= 8
+                && opts.vehicle_h >= 6
+                && opts.vehicle_w < opts.width / 2
+                && opts.vehicle_h < opts.height / 2,
+            "synth: the vehicle ({}x{}) must be at least 8x6 and under half the frame",
+            opts.vehicle_w,
+            opts.vehicle_h
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+        let (w, h) = (opts.width as f64, opts.height as f64);
+        let dt = 1.0 / opts.fps;
+        let road_y = (h * 0.62).round();
+
+        // Vehicle: smooth acceleration profile bounded by accel (two sines, weights summing to 1).
+        let (ph1, ph2, ph3): (f64, f64, f64) =
+            (rng.gen_range(0.0..6.3), rng.gen_range(0.0..6.3), rng.gen_range(0.0..6.3));
+        let (p1, p2, p3) = (rng.gen_range(2.5..4.5), rng.gen_range(1.0..2.0), rng.gen_range(2.0..4.0));
+        let amax = opts.accel_px_s2;
+        let accel = |t: f64| -> (f64, f64) {
+            let two_pi = std::f64::consts::TAU;
+            (
+                amax * (0.6 * (two_pi * t / p1 + ph1).sin() + 0.4 * (two_pi * t / p2 + ph2).sin()),
+                0.25 * amax * (two_pi * t / p3 + ph3).sin(),
+            )
+        };
+        let mut sx = 0.0;
+        let mut sy = road_y;
+        let mut svx = opts.speed_px_s;
+        let mut svy = 0.0;
+        let mut pan = sx - w / 2.0;
+        let mut pan_v = opts.speed_px_s;
+        let jitter = Normal::new(0.0, opts.pan_jitter_px.max(1e-12)).expect("finite jitter");
+        let mut raw = Vec::with_capacity(opts.frames);
+        let tau = opts.pan_lag_s.max(1e-3);
+        let omega = std::f64::consts::TAU / (4.0 * tau);
+        let zeta = 0.35;
+        for k in 0..opts.frames {
+            let jit = if opts.pan_jitter_px > 0.0 { jitter.sample(&mut rng) } else { 0.0 };
+            let jit_y = if opts.pan_jitter_px > 0.0 { 0.5 * jitter.sample(&mut rng) } else { 0.0 };
+            let pan_x = match opts.pan {
+                PanBehaviour::Static => -w / 2.0,
+                _ => pan + jit,
+            };
+            let pan_rate = match opts.pan {
+                PanBehaviour::Static => 0.0,
+                PanBehaviour::Exact => svx,
+                _ => pan_v,
+            };
+            raw.push((k, sx, sy, svx, svy, pan_x, pan_rate, jit_y));
+            // integrate one frame with sub-steps
+            let h_ = dt / SUBSTEPS as f64;
+            for s in 0..SUBSTEPS {
+                let t = k as f64 * dt + s as f64 * h_;
+                let (ax, ay) = accel(t);
+                sx += svx * h_ + 0.5 * ax * h_ * h_;
+                sy += svy * h_ + 0.5 * ay * h_ * h_;
+                svx += ax * h_;
+                svy += ay * h_;
+                let target = sx - w / 2.0;
+                match opts.pan {
+                    PanBehaviour::Exact => {
+                        pan = target;
+                        pan_v = svx;
+                    }
+                    PanBehaviour::Lag => {
+                        pan_v = (target - pan) / tau;
+                        pan += pan_v * h_;
+                    }
+                    PanBehaviour::Overshoot => {
+                        let acc = omega * omega * (target - pan) - 2.0 * zeta * omega * (pan_v - svx);
+                        pan_v += acc * h_;
+                        pan += pan_v * h_;
+                    }
+                    PanBehaviour::Static => {}
+                }
+            }
+        }
+        // Panorama extent: every view window plus margins, posts included.
+        let min_pan = raw.iter().map(|r| r.5).fold(f64::INFINITY, f64::min);
+        let max_pan = raw.iter().map(|r| r.5).fold(f64::NEG_INFINITY, f64::max);
+        let margin = 64.0;
+        let origin = margin - min_pan; // scene x of the panorama's x = 0 is -origin
+        let pano_w = (max_pan - min_pan + w + 2.0 * margin).ceil() as i32;
+        let pano_h = opts.height + 16;
+        let panorama = render_panorama(&mut rng, pano_w, pano_h, road_y + 8.0, opts.vehicle_h as f64)?;
+        let (sprite, sprite_alpha) = render_vehicle(&mut rng, opts.vehicle_w, opts.vehicle_h)?;
+
+        // Lamp posts: spread along the part of the road the vehicle passes.
+        let x_start = raw.first().map(|r| r.1).unwrap_or(0.0);
+        let x_end = raw.last().map(|r| r.1).unwrap_or(0.0);
+        let mut posts_scene_x: Vec<f64> = (0..opts.occluders)
+            .map(|i| {
+                let f = (i as f64 + 0.5 + rng.gen_range(-0.3..0.3)) / opts.occluders.max(1) as f64;
+                x_start + (x_end - x_start) * f
+            })
+            .collect();
+        posts_scene_x.sort_by(|a, b| a.total_cmp(b));
+
+        let (vw, vh) = (opts.vehicle_w as f64, opts.vehicle_h as f64);
+        let post_top = road_y - 3.5 * vh;
+        let post_bottom = road_y + 1.2 * vh;
+        let mut truth = Vec::with_capacity(raw.len());
+        let mut pan_y = Vec::with_capacity(raw.len());
+        for &(k, sx, sy, svx, svy, pan_x, pan_rate, jit_y) in &raw {
+            let cx = sx - pan_x;
+            let cy = sy - jit_y;
+            let mut s = Scenario::occlusion_share(&posts_scene_x, pan_x, opts.parallax, w, cx, vw);
+            if cy - vh / 2.0 > post_bottom || cy + vh / 2.0 < post_top {
+                s = 0.0;
+            }
+            truth.push(TruthRow {
+                frame: k + 1,
+                time_s: k as f64 * dt,
+                cx,
+                cy,
+                vx: svx - pan_rate,
+                vy: svy,
+                scene_x: sx + origin,
+                scene_y: sy,
+                scene_vx: svx,
+                scene_vy: svy,
+                pan_px: pan_x + origin,
+                occluded: s,
+                box_x: cx - vw / 2.0,
+                box_y: cy - vh / 2.0,
+                box_w: vw,
+                box_h: vh,
+            });
+            pan_y.push(jit_y);
+        }
+        // Panorama pixel coordinates of everything: add `origin` to scene x.
+        for x in &mut posts_scene_x {
+            *x += origin;
+        }
+        let noise_rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x5eed_0f_a015e);
+        Ok(Self {
+            opts,
+            panorama,
+            sprite,
+            sprite_alpha,
+            posts_scene_x,
+            post_top,
+            post_bottom,
+            truth,
+            pan_y,
+            noise_rng,
+            scratch: Mat::default(),
+        })
+    }
+
+    fn post_width(&self) -> f64 {
+        (self.opts.vehicle_w as f64 * 0.12).max(3.0)
+    }
+
+    /// Image x of a post at scene x `px` when the camera's pan is `pan`. Under a pure rotation
+    /// (`parallax` = 1) near and far objects shift alike; a turntable axis off the optical
+    /// centre makes nearer objects shift more, which `parallax` > 1 imitates.
+    fn post_image_x(px: f64, pan: f64, parallax: f64, width: f64) -> f64 {
+        width / 2.0 + parallax * (px - pan - width / 2.0)
+    }
+
+    fn occlusion_share(posts: &[f64], pan: f64, parallax: f64, width: f64, cx: f64, vw: f64) -> f64 {
+        let pw = (vw * 0.12).max(3.0);
+        let (x0, x1) = (cx - vw / 2.0, cx + vw / 2.0);
+        posts
+            .iter()
+            .map(|&p| {
+                let ix = Self::post_image_x(p, pan, parallax, width);
+                ((ix + pw / 2.0).min(x1) - (ix - pw / 2.0).max(x0)).max(0.0)
+            })
+            .sum::<f64>()
+            .min(vw)
+            / vw
+    }
+
+    pub fn truth(&self) -> &[TruthRow] {
+        &self.truth
+    }
+
+    pub fn len(&self) -> usize {
+        self.truth.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.truth.is_empty()
+    }
+
+    /// Renders frame `k` (0-based) as BGR into `out`.
+    pub fn render(&mut self, k: usize, out: &mut Mat) -> Result<()> {
+        let t = self.truth[k];
+        let (w, h) = (self.opts.width, self.opts.height);
+        // Background: the panorama window at the pan offset (sub-pixel, bilinear).
+        let m = Mat::from_slice_2d(&[[1.0f64, 0.0, -t.pan_px], [0.0, 1.0, -(8.0 - self.pan_y[k])]])?;
+        imgproc::warp_affine(
+            &self.panorama,
+            out,
+            &m,
+            Size::new(w, h),
+            imgproc::INTER_LINEAR,
+            core::BORDER_REFLECT,
+            Scalar::default(),
+        )?;
+        // Vehicle: the sprite shifted to its sub-pixel position and alpha-blended.
+        let (vw, vh) = (self.opts.vehicle_w, self.opts.vehicle_h);
+        let x0 = (t.box_x).floor();
+        let y0 = (t.box_y).floor();
+        let (fx, fy) = (t.box_x - x0, t.box_y - y0);
+        let patch_w = vw + 2;
+        let patch_h = vh + 2;
+        let shift = Mat::from_slice_2d(&[[1.0f64, 0.0, fx + 1.0], [0.0, 1.0, fy + 1.0]])?;
+        imgproc::warp_affine(
+            &self.sprite,
+            &mut self.scratch,
+            &shift,
+            Size::new(patch_w, patch_h),
+            imgproc::INTER_LINEAR,
+            core::BORDER_CONSTANT,
+            Scalar::default(),
+        )?;
+        let alpha = Mat::new_rows_cols_with_data(vh, vw, &self.sprite_alpha)?;
+        let mut alpha_shifted = Mat::default();
+        imgproc::warp_affine(
+            &alpha,
+            &mut alpha_shifted,
+            &shift,
+            Size::new(patch_w, patch_h),
+            imgproc::INTER_LINEAR,
+            core::BORDER_CONSTANT,
+            Scalar::default(),
+        )?;
+        for r in 0..patch_h {
+            let yy = y0 as i32 - 1 + r;
+            if yy < 0 || yy >= h {
+                continue;
+            }
+            for c in 0..patch_w {
+                let xx = x0 as i32 - 1 + c;
+                if xx < 0 || xx >= w {
+                    continue;
+                }
+                let a = *alpha_shifted.at_2d::<f32>(r, c)?;
+                if a <= 0.0 {
+                    continue;
+                }
+                let s = *self.scratch.at_2d::<Vec3b>(r, c)?;
+                let d = out.at_2d_mut::<Vec3b>(yy, xx)?;
+                for ch in 0..3 {
+                    d[ch] = (d[ch] as f32 * (1.0 - a) + s[ch] as f32 * a).round().clamp(0.0, 255.0) as u8;
+                }
+            }
+        }
+        // Lamp posts in front of the road.
+        let pw = self.post_width();
+        let top = self.post_top - (8.0 - self.pan_y[k]) + 8.0;
+        for &p in &self.posts_scene_x {
+            let ix = Self::post_image_x(p, t.pan_px, self.opts.parallax, w as f64);
+            if ix < -40.0 || ix > w as f64 + 40.0 {
+                continue;
+            }
+            fill_rect_subpixel(
+                out,
+                ix - pw / 2.0,
+                top,
+                pw,
+                self.post_bottom - top + 8.0,
+                Scalar::new(70.0, 72.0, 75.0, 0.0),
+            )?;
+            // lamp head
+            fill_rect_subpixel(out, ix - pw / 2.0, top, pw * 3.0, pw * 0.8, Scalar::new(60.0, 60.0, 62.0, 0.0))?;
+            fill_rect_subpixel(
+                out,
+                ix + pw * 1.5,
+                top + pw * 0.8,
+                pw * 1.4,
+                pw * 0.6,
+                Scalar::new(180.0, 230.0, 240.0, 0.0),
+            )?;
+        }
+        // Exposure drift and sensor noise.
+        let time = t.time_s;
+        let gain = 1.0 + self.opts.exposure_drift * (std::f64::consts::TAU * time / 7.0).sin();
+        let bias = 8.0 * self.opts.exposure_drift * (std::f64::consts::TAU * time / 3.1).cos();
+        let mut tmp = Mat::default();
+        out.convert_to(&mut tmp, CV_8UC3, gain, bias)?;
+        std::mem::swap(out, &mut tmp);
+        if self.opts.noise > 0.0 {
+            let normal = Normal::new(0.0f32, self.opts.noise as f32).expect("finite noise");
+            for v in out.data_bytes_mut()? {
+                let n = normal.sample(&mut self.noise_rng);
+                *v = (*v as f32 + n).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the clip, `groundtruth_rect.txt` and `state.csv` into `dir`; returns the clip path.
+    pub fn write_all(&mut self, dir: &Path, clip_name: &str) -> Result<(PathBuf, String)> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let clip = dir.join(clip_name);
+        let mut sink =
+            crate::video::VideoSink::create(&clip, self.opts.fps, Size::new(self.opts.width, self.opts.height))?;
+        let codec = sink.fourcc().to_string();
+        let mut frame = Mat::default();
+        for k in 0..self.len() {
+            self.render(k, &mut frame)?;
+            crate::video::FrameSink::write(&mut sink, &frame)?;
+        }
+        crate::video::FrameSink::finish(Box::new(sink))?;
+
+        let gt_path = dir.join("groundtruth_rect.txt");
+        let mut gt = crate::output::AtomicFile::create(&gt_path)?;
+        for t in &self.truth {
+            writeln!(gt, "{:.2},{:.2},{:.2},{:.2}", t.box_x, t.box_y, t.box_w, t.box_h)?;
+        }
+        gt.commit()?;
+
+        let state_path = dir.join("state.csv");
+        let mut st = crate::output::AtomicFile::create(&state_path)?;
+        {
+            let mut w = csv::Writer::from_writer(&mut st);
+            for t in &self.truth {
+                w.serialize(t)?;
+            }
+            w.flush()?;
+        }
+        st.commit()?;
+        Ok((clip, codec))
+    }
+}
+
+/// Fills an axis-aligned rectangle with sub-pixel edges (OpenCV's fractional `shift` bits).
+fn fill_rect_subpixel(img: &mut Mat, x: f64, y: f64, w: f64, h: f64, color: Scalar) -> Result<()> {
+    const SHIFT: i32 = 4;
+    let s = (1 << SHIFT) as f64;
+    let pts = core::Vector::<Point>::from_slice(&[
+        Point::new((x * s).round() as i32, (y * s).round() as i32),
+        Point::new(((x + w) * s).round() as i32, (y * s).round() as i32),
+        Point::new(((x + w) * s).round() as i32, ((y + h) * s).round() as i32),
+        Point::new((x * s).round() as i32, ((y + h) * s).round() as i32),
+    ]);
+    imgproc::fill_convex_poly(img, &pts, color, imgproc::LINE_AA, SHIFT)?;
+    Ok(())
+}
+
+/// A wide textured scene: sky with clouds, a skyline of buildings and trees, a road, grass.
+fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h: f64) -> Result<Mat> {
+    let mut pano = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::new(225.0, 190.0, 150.0, 0.0))?;
+    let horizon = (road_y - 2.2 * vehicle_h).max(h as f64 * 0.3) as i32;
+    // sky gradient
+    for r in 0..horizon {
+        let f = r as f64 / horizon.max(1) as f64;
+        let c = Scalar::new(230.0 - 40.0 * f, 200.0 - 20.0 * f, 160.0 + 40.0 * f, 0.0);
+        imgproc::line(&mut pano, Point::new(0, r), Point::new(w - 1, r), c, 1, imgproc::LINE_8, 0)?;
+    }
+    // clouds
+    for _ in 0..(w / 60) {
+        let cx = rng.gen_range(0..w);
+        let cy = rng.gen_range(0..horizon.max(1));
+        let g = rng.gen_range(225.0..250.0);
+        imgproc::ellipse(
+            &mut pano,
+            Point::new(cx, cy),
+            Size::new(rng.gen_range(15..50), rng.gen_range(5..14)),
+            0.0,
+            0.0,
+            360.0,
+            Scalar::new(g, g, g, 0.0),
+            -1,
+            imgproc::LINE_AA,
+            0,
+        )?;
+    }
+    // skyline
+    let mut x = 0;
+    while x < w {
+        let bw = rng.gen_range(20..70);
+        let bh = rng.gen_range(20..(horizon.max(30) as f64 * 0.9) as i32);
+        let base = Scalar::new(rng.gen_range(60.0..200.0), rng.gen_range(60.0..200.0), rng.gen_range(60.0..200.0), 0.0);
+        imgproc::rectangle(&mut pano, Rect::new(x, horizon - bh, bw, bh), base, -1, imgproc::LINE_8, 0)?;
+        let mut wy = horizon - bh + 4;
+        while wy < horizon - 6 {
+            let mut wx = x + 3;
+            while wx < x + bw - 5 {
+                if rng.gen_bool(0.7) {
+                    let lit = rng.gen_range(0.0..1.0) < 0.3;
+                    let c =
+                        if lit { Scalar::new(120.0, 220.0, 240.0, 0.0) } else { Scalar::new(50.0, 45.0, 40.0, 0.0) };
+                    imgproc::rectangle(&mut pano, Rect::new(wx, wy, 3, 4), c, -1, imgproc::LINE_8, 0)?;
+                }
+                wx += 6;
+            }
+            wy += 8;
+        }
+        if rng.gen_bool(0.4) {
+            let tr = rng.gen_range(6..16);
+            imgproc::circle(
+                &mut pano,
+                Point::new(x + bw, horizon - tr),
+                tr,
+                Scalar::new(40.0, rng.gen_range(90.0..140.0), 40.0, 0.0),
+                -1,
+                imgproc::LINE_AA,
+                0,
+            )?;
+        }
+        x += bw + rng.gen_range(0..12);
+    }
+    // verge, road and grass
+    let road_top = (road_y - 1.1 * vehicle_h) as i32;
+    let road_bottom = (road_y + 0.9 * vehicle_h) as i32;
+    imgproc::rectangle(
+        &mut pano,
+        Rect::new(0, horizon, w, road_top - horizon),
+        Scalar::new(70.0, 130.0, 95.0, 0.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )?;
+    imgproc::rectangle(
+        &mut pano,
+        Rect::new(0, road_top, w, road_bottom - road_top),
+        Scalar::new(95.0, 95.0, 98.0, 0.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )?;
+    imgproc::rectangle(
+        &mut pano,
+        Rect::new(0, road_bottom, w, h - road_bottom),
+        Scalar::new(60.0, 140.0, 90.0, 0.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )?;
+    let mut dx = 0;
+    while dx < w {
+        imgproc::rectangle(
+            &mut pano,
+            Rect::new(dx, road_bottom - 3, 18, 2),
+            Scalar::new(230.0, 230.0, 230.0, 0.0),
+            -1,
+            imgproc::LINE_8,
+            0,
+        )?;
+        dx += 40;
+    }
+    // bushes and stones along the verge and grass
+    for _ in 0..(w / 8) {
+        let cx = rng.gen_range(0..w);
+        let in_grass = rng.gen_bool(0.5);
+        let cy =
+            if in_grass { rng.gen_range(road_bottom..h) } else { rng.gen_range(horizon..road_top.max(horizon + 1)) };
+        let r = rng.gen_range(2..7);
+        let c = Scalar::new(rng.gen_range(30.0..120.0), rng.gen_range(80.0..170.0), rng.gen_range(30.0..120.0), 0.0);
+        imgproc::circle(&mut pano, Point::new(cx, cy), r, c, -1, imgproc::LINE_AA, 0)?;
+    }
+    // fine fixed texture everywhere so that every part of the scene has structure
+    let normal = Normal::new(0.0f32, 10.0).expect("finite");
+    for v in pano.data_bytes_mut()? {
+        *v = (*v as f32 + normal.sample(rng)).round().clamp(0.0, 255.0) as u8;
+    }
+    let mut blurred = Mat::default();
+    imgproc::gaussian_blur(&pano, &mut blurred, Size::new(3, 3), 0.7, 0.7, core::BORDER_REFLECT)?;
+    Ok(blurred)
+}
+
+/// A car seen from the side, yellow like the paper's target: BGR sprite and alpha (0…1).
+fn render_vehicle(rng: &mut ChaCha8Rng, w: i32, h: i32) -> Result<(Mat, Vec<f32>)> {
+    let mut img = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::new(0.0, 0.0, 0.0, 0.0))?;
+    let mut mask = Mat::new_rows_cols_with_default(h, w, CV_8UC1, Scalar::all(0.0))?;
+    let (wf, hf) = (w as f64, h as f64);
+    let body = Scalar::new(rng.gen_range(20.0..50.0), rng.gen_range(190.0..220.0), rng.gen_range(225.0..250.0), 0.0);
+    let white = Scalar::all(255.0);
+    let wheel_r = (hf * 0.22).max(2.0) as i32;
+    let body_top = (hf * 0.38) as i32;
+    let body_bottom = h - wheel_r;
+    let cabin = [
+        Point::new((wf * 0.22) as i32, body_top),
+        Point::new((wf * 0.34) as i32, 0),
+        Point::new((wf * 0.70) as i32, 0),
+        Point::new((wf * 0.84) as i32, body_top),
+    ];
+    for (m, colour) in [(&mut img, body), (&mut mask, white)] {
+        imgproc::rectangle(m, Rect::new(0, body_top, w, body_bottom - body_top), colour, -1, imgproc::LINE_8, 0)?;
+        imgproc::fill_convex_poly(m, &core::Vector::<Point>::from_slice(&cabin), colour, imgproc::LINE_8, 0)?;
+    }
+    // windows
+    let win = Scalar::new(90.0, 60.0, 40.0, 0.0);
+    let wy0 = (hf * 0.08) as i32;
+    imgproc::fill_convex_poly(
+        &mut img,
+        &core::Vector::<Point>::from_slice(&[
+            Point::new((wf * 0.28) as i32, body_top - 1),
+            Point::new((wf * 0.37) as i32, wy0),
+            Point::new((wf * 0.51) as i32, wy0),
+            Point::new((wf * 0.51) as i32, body_top - 1),
+        ]),
+        win,
+        imgproc::LINE_8,
+        0,
+    )?;
+    imgproc::fill_convex_poly(
+        &mut img,
+        &core::Vector::<Point>::from_slice(&[
+            Point::new((wf * 0.55) as i32, body_top - 1),
+            Point::new((wf * 0.55) as i32, wy0),
+            Point::new((wf * 0.68) as i32, wy0),
+            Point::new((wf * 0.78) as i32, body_top - 1),
+        ]),
+        win,
+        imgproc::LINE_8,
+        0,
+    )?;
+    // stripe, lights, wheels
+    imgproc::rectangle(
+        &mut img,
+        Rect::new(2, (hf * 0.55) as i32, w - 4, (hf * 0.08).max(1.0) as i32),
+        Scalar::new(30.0, 30.0, 160.0, 0.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )?;
+    imgproc::rectangle(
+        &mut img,
+        Rect::new(w - 3, body_top + 1, 3, 3),
+        Scalar::new(200.0, 255.0, 255.0, 0.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )?;
+    imgproc::rectangle(
+        &mut img,
+        Rect::new(0, body_top + 1, 2, 3),
+        Scalar::new(20.0, 20.0, 200.0, 0.0),
+        -1,
+        imgproc::LINE_8,
+        0,
+    )?;
+    for cx in [(wf * 0.2) as i32, (wf * 0.8) as i32] {
+        for (m, colour) in [(&mut img, Scalar::new(25.0, 25.0, 25.0, 0.0)), (&mut mask, white)] {
+            imgproc::circle(m, Point::new(cx, h - wheel_r - 1), wheel_r, colour, -1, imgproc::LINE_AA, 0)?;
+        }
+        imgproc::circle(
+            &mut img,
+            Point::new(cx, h - wheel_r - 1),
+            (wheel_r / 2).max(1),
+            Scalar::new(170.0, 170.0, 170.0, 0.0),
+            -1,
+            imgproc::LINE_AA,
+            0,
+        )?;
+    }
+    let alpha: Vec<f32> = mask.data_bytes()?.iter().map(|&v| v as f32 / 255.0).collect();
+    Ok((img, alpha))
+}
