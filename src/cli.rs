@@ -326,6 +326,10 @@ fn synth(a: SynthArgs) -> Result<()> {
         parallax: a.parallax,
     };
     let mut sc = Scenario::new(opts)?;
+    let out = sc.frames_out_of_view();
+    if out > 0 {
+        eprintln!("warning: the vehicle is partly or wholly out of view in {out} of {} frames (slow the vehicle or the pan lag)", sc.len());
+    }
     let (clip, codec) = sc.write_all(&a.outdir, &a.clip_name)?;
     let first = sc.truth()[0];
     eprintln!(

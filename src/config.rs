@@ -102,6 +102,8 @@ pub struct DetectorConfig {
     pub template_update_rate: f64,
     /// Lowest score at which the template is updated.
     pub template_update_min_score: f64,
+    /// Lowest score at which a lost target is re-acquired by a whole-frame template search.
+    pub reacquire_min_score: f64,
     /// Smoothing of the box size towards the best scale (0 = never change, 1 = jump).
     pub scale_smoothing: f64,
     /// Grey-level difference that counts as motion, 0–255.
@@ -125,6 +127,7 @@ impl Default for DetectorConfig {
             scales: vec![0.98, 1.0, 1.02],
             template_update_rate: 0.03,
             template_update_min_score: 0.85,
+            reacquire_min_score: 0.8,
             scale_smoothing: 0.3,
             motion_threshold: 30.0,
             motion_min_area_px: 80.0,
@@ -258,8 +261,14 @@ impl Config {
         positive("filter.init_speed_bound_px_s", f.init_speed_bound_px_s)?;
         positive("filter.init_accel_bound_px_s2", f.init_accel_bound_px_s2)?;
         let d = &self.detector;
-        if !(d.min_score.is_finite() && (-1.0..=1.0).contains(&d.min_score)) {
-            return Err(bad("detector.min_score", format!("must be in -1…1, got {}", d.min_score)));
+        for (key, v) in [
+            ("detector.min_score", d.min_score),
+            ("detector.template_update_min_score", d.template_update_min_score),
+            ("detector.reacquire_min_score", d.reacquire_min_score),
+        ] {
+            if !(v.is_finite() && (-1.0..=1.0).contains(&v)) {
+                return Err(bad(key, format!("must be in -1…1, got {v}")));
+            }
         }
         non_negative("detector.search_margin_px", d.search_margin_px)?;
         if d.scales.is_empty() || d.scales.iter().any(|s| !(s.is_finite() && *s > 0.0)) {

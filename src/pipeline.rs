@@ -166,8 +166,10 @@ impl<const N: usize> Track<N> {
     }
 }
 
-/// The tracking filter for the configured motion model.
+/// The tracking filter for the configured motion model (one per tracker, so the size difference
+/// of the variants does not matter).
 #[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)]
 enum AnyTrack {
     Cv(Track<4>),
     Ca(Track<6>),
@@ -419,7 +421,13 @@ impl Tracker {
             if status == TrackStatus::Outlier && self.outliers >= self.cfg.tracking.reset_after_outliers {
                 // Repeated confident detections that contradict the set: the model was violated
                 // (a manoeuvre beyond the bound, a camera jump). Start again on the detection.
-                if let Some(d) = candidates.iter().max_by(|a, b| a.score.total_cmp(&b.score)).copied() {
+                let (w, h) = (fw as f64, fh as f64);
+                if let Some(d) = candidates
+                    .iter()
+                    .filter(|d| d.bbox.inside(w, h))
+                    .max_by(|a, b| a.score.total_cmp(&b.score))
+                    .copied()
+                {
                     self.start(&input, &d.bbox, &scene_from_image, TrackStatus::Reset)?;
                     self.detector_accepted(&input, &d)?;
                     accepted = Some(d);
@@ -511,25 +519,25 @@ impl Tracker {
         Ok(())
     }
 
-    /// Finds a target to start on: the largest blob that stayed near the same place for
-    /// `acquire_frames` frames (motion, or colour for the colour detector); after a loss, the
-    /// appearance detector searches the whole frame first.
+    /// Finds a target to start on. With a template (after a loss) only the appearance detector
+    /// may re-acquire, by a whole-frame search scoring at least `reacquire_min_score`: a motion
+    /// blob would replace the learned appearance by whatever moved. Without one (no `--init-box`),
+    /// the largest blob that stayed near the same place for `acquire_frames` frames (motion, or
+    /// colour for the colour detector). Candidates must lie wholly inside the frame.
     fn acquire(&mut self, input: &DetectInput<'_>) -> Result<Option<Detection>> {
+        let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
+        let inside = |d: &Detection| d.bbox.inside(w, h);
         if self.appearance.is_seeded()
             && matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance)
         {
             let found = self.appearance.detect(input, None)?;
-            if let Some(d) = found.into_iter().find(|d| d.score >= self.cfg.detector.template_update_min_score) {
-                return Ok(Some(d));
-            }
-            if self.cfg.detector.kind == DetectorKind::Appearance {
-                return Ok(None);
-            }
+            return Ok(found.into_iter().find(|d| d.score >= self.cfg.detector.reacquire_min_score && inside(d)));
         }
         let mut found = match self.cfg.detector.kind {
             DetectorKind::Color => self.color.detect(input, None)?,
             _ => self.motion.detect(input, None)?,
         };
+        found.retain(inside);
         found.sort_by(|a, b| b.bbox.area().total_cmp(&a.bbox.area()));
         let Some(best) = found.into_iter().next() else {
             self.acquire_history.clear();

@@ -176,7 +176,7 @@ impl Scenario {
             let jit = if opts.pan_jitter_px > 0.0 { jitter.sample(&mut rng) } else { 0.0 };
             let jit_y = if opts.pan_jitter_px > 0.0 { 0.5 * jitter.sample(&mut rng) } else { 0.0 };
             let pan_x = match opts.pan {
-                PanBehaviour::Static => -w / 2.0,
+                PanBehaviour::Static => 0.0,
                 _ => pan + jit,
             };
             let pan_rate = match opts.pan {
@@ -213,6 +213,16 @@ impl Scenario {
                 }
             }
         }
+        if opts.pan == PanBehaviour::Static {
+            // A still camera looks at the middle of the vehicle's path.
+            let xs: Vec<f64> = raw.iter().map(|r| r.1).collect();
+            let mid = 0.5
+                * (xs.iter().cloned().fold(f64::INFINITY, f64::min)
+                    + xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
+            for r in &mut raw {
+                r.5 = mid - w / 2.0;
+            }
+        }
         // Panorama extent: every view window plus margins, posts included.
         let min_pan = raw.iter().map(|r| r.5).fold(f64::INFINITY, f64::min);
         let max_pan = raw.iter().map(|r| r.5).fold(f64::NEG_INFINITY, f64::max);
@@ -241,7 +251,7 @@ impl Scenario {
         let mut pan_y = Vec::with_capacity(raw.len());
         for &(k, sx, sy, svx, svy, pan_x, pan_rate, jit_y) in &raw {
             let cx = sx - pan_x;
-            let cy = sy - jit_y;
+            let cy = sy + jit_y;
             let mut s = Scenario::occlusion_share(&posts_scene_x, pan_x, opts.parallax, w, cx, vw);
             if cy - vh / 2.0 > post_bottom || cy + vh / 2.0 < post_top {
                 s = 0.0;
@@ -270,7 +280,7 @@ impl Scenario {
         for x in &mut posts_scene_x {
             *x += origin;
         }
-        let noise_rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x5eed_0f_a015e);
+        let noise_rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x05ee_d0fa_015e);
         Ok(Self {
             opts,
             panorama,
@@ -309,6 +319,15 @@ impl Scenario {
             .sum::<f64>()
             .min(vw)
             / vw
+    }
+
+    /// Frames in which the vehicle's box is not wholly inside the image.
+    pub fn frames_out_of_view(&self) -> usize {
+        let (w, h) = (self.opts.width as f64, self.opts.height as f64);
+        self.truth
+            .iter()
+            .filter(|t| t.box_x < 0.0 || t.box_y < 0.0 || t.box_x + t.box_w > w || t.box_y + t.box_h > h)
+            .count()
     }
 
     pub fn truth(&self) -> &[TruthRow] {

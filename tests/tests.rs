@@ -1,1 +1,6 @@
+//! Integration tests, one binary (`autotests = false`): modules listed here.
 
+mod cli;
+mod egomotion;
+mod pipeline;
+mod util;

@@ -53,7 +53,7 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for Kalman<N, M> {
             let r = self.model.sigma[i] * self.model.sigma[i] / 3.0;
             let Ph = P * h;
             let s = h.dot(&Ph) + r;
-            if !(s > 0.0) || !s.is_finite() {
+            if s.is_nan() || s <= 0.0 || !s.is_finite() {
                 return Err(GeometryError::NotPositiveDefinite("Kalman innovation variance").into());
             }
             let K = Ph / s;

@@ -55,7 +55,7 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for PaperRecursion<N, M> 
             let h: SVector<f64, N> = self.model.C.row(i).transpose();
             let bth = B.transpose() * h;
             let norm = bth.norm();
-            if !(norm > 0.0) {
+            if norm.is_nan() || norm <= 0.0 {
                 return Err(GeometryError::NotPositiveDefinite("paper recursion").into());
             }
             let p = bth / norm;

@@ -97,7 +97,7 @@ mod tests {
             Vector4::new(x[0] + sigma, x[1] - sigma, 0.0, 0.0),
             Vector4::new(sigma, sigma, 100.0, 100.0),
         ));
-        let mut shrunk = 0;
+        let (mut updates, mut tight) = (0, 0);
         for k in 0..5000 {
             // bang-bang acceleration switching within the frame (sub-steps), at the bound
             let sub = 8;
@@ -119,13 +119,18 @@ mod tests {
             est = f.step(&est, z.as_ref()).unwrap();
             assert_ne!(est.status, StepStatus::Outlier, "step {k}");
             assert!(est.as_set().contains(&x, 1e-7), "truth left the set at step {k}");
-            let pos = est.as_set().project2(0, 1);
-            if pos.area() < std::f64::consts::PI * 4.0 * sigma * sigma {
-                shrunk += 1;
+            if z.is_some() && k > 10 {
+                updates += 1;
+                let (major, _, _) = est.as_set().project2(0, 1).axes();
+                if major <= 2.5 * sigma {
+                    tight += 1;
+                }
             }
         }
-        // the set is tight, not merely large: most of the time well within a 2σ disc
-        assert!(shrunk > 4000, "{shrunk}");
+        // Tight, not merely large: the exact position set lies in the σ-box around the last
+        // measurement (inside a disc of radius √2σ); the recursive ellipsoidal bound may cost a
+        // little more than that, but its major semi-axis should stay within 2.5σ after updates.
+        assert!(tight as f64 >= 0.95 * updates as f64, "{tight} of {updates}");
     }
 
     #[test]

@@ -79,7 +79,7 @@ impl FromStr for BBox {
 
     /// Parses `X,Y,W,H` (also tab- or space-separated, as OTB files sometimes are).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let parts: Vec<&str> = s.split(|c: char| c == ',' || c == '\t' || c == ' ').filter(|p| !p.is_empty()).collect();
+        let parts: Vec<&str> = s.split([',', '\t', ' ']).filter(|p| !p.is_empty()).collect();
         if parts.len() != 4 {
             return Err(ParseBBoxError::Count(s.trim().to_string()));
         }

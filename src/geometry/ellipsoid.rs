@@ -142,7 +142,7 @@ impl<const N: usize> Ellipsoid<N> {
         }
         let Ph = self.shape * h;
         let s2 = h.dot(&Ph);
-        if !(s2 > 0.0) {
+        if s2.is_nan() || s2 <= 0.0 {
             return Err(GeometryError::NotPositiveDefinite("extent along the strip normal"));
         }
         let s = s2.sqrt();
@@ -155,6 +155,18 @@ impl<const N: usize> Ellipsoid<N> {
         }
         let y_t = 0.5 * (lo + hi);
         let sigma_t = (0.5 * (hi - lo)).max(MIN_TRIMMED_RATIO * s);
+        if N == 1 {
+            // In one dimension E ∩ strip is the trimmed interval itself (the weight's optimum is
+            // q → ∞), so return it exactly.
+            if sigma_t >= s * (1.0 - 1e-12) {
+                return Ok(StripOutcome::Unchanged);
+            }
+            let hn = h[0];
+            let mut out = *self;
+            out.centre[0] = y_t / hn;
+            out.shape[(0, 0)] = (sigma_t / hn).powi(2);
+            return Ok(StripOutcome::Cut(out));
+        }
         let e = y_t - hc;
         let sig2 = sigma_t * sigma_t;
         let g = s2 / sig2;
@@ -189,7 +201,7 @@ impl<const N: usize> Ellipsoid<N> {
         let denom = sig2 + q * s2;
         let K = Ph * (q / denom);
         let beta = 1.0 + q - q * e * e / denom;
-        if !(beta > 0.0) || !beta.is_finite() {
+        if beta.is_nan() || beta <= 0.0 || !beta.is_finite() {
             return Err(GeometryError::NotPositiveDefinite("strip update scale"));
         }
         let IKh = SMatrix::<f64, N, N>::identity() - K * h.transpose();
@@ -512,7 +524,7 @@ mod tests {
         let g = Vector4::new(1.0, 0.5, -0.3, 2.0);
         let Q = g * g.transpose();
         let mu = (P.try_inverse().unwrap() * Q).trace();
-        let n = 4.0;
+        let n: f64 = 4.0;
         let expected = (mu * (n - 1.0) + (mu * mu * (n - 1.0) * (n - 1.0) + 4.0 * mu * n).sqrt()) / (2.0 * mu);
         let p = minkowski_weight(&P, &Q, SumCriterion::Volume).unwrap().unwrap();
         assert!((p / expected - 1.0).abs() < 1e-9, "{p} vs {expected}");
@@ -524,7 +536,7 @@ mod tests {
         for trial in 0..50 {
             let Araw = Matrix4::from_fn(|_, _| r.gen_range(-1.0..1.0));
             let P = Araw * Araw.transpose() + Matrix4::identity() * 0.1;
-            let g = Matrix4::from_fn(|i, j| if j < 2 { r.gen_range(-1.0..1.0) } else { 0.0 });
+            let g = Matrix4::from_fn(|_, j| if j < 2 { r.gen_range(-1.0..1.0) } else { 0.0 });
             let Q = g * g.transpose(); // rank 2: a degenerate noise set
             let e1 = Ellipsoid::new(Vector4::from_fn(|_, _| r.gen_range(-5.0..5.0)), P);
             let e2 = Ellipsoid::new(Vector4::zeros(), Q + Matrix4::identity() * 1e-12);
@@ -542,6 +554,7 @@ mod tests {
     fn sampled_strip_intersections_lie_inside() {
         let mut r = rng();
         let mut cuts = 0;
+        let mut sampled_inside = 0;
         for trial in 0..300 {
             let Araw = Matrix4::from_fn(|_, _| r.gen_range(-1.0..1.0));
             let P = Araw * Araw.transpose() + Matrix4::identity() * 0.05;
@@ -566,14 +579,20 @@ mod tests {
                                 assert!(out.contains(&x, 1e-9), "trial {trial} {crit:?}");
                             }
                         }
-                        let _ = inside;
-                        // the cut set is never larger than the prior set
-                        assert!(out.log_volume().unwrap() <= e.log_volume().unwrap() + 1e-9);
+                        sampled_inside += inside;
+                        // the optimum over the family is never worse than the prior set itself (q = 0)
+                        match crit {
+                            SumCriterion::Volume => {
+                                assert!(out.log_volume().unwrap() <= e.log_volume().unwrap() + 1e-9)
+                            }
+                            SumCriterion::Trace => assert!(out.shape.trace() <= e.shape.trace() * (1.0 + 1e-9)),
+                        }
                     }
                 }
             }
         }
         assert!(cuts > 300, "too few cuts exercised: {cuts}");
+        assert!(sampled_inside > 100_000, "too few samples of the exact set: {sampled_inside}");
     }
 
     #[test]

@@ -1,0 +1,106 @@
+//! The synthetic turntable clip driven frame by frame through the library API
+//! (`Tracker::process`), with no video file: the guarantee, its tightness and the accuracy.
+
+use ellitrack::config::Config;
+use ellitrack::geometry::BBox;
+use ellitrack::pipeline::{TrackStatus, Tracker, TrackerOptions};
+use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
+use ellitrack::video::Frame;
+use nalgebra::Vector2;
+
+struct Outcome {
+    frames: usize,
+    inside: usize,
+    smaller_than_box: usize,
+    within_20px: usize,
+}
+
+fn drive(opts: SynthOptions) -> Outcome {
+    let mut sc = Scenario::new(opts).unwrap();
+    let truth = sc.truth().to_vec();
+    let first = truth[0];
+    let tracker_opts = TrackerOptions {
+        fps: sc.opts.fps,
+        init_box: Some(BBox::new(first.box_x, first.box_y, first.box_w, first.box_h)),
+        compare: true,
+    };
+    let mut tracker = Tracker::new(Config::default(), tracker_opts).unwrap();
+    let mut frame = Frame::default();
+    let mut out = Outcome { frames: 0, inside: 0, smaller_than_box: 0, within_20px: 0 };
+    for (k, t) in truth.iter().enumerate() {
+        sc.render(k, &mut frame.image).unwrap();
+        frame.index = k;
+        frame.time_s = t.time_s;
+        let r = tracker.process(&frame).unwrap();
+        assert_eq!(r.index, k);
+        if k == 0 {
+            assert_eq!(r.status, TrackStatus::Init);
+        }
+        out.frames += 1;
+        let Some(e) = r.estimate else { continue };
+        let true_centre = Vector2::new(t.cx, t.cy);
+        if e.ellipse_in_image.mahalanobis2(&true_centre) <= 1.0 {
+            out.inside += 1;
+        }
+        if e.ellipse_in_image.area() < t.box_w * t.box_h {
+            out.smaller_than_box += 1;
+        }
+        if (e.centre_in_image - true_centre).norm() <= 20.0 {
+            out.within_20px += 1;
+        }
+        // The Kalman baseline ran alongside on the same detections.
+        assert!(r.compare.is_some(), "frame {k}: --compare estimate missing");
+    }
+    out
+}
+
+fn check(name: &str, o: Outcome) {
+    let n = o.frames as f64;
+    assert!(o.inside as f64 >= 0.99 * n, "{name}: true centre inside the ellipse on {}/{}", o.inside, o.frames);
+    assert!(
+        o.smaller_than_box as f64 >= 0.99 * n,
+        "{name}: ellipse smaller than the box on {}/{}",
+        o.smaller_than_box,
+        o.frames
+    );
+    assert!(o.within_20px as f64 >= 0.95 * n, "{name}: centre within 20 px on {}/{}", o.within_20px, o.frames);
+}
+
+#[test]
+fn overshooting_pan_with_lamp_posts_and_exposure_drift() {
+    let o = drive(SynthOptions {
+        seed: 11,
+        frames: 200,
+        pan: PanBehaviour::Overshoot,
+        occluders: 6,
+        ..SynthOptions::default()
+    });
+    check("overshoot", o);
+}
+
+#[test]
+fn lagging_pan_faster_vehicle_noisier_sensor() {
+    let o = drive(SynthOptions {
+        seed: 12,
+        frames: 200,
+        pan: PanBehaviour::Lag,
+        speed_px_s: 140.0,
+        accel_px_s2: 120.0,
+        noise: 8.0,
+        exposure_drift: 0.35,
+        ..SynthOptions::default()
+    });
+    check("lag", o);
+}
+
+#[test]
+fn static_camera_is_the_identity_case() {
+    let o = drive(SynthOptions {
+        seed: 13,
+        frames: 150,
+        pan: PanBehaviour::Static,
+        speed_px_s: 60.0,
+        ..SynthOptions::default()
+    });
+    check("static", o);
+}
