@@ -18,7 +18,7 @@ pub fn small_clip(dir: &Path, frames: usize, seed: u64) -> Scenario {
 /// Number of frames OpenCV decodes from a clip.
 pub fn count_frames(path: &Path) -> usize {
     use opencv::prelude::*;
-    let mut cap = opencv::videoio::VideoCapture::from_file(&path.to_string_lossy(), opencv::videoio::CAP_ANY).unwrap();
+    let mut cap = opencv::videoio::VideoCapture::from_file(path, opencv::videoio::CAP_ANY).unwrap();
     assert!(cap.is_opened().unwrap(), "{} does not open", path.display());
     let mut m = opencv::core::Mat::default();
     let mut n = 0;
