@@ -145,6 +145,12 @@ pub struct SynthArgs {
     /// How much faster than the background the lamp posts shift (1 = pure rotation).
     #[arg(long, default_value_t = 1.0)]
     pub parallax: f64,
+    /// Lamp-post width as a share of the vehicle's width.
+    #[arg(long, default_value_t = 0.12)]
+    pub post_width: f64,
+    /// Relative change of the vehicle's size per second (0.1 = grows 10%/s as it approaches).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub scale_rate: f64,
     /// File name of the clip inside OUTDIR; the extension picks the codec.
     #[arg(long, default_value = "clip.avi", value_name = "NAME")]
     pub clip_name: String,
@@ -324,6 +330,8 @@ fn synth(a: SynthArgs) -> Result<()> {
         exposure_drift: a.exposure_drift,
         occluders: a.occluders,
         parallax: a.parallax,
+        post_width: a.post_width,
+        scale_rate: a.scale_rate,
     };
     let mut sc = Scenario::new(opts)?;
     let out = sc.frames_out_of_view();

@@ -106,6 +106,9 @@ pub struct DetectorConfig {
     pub reacquire_min_score: f64,
     /// Smoothing of the box size towards the best scale (0 = never change, 1 = jump).
     pub scale_smoothing: f64,
+    /// A gate larger than this many times the box's area (after coasting) needs
+    /// `reacquire_min_score` instead of `min_score`: a wide search must be sure.
+    pub wide_gate_area_ratio: f64,
     /// Grey-level difference that counts as motion, 0–255.
     pub motion_threshold: f64,
     /// Smallest moving blob in px².
@@ -122,13 +125,14 @@ impl Default for DetectorConfig {
     fn default() -> Self {
         Self {
             kind: DetectorKind::Auto,
-            min_score: 0.5,
+            min_score: 0.4,
             search_margin_px: 6.0,
             scales: vec![0.98, 1.0, 1.02],
             template_update_rate: 0.03,
             template_update_min_score: 0.85,
             reacquire_min_score: 0.8,
-            scale_smoothing: 0.3,
+            scale_smoothing: 0.15,
+            wide_gate_area_ratio: 6.0,
             motion_threshold: 30.0,
             motion_min_area_px: 80.0,
             acquire_frames: 3,
@@ -170,7 +174,7 @@ pub struct TrackingConfig {
 
 impl Default for TrackingConfig {
     fn default() -> Self {
-        Self { reset_after_outliers: 2, lost_after_misses: 60, lost_area_ratio: 4.0 }
+        Self { reset_after_outliers: 2, lost_after_misses: 60, lost_area_ratio: 25.0 }
     }
 }
 
@@ -271,6 +275,7 @@ impl Config {
             }
         }
         non_negative("detector.search_margin_px", d.search_margin_px)?;
+        positive("detector.wide_gate_area_ratio", d.wide_gate_area_ratio)?;
         if d.scales.is_empty() || d.scales.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
             return Err(bad("detector.scales", "must be a non-empty list of positive numbers".into()));
         }

@@ -66,10 +66,33 @@ impl Drop for AtomicFile {
     }
 }
 
-/// The per-frame CSV header (DESIGN.md §6): a contract, never reorder or rename.
-pub const CSV_HEADER: [&str; 20] = [
-    "frame", "time_s", "status", "det_x", "det_y", "det_w", "det_h", "est_x", "est_y", "est_vx", "est_vy", "box_x",
-    "box_y", "box_w", "box_h", "ell_cx", "ell_cy", "ell_sxx", "ell_sxy", "ell_syy",
+/// The per-frame CSV header: DESIGN.md §6's twenty columns (a contract: never reorder or rename
+/// them), then extensions — the accepted detection's score and the camera's motion since the
+/// previous frame (image px).
+pub const CSV_HEADER: [&str; 23] = [
+    "frame",
+    "time_s",
+    "status",
+    "det_x",
+    "det_y",
+    "det_w",
+    "det_h",
+    "est_x",
+    "est_y",
+    "est_vx",
+    "est_vy",
+    "box_x",
+    "box_y",
+    "box_w",
+    "box_h",
+    "ell_cx",
+    "ell_cy",
+    "ell_sxx",
+    "ell_sxy",
+    "ell_syy",
+    "det_score",
+    "cam_dx",
+    "cam_dy",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -114,6 +137,9 @@ impl CsvWriter {
             }
             None => rec.extend(std::iter::repeat_n(String::new(), 13)),
         }
+        rec.push(r.detection_score.map(|v| num(v, 4)).unwrap_or_default());
+        rec.push(num(r.ego.image_from_prev.t.x, 3));
+        rec.push(num(r.ego.image_from_prev.t.y, 3));
         self.inner.write_record(&rec)?;
         Ok(())
     }

@@ -100,11 +100,13 @@ struct Track<const N: usize> {
     filter: AnyFilter<N, 2>,
     est: Option<Estimate<N>>,
     predicted: Option<Estimate<N>>,
+    /// Set-membership only: the noise accumulated since the last measurement.
+    coast: Option<crate::filter::Coast<N>>,
 }
 
 impl<const N: usize> Track<N> {
     fn new(filter: AnyFilter<N, 2>) -> Self {
-        Self { filter, est: None, predicted: None }
+        Self { filter, est: None, predicted: None, coast: None }
     }
 
     fn init(&mut self, centre_scene: Vector2<f64>, half_widths: SVector<f64, N>) {
@@ -113,13 +115,23 @@ impl<const N: usize> Track<N> {
         c[1] = centre_scene.y;
         self.est = Some(self.filter.initial(&Ellipsoid::from_box(c, half_widths)));
         self.predicted = None;
+        self.coast = None;
     }
 
     fn predict(&mut self) -> Result<()> {
-        self.predicted = match &self.est {
-            Some(e) => Some(self.filter.predict(e)?),
-            None => None,
+        let Some(e) = &self.est else {
+            self.predicted = None;
+            return Ok(());
         };
+        self.predicted = Some(match &self.filter {
+            AnyFilter::SetMembership(f) => {
+                if e.status == StepStatus::Update || self.coast.is_none() {
+                    self.coast = Some(crate::filter::Coast::new(e.as_set()));
+                }
+                f.predict_coasting(e, self.coast.as_mut().expect("set above"))?
+            }
+            other => other.predict(e)?,
+        });
         Ok(())
     }
 
@@ -463,7 +475,11 @@ impl Tracker {
             self.track.estimate_in_image(&image_from_scene, self.box_size)
         };
         let compare = self.compare.as_ref().and_then(|c| c.estimate_in_image(&image_from_scene, self.box_size));
-        self.last_box = estimate.map(|e| e.bbox);
+        // Kept through a loss: the camera usually still points at the target, which must stay
+        // out of the ego-motion estimate.
+        if let Some(e) = &estimate {
+            self.last_box = Some(e.bbox);
+        }
         self.end_frame(&input)?;
         self.grey = grey;
         Ok(FrameResult {

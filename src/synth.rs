@@ -59,6 +59,10 @@ pub struct SynthOptions {
     pub occluders: usize,
     /// How much faster than the background the (nearer) lamp posts shift under the pan.
     pub parallax: f64,
+    /// Lamp-post width as a share of the vehicle's width.
+    pub post_width: f64,
+    /// Relative change of the vehicle's size per second (approaching > 0, receding < 0).
+    pub scale_rate: f64,
 }
 
 impl Default for SynthOptions {
@@ -80,6 +84,8 @@ impl Default for SynthOptions {
             exposure_drift: 0.2,
             occluders: 4,
             parallax: 1.0,
+            post_width: 0.12,
+            scale_rate: 0.0,
         }
     }
 }
@@ -250,9 +256,10 @@ impl Scenario {
         let mut truth = Vec::with_capacity(raw.len());
         let mut pan_y = Vec::with_capacity(raw.len());
         for &(k, sx, sy, svx, svy, pan_x, pan_rate, jit_y) in &raw {
+            let sc = (opts.scale_rate * k as f64 * dt).exp();
             let cx = sx - pan_x;
             let cy = sy + jit_y;
-            let mut s = Scenario::occlusion_share(&posts_scene_x, pan_x, opts.parallax, w, cx, vw);
+            let mut s = Scenario::occlusion_share(&posts_scene_x, pan_x, opts.parallax, opts.post_width, w, cx, vw);
             if cy - vh / 2.0 > post_bottom || cy + vh / 2.0 < post_top {
                 s = 0.0;
             }
@@ -269,10 +276,10 @@ impl Scenario {
                 scene_vy: svy,
                 pan_px: pan_x + origin,
                 occluded: s,
-                box_x: cx - vw / 2.0,
-                box_y: cy - vh / 2.0,
-                box_w: vw,
-                box_h: vh,
+                box_x: cx - sc * vw / 2.0,
+                box_y: cy - sc * vh / 2.0,
+                box_w: sc * vw,
+                box_h: sc * vh,
             });
             pan_y.push(jit_y);
         }
@@ -297,7 +304,7 @@ impl Scenario {
     }
 
     fn post_width(&self) -> f64 {
-        (self.opts.vehicle_w as f64 * 0.12).max(3.0)
+        (self.opts.vehicle_w as f64 * self.opts.post_width).max(3.0)
     }
 
     /// Image x of a post at scene x `px` when the camera's pan is `pan`. Under a pure rotation
@@ -307,8 +314,8 @@ impl Scenario {
         width / 2.0 + parallax * (px - pan - width / 2.0)
     }
 
-    fn occlusion_share(posts: &[f64], pan: f64, parallax: f64, width: f64, cx: f64, vw: f64) -> f64 {
-        let pw = (vw * 0.12).max(3.0);
+    fn occlusion_share(posts: &[f64], pan: f64, parallax: f64, post_width: f64, width: f64, cx: f64, vw: f64) -> f64 {
+        let pw = (vw * post_width).max(3.0);
         let (x0, x1) = (cx - vw / 2.0, cx + vw / 2.0);
         posts
             .iter()
@@ -359,12 +366,14 @@ impl Scenario {
         )?;
         // Vehicle: the sprite shifted to its sub-pixel position and alpha-blended.
         let (vw, vh) = (self.opts.vehicle_w, self.opts.vehicle_h);
+        let sc = t.box_w / vw as f64;
         let x0 = (t.box_x).floor();
         let y0 = (t.box_y).floor();
         let (fx, fy) = (t.box_x - x0, t.box_y - y0);
-        let patch_w = vw + 2;
-        let patch_h = vh + 2;
-        let shift = Mat::from_slice_2d(&[[1.0f64, 0.0, fx + 1.0], [0.0, 1.0, fy + 1.0]])?;
+        let patch_w = t.box_w.ceil() as i32 + 2;
+        let patch_h = t.box_h.ceil() as i32 + 2;
+        // Sprite pixel edges [0, vw] map onto [box_x, box_x + box_w] (pixel-centre convention).
+        let shift = Mat::from_slice_2d(&[[sc, 0.0, fx + 1.0 + 0.5 * sc - 0.5], [0.0, sc, fy + 1.0 + 0.5 * sc - 0.5]])?;
         imgproc::warp_affine(
             &self.sprite,
             &mut self.scratch,

@@ -160,21 +160,25 @@ impl Detector for Appearance {
                 &full
             }
         };
-        let mut best: Option<(Vector2<f64>, f64, f64)> = None;
+        // Match at the current size and at the relative scales around it; the position comes
+        // from the best-scoring one, the size estimate from a parabola through the scores (scores
+        // are flat near the optimum, so picking the discrete best would make the size wander).
+        let mut results: Vec<(f64, Vector2<f64>, f64)> = Vec::with_capacity(self.cfg.scales.len());
         let scales = self.cfg.scales.clone();
         for rel in scales {
-            let s = self.scale * rel;
-            if let Some((c, score)) = self.match_at(input.grey, gate, s)? {
-                if best.map(|b| score > b.1).unwrap_or(true) {
-                    best = Some((c, score, s));
-                }
+            if let Some((c, score)) = self.match_at(input.grey, gate, self.scale * rel)? {
+                results.push((rel, c, score));
             }
         }
-        let Some((centre, score, s)) = best else {
+        let Some(&(best_rel, centre, score)) = results.iter().max_by(|a, b| a.2.total_cmp(&b.2)) else {
             return Ok(Vec::new());
         };
-        self.last_scale = s;
-        if score < self.cfg.min_score {
+        self.last_scale = self.scale * refine_scale(&results, best_rel);
+        let s = self.scale * best_rel;
+        let box_area = (self.base_w * self.scale) * (self.base_h * self.scale);
+        let wide = 4.0 * gate.half.x * gate.half.y > self.cfg.wide_gate_area_ratio * box_area;
+        let needed = if wide { self.cfg.reacquire_min_score } else { self.cfg.min_score };
+        if score < needed {
             return Ok(Vec::new());
         }
         let (w, h) = (self.base_w * s, self.base_h * s);
@@ -219,5 +223,42 @@ impl Detector for Appearance {
             .cv("appearance: template update")?;
         self.template = blended;
         Ok(())
+    }
+}
+
+/// Sub-step scale estimate: the vertex of the parabola through the scores at the best relative
+/// scale and its two neighbours (clamped to that interval); the best scale itself otherwise.
+fn refine_scale(results: &[(f64, Vector2<f64>, f64)], best: f64) -> f64 {
+    let mut sorted: Vec<(f64, f64)> = results.iter().map(|r| (r.0, r.2)).collect();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let Some(i) = sorted.iter().position(|r| r.0 == best) else { return best };
+    if i == 0 || i + 1 >= sorted.len() {
+        return best;
+    }
+    let ((x0, y0), (x1, y1), (x2, y2)) = (sorted[i - 1], sorted[i], sorted[i + 1]);
+    let denom = (x0 - x1) * (x0 - x2) * (x1 - x2);
+    if denom.abs() < 1e-15 {
+        return best;
+    }
+    let a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / denom;
+    let b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / denom;
+    if a >= 0.0 {
+        return best;
+    }
+    (-b / (2.0 * a)).clamp(x0, x2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parabola_vertex_of_scale_scores() {
+        // scores −(s − 1.005)² sampled at 0.98, 1, 1.02: the vertex is 1.005
+        let f = |s: f64| -(s - 1.005) * (s - 1.005);
+        let r: Vec<(f64, Vector2<f64>, f64)> = [0.98, 1.0, 1.02].iter().map(|&s| (s, Vector2::zeros(), f(s))).collect();
+        assert!((refine_scale(&r, 1.0) - 1.005).abs() < 1e-12);
+        // the best at an end of the list cannot be refined
+        assert_eq!(refine_scale(&r[1..], 1.0), 1.0);
     }
 }

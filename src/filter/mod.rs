@@ -21,7 +21,7 @@ pub mod setmember;
 pub use kalman::Kalman;
 pub use model::LinearModel;
 pub use paper::PaperRecursion;
-pub use setmember::SetMembership;
+pub use setmember::{Coast, SetMembership};
 
 use crate::geometry::{Ellipsoid, GeometryError};
 use nalgebra::SVector;

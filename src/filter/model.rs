@@ -51,12 +51,29 @@ impl<const N: usize, const M: usize> LinearModel<N, M> {
     }
 }
 
+/// The set of one-frame state changes (Δx − vΔt, Δv) of one axis reachable with any acceleration
+/// profile |a(t)| ≤ a_max (not only a constant one), outer-bounded by an ellipse.
+///
+/// Math note: the reachable set is convex and its extreme points come from bang-bang controls
+/// with one switch, which gives a lens between the corners ±(a dt²/2, a dt): in normalised
+/// coordinates u = Δx/(a dt²/2), w = Δv/(a dt) its edges are u = w ± (1 − w²)/2. The ellipse with
+/// semi-axes √2 along (1, 1)/√2 and ½ across contains it (the corners lie on it), at a third
+/// of the area of the ellipse around the bounding box. (A piecewise-constant acceleration would
+/// give only the lens's diagonal, the segment G·[−a, a] of DESIGN.md §3.)
+pub fn accel_reachable_axis(dt: f64, accel_bound: f64) -> nalgebra::Matrix2<f64> {
+    let hx = accel_bound * dt * dt / 2.0;
+    let hv = accel_bound * dt;
+    let s_uw = nalgebra::Matrix2::new(1.125, 0.875, 0.875, 1.125);
+    let d = nalgebra::Matrix2::new(hx, 0.0, 0.0, hv);
+    d * s_uw * d
+}
+
 /// Per-axis constant-velocity model in 2-D, state [x, y, vx, vy] (px, px/s), output [x, y].
 ///
-/// Process bound: over one frame, any acceleration with |aᵢ(t)| ≤ a_max moves the state by
-/// Δx − vΔt ∈ [−a_max dt²/2, a_max dt²/2] and Δv ∈ [−a_max dt, a_max dt] per axis (this box
-/// holds for an acceleration that varies within the frame, not only a piecewise-constant one),
-/// plus the camera-motion error bound on position. The 4-D box lies in diag(4·halfwidth²).
+/// Process set: the two axes' reachable sets ([`accel_reachable_axis`]) as one 4-D ellipsoid
+/// (the product of two ellipses E₁ × E₂ lies in E(0, blockdiag(2P₁, 2P₂))), plus the
+/// camera-motion error, a position box ±`ego_bound_px` per axis (in the disc of radius √2·e),
+/// joined by a volume-optimal Minkowski sum.
 pub fn constant_velocity_2d(dt: f64, accel_bound_px_s2: f64, ego_bound_px: f64, sigma_px: f64) -> LinearModel<4, 2> {
     let A = SMatrix::<f64, 4, 4>::new(
         1.0, 0.0, dt, 0.0, //
@@ -65,9 +82,20 @@ pub fn constant_velocity_2d(dt: f64, accel_bound_px_s2: f64, ego_bound_px: f64, 
         0.0, 0.0, 0.0, 1.0,
     );
     let C = SMatrix::<f64, 2, 4>::new(1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0);
-    let hp = accel_bound_px_s2 * dt * dt / 2.0 + ego_bound_px;
-    let hv = accel_bound_px_s2 * dt;
-    let Q = SMatrix::from_diagonal(&(SVector::<f64, 4>::new(hp * hp, hp * hp, hv * hv, hv * hv) * 4.0));
+    let s = accel_reachable_axis(dt, accel_bound_px_s2) * 2.0;
+    let mut Qa = SMatrix::<f64, 4, 4>::zeros();
+    for i in 0..2 {
+        Qa[(i, i)] = s[(0, 0)];
+        Qa[(i, i + 2)] = s[(0, 1)];
+        Qa[(i + 2, i)] = s[(1, 0)];
+        Qa[(i + 2, i + 2)] = s[(1, 1)];
+    }
+    let e2 = 2.0 * ego_bound_px * ego_bound_px;
+    let Qe = SMatrix::from_diagonal(&SVector::<f64, 4>::new(e2, e2, 0.0, 0.0));
+    let Q = match crate::geometry::ellipsoid::minkowski_weight(&Qa, &Qe, crate::geometry::SumCriterion::Volume) {
+        Ok(Some(p)) => crate::geometry::ellipsoid::symmetrise(Qa * (1.0 + 1.0 / p) + Qe * (1.0 + p)),
+        _ => Qa,
+    };
     LinearModel { A, C, Q, w_centre: SVector::zeros(), sigma: SVector::<f64, 2>::new(sigma_px, sigma_px) }
 }
 
@@ -96,6 +124,54 @@ pub fn constant_acceleration_2d(dt: f64, jerk_bound_px_s3: f64, ego_bound_px: f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Sampled one-frame motions under any acceleration profile bounded by a_max (one or several
+    /// switches, random levels) lie in the reachable-set ellipse; its corners are tight.
+    #[test]
+    fn reachable_set_ellipse_contains_sampled_accelerations() {
+        use rand::{Rng, SeedableRng};
+        let (dt, a) = (0.04, 300.0);
+        let s = accel_reachable_axis(dt, a);
+        let si = s.try_inverse().unwrap();
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let sub = 200;
+        let h = dt / sub as f64;
+        let mut worst: f64 = 0.0;
+        for trial in 0..3000 {
+            // trial kinds: one switch (extremal), random bang-bang, random levels
+            let switch = r.gen_range(0.0..dt);
+            let sign = if r.gen_bool(0.5) { 1.0 } else { -1.0 };
+            let (mut x, mut v) = (0.0, 0.0);
+            for k in 0..sub {
+                let t = k as f64 * h;
+                let acc = match trial % 3 {
+                    0 => {
+                        if t < switch {
+                            sign * a
+                        } else {
+                            -sign * a
+                        }
+                    }
+                    1 => {
+                        if r.gen_bool(0.5) {
+                            a
+                        } else {
+                            -a
+                        }
+                    }
+                    _ => r.gen_range(-a..a),
+                };
+                x += v * h + 0.5 * acc * h * h;
+                v += acc * h;
+            }
+            let d = nalgebra::Vector2::new(x, v);
+            let m = d.dot(&(si * d));
+            worst = worst.max(m);
+            assert!(m <= 1.0 + 1e-6, "trial {trial}: {m}");
+        }
+        // the extremal one-switch controls reach close to the boundary: the bound is tight
+        assert!(worst > 0.9, "{worst}");
+    }
 
     #[test]
     fn cv_model_validates() {

@@ -43,6 +43,62 @@ impl<const N: usize, const M: usize> SetMembership<N, M> {
     }
 }
 
+/// Noise accumulated over several predictions without a measurement (a coast):
+/// W_m ⊇ ⊕_{j<m} Aʲ E(w̄, Q), kept apart from the state set so that the large set is bounded by
+/// one Minkowski sum, A^m E₀ ⊕ W_m, instead of m compounding ones.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Coast<const N: usize> {
+    /// The last set that saw a measurement.
+    pub anchor: Ellipsoid<N>,
+    /// A^m.
+    pub A_pow: nalgebra::SMatrix<f64, N, N>,
+    /// W_m (centre and shape); `None` before the first step.
+    pub noise: Option<Ellipsoid<N>>,
+}
+
+impl<const N: usize> Coast<N> {
+    pub fn new(anchor: Ellipsoid<N>) -> Self {
+        Self { anchor, A_pow: nalgebra::SMatrix::identity(), noise: None }
+    }
+}
+
+impl<const N: usize, const M: usize> SetMembership<N, M> {
+    /// One more prediction without a measurement since `coast.anchor`: the smaller (by the
+    /// predict criterion) of the one-step bound A·E ⊕ E(w̄, Q) from `prior` and the anchored bound
+    /// A^m E₀ ⊕ W_m. Both contain the state; the anchored one does not compound the outer
+    /// approximation of the large set at every step.
+    pub fn predict_coasting(&self, prior: &Estimate<N>, coast: &mut Coast<N>) -> Result<Estimate<N>> {
+        let one_step = self.predict(prior)?;
+        let A = &self.model.A;
+        coast.A_pow = A * coast.A_pow;
+        coast.noise = Some(match &coast.noise {
+            None => Ellipsoid::new(self.model.w_centre, self.model.Q),
+            Some(w) => {
+                let mapped = w.map(A);
+                let summed = mapped
+                    .minkowski_sum(&self.model.Q, self.predict_criterion)
+                    .or_else(|_| mapped.minkowski_sum(&self.model.Q, SumCriterion::Trace))?;
+                Ellipsoid::new(summed.centre + self.model.w_centre, summed.shape)
+            }
+        });
+        let w = coast.noise.as_ref().expect("set above");
+        let moved = coast.anchor.map(&coast.A_pow);
+        let Ok(mut anchored) = moved.minkowski_sum(&w.shape, self.predict_criterion) else {
+            return Ok(one_step);
+        };
+        anchored.centre += w.centre;
+        let size = |e: &Ellipsoid<N>| match self.predict_criterion {
+            SumCriterion::Volume => e.log_volume().unwrap_or(f64::INFINITY),
+            SumCriterion::Trace => e.shape.trace(),
+        };
+        if size(&anchored) < size(&one_step.as_set()) {
+            Ok(Estimate::from_set(&anchored, StepStatus::Coast))
+        } else {
+            Ok(one_step)
+        }
+    }
+}
+
 impl<const N: usize, const M: usize> StateFilter<N, M> for SetMembership<N, M> {
     fn initial(&self, set: &Ellipsoid<N>) -> Estimate<N> {
         Estimate::from_set(set, StepStatus::Update)
@@ -131,6 +187,46 @@ mod tests {
         // measurement (inside a disc of radius √2σ); the recursive ellipsoidal bound may cost a
         // little more than that, but its major semi-axis should stay within 2.5σ after updates.
         assert!(tight as f64 >= 0.95 * updates as f64, "{tight} of {updates}");
+    }
+
+    /// Coasting: the anchored prediction contains every state reachable under the bounds and is
+    /// no larger than compounding one-step predictions.
+    #[test]
+    fn coasting_prediction_contains_reachable_states_and_grows_slower() {
+        let dt = 0.04;
+        let (a_max, sigma) = (400.0, 4.0);
+        let f = SetMembership::new(constant_velocity_2d(dt, a_max, 0.0, sigma));
+        let start = Ellipsoid::from_box(Vector4::new(0.0, 0.0, 100.0, 0.0), Vector4::new(3.0, 3.0, 60.0, 60.0));
+        let mut plain = f.initial(&start);
+        let mut anchored = plain;
+        let mut coast = Coast::new(start);
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        // sampled trajectories: start anywhere in the initial box, accelerations at ±a_max
+        let mut states: Vec<Vector4<f64>> = (0..400)
+            .map(|_| {
+                Vector4::new(
+                    r.gen_range(-3.0..3.0),
+                    r.gen_range(-3.0..3.0),
+                    100.0 + r.gen_range(-60.0..60.0),
+                    r.gen_range(-60.0..60.0),
+                )
+            })
+            .collect();
+        for step in 0..15 {
+            plain = f.predict(&plain).unwrap();
+            anchored = f.predict_coasting(&anchored, &mut coast).unwrap();
+            for x in &mut states {
+                let a = [if r.gen_bool(0.5) { a_max } else { -a_max }, if r.gen_bool(0.5) { a_max } else { -a_max }];
+                for i in 0..2 {
+                    x[i] += x[i + 2] * dt + 0.5 * a[i] * dt * dt;
+                    x[i + 2] += a[i] * dt;
+                }
+                assert!(anchored.as_set().contains(x, 1e-9), "step {step}: reachable state outside");
+            }
+            assert!(anchored.as_set().log_volume().unwrap() <= plain.as_set().log_volume().unwrap() + 1e-9);
+        }
+        let (pa, pp) = (anchored.as_set().project2(0, 1).axes().0, plain.as_set().project2(0, 1).axes().0);
+        assert!(pa < 0.95 * pp, "after 15 coasting steps: anchored {pa:.1} px vs compounded {pp:.1} px");
     }
 
     #[test]
