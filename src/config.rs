@@ -6,6 +6,9 @@ use crate::geometry::SumCriterion;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// The default configuration, commented. A test checks that it parses to `Config::default()`.
+pub const DEFAULT_TOML: &str = include_str!("default_config.toml");
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -232,13 +235,9 @@ impl Config {
         Ok(cfg)
     }
 
-    /// The default configuration as commented TOML.
-    pub fn default_toml() -> String {
-        let body = toml::to_string_pretty(&Config::default()).expect("default config serialises");
-        format!(
-            "# ellitrack configuration (all keys optional; these are the defaults).\n\
-             # Bounds are per axis, in scene pixels; see DESIGN.md §3 for what they guarantee.\n\n{body}"
-        )
+    /// The default configuration as commented TOML (`config --print-default`).
+    pub fn default_toml() -> &'static str {
+        DEFAULT_TOML
     }
 
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
@@ -313,10 +312,12 @@ mod tests {
     use super::*;
 
     #[test]
-    fn default_toml_round_trips() {
-        let text = Config::default_toml();
-        let cfg = Config::from_toml(&text, "default").unwrap();
+    fn commented_default_toml_is_the_default() {
+        let cfg = Config::from_toml(Config::default_toml(), "default").unwrap();
         assert_eq!(cfg, Config::default());
+        // and serialising the default gives the same configuration back
+        let text = toml::to_string(&Config::default()).unwrap();
+        assert_eq!(Config::from_toml(&text, "serialised").unwrap(), Config::default());
     }
 
     #[test]
