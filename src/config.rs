@@ -156,11 +156,25 @@ pub struct EgoMotionConfig {
     pub min_response: f64,
     /// Pixels around the target's gated region left out of the estimate.
     pub target_margin_px: f64,
+    /// Background patches matched at full resolution to refine the coarse shift (0 = coarse only).
+    pub refine_patches: u32,
+    /// How far from the coarse shift the fine stage searches, px.
+    pub refine_radius_px: f64,
+    /// Lowest NCC score of a background patch that counts in the fine stage.
+    pub min_patch_score: f64,
 }
 
 impl Default for EgoMotionConfig {
     fn default() -> Self {
-        Self { enabled: true, max_width_px: 640, min_response: 0.03, target_margin_px: 12.0 }
+        Self {
+            enabled: true,
+            max_width_px: 160,
+            min_response: 0.03,
+            target_margin_px: 12.0,
+            refine_patches: 12,
+            refine_radius_px: 3.0,
+            min_patch_score: 0.6,
+        }
     }
 }
 
@@ -292,6 +306,13 @@ impl Config {
         }
         positive("egomotion.min_response", self.egomotion.min_response.max(1e-300))?;
         non_negative("egomotion.target_margin_px", self.egomotion.target_margin_px)?;
+        positive("egomotion.refine_radius_px", self.egomotion.refine_radius_px)?;
+        if !(-1.0..=1.0).contains(&self.egomotion.min_patch_score) {
+            return Err(bad(
+                "egomotion.min_patch_score",
+                format!("must be in -1…1, got {}", self.egomotion.min_patch_score),
+            ));
+        }
         if self.egomotion.max_width_px < 32 {
             return Err(bad("egomotion.max_width_px", "must be at least 32".into()));
         }

@@ -1,10 +1,16 @@
 //! Camera motion between consecutive frames, composed into `scene_from_image`.
 //!
 //! A turntable pan (a rotation about the vertical axis with a small field of view) moves the
-//! background as a near-uniform image translation, so each frame's motion is measured by phase
-//! correlation of the grey frames (`cv::phaseCorrelate`, sub-pixel, invariant to exposure
-//! changes). The target's gated region is left out by a smooth hole in the correlation window,
-//! so the followed vehicle — nearly still in the image — does not pull the estimate to zero.
+//! background as a near-uniform image translation, measured in two stages:
+//! 1. **coarse**: phase correlation (`cv::phaseCorrelate`, invariant to exposure changes) of
+//!    frames shrunk to at most `max_width_px`; the target's region is left out by a smooth hole in
+//!    the correlation window, so the followed vehicle — nearly still in the image — does not pull
+//!    the estimate to zero;
+//! 2. **fine**: the most textured background patches of the previous full-resolution frame,
+//!    away from the target, are found again by normalised cross-correlation within a few pixels
+//!    of the coarse shift, with a parabolic sub-pixel peak; the median of their shifts is the
+//!    motion (robust to a lamp post or a passing object covering a few patches).
+//!
 //! The estimate's error enters the filter's process bound as `filter.ego_bound_px`.
 
 use crate::config::EgoMotionConfig;
@@ -13,6 +19,9 @@ use crate::geometry::{Affine2, BBox};
 use opencv::core::{self, Mat, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
+
+/// Grey-level standard deviation below which a patch is too flat to locate.
+const MIN_PATCH_STDDEV: f64 = 3.0;
 
 /// One frame's camera motion.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,6 +39,10 @@ pub struct EgoStep {
 /// Estimates and accumulates the camera motion.
 pub struct EgoMotion {
     cfg: EgoMotionConfig,
+    prev_full: Mat,
+    patch_f: Mat,
+    search_f: Mat,
+    ncc: Mat,
     scale: f64,
     prev: Mat,
     cur: Mat,
@@ -45,6 +58,10 @@ impl EgoMotion {
     pub fn new(cfg: EgoMotionConfig) -> Self {
         Self {
             cfg,
+            prev_full: Mat::default(),
+            patch_f: Mat::default(),
+            search_f: Mat::default(),
+            ncc: Mat::default(),
             scale: 1.0,
             prev: Mat::default(),
             cur: Mat::default(),
@@ -64,6 +81,7 @@ impl EgoMotion {
     /// Restarts with this frame as the scene reference.
     pub fn reset(&mut self) {
         self.prev = Mat::default();
+        self.prev_full = Mat::default();
         self.scene_from_image = Affine2::identity();
         self.last_shift = (0.0, 0.0);
     }
@@ -101,6 +119,7 @@ impl EgoMotion {
         }
         if first {
             std::mem::swap(&mut self.prev, &mut self.cur);
+            grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
             return Ok(EgoStep {
                 image_from_prev: Affine2::identity(),
                 scene_from_image: self.scene_from_image,
@@ -145,13 +164,132 @@ impl EgoMotion {
         let mut response = 0.0;
         let shift = imgproc::phase_correlate(&self.prev, &self.cur, window, Some(&mut response))
             .cv("ego-motion: phase correlation")?;
-        let trusted = response.is_finite() && response >= self.cfg.min_response;
-        let (dx, dy) = if trusted { (shift.x / sx, shift.y / sy) } else { self.last_shift };
+        let coarse_ok = response.is_finite() && response >= self.cfg.min_response;
+        let coarse = if coarse_ok { (shift.x / sx, shift.y / sy) } else { self.last_shift };
+        let fine = self.refine(grey, coarse, exclude)?;
+        let trusted = coarse_ok || fine.is_some();
+        let (dx, dy) = fine.unwrap_or(coarse);
+        grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
         self.last_shift = (dx, dy);
         std::mem::swap(&mut self.prev, &mut self.cur);
         let image_from_prev = Affine2::translation(dx, dy);
         // A pixel p of this frame was at p − d in the previous one.
         self.scene_from_image = self.scene_from_image.compose(&image_from_prev.inverse().unwrap_or_default());
         Ok(EgoStep { image_from_prev, scene_from_image: self.scene_from_image, response, trusted })
+    }
+
+    /// Fine stage: median shift of the most textured background patches, found again by NCC
+    /// within `refine_radius_px` of `coarse`. `None` when fewer than three patches agree.
+    fn refine(&mut self, grey: &Mat, coarse: (f64, f64), exclude: Option<&BBox>) -> Result<Option<(f64, f64)>> {
+        let n_patches = self.cfg.refine_patches as usize;
+        if n_patches == 0 || self.prev_full.empty() {
+            return Ok(None);
+        }
+        let (w, h) = (grey.cols(), grey.rows());
+        let p = ((w.min(h) as f64 / 10.0).round() as i32).clamp(12, 48);
+        let r = self.cfg.refine_radius_px.ceil() as i32;
+        let (cx, cy) = (coarse.0.round() as i32, coarse.1.round() as i32);
+        let margin = self.cfg.target_margin_px;
+        // Candidate patches on a grid, inside the frame in both images, off the target.
+        let mut cands: Vec<(f64, Rect)> = Vec::new();
+        let step = p + p / 2;
+        let mut y = r + cy.abs() + 1;
+        while y + p + r + cy.abs() + 1 < h {
+            let mut x = r + cx.abs() + 1;
+            while x + p + r + cx.abs() + 1 < w {
+                let rect = Rect::new(x, y, p, p);
+                let off_target = exclude.is_none_or(|b| {
+                    let (x0, y0, x1, y1) = (b.x - margin, b.y - margin, b.x + b.w + margin, b.y + b.h + margin);
+                    let (px0, py0, px1, py1) = (x as f64, y as f64, (x + p) as f64, (y + p) as f64);
+                    // the patch must avoid the target where it was and where it is now
+                    px1 < x0 - coarse.0.abs()
+                        || px0 > x1 + coarse.0.abs()
+                        || py1 < y0 - coarse.1.abs()
+                        || py0 > y1 + coarse.1.abs()
+                });
+                if off_target {
+                    let roi = Mat::roi(&self.prev_full, rect).cv("ego-motion: patch")?;
+                    let mut mean = core::Scalar::default();
+                    let mut sd = core::Scalar::default();
+                    core::mean_std_dev(&roi, &mut mean, &mut sd, &core::no_array()).cv("ego-motion: texture")?;
+                    cands.push((sd[0], rect));
+                }
+                x += step;
+            }
+            y += step;
+        }
+        // Textured patches only; with a target, the nearest ones, since what the filter needs is
+        // the camera's motion where the target is (under a perspective pan the image motion
+        // varies across the frame); without one, the most textured.
+        cands.retain(|c| c.0 >= MIN_PATCH_STDDEV);
+        match exclude {
+            Some(b) => {
+                let (tx, ty) = b.centre();
+                let d = |r: &Rect| {
+                    let (px, py) = (r.x as f64 + r.width as f64 / 2.0, r.y as f64 + r.height as f64 / 2.0);
+                    (px - tx).powi(2) + (py - ty).powi(2)
+                };
+                cands.sort_by(|a, b| d(&a.1).total_cmp(&d(&b.1)));
+            }
+            None => cands.sort_by(|a, b| b.0.total_cmp(&a.0)),
+        }
+        let mut shifts_x = Vec::with_capacity(n_patches);
+        let mut shifts_y = Vec::with_capacity(n_patches);
+        for (_, rect) in cands.into_iter().take(n_patches) {
+            let search = Rect::new(rect.x + cx - r, rect.y + cy - r, p + 2 * r, p + 2 * r);
+            Mat::roi(&self.prev_full, rect)
+                .cv("ego-motion: patch")?
+                .convert_to(&mut self.patch_f, CV_32F, 1.0, 0.0)
+                .cv("ego-motion: patch")?;
+            Mat::roi(grey, search)
+                .cv("ego-motion: search")?
+                .convert_to(&mut self.search_f, CV_32F, 1.0, 0.0)
+                .cv("ego-motion: search")?;
+            imgproc::match_template(
+                &self.search_f,
+                &self.patch_f,
+                &mut self.ncc,
+                imgproc::TM_CCOEFF_NORMED,
+                &core::no_array(),
+            )
+            .cv("ego-motion: matching")?;
+            let mut best = 0.0;
+            let mut loc = core::Point::default();
+            core::min_max_loc(&self.ncc, None, Some(&mut best), None, Some(&mut loc), &core::no_array())
+                .cv("ego-motion: peak")?;
+            let (rw, rh) = (self.ncc.cols(), self.ncc.rows());
+            // a peak on the search window's edge may be cut off: not trusted
+            if best < self.cfg.min_patch_score || loc.x <= 0 || loc.y <= 0 || loc.x >= rw - 1 || loc.y >= rh - 1 {
+                continue;
+            }
+            let at =
+                |x: i32, y: i32| -> Result<f64> { Ok(*self.ncc.at_2d::<f32>(y, x).cv("ego-motion: peak")? as f64) };
+            let sub = |l: f64, c: f64, r: f64| {
+                let d = l - 2.0 * c + r;
+                if d < 0.0 {
+                    (0.5 * (l - r) / d).clamp(-0.5, 0.5)
+                } else {
+                    0.0
+                }
+            };
+            let fx = sub(at(loc.x - 1, loc.y)?, best, at(loc.x + 1, loc.y)?);
+            let fy = sub(at(loc.x, loc.y - 1)?, best, at(loc.x, loc.y + 1)?);
+            shifts_x.push((cx - r + loc.x) as f64 + fx);
+            shifts_y.push((cy - r + loc.y) as f64 + fy);
+        }
+        if shifts_x.len() < 3 {
+            return Ok(None);
+        }
+        Ok(Some((median(&mut shifts_x), median(&mut shifts_y))))
+    }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }
