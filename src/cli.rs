@@ -35,8 +35,41 @@ pub enum Command {
     Synth(SynthArgs),
     /// Score an estimate CSV against OTB ground truth.
     Eval(EvalArgs),
+    /// Run the estimator alone on a measurement CSV with a linear model (any sensor).
+    Filter(FilterArgs),
+    /// Reproduce the paper's simulation example with plots: ours, Kalman and the paper's recursion.
+    Simulate(SimulateArgs),
     /// Print or check configuration.
     Config(ConfigArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct FilterArgs {
+    /// Measurements: header k,y0,…,y{m-1}; an empty value is a missing measurement.
+    #[arg(value_name = "MEAS.csv")]
+    pub meas: PathBuf,
+    /// Linear model: a, c, process_shape, [process_centre], sigma, init_centre, init_shape.
+    #[arg(long, value_name = "MODEL.toml")]
+    pub model: PathBuf,
+    /// Write the sets here (k,status,x0…,p00,p01,… upper triangle); standard output without it.
+    #[arg(short = 'o', long = "output", value_name = "OUT.csv")]
+    pub output: Option<PathBuf>,
+    /// Which estimator runs.
+    #[arg(long, value_enum, default_value = "setmember", value_name = "KIND")]
+    pub filter: FilterKind,
+}
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Folder for simulate.csv, trajectories.png, errors.png and summary.txt.
+    #[arg(long, value_name = "DIR", default_value = "ellitrack-simulate")]
+    pub out: PathBuf,
+    /// Number of steps.
+    #[arg(long, default_value_t = 200)]
+    pub steps: usize,
+    /// Random seed of the noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
 }
 
 #[derive(Debug, Args)]
@@ -191,6 +224,8 @@ pub fn run(cli: Cli, interrupt: &AtomicBool) -> Result<()> {
         Command::Demo(a) => demo(a, interrupt),
         Command::Synth(a) => synth(a),
         Command::Eval(a) => eval(a),
+        Command::Filter(a) => filter(a),
+        Command::Simulate(a) => simulate(a),
         Command::Config(a) => config(a),
     }
 }
@@ -362,6 +397,32 @@ fn eval(a: EvalArgs) -> Result<()> {
     } else {
         print!("{}", m.to_text());
     }
+    Ok(())
+}
+
+fn filter(a: FilterArgs) -> Result<()> {
+    let model = crate::offline::ModelFile::load(&a.model)?;
+    let meas = crate::offline::read_measurements(&a.meas, model.m())?;
+    let rows = crate::offline::run(&model, &meas, a.filter, &a.model.display().to_string())?;
+    match &a.output {
+        Some(p) => crate::offline::write_output(p, model.n(), &rows)?,
+        None => {
+            let stdout = std::io::stdout();
+            let mut lock = std::io::BufWriter::new(stdout.lock());
+            crate::offline::write_rows(&mut lock, model.n(), &rows)?;
+            std::io::Write::flush(&mut lock)?;
+        }
+    }
+    Ok(())
+}
+
+fn simulate(a: SimulateArgs) -> Result<()> {
+    if a.steps < 2 {
+        bail!("--steps must be at least 2");
+    }
+    let opts = crate::simulate::SimOptions { steps: a.steps, seed: a.seed, ..Default::default() };
+    crate::simulate::run(&opts, &a.out)?;
+    eprintln!("wrote simulate.csv, trajectories.png, errors.png and summary.txt in {}", a.out.display());
     Ok(())
 }
 

@@ -46,9 +46,12 @@ pub mod error;
 pub mod eval;
 pub mod filter;
 pub mod geometry;
+pub mod offline;
 pub mod output;
 pub mod overlay;
 pub mod pipeline;
+pub mod plot;
+pub mod simulate;
 pub mod synth;
 pub mod video;
 

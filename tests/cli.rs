@@ -152,3 +152,108 @@ fn frame_folder_and_printf_pattern_inputs() {
     ellitrack().args(["track", &pattern, "-q", "--csv"]).arg(&csv2).assert().success();
     assert_eq!(csv_rows(&csv2).len(), 12);
 }
+
+/// `filter` on a bounded-noise sequence: one output row per input row, the contract's header,
+/// and the true state inside the output ellipsoid at every step.
+#[test]
+fn filter_command_contains_the_truth_at_every_step() {
+    use nalgebra::{Matrix2, Vector2};
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("model.toml");
+    std::fs::write(
+        &model,
+        "a = [[1.0, 0.1], [0.0, 1.0]]\nc = [[1.0, 0.0]]\nprocess_shape = [[0.0004, 0.0], [0.0, 0.04]]\n\
+         sigma = [0.3]\ninit_centre = [0.0, 0.0]\ninit_shape = [[9.0, 0.0], [0.0, 9.0]]\n",
+    )
+    .unwrap();
+    let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let a = Matrix2::new(1.0, 0.1, 0.0, 1.0);
+    let mut x = Vector2::new(1.0, -0.5);
+    let mut truth = Vec::new();
+    let mut meas = String::from("k,y0\n");
+    for k in 0..300 {
+        if k > 0 {
+            // process noise on its ellipse's boundary: E(0, diag(0.02², 0.2²))
+            let t: f64 = r.gen_range(0.0..std::f64::consts::TAU);
+            x = a * x + Vector2::new(0.02 * t.cos(), 0.2 * t.sin());
+        }
+        truth.push(x);
+        if k % 17 == 5 {
+            meas += &format!("{k},\n");
+        } else {
+            meas += &format!("{k},{}\n", x[0] + if r.gen_bool(0.5) { 0.3 } else { -0.3 });
+        }
+    }
+    let meas_path = dir.path().join("meas.csv");
+    std::fs::write(&meas_path, meas).unwrap();
+    let out = dir.path().join("out.csv");
+    ellitrack().arg("filter").arg(&meas_path).arg("--model").arg(&model).arg("-o").arg(&out).assert().success();
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(text.lines().next().unwrap(), "k,status,x0,x1,p00,p01,p11");
+    let rows = csv_rows(&out);
+    assert_eq!(rows.len(), 300);
+    for (k, row) in rows.iter().enumerate() {
+        let v = |i: usize| row[i].parse::<f64>().unwrap();
+        let c = Vector2::new(v(2), v(3));
+        let p = Matrix2::new(v(4), v(5), v(5), v(6));
+        let d = truth[k] - c;
+        let m = d.dot(&(p.try_inverse().unwrap() * d));
+        assert!(m <= 1.0, "step {k}: truth outside the set ({m})");
+        assert_eq!(&row[1], if k % 17 == 5 { "coast" } else { "update" });
+    }
+}
+
+#[test]
+fn filter_command_rejects_bad_measurements_by_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = dir.path().join("model.toml");
+    std::fs::write(
+        &model,
+        "a = [[1.0]]\nc = [[1.0]]\nprocess_shape = [[0.1]]\nsigma = [1.0]\ninit_centre = [0.0]\ninit_shape = [[4.0]]\n",
+    )
+    .unwrap();
+    let meas = dir.path().join("meas.csv");
+    std::fs::write(&meas, "k,y0\n0,1.0\n1,NaN\n").unwrap();
+    let out = dir.path().join("out.csv");
+    ellitrack()
+        .arg("filter")
+        .arg(&meas)
+        .arg("--model")
+        .arg(&model)
+        .arg("-o")
+        .arg(&out)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("line 3"));
+    assert!(!out.exists());
+    std::fs::write(&meas, "k,y0,y1\n0,1.0,2.0\n").unwrap();
+    ellitrack()
+        .arg("filter")
+        .arg(&meas)
+        .arg("--model")
+        .arg(&model)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("header"));
+}
+
+#[test]
+fn simulate_shows_the_paper_recursion_failing_and_ours_holding() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sim");
+    ellitrack().args(["simulate", "--out"]).arg(&out).assert().success();
+    let summary = std::fs::read_to_string(out.join("summary.txt")).unwrap();
+    let share = |name: &str| -> f64 {
+        let line = summary.lines().find(|l| l.starts_with(name)).unwrap_or_else(|| panic!("{name} missing: {summary}"));
+        let after = line.split("truth inside").nth(1).unwrap();
+        after.trim().split('%').next().unwrap().trim().parse().unwrap()
+    };
+    assert_eq!(share("set-membership"), 100.0, "{summary}");
+    assert!(share("paper's recursion") < 50.0, "{summary}");
+    for png in ["trajectories.png", "errors.png"] {
+        let img = image::open(out.join(png)).unwrap();
+        assert!(img.width() > 500 && img.height() > 500);
+    }
+    assert_eq!(csv_rows(&out.join("simulate.csv")).len(), 200);
+}

@@ -3,4 +3,5 @@
 mod cli;
 mod egomotion;
 mod pipeline;
+mod properties;
 mod util;

@@ -8,6 +8,9 @@ use super::{Estimate, LinearModel, Measurement, Result, StateFilter, StepStatus}
 use crate::geometry::{Ellipsoid, StripOutcome, SumCriterion};
 use nalgebra::SVector;
 
+/// Default [`SetMembership::numeric_margin`].
+pub const DEFAULT_NUMERIC_MARGIN: f64 = 1e-9;
+
 /// Set-membership filter for a linear model.
 #[derive(Debug, Clone)]
 pub struct SetMembership<const N: usize, const M: usize> {
@@ -16,11 +19,19 @@ pub struct SetMembership<const N: usize, const M: usize> {
     pub predict_criterion: SumCriterion,
     /// Weight criterion of the strip update.
     pub update_criterion: SumCriterion,
+    /// Relative inflation of every returned shape, so that a state on the exact boundary (noise
+    /// exactly at its bound) is not lost to rounding. 1e-9 changes no digit that matters.
+    pub numeric_margin: f64,
 }
 
 impl<const N: usize, const M: usize> SetMembership<N, M> {
     pub fn new(model: LinearModel<N, M>) -> Self {
-        Self { model, predict_criterion: SumCriterion::Volume, update_criterion: SumCriterion::Volume }
+        Self {
+            model,
+            predict_criterion: SumCriterion::Volume,
+            update_criterion: SumCriterion::Volume,
+            numeric_margin: DEFAULT_NUMERIC_MARGIN,
+        }
     }
 
     pub fn with_criteria(mut self, predict: SumCriterion, update: SumCriterion) -> Self {
@@ -87,6 +98,7 @@ impl<const N: usize, const M: usize> SetMembership<N, M> {
             return Ok(one_step);
         };
         anchored.centre += w.centre;
+        anchored.shape *= 1.0 + self.numeric_margin;
         let size = |e: &Ellipsoid<N>| match self.predict_criterion {
             SumCriterion::Volume => e.log_volume().unwrap_or(f64::INFINITY),
             SumCriterion::Trace => e.shape.trace(),
@@ -108,6 +120,7 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for SetMembership<N, M> {
         let mapped = prior.as_set().map(&self.model.A);
         let mut sum = mapped.minkowski_sum(&self.model.Q, self.predict_criterion)?;
         sum.centre += self.model.w_centre;
+        sum.shape *= 1.0 + self.numeric_margin;
         Ok(Estimate::from_set(&sum, StepStatus::Coast))
     }
 
@@ -126,6 +139,7 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for SetMembership<N, M> {
             }
         }
         let status = if any { StepStatus::Update } else { StepStatus::Coast };
+        set.shape *= 1.0 + self.numeric_margin;
         Ok(Estimate::from_set(&set, status))
     }
 

@@ -78,6 +78,14 @@ impl<const N: usize> Ellipsoid<N> {
         Cholesky::new(self.shape).ok_or(GeometryError::NotPositiveDefinite("ellipsoid"))
     }
 
+    fn check_finite(&self, what: &'static str) -> Result<(), GeometryError> {
+        if self.shape.iter().chain(self.centre.iter()).all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(GeometryError::NonFinite(what))
+        }
+    }
+
     /// (x−c)ᵀ P⁻¹ (x−c): ≤ 1 exactly for the points of the set.
     pub fn mahalanobis2(&self, x: &SVector<f64, N>) -> Result<f64, GeometryError> {
         let d = x - self.centre;
@@ -121,8 +129,9 @@ impl<const N: usize> Ellipsoid<N> {
             None => self.shape,
             Some(p) => symmetrise(self.shape * (1.0 + 1.0 / p) + Q * (1.0 + p)),
         };
+        // (1+1/p)P + (1+p)Q is positive definite whenever P is; only overflow can spoil it.
         let out = Ellipsoid::new(self.centre, shape);
-        out.cholesky()?;
+        out.check_finite("Minkowski sum")?;
         Ok(out)
     }
 
@@ -206,8 +215,10 @@ impl<const N: usize> Ellipsoid<N> {
         }
         let IKh = SMatrix::<f64, N, N>::identity() - K * h.transpose();
         let shape = symmetrise((IKh * self.shape * IKh.transpose() + K * K.transpose() * (sig2 / q)) * beta);
+        // Positive definite by construction: a congruence of P by the invertible I − Khᵀ
+        // (hᵀK = qs²/(σ² + qs²) < 1) plus a PSD term, times β > 0. Only overflow can spoil it.
         let out = Ellipsoid::new(self.centre + K * e, shape);
-        out.cholesky()?;
+        out.check_finite("strip update")?;
         Ok(out)
     }
 
@@ -258,16 +269,93 @@ pub fn minkowski_weight<const N: usize>(
     match criterion {
         SumCriterion::Trace => Ok(Some(p_trace)),
         SumCriterion::Volume => {
-            // ν = eigenvalues of P⁻¹Q = those of L⁻¹ Q L⁻ᵀ with P = LLᵀ.
-            let chol = Cholesky::new(*P).ok_or(GeometryError::NotPositiveDefinite("predicted set"))?;
-            let L = chol.l();
-            let X = L.solve_lower_triangular(Q).ok_or(GeometryError::NotPositiveDefinite("predicted set"))?;
-            let M =
-                L.solve_lower_triangular(&X.transpose()).ok_or(GeometryError::NotPositiveDefinite("predicted set"))?;
-            let nu = sym_eigenvalues(&symmetrise(M)).map(|v| v.max(0.0));
-            Ok(volume_minkowski_weight(N as f64, nu.as_slice()))
+            // ν = eigenvalues of P⁻¹Q; only symmetric functions of them are needed.
+            let Pi = P.try_inverse().ok_or(GeometryError::NotPositiveDefinite("predicted set"))?;
+            Ok(volume_minkowski_weight_from_matrix(&(Pi * Q)))
         }
     }
+}
+
+/// The volume-optimal Minkowski weight from M = P⁻¹Q without an eigendecomposition.
+///
+/// Math note: with g(p) = det(I + pM) = Π(1 + pνᵢ) = Σₖ eₖ pᵏ (eₖ the elementary symmetric
+/// polynomials of the νᵢ, from the traces of Mᵏ by Newton's identities; M = P⁻¹Q need not be
+/// symmetric, only its eigenvalues matter),
+/// Σ νᵢ/(1+pνᵢ) = g′/g, so the optimality condition p(p+1) Σ νᵢ/(1+pνᵢ) = n becomes the
+/// polynomial h(p) = p(p+1) g′(p) − n g(p) = 0, which has the sign of the increasing
+/// p(p+1)g′/g − n: one positive root, found by bracketed Newton. Any p > 0 gives a valid outer
+/// bound, so the coefficients' rounding can only cost optimality, never containment.
+pub fn volume_minkowski_weight_from_matrix<const N: usize>(M: &SMatrix<f64, N, N>) -> Option<f64> {
+    // eₖ from the power sums pₖ = tr(Mᵏ) by Newton's identities: k·eₖ = Σⱼ₌₁ᵏ (−1)ʲ⁻¹ eₖ₋ⱼ pⱼ.
+    let mut e = [0.0f64; 9];
+    if N > 8 {
+        let nu = sym_eigenvalues(&symmetrise(*M)).map(|v| v.max(0.0));
+        return volume_minkowski_weight(N as f64, nu.as_slice());
+    }
+    let mut powers = [0.0f64; 9];
+    let mut mk = *M;
+    powers[1] = mk.trace();
+    for p in powers.iter_mut().take(N + 1).skip(2) {
+        mk *= *M;
+        *p = mk.trace();
+    }
+    e[0] = 1.0;
+    for k in 1..=N {
+        let mut acc = 0.0;
+        for j in 1..=k {
+            let sign = if j % 2 == 1 { 1.0 } else { -1.0 };
+            acc += sign * e[k - j] * powers[j];
+        }
+        e[k] = acc / k as f64;
+    }
+    if e[1] <= 0.0 {
+        return None; // tr M = Σνᵢ = 0: Q is zero
+    }
+    let n = N as f64;
+    // h(p) = Σₖ eₖ (k p^{k+1} + (k − n) pᵏ), h′(p) = Σₖ eₖ (k(k+1) pᵏ + k(k − n) p^{k−1})
+    let eval = |p: f64| {
+        let (mut h, mut dh, mut pk) = (0.0, 0.0, 1.0); // pk = pᵏ
+        for (k, &ek) in e.iter().enumerate().take(N + 1) {
+            let kf = k as f64;
+            h += ek * (kf * pk * p + (kf - n) * pk);
+            if k > 0 {
+                dh += ek * (kf * (kf + 1.0) * pk + kf * (kf - n) * pk / p);
+            }
+            pk *= p;
+        }
+        (h, dh)
+    };
+    let guess = (n / e[1]).sqrt().clamp(1e-12, 1e12);
+    let (mut lo, mut hi) = (guess, guess);
+    while eval(lo).0 > 0.0 && lo > 1e-200 {
+        lo *= 0.25;
+    }
+    while eval(hi).0 < 0.0 && hi < 1e200 {
+        hi *= 4.0;
+    }
+    let mut p = (lo * hi).sqrt();
+    for _ in 0..100 {
+        let (h, dh) = eval(p);
+        if !h.is_finite() {
+            break;
+        }
+        if h < 0.0 {
+            lo = p;
+        } else {
+            hi = p;
+        }
+        // p is only a weight (any p > 0 is a valid bound): 1e-10 relative is far more than enough.
+        let step = h / dh;
+        if dh > 0.0 && step.abs() <= 1e-10 * p {
+            return Some(p - step);
+        }
+        let newton = p - step;
+        p = if dh > 0.0 && newton > lo && newton < hi { newton } else { (lo * hi).sqrt() };
+        if hi / lo - 1.0 < 1e-12 {
+            return Some(p);
+        }
+    }
+    Some(p)
 }
 
 /// Unique positive root of p(p+1) Σ νᵢ/(1+pνᵢ) = n (the volume-optimal Minkowski weight).
@@ -276,30 +364,47 @@ pub fn volume_minkowski_weight(n: f64, nu: &[f64]) -> Option<f64> {
     if nu.iter().all(|&v| v <= 0.0) {
         return None;
     }
-    let f = |p: f64| p * (p + 1.0) * nu.iter().map(|&v| v / (1.0 + p * v)).sum::<f64>() - n;
-    // Start from the trace-like guess 1/√(mean ν) and bracket by factors of 4.
+    // f(p) = p(p+1)·S(p) − n with S = Σ ν/(1+pν); f' = (2p+1)·S − p(p+1)·Σ ν²/(1+pν)².
+    let eval = |p: f64| {
+        let (mut s, mut s2) = (0.0, 0.0);
+        for &v in nu {
+            let t = v / (1.0 + p * v);
+            s += t;
+            s2 += t * t;
+        }
+        (p * (p + 1.0) * s - n, (2.0 * p + 1.0) * s - p * (p + 1.0) * s2)
+    };
+    // Bracket from the trace-like guess 1/√(mean ν), by factors of 4.
     let mean = nu.iter().sum::<f64>() / nu.len() as f64;
     let guess = (1.0 / mean.sqrt()).clamp(1e-12, 1e12);
     let (mut lo, mut hi) = (guess, guess);
-    while f(lo) > 0.0 && lo > 1e-300 {
+    while eval(lo).0 > 0.0 && lo > 1e-300 {
         lo *= 0.25;
     }
-    while f(hi) < 0.0 && hi < 1e300 {
+    while eval(hi).0 < 0.0 && hi < 1e300 {
         hi *= 4.0;
     }
-    // Bisection on the geometric mean; 60 halvings of the log-interval reach f64 precision.
-    for _ in 0..200 {
-        let mid = (lo * hi).sqrt();
-        if f(mid) < 0.0 {
-            lo = mid;
+    // Newton's method kept inside the bracket (bisection in log p when a step would leave it):
+    // f increases in p, so the bracket always holds the root.
+    let mut p = (lo * hi).sqrt();
+    for _ in 0..100 {
+        let (f, df) = eval(p);
+        if f < 0.0 {
+            lo = p;
         } else {
-            hi = mid;
+            hi = p;
         }
-        if hi / lo - 1.0 < 1e-13 {
-            break;
+        let step = f / df;
+        if df > 0.0 && step.abs() <= 1e-10 * p {
+            return Some(p - step);
+        }
+        let newton = p - step;
+        p = if df > 0.0 && newton > lo && newton < hi { newton } else { (lo * hi).sqrt() };
+        if hi / lo - 1.0 < 1e-12 {
+            return Some(p);
         }
     }
-    Some((lo * hi).sqrt())
+    Some(p)
 }
 
 /// Minimum-volume strip weight (DESIGN.md §3): q = 0 (`None`) if n(1−ε²) ≥ g, else the positive
@@ -362,12 +467,14 @@ pub fn symmetrise<const N: usize>(M: SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
 pub fn sym_eigenvalues<const N: usize>(M: &SMatrix<f64, N, N>) -> SVector<f64, N> {
     let mut a = symmetrise(*M);
     for _sweep in 0..64 {
-        let off: f64 = (0..N)
-            .flat_map(|i| (0..N).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[(i, j)] * a[(i, j)])
-            .sum();
+        let mut off = 0.0;
+        for j in 1..N {
+            for i in 0..j {
+                off += a[(i, j)] * a[(i, j)];
+            }
+        }
         let diag: f64 = (0..N).map(|i| a[(i, i)] * a[(i, i)]).sum();
-        if off <= 1e-30 * diag.max(f64::MIN_POSITIVE) {
+        if off <= 1e-31 * diag.max(f64::MIN_POSITIVE) {
             break;
         }
         for p in 0..N {
@@ -528,6 +635,26 @@ mod tests {
         let expected = (mu * (n - 1.0) + (mu * mu * (n - 1.0) * (n - 1.0) + 4.0 * mu * n).sqrt()) / (2.0 * mu);
         let p = minkowski_weight(&P, &Q, SumCriterion::Volume).unwrap().unwrap();
         assert!((p / expected - 1.0).abs() < 1e-9, "{p} vs {expected}");
+    }
+
+    #[test]
+    fn polynomial_and_eigenvalue_volume_weights_agree() {
+        let mut r = rng();
+        for _ in 0..200 {
+            let a = Matrix4::from_fn(|_, _| r.gen_range(-1.0..1.0));
+            let scale = 10f64.powf(r.gen_range(-6.0..3.0));
+            let m = a * a.transpose() * scale;
+            let nu = sym_eigenvalues(&m).map(|v| v.max(0.0));
+            let p1 = volume_minkowski_weight(4.0, nu.as_slice()).unwrap();
+            let p2 = volume_minkowski_weight_from_matrix(&m).unwrap();
+            assert!((p1 / p2 - 1.0).abs() < 1e-6, "{p1} vs {p2} (scale {scale:e})");
+        }
+        // a rank-one M (degenerate noise) too
+        let g = Vector4::new(1.0, 0.2, -0.5, 0.3);
+        let m = g * g.transpose();
+        let nu = sym_eigenvalues(&m).map(|v| v.max(0.0));
+        let p1 = volume_minkowski_weight(4.0, nu.as_slice()).unwrap();
+        assert!((p1 / volume_minkowski_weight_from_matrix(&m).unwrap() - 1.0).abs() < 1e-6);
     }
 
     #[test]

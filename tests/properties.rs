@@ -1,0 +1,169 @@
+//! Property tests of the guarantee (proptest, SPD generators): sampled points of the exact sets
+//! lie in the computed outer ellipsoids; long and degenerate runs stay symmetric and positive
+//! definite; worst-case bounded noise never leaves the set.
+
+use ellitrack::filter::model::constant_acceleration_2d;
+use ellitrack::filter::{LinearModel, SetMembership, StateFilter, StepStatus};
+use ellitrack::geometry::ellipsoid::minkowski_weight;
+use ellitrack::geometry::{Ellipsoid, StripOutcome, SumCriterion};
+use nalgebra::{Cholesky, Matrix3, SMatrix, SVector, Vector3};
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+
+/// A random SPD 3×3 matrix with condition number up to ~10⁴.
+fn spd3() -> impl Strategy<Value = Matrix3<f64>> {
+    (prop::array::uniform9(-1.0f64..1.0), prop::array::uniform3(0.01f64..10.0)).prop_map(|(a, d)| {
+        let m = Matrix3::from_row_slice(&a);
+        let q = m.qr().q();
+        q * Matrix3::from_diagonal(&Vector3::from(d)) * q.transpose()
+    })
+}
+
+fn sample_in(e: &Ellipsoid<3>, r: &mut impl Rng) -> Vector3<f64> {
+    let l = Cholesky::new(e.shape).unwrap().l();
+    loop {
+        let u = Vector3::new(r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0));
+        if u.norm_squared() <= 1.0 {
+            return e.centre + l * u;
+        }
+    }
+}
+
+fn on_boundary(e: &Ellipsoid<3>, r: &mut impl Rng) -> Vector3<f64> {
+    let l = Cholesky::new(e.shape).unwrap().l();
+    let u = Vector3::new(r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0), r.gen_range(-1.0..1.0)).normalize();
+    e.centre + l * u
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn minkowski_sum_contains_sampled_sums(p in spd3(), q in spd3(), rank_one in any::<bool>(), seed in any::<u64>()) {
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        // a degenerate (rank-one) noise set as well as a full one
+        let q = if rank_one { let g = q.column(0).into_owned(); g * g.transpose() } else { q };
+        let e1 = Ellipsoid::new(Vector3::new(1.0, -2.0, 0.5), p);
+        let e2 = Ellipsoid::new(Vector3::zeros(), q + Matrix3::identity() * 1e-12);
+        for crit in [SumCriterion::Trace, SumCriterion::Volume] {
+            let sum = e1.minkowski_sum(&q, crit).unwrap();
+            for _ in 0..300 {
+                let x = on_boundary(&e1, &mut r) + on_boundary(&e2, &mut r);
+                prop_assert!(sum.contains(&x, 1e-9), "{:?}", crit);
+            }
+        }
+    }
+
+    #[test]
+    fn strip_update_contains_sampled_intersection(p in spd3(), h in prop::array::uniform3(-1.0f64..1.0),
+                                                  off in -1.5f64..1.5, width in 0.02f64..1.2, seed in any::<u64>()) {
+        let h = Vector3::from(h);
+        prop_assume!(h.norm() > 0.1);
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let e = Ellipsoid::new(Vector3::new(0.3, 0.1, -0.2), p);
+        let s = e.extent_along(&h);
+        let y = h.dot(&e.centre) + off * s;
+        let sigma = width * s;
+        for crit in [SumCriterion::Trace, SumCriterion::Volume] {
+            match e.intersect_strip(&h, y, sigma, crit).unwrap() {
+                StripOutcome::Miss => prop_assert!((y - h.dot(&e.centre)).abs() > sigma + s * (1.0 - 1e-12)),
+                StripOutcome::Unchanged => {}
+                StripOutcome::Cut(out) => {
+                    for _ in 0..2000 {
+                        let x = sample_in(&e, &mut r);
+                        if (y - h.dot(&x)).abs() <= sigma {
+                            prop_assert!(out.contains(&x, 1e-9), "{:?}", crit);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn volume_minkowski_weight_is_the_scanned_optimum(p in spd3(), q in spd3()) {
+        let pstar = minkowski_weight(&p, &q, SumCriterion::Volume).unwrap().unwrap();
+        let logdet = |w: f64| (p * (1.0 + 1.0 / w) + q * (1.0 + w)).determinant().ln();
+        let best = logdet(pstar);
+        for i in 0..2000 {
+            let w = 10f64.powf(-4.0 + 8.0 * i as f64 / 2000.0);
+            prop_assert!(best <= logdet(w) + 1e-9, "p* = {pstar} worse than {w}");
+        }
+    }
+}
+
+/// 10⁵ steps with a degenerate (rank-one) process set, a tiny σ and a huge initial set: the set
+/// stays symmetric and positive definite, no step errors, and the truth stays inside.
+#[test]
+fn long_degenerate_run_stays_positive_definite() {
+    let dt = 0.01;
+    let g = SVector::<f64, 3>::new(dt * dt * dt / 6.0, dt * dt / 2.0, dt);
+    let jerk = 50.0;
+    let model = LinearModel::<3, 1> {
+        A: SMatrix::<f64, 3, 3>::new(1.0, dt, dt * dt / 2.0, 0.0, 1.0, dt, 0.0, 0.0, 1.0),
+        C: SMatrix::<f64, 1, 3>::new(1.0, 0.0, 0.0),
+        Q: g * g.transpose() * (jerk * jerk),
+        w_centre: SVector::zeros(),
+        sigma: SVector::<f64, 1>::new(1e-4),
+    };
+    let f = SetMembership::new(model.clone());
+    let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let mut x = Vector3::new(0.5, -0.2, 0.1);
+    let mut est = f.initial(&Ellipsoid::new(Vector3::zeros(), Matrix3::identity() * 1e8));
+    for k in 0..100_000 {
+        if k > 0 {
+            // piecewise-constant jerk at ±bound: exactly the rank-one set's extreme points
+            let j = if (k / 37) % 2 == 0 { jerk } else { -jerk };
+            x = model.A * x + g * j;
+            est = f.predict(&est).unwrap();
+        }
+        let y = x[0] + if r.gen_bool(0.5) { 1e-4 } else { -1e-4 };
+        est = f.update(&est, &[Some(y)]).unwrap();
+        assert_ne!(est.status, StepStatus::Outlier, "step {k}");
+        let p = est.shape;
+        assert!((p - p.transpose()).abs().max() <= 1e-12 * p.abs().max(), "step {k}: lost symmetry");
+        assert!(Cholesky::new(p).is_some(), "step {k}: lost positive definiteness");
+        if k % 97 == 0 {
+            assert!(est.as_set().contains(&x, 1e-6), "step {k}: truth outside");
+        }
+    }
+}
+
+/// Worst-case runs of the tracking models: measurement noise at ±σ, acceleration (or jerk)
+/// switching between ±bound within frames, missing measurements — the truth never leaves.
+#[test]
+fn worst_case_constant_acceleration_run() {
+    let dt = 1.0 / 30.0;
+    let (jerk, sigma) = (2000.0, 2.0);
+    let f = SetMembership::new(constant_acceleration_2d(dt, jerk, 0.0, sigma));
+    let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+    let mut x = SVector::<f64, 6>::from([50.0, 60.0, 30.0, -20.0, 5.0, 0.0]);
+    let mut est = f.initial(&Ellipsoid::from_box(
+        SVector::<f64, 6>::from([x[0], x[1], 0.0, 0.0, 0.0, 0.0]),
+        SVector::<f64, 6>::from([sigma, sigma, 100.0, 100.0, 50.0, 50.0]),
+    ));
+    for k in 0..3000 {
+        if k > 0 {
+            let sub = 10;
+            let h = dt / sub as f64;
+            for s in 0..sub {
+                let j = if (k / 5 + s / 3) % 2 == 0 { jerk } else { -jerk };
+                for i in 0..2 {
+                    let sign = if i == 0 { 1.0 } else { -1.0 };
+                    let jj = j * sign;
+                    x[i] += x[i + 2] * h + x[i + 4] * h * h / 2.0 + jj * h * h * h / 6.0;
+                    x[i + 2] += x[i + 4] * h + jj * h * h / 2.0;
+                    x[i + 4] += jj * h;
+                }
+            }
+        }
+        let z = if k % 40 < 3 {
+            None
+        } else {
+            Some([Some(x[0] + if r.gen_bool(0.5) { sigma } else { -sigma }), Some(x[1] - sigma)])
+        };
+        est = f.step(&est, z.as_ref()).unwrap();
+        assert_ne!(est.status, StepStatus::Outlier, "step {k}");
+        assert!(est.as_set().contains(&x, 1e-7), "step {k}: truth outside");
+    }
+}
