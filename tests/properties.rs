@@ -167,3 +167,65 @@ fn worst_case_constant_acceleration_run() {
         assert!(est.as_set().contains(&x, 1e-7), "step {k}: truth outside");
     }
 }
+
+/// The recursive filter against a brute-force one that picks, at every predict and every strip,
+/// the minimum-volume weight by scanning 4000 values: with volume weights the sets must match it
+/// (≤ 2% larger per axis, geometric mean over steps); with trace weights stay within 15%.
+#[test]
+fn tightness_against_a_brute_force_minimum_volume_filter() {
+    use nalgebra::{Matrix2, Vector2};
+    let dt = 0.1;
+    let model = LinearModel::<2, 1> {
+        A: Matrix2::new(1.0, dt, 0.0, 1.0),
+        C: SMatrix::<f64, 1, 2>::new(1.0, 0.0),
+        Q: Matrix2::new(0.02f64.powi(2), 0.0, 0.0, 0.2f64.powi(2)),
+        w_centre: SVector::zeros(),
+        sigma: SVector::<f64, 1>::new(0.3),
+    };
+    let scan: Vec<f64> = (0..4000).map(|i| 10f64.powf(-5.0 + 10.0 * i as f64 / 4000.0)).collect();
+    let logdet = |e: &Ellipsoid<2>| e.shape.determinant().ln();
+    let brute_predict = |e: &Ellipsoid<2>| -> Ellipsoid<2> {
+        let m = e.map(&model.A);
+        scan.iter()
+            .map(|&p| Ellipsoid::new(m.centre, m.shape * (1.0 + 1.0 / p) + model.Q * (1.0 + p)))
+            .min_by(|a, b| logdet(a).total_cmp(&logdet(b)))
+            .unwrap()
+    };
+    let brute_update = |e: &Ellipsoid<2>, y: f64| -> Ellipsoid<2> {
+        let h = Vector2::new(1.0, 0.0);
+        let (s, hc, sigma) = (e.extent_along(&h), e.centre[0], model.sigma[0]);
+        // the same trimmed strip (trimming leaves the set E ∩ strip unchanged)
+        let (lo, hi) = ((y - sigma).max(hc - s), (y + sigma).min(hc + s));
+        let (yt, st) = (0.5 * (lo + hi), 0.5 * (hi - lo));
+        std::iter::once(*e)
+            .chain(scan.iter().filter_map(|&q| e.intersect_strip_with_weight(&h, yt, st, q).ok()))
+            .min_by(|a, b| logdet(a).total_cmp(&logdet(b)))
+            .unwrap()
+    };
+    let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+    let init = Ellipsoid::new(Vector2::zeros(), Matrix2::identity() * 4.0);
+    for (crit, limit) in [(SumCriterion::Volume, 1.02), (SumCriterion::Trace, 1.15)] {
+        let f = SetMembership::new(model.clone()).with_criteria(crit, crit);
+        let mut ours = f.initial(&init);
+        let mut reference = init;
+        let mut x = Vector2::new(0.5, 0.3);
+        let mut log_ratio = 0.0;
+        let steps = 300;
+        for k in 0..steps {
+            if k > 0 {
+                let t: f64 = r.gen_range(0.0..std::f64::consts::TAU);
+                x = model.A * x + Vector2::new(0.02 * t.cos(), 0.2 * t.sin());
+                ours = f.predict(&ours).unwrap();
+                reference = brute_predict(&reference);
+            }
+            let y = x[0] + if r.gen_bool(0.5) { 0.3 } else { -0.3 } * r.gen_range(0.5..1.0);
+            ours = f.update(&ours, &[Some(y)]).unwrap();
+            reference = brute_update(&reference, y);
+            assert!(ours.as_set().contains(&x, 1e-9), "{crit:?} step {k}");
+            log_ratio += (logdet(&ours.as_set()) - logdet(&reference)) / 4.0; // per axis: (det ratio)^(1/2n)
+        }
+        let ratio = (log_ratio / steps as f64).exp();
+        eprintln!("{crit:?}: sets {ratio:.4}× the brute-force minimum-volume filter per axis (geometric mean)");
+        assert!(ratio <= limit, "{crit:?}: {ratio}");
+    }
+}
