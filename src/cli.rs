@@ -92,6 +92,9 @@ pub struct TrackArgs {
     /// Write the track in MOT format (frame,id,x,y,w,h,conf,-1,-1,-1).
     #[arg(long, value_name = "FILE")]
     pub mot: Option<PathBuf>,
+    /// OTB ground truth (x,y,w,h per line): the summary then carries the metrics, and they are printed.
+    #[arg(long, value_name = "GT.txt")]
+    pub gt: Option<PathBuf>,
     /// Start from this box in the first frame, as X,Y,W,H in pixels (top-left corner and size).
     #[arg(long, value_name = "X,Y,W,H")]
     pub init_box: Option<BBox>,
@@ -194,12 +197,16 @@ pub struct EvalArgs {
     /// OTB ground truth: one x,y,w,h line per frame.
     #[arg(long, value_name = "GT.txt")]
     pub gt: PathBuf,
-    /// Estimates written by `ellitrack track --csv`.
-    #[arg(long, value_name = "EST.csv")]
-    pub est: PathBuf,
+    /// Estimates written by `ellitrack track --csv`; repeat to compare runs on one plot.
+    #[arg(long, value_name = "EST.csv", required = true)]
+    pub est: Vec<PathBuf>,
     /// Print the metrics as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Draw precision and success curves, centre error against the ellipse's bound, and the
+    /// ellipse's area with status bands into this PNG.
+    #[arg(long, value_name = "OUT.png")]
+    pub plot: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -270,6 +277,7 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
         fps: a.fps,
         compare: a.compare,
         progress: !a.no_progress && !a.quiet,
+        gt: a.gt.clone(),
     };
     let s = run_track(cfg, &opts, interrupt)?;
     if s.interrupted {
@@ -312,13 +320,16 @@ fn demo(a: DemoArgs, interrupt: &AtomicBool) -> Result<()> {
         progress: !a.no_progress,
         ..Default::default()
     };
+    let opts = RunOptions { gt: Some(gt_path.clone()), ..opts };
     let s = run_track(cfg, &opts, interrupt)?;
+    let m = s.metrics.clone().context("metrics missing")?;
     let est = crate::eval::read_estimates(&csv)?;
-    let m = crate::eval::evaluate(&gt, &est);
+    let plot = a.out.join("plot.png");
+    crate::eval::plot(&plot, &gt, &[("demo".to_string(), est)])?;
     let report = format!(
         "ellitrack demo: synthetic turntable clip (assets/demo), OTB protocol (--init-box from line 1)\n\
          {} frames {}x{} in {:.1} s ({:.1} fps, codec {})\n\n{}\n\
-         outputs: {} (annotated), {} (per-frame CSV)\n",
+         outputs: {} (annotated), {} (per-frame CSV), {} (plots)\n",
         s.frames,
         s.width,
         s.height,
@@ -327,7 +338,8 @@ fn demo(a: DemoArgs, interrupt: &AtomicBool) -> Result<()> {
         s.clip_codec.as_deref().unwrap_or("-"),
         m.to_text(),
         clip.display(),
-        csv.display()
+        csv.display(),
+        plot.display()
     );
     let report_path = a.out.join("report.txt");
     crate::output::write_text(&report_path, &report)?;
@@ -390,12 +402,30 @@ fn synth(a: SynthArgs) -> Result<()> {
 
 fn eval(a: EvalArgs) -> Result<()> {
     let gt = crate::eval::read_groundtruth(&a.gt)?;
-    let est = crate::eval::read_estimates(&a.est)?;
-    let m = crate::eval::evaluate(&gt, &est);
+    let mut runs = Vec::with_capacity(a.est.len());
+    for p in &a.est {
+        let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string());
+        runs.push((name, crate::eval::read_estimates(p)?));
+    }
+    let metrics: Vec<(String, crate::eval::Metrics)> =
+        runs.iter().map(|(n, e)| (n.clone(), crate::eval::evaluate(&gt, e))).collect();
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&m)?);
+        if metrics.len() == 1 {
+            println!("{}", serde_json::to_string_pretty(&metrics[0].1)?);
+        } else {
+            let map: std::collections::BTreeMap<_, _> = metrics.into_iter().collect();
+            println!("{}", serde_json::to_string_pretty(&map)?);
+        }
     } else {
-        print!("{}", m.to_text());
+        for (i, (name, m)) in metrics.iter().enumerate() {
+            if metrics.len() > 1 {
+                println!("{}== {name} ==", if i > 0 { "\n" } else { "" });
+            }
+            print!("{}", m.to_text());
+        }
+    }
+    if let Some(p) = &a.plot {
+        crate::eval::plot(p, &gt, &runs)?;
     }
     Ok(())
 }

@@ -117,65 +117,105 @@ pub struct Metrics {
 /// Scores estimates against ground truth (frame N of the CSV against line N).
 pub fn evaluate(gt: &[Option<BBox>], est: &[EstRow]) -> Metrics {
     let by_frame: BTreeMap<usize, &EstRow> = est.iter().map(|r| (r.frame, r)).collect();
-    let mut statuses = BTreeMap::new();
+    let mut acc = MetricsAcc::default();
     for r in est {
-        let k = r.status.map(|s| s.as_str().to_string()).unwrap_or_else(|| "unknown".into());
-        *statuses.entry(k).or_insert(0) += 1;
+        acc.count_status(r.status);
     }
-    let thresholds: Vec<f64> = (0..=20).map(|i| i as f64 * 0.05).collect();
-    let mut success = vec![0usize; thresholds.len()];
-    let (mut n, mut prec, mut inside, mut inside2, mut tight, mut both, mut none) = (0, 0, 0, 0, 0, 0, 0);
-    let mut err_sum = 0.0;
-    let mut err_n = 0;
-    let mut ratios = Vec::new();
     for (i, g) in gt.iter().enumerate() {
-        let Some(g) = g else { continue };
-        n += 1;
+        acc.add_scored(g.as_ref(), by_frame.get(&(i + 1)).copied());
+    }
+    acc.finish()
+}
+
+/// Streaming form of [`evaluate`]: one frame at a time, nothing kept per frame but the
+/// ellipse-to-box ratio (for the median).
+#[derive(Debug, Clone, Default)]
+pub struct MetricsAcc {
+    statuses: BTreeMap<String, usize>,
+    success: [usize; 21],
+    n: usize,
+    prec: usize,
+    inside: usize,
+    inside2: usize,
+    tight: usize,
+    both: usize,
+    none: usize,
+    err_sum: f64,
+    err_n: usize,
+    ratios: Vec<f32>,
+}
+
+impl MetricsAcc {
+    /// Adds one frame: its status, its ground truth (if any) and its estimate.
+    pub fn add(&mut self, gt: Option<&BBox>, row: &EstRow) {
+        self.count_status(row.status);
+        self.add_scored(gt, Some(row));
+    }
+
+    fn count_status(&mut self, s: Option<TrackStatus>) {
+        let k = s.map(|s| s.as_str().to_string()).unwrap_or_else(|| "unknown".into());
+        *self.statuses.entry(k).or_insert(0) += 1;
+    }
+
+    fn add_scored(&mut self, gt: Option<&BBox>, row: Option<&EstRow>) {
+        let Some(g) = gt else { return };
+        self.n += 1;
         let (gx, gy) = g.centre();
         let gc = Vector2::new(gx, gy);
-        let row = by_frame.get(&(i + 1));
         match row.and_then(|r| r.bbox) {
             Some(b) => {
                 let (bx, by) = b.centre();
                 let e = ((bx - gx).powi(2) + (by - gy).powi(2)).sqrt();
-                err_sum += e;
-                err_n += 1;
-                if e <= 20.0 {
-                    prec += 1;
-                }
+                self.err_sum += e;
+                self.err_n += 1;
+                self.prec += (e <= 20.0) as usize;
                 let iou = b.iou(g);
-                for (k, t) in thresholds.iter().enumerate() {
-                    if iou > *t {
-                        success[k] += 1;
+                for (k, slot) in self.success.iter_mut().enumerate() {
+                    if iou > k as f64 * 0.05 {
+                        *slot += 1;
                     }
                 }
             }
-            None => none += 1,
+            None => self.none += 1,
         }
         if let Some(el) = row.and_then(|r| r.ellipse) {
             let is_in = el.mahalanobis2(&gc) <= 1.0;
             let is_tight = el.area() <= g.area();
-            inside += is_in as usize;
-            inside2 += (el.radial_distance_outside(&gc) <= 2.0) as usize;
-            tight += is_tight as usize;
-            both += (is_in && is_tight) as usize;
-            ratios.push(el.area() / g.area());
+            self.inside += is_in as usize;
+            self.inside2 += (el.radial_distance_outside(&gc) <= 2.0) as usize;
+            self.tight += is_tight as usize;
+            self.both += (is_in && is_tight) as usize;
+            self.ratios.push((el.area() / g.area()) as f32);
         }
     }
-    ratios.sort_by(|a, b| a.total_cmp(b));
-    let share = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
-    Metrics {
-        frames: n,
-        precision_20px: share(prec),
-        success_auc: success.iter().map(|&s| share(s)).sum::<f64>() / thresholds.len() as f64,
-        mean_centre_error_px: if err_n == 0 { f64::NAN } else { err_sum / err_n as f64 },
-        inside_ellipse: share(inside),
-        inside_ellipse_2px: share(inside2),
-        ellipse_le_box: share(tight),
-        median_ellipse_to_box: ratios.get(ratios.len() / 2).copied().unwrap_or(f64::NAN),
-        inside_and_tight: share(both),
-        statuses,
-        no_estimate: none,
+
+    pub fn finish(mut self) -> Metrics {
+        self.ratios.sort_by(|a, b| a.total_cmp(b));
+        let n = self.n;
+        let share = |k: usize| if n == 0 { 0.0 } else { k as f64 / n as f64 };
+        Metrics {
+            frames: n,
+            precision_20px: share(self.prec),
+            success_auc: self.success.iter().map(|&s| share(s)).sum::<f64>() / self.success.len() as f64,
+            mean_centre_error_px: if self.err_n == 0 { f64::NAN } else { self.err_sum / self.err_n as f64 },
+            inside_ellipse: share(self.inside),
+            inside_ellipse_2px: share(self.inside2),
+            ellipse_le_box: share(self.tight),
+            median_ellipse_to_box: self.ratios.get(self.ratios.len() / 2).map(|&v| v as f64).unwrap_or(f64::NAN),
+            inside_and_tight: share(self.both),
+            statuses: self.statuses,
+            no_estimate: self.none,
+        }
+    }
+}
+
+/// The evaluation's view of a tracker's frame result.
+pub fn row_from_result(r: &crate::pipeline::FrameResult) -> EstRow {
+    EstRow {
+        frame: r.index + 1,
+        status: Some(r.status),
+        bbox: r.estimate.map(|e| e.bbox),
+        ellipse: r.estimate.map(|e| e.ellipse_in_image),
     }
 }
 
@@ -243,4 +283,149 @@ mod tests {
         // within 2 px: frame 2's circle at distance 30 (29 px outside) fails; 2/4
         assert!((m.inside_ellipse_2px - 0.5).abs() < 1e-12);
     }
+}
+
+/// Per-frame quantities for plots.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameEval {
+    pub frame: usize,
+    pub status: Option<TrackStatus>,
+    /// Centre error, px (`None` without an estimate or ground truth).
+    pub centre_error: Option<f64>,
+    pub iou: Option<f64>,
+    /// The ellipse's half-width along the error's direction: the error is guaranteed to stay
+    /// below it whenever the bounds hold.
+    pub bound_along_error: Option<f64>,
+    pub ellipse_area: Option<f64>,
+    pub box_area: Option<f64>,
+}
+
+/// Frame-by-frame centre error, overlap, ellipse bound and area.
+pub fn per_frame(gt: &[Option<BBox>], est: &[EstRow]) -> Vec<FrameEval> {
+    est.iter()
+        .map(|r| {
+            let g = gt.get(r.frame.wrapping_sub(1)).copied().flatten();
+            let err_vec = match (g, r.bbox) {
+                (Some(g), Some(b)) => {
+                    let (gx, gy) = g.centre();
+                    let (bx, by) = b.centre();
+                    Some(Vector2::new(gx - bx, gy - by))
+                }
+                _ => None,
+            };
+            let bound = match (err_vec, r.ellipse, g) {
+                (Some(_), Some(el), Some(g)) => {
+                    // along the direction from the ellipse's centre to the true centre
+                    let (gx, gy) = g.centre();
+                    let d = Vector2::new(gx, gy) - el.centre;
+                    let u = if d.norm() > 1e-9 { d / d.norm() } else { Vector2::new(1.0, 0.0) };
+                    el.shape.try_inverse().map(|si| 1.0 / u.dot(&(si * u)).sqrt())
+                }
+                _ => None,
+            };
+            FrameEval {
+                frame: r.frame,
+                status: r.status,
+                centre_error: err_vec.map(|e| e.norm()),
+                iou: match (g, r.bbox) {
+                    (Some(g), Some(b)) => Some(b.iou(&g)),
+                    _ => None,
+                },
+                bound_along_error: bound,
+                ellipse_area: r.ellipse.map(|e| e.area()),
+                box_area: g.map(|g| g.area()),
+            }
+        })
+        .collect()
+}
+
+/// OTB precision and success curves, centre error against the ellipse's bound, and ellipse area
+/// with status bands — one PNG; several estimate files share the curves.
+pub fn plot(path: &Path, gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) -> Result<()> {
+    use crate::plot::{Band, Line, Panel, Span};
+    use plotters::style::RGBColor;
+    const COLOURS: [RGBColor; 6] = [
+        RGBColor(0, 120, 200),
+        RGBColor(230, 110, 0),
+        RGBColor(40, 160, 60),
+        RGBColor(200, 30, 60),
+        RGBColor(120, 60, 180),
+        RGBColor(90, 90, 90),
+    ];
+    let mut precision = Panel::new("Precision (OTB one-pass)", "location error threshold (px)", "share of frames");
+    let mut success = Panel::new("Success (OTB one-pass)", "overlap (IoU) threshold", "share of frames");
+    precision.y_range = Some((0.0, 1.02));
+    success.y_range = Some((0.0, 1.02));
+    precision.legend_lower = true;
+    success.legend_lower = false;
+    let n_gt = gt.iter().filter(|g| g.is_some()).count().max(1) as f64;
+    for (i, (name, est)) in runs.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        let m = evaluate(gt, est);
+        let pf = per_frame(gt, est);
+        let errs: Vec<f64> = pf.iter().filter_map(|f| f.centre_error).collect();
+        let ious: Vec<f64> = pf.iter().filter_map(|f| f.iou).collect();
+        precision.lines.push(Line {
+            label: format!("{name} [{:.3} @20 px]", m.precision_20px),
+            colour: c,
+            points: (0..=50)
+                .map(|t| (t as f64, errs.iter().filter(|&&e| e <= t as f64).count() as f64 / n_gt))
+                .collect(),
+            width: 2,
+        });
+        success.lines.push(Line {
+            label: format!("{name} [AUC {:.3}]", m.success_auc),
+            colour: c,
+            points: (0..=20)
+                .map(|k| k as f64 * 0.05)
+                .map(|t| (t, ious.iter().filter(|&&v| v > t).count() as f64 / n_gt))
+                .collect(),
+            width: 2,
+        });
+    }
+    let (name0, est0) = &runs[0];
+    let pf = per_frame(gt, est0);
+    let mut error = Panel::new(&format!("{name0}: centre error and the ellipse's bound along it"), "frame", "px");
+    error.bands.push(Band {
+        label: "ellipse half-width along the error".into(),
+        colour: RGBColor(0, 170, 200),
+        points: pf.iter().filter_map(|f| f.bound_along_error.map(|b| (f.frame as f64, 0.0, b))).collect(),
+    });
+    error.lines.push(Line {
+        label: "centre error (estimate vs ground truth)".into(),
+        colour: RGBColor(200, 30, 30),
+        points: pf.iter().filter_map(|f| f.centre_error.map(|e| (f.frame as f64, e))).collect(),
+        width: 1,
+    });
+    // Scales that keep the usual range readable; a long coast's growth is clipped.
+    let max_box = pf.iter().filter_map(|f| f.box_area).fold(0.0, f64::max);
+    let mut bounds: Vec<f64> = pf.iter().filter_map(|f| f.bound_along_error).collect();
+    bounds.sort_by(|a, b| a.total_cmp(b));
+    let median_bound = bounds.get(bounds.len() / 2).copied().unwrap_or(10.0);
+    error.y_range = Some((0.0, (4.0 * median_bound).max(25.0)));
+    let mut area = Panel::new(&format!("{name0}: ellipse area and status (clipped at 2.5 box areas)"), "frame", "px²");
+    area.y_range = Some((0.0, 2.5 * max_box.max(1.0)));
+    area.lines.push(Line {
+        label: "ellipse area".into(),
+        colour: RGBColor(0, 140, 190),
+        points: pf.iter().filter_map(|f| f.ellipse_area.map(|a| (f.frame as f64, a))).collect(),
+        width: 2,
+    });
+    area.lines.push(Line {
+        label: "ground-truth box area".into(),
+        colour: RGBColor(60, 60, 60),
+        points: pf.iter().filter_map(|f| f.box_area.map(|a| (f.frame as f64, a))).collect(),
+        width: 1,
+    });
+    for f in &pf {
+        let (label, colour) = match f.status {
+            Some(TrackStatus::Coast) => ("coast", RGBColor(240, 200, 0)),
+            Some(TrackStatus::Outlier) => ("outlier", RGBColor(255, 120, 0)),
+            Some(TrackStatus::Reset) => ("reset", RGBColor(160, 60, 200)),
+            Some(TrackStatus::Lost) => ("lost", RGBColor(220, 0, 0)),
+            _ => continue,
+        };
+        area.spans.push(Span { x0: f.frame as f64 - 0.5, x1: f.frame as f64 + 0.5, colour, label: label.into() });
+    }
+    crate::plot::draw(path, 1400, 1000, 2, &[precision, success, error, area])
 }

@@ -55,25 +55,29 @@ impl Overlay {
 
     pub fn draw(&mut self, img: &mut Mat, r: &FrameResult) -> Result<()> {
         let u = Self::unit(img.cols(), img.rows());
-        let thick = u.round().max(1.0) as i32;
+        // at least 2 px, so the box's colour survives 4:2:0 chroma subsampling in the clip
+        let thick = (1.5 * u).round().max(2.0) as i32;
         let thin = (u * 0.6).round().max(1.0) as i32;
         let image_from_scene = r.ego.scene_from_image.inverse().unwrap_or_default();
         let scene_from_image = r.ego.scene_from_image;
 
-        // trail
-        if let Some(e) = &r.estimate {
-            self.trail.push_back(scene_from_image.apply(&e.centre_in_image));
+        // Text first, so nothing of the target's annotation is ever hidden under a panel.
+        if self.cfg.hud {
+            self.draw_hud(img, r, u)?;
+            self.draw_legend(img, r, u, thick, thin)?;
+        }
+
+        // trail, kept in scene px so it stays on the ground while the camera pans
+        match &r.estimate {
+            Some(e) => self.trail.push_back(scene_from_image.apply(&e.centre_in_image)),
+            None => self.trail.clear(),
         }
         while self.trail.len() > self.cfg.trail_length {
             self.trail.pop_front();
         }
-        if r.estimate.is_none() {
-            self.trail.clear();
-        }
         let n = self.trail.len();
-        for (i, w) in self.trail.iter().collect::<Vec<_>>().windows(2).enumerate() {
-            let a = image_from_scene.apply(w[0]);
-            let b = image_from_scene.apply(w[1]);
+        for (i, (a, b)) in self.trail.iter().zip(self.trail.iter().skip(1)).enumerate() {
+            let (a, b) = (image_from_scene.apply(a), image_from_scene.apply(b));
             let fade = (i + 1) as f64 / n.max(1) as f64;
             let c = Scalar::new(255.0 * fade, 255.0 * fade, 80.0 + 175.0 * fade, 0.0);
             imgproc::line(img, fp(a), fp(b), c, thin, imgproc::LINE_AA, SHIFT).cv("overlay: trail")?;
@@ -93,8 +97,6 @@ impl Overlay {
             draw_ellipse(img, &k.ellipse_in_image, ORANGE, thin)?;
         }
         if let Some(e) = &r.estimate {
-            draw_ellipse(img, &e.ellipse_in_image, CYAN, thick)?;
-            draw_box(img, &e.bbox, RED, thick)?;
             // velocity arrow: where the target will be in 0.5 s (image px/s ≈ scene px/s for a pan)
             let v = image_from_scene.m * e.velocity_scene;
             let tip = e.centre_in_image + v * 0.5;
@@ -102,9 +104,67 @@ impl Overlay {
                 imgproc::arrowed_line(img, fp(e.centre_in_image), fp(tip), WHITE, thin, imgproc::LINE_AA, SHIFT, 0.25)
                     .cv("overlay: arrow")?;
             }
+            // the two things the CSV's numbers describe, last and on top
+            draw_ellipse(img, &e.ellipse_in_image, CYAN, thick)?;
+            draw_box(img, &e.bbox, RED, thick)?;
         }
-        if self.cfg.hud {
-            self.draw_hud(img, r, u)?;
+        Ok(())
+    }
+
+    /// Colour key in the bottom-left corner.
+    fn draw_legend(&mut self, img: &mut Mat, r: &FrameResult, u: f64, thick: i32, thin: i32) -> Result<()> {
+        let mut items: Vec<(&str, Scalar, i32)> = vec![
+            ("box", RED, thick),
+            ("guaranteed set", CYAN, thick),
+            ("prediction", GREY, thin),
+            ("detection", GREEN, thin),
+        ];
+        if r.compare.is_some() {
+            items.push(("Kalman 99%", ORANGE, thin));
+        }
+        let font = imgproc::FONT_HERSHEY_SIMPLEX;
+        let scale = 0.32 * u;
+        let tt = (u * 0.8).round().max(1.0) as i32;
+        let mut base = 0;
+        let seg = (14.0 * u) as i32;
+        let gap = (6.0 * u) as i32;
+        let mut widths = Vec::with_capacity(items.len());
+        let mut th = 0;
+        for (label, _, _) in &items {
+            let s = imgproc::get_text_size(label, font, scale, tt, &mut base).cv("overlay: legend")?;
+            widths.push(s.width);
+            th = th.max(s.height);
+        }
+        let total: i32 = widths.iter().map(|w| w + seg + 2 * gap).sum::<i32>() + gap;
+        let h = th + 2 * gap;
+        let y0 = img.rows() - h;
+        if y0 <= 0 || total > img.cols() {
+            return Ok(());
+        }
+        {
+            let mut roi = Mat::roi_mut(img, Rect::new(0, y0, total, h)).cv("overlay: legend")?;
+            roi.convert_to(&mut self.blend, -1, 0.45, 0.0).cv("overlay: legend")?;
+            self.blend.copy_to(&mut roi).cv("overlay: legend")?;
+        }
+        let mut x = gap;
+        let ymid = y0 + h / 2;
+        for ((label, colour, w), tw) in items.iter().zip(&widths) {
+            imgproc::line(img, Point::new(x, ymid), Point::new(x + seg, ymid), *colour, *w, imgproc::LINE_AA, 0)
+                .cv("overlay: legend")?;
+            x += seg + gap / 2;
+            imgproc::put_text(
+                img,
+                label,
+                Point::new(x, ymid + th / 2),
+                font,
+                scale,
+                WHITE,
+                tt,
+                imgproc::LINE_AA,
+                false,
+            )
+            .cv("overlay: legend")?;
+            x += tw + gap + gap / 2;
         }
         Ok(())
     }
@@ -211,4 +271,95 @@ fn draw_dashed_ellipse(img: &mut Mat, e: &Ellipse2, colour: Scalar, thickness: i
         .cv("overlay: prediction")?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::egomotion::EgoStep;
+    use crate::geometry::Affine2;
+    use crate::pipeline::TargetEstimate;
+    use nalgebra::Matrix2;
+    use opencv::core::{Vec3b, CV_8UC3};
+
+    fn result(bbox: BBox, ellipse: Ellipse2) -> FrameResult {
+        FrameResult {
+            index: 0,
+            time_s: 0.0,
+            status: TrackStatus::Update,
+            detection: None,
+            detection_score: None,
+            estimate: Some(TargetEstimate {
+                centre_in_image: ellipse.centre,
+                velocity_scene: Vector2::zeros(),
+                bbox,
+                ellipse_in_image: ellipse,
+            }),
+            predicted_in_image: None,
+            compare: None,
+            ego: EgoStep {
+                image_from_prev: Affine2::identity(),
+                scene_from_image: Affine2::identity(),
+                response: 1.0,
+                trusted: true,
+            },
+            frame_width: 320,
+            frame_height: 240,
+        }
+    }
+
+    fn px(img: &Mat, x: f64, y: f64) -> Vec3b {
+        *img.at_2d::<Vec3b>(y.round() as i32, x.round() as i32).unwrap()
+    }
+
+    /// Red in BGR: the red channel high, the others low.
+    fn is_red(p: Vec3b) -> bool {
+        p[2] > 180 && p[1] < 90 && p[0] < 90
+    }
+
+    fn is_cyan(p: Vec3b) -> bool {
+        p[0] > 150 && p[1] > 150 && p[2] < 110
+    }
+
+    #[test]
+    fn box_border_is_red_and_ellipse_passes_through_its_axis_ends() {
+        for (w, h) in [(320, 240), (1280, 720)] {
+            let mut img = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::all(60.0)).unwrap();
+            let (cx, cy) = (w as f64 * 0.55, h as f64 * 0.5);
+            let b = BBox::from_centre(cx, cy, w as f64 * 0.3, h as f64 * 0.3);
+            // a rotated ellipse (semi-axes 30 and 12 px, 25°) inside the box
+            let ang = 25f64.to_radians();
+            let rot = Matrix2::new(ang.cos(), -ang.sin(), ang.sin(), ang.cos());
+            let e = Ellipse2 {
+                centre: Vector2::new(cx, cy),
+                shape: rot * Matrix2::new(900.0, 0.0, 0.0, 144.0) * rot.transpose(),
+            };
+            let mut ov = Overlay::new(OverlayConfig::default());
+            ov.draw(&mut img, &result(b, e)).unwrap();
+            // box edges, probed at the midpoints and near the corners
+            for (x, y) in [
+                (b.x + b.w / 2.0, b.y),
+                (b.x + b.w / 2.0, b.y + b.h),
+                (b.x, b.y + b.h / 2.0),
+                (b.x + b.w, b.y + b.h / 2.0),
+                (b.x + 0.1 * b.w, b.y),
+                (b.x + b.w, b.y + 0.9 * b.h),
+            ] {
+                assert!(is_red(px(&img, x, y)), "{w}x{h}: ({x:.1}, {y:.1}) is {:?}", px(&img, x, y));
+            }
+            // the ellipse passes through the ends of both axes
+            for t in [0.0, 0.5, 1.0, 1.5] {
+                let p = e.boundary_point(t * std::f64::consts::PI);
+                assert!(
+                    is_cyan(px(&img, p.x, p.y)),
+                    "{w}x{h}: ellipse point ({:.1}, {:.1}) is {:?}",
+                    p.x,
+                    p.y,
+                    px(&img, p.x, p.y)
+                );
+            }
+            // and not through its centre
+            assert!(!is_cyan(px(&img, cx, cy)));
+        }
+    }
 }

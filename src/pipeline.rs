@@ -605,6 +605,8 @@ pub struct RunOptions {
     pub compare: bool,
     /// Show a progress bar (only when stderr is a terminal).
     pub progress: bool,
+    /// OTB ground truth: when given, the summary carries the metrics.
+    pub gt: Option<PathBuf>,
 }
 
 /// What a run did (the JSON summary).
@@ -623,6 +625,8 @@ pub struct RunSummary {
     pub filter: String,
     pub detector: String,
     pub clip_codec: Option<String>,
+    /// OTB metrics, when ground truth was given.
+    pub metrics: Option<crate::eval::Metrics>,
     pub config: Config,
 }
 
@@ -630,6 +634,8 @@ pub struct RunSummary {
 /// the current frame is finished and every output is closed so it is complete for the frames done.
 pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Result<RunSummary> {
     let mut source: Box<dyn FrameSource> = crate::video::open_source(&opts.input, opts.fps)?;
+    let gt = opts.gt.as_deref().map(crate::eval::read_groundtruth).transpose()?;
+    let mut metrics = gt.as_ref().map(|_| crate::eval::MetricsAcc::default());
     let fps = source.fps();
     // Open every file output before the first frame, so a bad path fails before any work.
     let mut csv =
@@ -683,6 +689,9 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
         }
         let r = tracker.process(&frame)?;
         *statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+        if let (Some(m), Some(g)) = (metrics.as_mut(), gt.as_ref()) {
+            m.add(g.get(r.index).copied().flatten().as_ref(), &crate::eval::row_from_result(&r));
+        }
         if let Some(w) = csv.as_mut() {
             w.write(&r).map_err(|e| out_err(opts.csv.as_deref(), e))?;
         }
@@ -751,6 +760,7 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
         filter,
         detector,
         clip_codec,
+        metrics: metrics.map(|m| m.finish()),
         config: cfg,
     };
     if let Some(p) = &opts.summary_json {

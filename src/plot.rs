@@ -29,6 +29,15 @@ pub struct Marks {
     pub points: Vec<(f64, f64)>,
 }
 
+/// A shaded vertical span [x0, x1] over the whole height (e.g. frames of one status).
+pub struct Span {
+    pub x0: f64,
+    pub x1: f64,
+    pub colour: RGBColor,
+    /// Spans sharing a label share one legend entry.
+    pub label: String,
+}
+
 /// One chart with axes, labels and a legend.
 pub struct Panel {
     pub title: String,
@@ -37,8 +46,11 @@ pub struct Panel {
     pub lines: Vec<Line>,
     pub bands: Vec<Band>,
     pub marks: Vec<Marks>,
-    /// Fixed y range; `None` fits the data.
+    pub spans: Vec<Span>,
+    /// Fixed y range; `None` fits the data. Data beyond it are clipped.
     pub y_range: Option<(f64, f64)>,
+    /// Put the legend in the lower right corner instead of the upper right.
+    pub legend_lower: bool,
 }
 
 impl Panel {
@@ -50,7 +62,9 @@ impl Panel {
             lines: Vec::new(),
             bands: Vec::new(),
             marks: Vec::new(),
+            spans: Vec::new(),
             y_range: None,
+            legend_lower: false,
         }
     }
 
@@ -123,6 +137,19 @@ pub fn draw(path: &Path, width: u32, height: u32, cols: usize, panels: &[Panel])
                 .light_line_style(RGBColor(235, 235, 235))
                 .draw()
                 .map_err(|e| err(e.to_string()))?;
+            let mut labelled: Vec<&str> = Vec::new();
+            for sp in &panel.spans {
+                let c = sp.colour;
+                let series = chart
+                    .draw_series(std::iter::once(Rectangle::new([(sp.x0, y0), (sp.x1, y1)], c.mix(0.25).filled())))
+                    .map_err(|e| err(e.to_string()))?;
+                if !labelled.contains(&sp.label.as_str()) {
+                    labelled.push(&sp.label);
+                    series
+                        .label(&sp.label)
+                        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 16, y + 5)], c.mix(0.35).filled()));
+                }
+            }
             for b in &panel.bands {
                 let c = b.colour;
                 let upper: Vec<(f64, f64)> = b.points.iter().map(|p| (p.0, p.2)).collect();
@@ -153,7 +180,11 @@ pub fn draw(path: &Path, width: u32, height: u32, cols: usize, panels: &[Panel])
             }
             chart
                 .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
+                .position(if panel.legend_lower {
+                    SeriesLabelPosition::LowerRight
+                } else {
+                    SeriesLabelPosition::UpperRight
+                })
                 .background_style(WHITE.mix(0.85))
                 .border_style(RGBColor(180, 180, 180))
                 .label_font(("sans-serif", 13))
