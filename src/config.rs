@@ -217,7 +217,7 @@ impl Default for OverlayConfig {
 /// A configuration problem, naming the file or the key.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read config {path}: {source}")]
+    #[error("cannot read config {path}")]
     Read { path: String, source: std::io::Error },
     #[error("config {path}: {message}")]
     Parse { path: String, message: String },

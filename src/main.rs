@@ -6,6 +6,11 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
 fn main() -> ExitCode {
+    // FFmpeg's own log lines ("moov atom not found", …) would repeat our one-line error in its
+    // words; keep them off unless the user asked for them.
+    if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
+        std::env::set_var("OPENCV_FFMPEG_LOGLEVEL", "-8");
+    }
     let cli = ellitrack::cli::Cli::parse();
     let interrupt = Arc::new(AtomicBool::new(false));
     let presses = Arc::new(AtomicUsize::new(0));

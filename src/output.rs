@@ -28,8 +28,7 @@ pub struct AtomicFile {
 impl AtomicFile {
     pub fn create(target: &Path) -> io::Result<AtomicFile> {
         let tmp = partial_path(target);
-        let f = File::create(&tmp)
-            .map_err(|e| io::Error::new(e.kind(), format!("cannot write {}: {e}", target.display())))?;
+        let f = File::create(&tmp).map_err(|e| io::Error::new(e.kind(), format!("cannot create the file: {e}")))?;
         Ok(AtomicFile { target: target.to_path_buf(), tmp, out: Some(BufWriter::new(f)) })
     }
 
@@ -43,9 +42,8 @@ impl AtomicFile {
         let f = out.into_inner().map_err(|e| e.into_error())?;
         f.sync_all()?;
         drop(f);
-        std::fs::rename(&self.tmp, &self.target).map_err(|e| {
-            io::Error::new(e.kind(), format!("cannot move output into place at {}: {e}", self.target.display()))
-        })
+        std::fs::rename(&self.tmp, &self.target)
+            .map_err(|e| io::Error::new(e.kind(), format!("cannot move the output into place: {e}")))
     }
 }
 

@@ -229,3 +229,47 @@ fn tightness_against_a_brute_force_minimum_volume_filter() {
         assert!(ratio <= limit, "{crit:?}: {ratio}");
     }
 }
+
+// Parsers and the filter never panic on arbitrary input, and never put a NaN in an output.
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn config_parser_never_panics(text in "\\PC{0,200}", key in "[a-z_]{1,20}", v in any::<f64>()) {
+        let _ = ellitrack::config::Config::from_toml(&text, "fuzz");
+        let _ = ellitrack::config::Config::from_toml(&format!("[filter]\n{key} = {v}\n"), "fuzz");
+        let _ = ellitrack::config::Config::from_toml(&format!("[detector]\n{key} = {v:e}\n[tracking]\n"), "fuzz");
+    }
+
+    #[test]
+    fn init_box_parser_never_panics(text in "[-0-9.,eE a-z\\t]{0,40}") {
+        if let Ok(b) = text.parse::<ellitrack::geometry::BBox>() {
+            prop_assert!(b.is_valid());
+        }
+    }
+
+    #[test]
+    fn measurement_parser_never_panics(rows in prop::collection::vec("[-0-9.,eENa ]{0,16}", 0..12)) {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("m.csv");
+        std::fs::write(&p, format!("k,y0,y1\n{}\n", rows.join("\n"))).unwrap();
+        if let Ok(rows) = ellitrack::offline::read_measurements(&p, 2) {
+            for r in rows {
+                prop_assert!(r.y.iter().flatten().all(|v| v.is_finite()));
+            }
+        }
+    }
+
+    #[test]
+    fn filter_on_random_bounded_data_gives_no_nan(seed in any::<u64>(), sigma in 0.01f64..10.0, a_max in 1.0f64..2000.0,
+                                                  gaps in 0usize..5) {
+        let f = SetMembership::new(ellitrack::filter::model::constant_velocity_2d(0.04, a_max, 0.3, sigma));
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut est = f.initial(&Ellipsoid::from_box(SVector::<f64, 4>::zeros(), SVector::<f64, 4>::new(sigma, sigma, 500.0, 500.0)));
+        for k in 0..200 {
+            let z = [Some(r.gen_range(-50.0..50.0)), if k % (gaps + 1) == 0 { None } else { Some(r.gen_range(-50.0..50.0)) }];
+            est = f.step(&est, Some(&z)).unwrap();
+            prop_assert!(est.centre.iter().chain(est.shape.iter()).all(|v| v.is_finite()), "step {}", k);
+        }
+    }
+}

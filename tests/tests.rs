@@ -1,5 +1,6 @@
 //! Integration tests, one binary (`autotests = false`): modules listed here.
 
+mod bad_input;
 mod cli;
 mod egomotion;
 mod pipeline;

@@ -1,0 +1,174 @@
+//! Every bad input: one clear line (at most six lines of output), a non-zero exit, no panic, and
+//! nothing at the output path.
+
+use crate::util::{csv_rows, ellitrack, small_clip};
+use std::path::Path;
+
+/// Runs `args` (with `--csv OUT` and `-o CLIP` appended unless `outputs` is false) in `dir` and
+/// checks the failure contract; returns stderr.
+fn fails(dir: &Path, args: &[&str], must_mention: &str) -> String {
+    let csv = dir.join("out.csv");
+    let clip = dir.join("out.avi");
+    let out = ellitrack().current_dir(dir).args(args).arg("--csv").arg(&csv).arg("-o").arg(&clip).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(!out.status.success(), "{args:?} succeeded: {stderr}");
+    assert!(!stderr.contains("panicked") && !stderr.contains("RUST_BACKTRACE"), "{args:?}: {stderr}");
+    assert!(stderr.lines().count() + stdout.lines().count() <= 6, "{args:?}: too long:\n{stderr}");
+    assert!(stderr.contains(must_mention), "{args:?}: {stderr:?} does not mention {must_mention:?}");
+    assert!(!csv.exists() && !clip.exists(), "{args:?}: an output was left");
+    let partial: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".partial"))
+        .collect();
+    assert!(partial.is_empty(), "{args:?}: temporary files left: {partial:?}");
+    stderr
+}
+
+#[test]
+fn bad_inputs_fail_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_clip(d, 10, 2);
+    let first = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap().lines().next().unwrap().to_string();
+    std::fs::write(d.join("text.mp4"), "not a video at all\n").unwrap();
+    std::fs::write(d.join("empty.mp4"), "").unwrap();
+    std::fs::create_dir(d.join("noframes")).unwrap();
+    std::fs::write(d.join("neg.toml"), "[filter]\naccel_bound_px_s2 = -5\n").unwrap();
+    std::fs::write(d.join("zero.toml"), "[filter]\nsigma_px = 0\n").unwrap();
+    std::fs::write(d.join("unknown.toml"), "[filter]\nsigma = 3\n").unwrap();
+    std::fs::write(d.join("broken.toml"), "[filter\nsigma_px = 3\n").unwrap();
+    std::fs::write(d.join("afile"), "x").unwrap();
+
+    fails(d, &["track", "missing.mp4"], "missing.mp4");
+    fails(d, &["track", "text.mp4"], "text.mp4");
+    fails(d, &["track", "empty.mp4"], "empty");
+    fails(d, &["track", "noframes"], "no image files");
+    fails(d, &["track", "clip.avi", "--init-box", "10,20,30"], "four numbers");
+    fails(d, &["track", "clip.avi", "--init-box", "460,200,50,40"], "outside");
+    fails(d, &["track", "clip.avi", "--init-box", "10,20,-3,4"], "positive");
+    fails(d, &["track", "clip.avi", "--config", "neg.toml", "--init-box", &first], "filter.accel_bound_px_s2");
+    fails(d, &["track", "clip.avi", "--config", "zero.toml", "--init-box", &first], "filter.sigma_px");
+    fails(d, &["track", "clip.avi", "--config", "unknown.toml"], "unknown field");
+    fails(d, &["track", "clip.avi", "--config", "broken.toml"], "broken.toml");
+    fails(d, &["track", "clip.avi", "--config", "nofile.toml"], "nofile.toml");
+    fails(d, &["track", "clip.avi", "--filter", "bogus"], "bogus");
+    fails(d, &["track", "camera:97"], "camera:97");
+    fails(d, &["track", "clip.avi", "--fps", "0"], "--fps");
+    // an output folder that cannot exist (its parent is a file; permissions do not stop root)
+    let out = ellitrack().current_dir(d).args(["track", "clip.avi", "--csv", "afile/est.csv"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("afile/est.csv"));
+    let out = ellitrack().current_dir(d).args(["track", "clip.avi", "-o", "afile/out.mp4"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("afile/out.mp4"));
+}
+
+#[test]
+fn bad_measurement_files_fail_cleanly() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(
+        d.join("m.toml"),
+        "a = [[1.0]]\nc = [[1.0]]\nprocess_shape = [[0.1]]\nsigma = [1.0]\ninit_centre = [0.0]\ninit_shape = [[4.0]]\n",
+    )
+    .unwrap();
+    for (name, text, mention) in [
+        ("nan.csv", "k,y0\n0,1\n1,NaN\n", "line 3"),
+        ("cols.csv", "k\n0\n", "header"),
+        ("count.csv", "k,y0\n0,1,2\n", "line 2"),
+        ("order.csv", "k,y0\n3,1\n2,1\n", "increase"),
+    ] {
+        std::fs::write(d.join(name), text).unwrap();
+        let out =
+            ellitrack().current_dir(d).args(["filter", name, "--model", "m.toml", "-o", "out.csv"]).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(!out.status.success(), "{name}");
+        assert!(err.contains(mention) && err.contains(name), "{name}: {err}");
+        assert!(err.lines().count() <= 6 && !err.contains("panicked"), "{name}: {err}");
+        assert!(!d.join("out.csv").exists());
+    }
+    std::fs::write(d.join("bad.toml"), "a = [[1.0, 0.0]]\nc = [[1.0]]\nprocess_shape = [[0.1]]\nsigma = [1.0]\ninit_centre = [0.0]\ninit_shape = [[4.0]]\n").unwrap();
+    std::fs::write(d.join("ok.csv"), "k,y0\n0,1\n").unwrap();
+    let out = ellitrack().current_dir(d).args(["filter", "ok.csv", "--model", "bad.toml"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.toml"));
+}
+
+/// A truncated video is processed as far as it decodes, with a warning, and the outputs are
+/// complete for those frames.
+#[test]
+fn truncated_video_is_processed_as_far_as_it_decodes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_clip(d, 60, 3);
+    let bytes = std::fs::read(d.join("clip.avi")).unwrap();
+    std::fs::write(d.join("cut.avi"), &bytes[..bytes.len() * 2 / 3]).unwrap();
+    let first = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap().lines().next().unwrap().to_string();
+    let out = ellitrack()
+        .current_dir(d)
+        .args(["track", "cut.avi", "--init-box", &first, "--csv", "est.csv", "-o", "out.avi", "-q"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("warning") && err.contains("cut.avi"), "{err}");
+    let rows = csv_rows(&d.join("est.csv")).len();
+    assert!(rows > 10 && rows < 60, "{rows} rows");
+    assert_eq!(crate::util::count_frames(&d.join("out.avi")), rows);
+}
+
+/// Ctrl-C (SIGINT) finishes the current frame, closes the clip so it plays, writes the CSV for
+/// the frames done, and says so.
+#[test]
+fn interrupt_closes_every_output_for_the_frames_done() {
+    use ellitrack::synth::{Scenario, SynthOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut sc = Scenario::new(SynthOptions { frames: 400, seed: 9, ..SynthOptions::default() }).unwrap();
+    sc.write_all(d, "clip.avi").unwrap();
+    let first = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap().lines().next().unwrap().to_string();
+    let bin = assert_cmd::cargo::cargo_bin("ellitrack");
+    let child = std::process::Command::new(bin)
+        .current_dir(d)
+        .args([
+            "track",
+            "clip.avi",
+            "--init-box",
+            &first,
+            "--csv",
+            "est.csv",
+            "-o",
+            "out.avi",
+            "--frames-dir",
+            "png",
+            "-q",
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // wait until it is well under way (PNG frames appear), then interrupt
+    let start = std::time::Instant::now();
+    while std::fs::read_dir(d.join("png")).map(|r| r.count()).unwrap_or(0) < 20 {
+        assert!(start.elapsed().as_secs() < 60, "no progress");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(kill.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "exit {:?}: {err}", out.status);
+    assert!(err.contains("interrupted"), "{err}");
+    let rows = csv_rows(&d.join("est.csv")).len();
+    assert!(rows >= 20 && rows < 400, "{rows} rows");
+    assert_eq!(crate::util::count_frames(&d.join("out.avi")), rows, "the clip holds every frame done");
+    assert_eq!(
+        std::fs::read_dir(d.join("png"))
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().ends_with(".png")
+                && !e.as_ref().unwrap().file_name().to_string_lossy().starts_with('.'))
+            .count(),
+        rows
+    );
+}
