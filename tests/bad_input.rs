@@ -115,7 +115,7 @@ fn truncated_video_is_processed_as_far_as_it_decodes() {
     assert!(out.status.success(), "{err}");
     assert!(err.contains("warning") && err.contains("cut.avi"), "{err}");
     let rows = csv_rows(&d.join("est.csv")).len();
-    assert!(rows > 10 && rows < 60, "{rows} rows");
+    assert!((11..60).contains(&rows), "{rows} rows");
     assert_eq!(crate::util::count_frames(&d.join("out.avi")), rows);
 }
 
@@ -161,7 +161,7 @@ fn interrupt_closes_every_output_for_the_frames_done() {
     assert!(out.status.success(), "exit {:?}: {err}", out.status);
     assert!(err.contains("interrupted"), "{err}");
     let rows = csv_rows(&d.join("est.csv")).len();
-    assert!(rows >= 20 && rows < 400, "{rows} rows");
+    assert!((20..400).contains(&rows), "{rows} rows");
     assert_eq!(crate::util::count_frames(&d.join("out.avi")), rows, "the clip holds every frame done");
     assert_eq!(
         std::fs::read_dir(d.join("png"))
