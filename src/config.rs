@@ -109,6 +109,9 @@ pub struct DetectorConfig {
     pub reacquire_min_score: f64,
     /// Smoothing of the box size towards the best scale (0 = never change, 1 = jump).
     pub scale_smoothing: f64,
+    /// Search the other scales every this many frames (1 = every frame); the current scale is
+    /// matched every frame.
+    pub scale_search_every: u32,
     /// A gate larger than this many times the box's area (after coasting) needs
     /// `reacquire_min_score` instead of `min_score`: a wide search must be sure.
     pub wide_gate_area_ratio: f64,
@@ -130,11 +133,12 @@ impl Default for DetectorConfig {
             kind: DetectorKind::Auto,
             min_score: 0.4,
             search_margin_px: 6.0,
-            scales: vec![0.98, 1.0, 1.02],
+            scales: vec![0.97, 1.0, 1.03],
             template_update_rate: 0.03,
             template_update_min_score: 0.85,
             reacquire_min_score: 0.8,
             scale_smoothing: 0.15,
+            scale_search_every: 2,
             wide_gate_area_ratio: 6.0,
             motion_threshold: 30.0,
             motion_min_area_px: 80.0,
@@ -301,6 +305,9 @@ impl Config {
         }
         positive("detector.motion_threshold", d.motion_threshold)?;
         positive("detector.motion_min_area_px", d.motion_min_area_px)?;
+        if d.scale_search_every == 0 {
+            return Err(bad("detector.scale_search_every", "must be at least 1".into()));
+        }
         if d.acquire_frames == 0 {
             return Err(bad("detector.acquire_frames", "must be at least 1".into()));
         }

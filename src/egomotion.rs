@@ -186,7 +186,8 @@ impl EgoMotion {
             return Ok(None);
         }
         let (w, h) = (grey.cols(), grey.rows());
-        let p = ((w.min(h) as f64 / 10.0).round() as i32).clamp(12, 48);
+        // small patches keep the NCC direct (no FFT) and cheap; a dozen of them is plenty
+        let p = ((w.min(h) as f64 / 16.0).round() as i32).clamp(12, 32);
         let r = self.cfg.refine_radius_px.ceil() as i32;
         let (cx, cy) = (coarse.0.round() as i32, coarse.1.round() as i32);
         let margin = self.cfg.target_margin_px;

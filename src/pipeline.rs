@@ -575,7 +575,13 @@ impl Tracker {
     }
 
     fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {
-        self.motion.end_frame(input)?;
+        // The motion detector needs the previous frame only while it may be asked: to acquire
+        // (no template yet) or as the configured detector.
+        let motion_needed = self.cfg.detector.kind == DetectorKind::Motion
+            || (!self.appearance.is_seeded() && self.cfg.detector.kind != DetectorKind::Color);
+        if motion_needed || !self.track.active() {
+            self.motion.end_frame(input)?;
+        }
         Ok(())
     }
 }
@@ -590,6 +596,7 @@ use std::collections::BTreeMap;
 use std::io::{IsTerminal, Write as _};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
 
 /// What `track` reads and writes.
 #[derive(Debug, Clone, Default)]
@@ -642,10 +649,14 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
         opts.csv.as_deref().map(CsvWriter::create).transpose().map_err(|e| out_err(opts.csv.as_deref(), e))?;
     let mut mot =
         opts.mot.as_deref().map(AtomicFile::create).transpose().map_err(|e| out_err(opts.mot.as_deref(), e))?;
-    let mut pngs = opts.frames_dir.as_deref().map(PngDirSink::create).transpose()?;
-    let mut clip: Option<VideoSink> = None;
+    let pngs = opts.frames_dir.as_deref().map(PngDirSink::create).transpose()?;
     if let Some(p) = &opts.output_clip {
         crate::video::codecs_for(p)?;
+        if let Some(parent) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if !parent.is_dir() {
+                return Err(Error::output(p.display(), "the output folder does not exist"));
+            }
+        }
     }
     let tracker_opts = TrackerOptions { fps, init_box: opts.init_box, compare: opts.compare };
     let detector = format!("{:?}", cfg.detector.kind).to_lowercase();
@@ -653,74 +664,121 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
     let mut tracker = Tracker::new(cfg.clone(), tracker_opts)?;
     let mut overlay = Overlay::new(cfg.overlay.clone());
     let draw = opts.output_clip.is_some() || opts.frames_dir.is_some();
+    let len_hint = source.len_hint();
 
-    let bar = progress_bar(source.len_hint(), opts.progress);
+    let bar = progress_bar(len_hint, opts.progress);
     let start = std::time::Instant::now();
-    let mut frame = Frame::default();
     let mut statuses: BTreeMap<String, usize> = BTreeMap::new();
     let (mut width, mut height) = (0, 0);
     let mut n = 0usize;
     let mut interrupted = false;
-    while source.read(&mut frame)? {
-        if n == 0 {
-            width = frame.image.cols();
-            height = frame.image.rows();
-            if let Some(b) = &opts.init_box {
-                if !b.inside(width as f64, height as f64) {
-                    return Err(Error::Usage(format!(
-                        "--init-box {b} lies outside the {width}x{height} first frame of {}",
-                        opts.input
-                    )));
+    // Three stages on their own threads, joined by short bounded queues: decoding, tracking and
+    // drawing (here), encoding. Frame buffers travel back to the reader to be reused.
+    let clip_codec = std::thread::scope(|scope| -> Result<Option<String>> {
+        let (frame_tx, frame_rx) = mpsc::sync_channel::<Result<Frame>>(FRAMES_IN_FLIGHT);
+        let (recycle_tx, recycle_rx) = mpsc::channel::<Mat>();
+        let reader = scope.spawn(move || loop {
+            let mut f = Frame::default();
+            if let Ok(m) = recycle_rx.try_recv() {
+                f.image = m;
+            }
+            match source.read(&mut f) {
+                Ok(true) => {
+                    if frame_tx.send(Ok(f)).is_err() {
+                        break;
+                    }
+                }
+                Ok(false) => break,
+                Err(e) => {
+                    let _ = frame_tx.send(Err(e));
+                    break;
                 }
             }
-            if let Some(p) = &opts.output_clip {
-                clip = Some(VideoSink::create(p, fps, opencv::core::Size::new(width, height))?);
+        });
+        let (out_tx, out_rx) = mpsc::sync_channel::<ToWriter>(FRAMES_IN_FLIGHT);
+        let writer = draw.then(|| {
+            let recycle = recycle_tx.clone();
+            let clip_path = opts.output_clip.clone();
+            scope.spawn(move || write_frames(out_rx, recycle, clip_path, pngs, fps))
+        });
+        let mut writer_gone = false;
+        for item in frame_rx.iter() {
+            let mut frame = item?;
+            if n == 0 {
+                width = frame.image.cols();
+                height = frame.image.rows();
+                if let Some(b) = &opts.init_box {
+                    if !b.inside(width as f64, height as f64) {
+                        return Err(Error::Usage(format!(
+                            "--init-box {b} lies outside the {width}x{height} first frame of {}",
+                            opts.input
+                        )));
+                    }
+                }
+            } else if frame.image.cols() != width || frame.image.rows() != height {
+                return Err(Error::input(
+                    &opts.input,
+                    format!(
+                        "frame {} is {}x{}, the first was {width}x{height}",
+                        n + 1,
+                        frame.image.cols(),
+                        frame.image.rows()
+                    ),
+                ));
             }
-        } else if frame.image.cols() != width || frame.image.rows() != height {
-            return Err(Error::input(
-                &opts.input,
-                format!(
-                    "frame {} is {}x{}, the first was {width}x{height}",
-                    n + 1,
-                    frame.image.cols(),
-                    frame.image.rows()
-                ),
-            ));
-        }
-        let r = tracker.process(&frame)?;
-        *statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
-        if let (Some(m), Some(g)) = (metrics.as_mut(), gt.as_ref()) {
-            m.add(g.get(r.index).copied().flatten().as_ref(), &crate::eval::row_from_result(&r));
-        }
-        if let Some(w) = csv.as_mut() {
-            w.write(&r).map_err(|e| out_err(opts.csv.as_deref(), e))?;
-        }
-        if let (Some(m), Some(e)) = (mot.as_mut(), &r.estimate) {
-            writeln!(m, "{},1,{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1", r.index + 1, e.bbox.x, e.bbox.y, e.bbox.w, e.bbox.h)
+            let r = tracker.process(&frame)?;
+            *statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+            if let (Some(m), Some(g)) = (metrics.as_mut(), gt.as_ref()) {
+                m.add(g.get(r.index).copied().flatten().as_ref(), &crate::eval::row_from_result(&r));
+            }
+            if let Some(w) = csv.as_mut() {
+                w.write(&r).map_err(|e| out_err(opts.csv.as_deref(), e))?;
+            }
+            if let (Some(m), Some(e)) = (mot.as_mut(), &r.estimate) {
+                writeln!(
+                    m,
+                    "{},1,{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1",
+                    r.index + 1,
+                    e.bbox.x,
+                    e.bbox.y,
+                    e.bbox.w,
+                    e.bbox.h
+                )
                 .map_err(|e| out_err(opts.mot.as_deref(), e))?;
-        }
-        if draw {
-            overlay.draw(&mut frame.image, &r)?;
-            if let Some(c) = clip.as_mut() {
-                c.write(&frame.image)?;
             }
-            if let Some(p) = pngs.as_mut() {
-                p.write(&frame.image)?;
+            if draw {
+                overlay.draw(&mut frame.image, &r)?;
+                if out_tx.send(ToWriter::Frame(frame.image)).is_err() {
+                    writer_gone = true;
+                    break;
+                }
+            } else {
+                let _ = recycle_tx.send(frame.image);
+            }
+            n += 1;
+            bar.inc(1);
+            if interrupt.load(Ordering::SeqCst) {
+                interrupted = true;
+                break;
             }
         }
-        n += 1;
-        bar.inc(1);
-        if interrupt.load(Ordering::SeqCst) {
-            interrupted = true;
-            break;
+        drop(frame_rx);
+        let _ = reader.join();
+        if !writer_gone {
+            let _ = out_tx.send(ToWriter::Finish);
         }
-    }
+        drop(out_tx);
+        match writer {
+            Some(h) => h.join().map_err(|_| Error::Usage("the writer thread panicked".into()))?,
+            None => Ok(None),
+        }
+    })?;
     bar.finish_and_clear();
     if n == 0 {
         return Err(Error::input(&opts.input, "no frames could be read"));
     }
     if !interrupted {
-        if let Some(len) = source.len_hint() {
+        if let Some(len) = len_hint {
             if n + 1 < len {
                 eprintln!(
                     "warning: {}: decoding stopped after {n} of {len} frames (truncated or damaged); outputs cover those {n}",
@@ -729,22 +787,11 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
             }
         }
     }
-    let clip_codec = match clip.take() {
-        Some(c) => {
-            let codec = c.fourcc().to_string();
-            Box::new(c).finish()?;
-            Some(codec)
-        }
-        None => None,
-    };
     if let Some(w) = csv.take() {
         w.finish().map_err(|e| out_err(opts.csv.as_deref(), e))?;
     }
     if let Some(m) = mot.take() {
         m.commit().map_err(|e| out_err(opts.mot.as_deref(), e))?;
-    }
-    if let Some(p) = pngs.take() {
-        Box::new(p).finish()?;
     }
     let elapsed = start.elapsed().as_secs_f64();
     let summary = RunSummary {
@@ -767,6 +814,56 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
         crate::output::write_json(p, &summary).map_err(|e| out_err(Some(p), e))?;
     }
     Ok(summary)
+}
+
+/// Frames queued between the stages: enough to smooth out jitter, few enough that memory does
+/// not depend on the clip.
+const FRAMES_IN_FLIGHT: usize = 3;
+
+enum ToWriter {
+    Frame(Mat),
+    /// Everything was sent: close the outputs and move them into place. Without it (the run
+    /// failed), the sinks are dropped and leave nothing under their final names.
+    Finish,
+}
+
+/// The encoding stage: writes annotated frames to the clip (opened on the first frame, when its
+/// size is known) and the PNG folder; returns the clip's codec.
+fn write_frames(
+    rx: mpsc::Receiver<ToWriter>,
+    recycle: mpsc::Sender<Mat>,
+    clip_path: Option<PathBuf>,
+    mut pngs: Option<PngDirSink>,
+    fps: f64,
+) -> Result<Option<String>> {
+    let mut clip: Option<VideoSink> = None;
+    for msg in rx {
+        match msg {
+            ToWriter::Frame(m) => {
+                if let (None, Some(p)) = (&clip, &clip_path) {
+                    clip = Some(VideoSink::create(p, fps, m.size().cv("frame size")?)?);
+                }
+                if let Some(c) = clip.as_mut() {
+                    c.write(&m)?;
+                }
+                if let Some(p) = pngs.as_mut() {
+                    p.write(&m)?;
+                }
+                let _ = recycle.send(m);
+            }
+            ToWriter::Finish => {
+                let codec = clip.as_ref().map(|c| c.fourcc().to_string());
+                if let Some(c) = clip.take() {
+                    Box::new(c).finish()?;
+                }
+                if let Some(p) = pngs.take() {
+                    Box::new(p).finish()?;
+                }
+                return Ok(codec);
+            }
+        }
+    }
+    Err(Error::Usage("the run stopped before its outputs were complete".into()))
 }
 
 fn out_err(p: Option<&std::path::Path>, e: std::io::Error) -> Error {

@@ -22,8 +22,8 @@ impl Frame {
     }
 }
 
-/// Anything that yields frames in order.
-pub trait FrameSource {
+/// Anything that yields frames in order (on its own thread, hence `Send`).
+pub trait FrameSource: Send {
     /// Reads the next frame into `frame` (reusing its buffer); `Ok(false)` at the end.
     fn read(&mut self, frame: &mut Frame) -> Result<bool>;
     /// Frames per second (from the source, or given).
@@ -35,7 +35,7 @@ pub trait FrameSource {
 }
 
 /// Anything that consumes annotated frames; `finish` makes the output complete.
-pub trait FrameSink {
+pub trait FrameSink: Send {
     fn write(&mut self, image: &Mat) -> Result<()>;
     fn finish(self: Box<Self>) -> Result<()>;
 }

@@ -34,6 +34,8 @@ pub struct Appearance {
     patch_f: Mat,
     /// Scale of the last match.
     last_scale: f64,
+    /// Frames matched since seeding (for `scale_search_every`).
+    frames: u64,
 }
 
 impl Appearance {
@@ -50,6 +52,7 @@ impl Appearance {
             patch: Mat::default(),
             patch_f: Mat::default(),
             last_scale: 1.0,
+            frames: 0,
         }
     }
 
@@ -164,7 +167,9 @@ impl Detector for Appearance {
         // from the best-scoring one, the size estimate from a parabola through the scores (scores
         // are flat near the optimum, so picking the discrete best would make the size wander).
         let mut results: Vec<(f64, Vector2<f64>, f64)> = Vec::with_capacity(self.cfg.scales.len());
-        let scales = self.cfg.scales.clone();
+        let search_scales = self.frames.is_multiple_of(self.cfg.scale_search_every as u64);
+        self.frames += 1;
+        let scales: Vec<f64> = if search_scales { self.cfg.scales.clone() } else { vec![1.0] };
         for rel in scales {
             if let Some((c, score)) = self.match_at(input.grey, gate, self.scale * rel)? {
                 results.push((rel, c, score));
@@ -196,11 +201,14 @@ impl Detector for Appearance {
         self.base_h = h as f64;
         self.scale = 1.0;
         self.last_scale = 1.0;
+        self.frames = 0;
         Ok(())
     }
 
     fn accepted(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()> {
-        let a = self.cfg.scale_smoothing;
+        // The smoothing is per frame; scales are searched every `scale_search_every` frames,
+        // so a search moves the size as far as that many frames of smoothing would.
+        let a = 1.0 - (1.0 - self.cfg.scale_smoothing).powi(self.cfg.scale_search_every as i32);
         self.scale = self.scale * (1.0 - a) + self.last_scale * a;
         if det.score < self.cfg.template_update_min_score || self.cfg.template_update_rate <= 0.0 {
             return Ok(());
