@@ -296,6 +296,9 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
             s.fps_processing,
             st.join(", ")
         );
+        if let Some(m) = &s.metrics {
+            eprint!("{}", m.to_text());
+        }
     }
     Ok(())
 }

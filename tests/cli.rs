@@ -257,3 +257,56 @@ fn simulate_shows_the_paper_recursion_failing_and_ours_holding() {
     }
     assert_eq!(csv_rows(&out.join("simulate.csv")).len(), 200);
 }
+
+/// The annotated PNG frames show the red rectangle on the CSV's box and the cyan ellipse on the
+/// CSV's ellipse: picture and numbers agree (sampled border points, ≥ 95% each).
+#[test]
+fn annotated_frames_agree_with_the_csv() {
+    use nalgebra::{Matrix2, Vector2};
+    let dir = tempfile::tempdir().unwrap();
+    small_clip(dir.path(), 30, 8);
+    let first =
+        std::fs::read_to_string(dir.path().join("groundtruth_rect.txt")).unwrap().lines().next().unwrap().to_string();
+    let csv = dir.path().join("est.csv");
+    let frames = dir.path().join("png");
+    ellitrack()
+        .arg("track")
+        .arg(dir.path().join("clip.avi"))
+        .args(["--init-box", &first, "-q", "--csv"])
+        .arg(&csv)
+        .arg("--frames-dir")
+        .arg(&frames)
+        .assert()
+        .success();
+    let (mut box_ok, mut box_n, mut ell_ok, mut ell_n) = (0, 0, 0, 0);
+    for row in csv_rows(&csv).iter().step_by(3) {
+        let f = |i: usize| row[i].parse::<f64>().unwrap();
+        let img = image::open(frames.join(format!("frame_{:06}.png", f(0) as usize))).unwrap().to_rgb8();
+        let at = |x: f64, y: f64| *img.get_pixel(x.round() as u32, y.round() as u32);
+        let (bx, by, bw, bh) = (f(11), f(12), f(13), f(14));
+        for k in 0..24 {
+            let t = k as f64 / 24.0;
+            let p = match k % 4 {
+                0 => (bx + t * bw, by),
+                1 => (bx + t * bw, by + bh),
+                2 => (bx, by + t * bh),
+                _ => (bx + bw, by + t * bh),
+            };
+            let c = at(p.0, p.1);
+            box_n += 1;
+            box_ok += (c[0] > 170 && c[1] < 100 && c[2] < 100) as usize; // red, in RGB
+        }
+        let e = ellitrack::geometry::Ellipse2 {
+            centre: Vector2::new(f(15), f(16)),
+            shape: Matrix2::new(f(17), f(18), f(18), f(19)),
+        };
+        for k in 0..24 {
+            let p = e.boundary_point(k as f64 / 24.0 * std::f64::consts::TAU);
+            let c = at(p.x, p.y);
+            ell_n += 1;
+            ell_ok += (c[2] > 150 && c[1] > 150 && c[0] < 120) as usize; // cyan, in RGB
+        }
+    }
+    assert!(box_ok as f64 >= 0.95 * box_n as f64, "box: {box_ok}/{box_n} border points red");
+    assert!(ell_ok as f64 >= 0.95 * ell_n as f64, "ellipse: {ell_ok}/{ell_n} boundary points cyan");
+}
