@@ -111,17 +111,31 @@ impl Overlay {
         Ok(())
     }
 
-    /// Colour key in the bottom-left corner.
+    /// Colour key in the bottom-left corner; short labels when the long ones do not fit.
     fn draw_legend(&mut self, img: &mut Mat, r: &FrameResult, u: f64, thick: i32, thin: i32) -> Result<()> {
-        let mut items: Vec<(&str, Scalar, i32)> = vec![
-            ("box", RED, thick),
-            ("guaranteed set", CYAN, thick),
-            ("prediction", GREY, thin),
-            ("detection", GREEN, thin),
-        ];
-        if r.compare.is_some() {
-            items.push(("Kalman 99%", ORANGE, thin));
+        for short in [false, true] {
+            let mut items: Vec<(&str, Scalar, i32)> = if short {
+                vec![("box", RED, thick), ("set", CYAN, thick), ("pred", GREY, thin), ("det", GREEN, thin)]
+            } else {
+                vec![
+                    ("box", RED, thick),
+                    ("guaranteed set", CYAN, thick),
+                    ("prediction", GREY, thin),
+                    ("detection", GREEN, thin),
+                ]
+            };
+            if r.compare.is_some() {
+                items.push((if short { "KF 99%" } else { "Kalman 99%" }, ORANGE, thin));
+            }
+            if self.legend(img, &items, u)? {
+                break;
+            }
         }
+        Ok(())
+    }
+
+    /// Draws the key when it fits the frame's width; false when it does not.
+    fn legend(&mut self, img: &mut Mat, items: &[(&str, Scalar, i32)], u: f64) -> Result<bool> {
         let font = imgproc::FONT_HERSHEY_SIMPLEX;
         let scale = 0.32 * u;
         let tt = (u * 0.8).round().max(1.0) as i32;
@@ -130,7 +144,7 @@ impl Overlay {
         let gap = (6.0 * u) as i32;
         let mut widths = Vec::with_capacity(items.len());
         let mut th = 0;
-        for (label, _, _) in &items {
+        for (label, _, _) in items {
             let s = imgproc::get_text_size(label, font, scale, tt, &mut base).cv("overlay: legend")?;
             widths.push(s.width);
             th = th.max(s.height);
@@ -139,7 +153,7 @@ impl Overlay {
         let h = th + 2 * gap;
         let y0 = img.rows() - h;
         if y0 <= 0 || total > img.cols() {
-            return Ok(());
+            return Ok(false);
         }
         {
             let mut roi = Mat::roi_mut(img, Rect::new(0, y0, total, h)).cv("overlay: legend")?;
@@ -166,7 +180,7 @@ impl Overlay {
             .cv("overlay: legend")?;
             x += tw + gap + gap / 2;
         }
-        Ok(())
+        Ok(true)
     }
 
     fn draw_hud(&mut self, img: &mut Mat, r: &FrameResult, u: f64) -> Result<()> {
