@@ -83,6 +83,9 @@ pub struct TrackArgs {
     /// Write per-frame estimates as CSV (one row per input frame; columns in DESIGN.md §6).
     #[arg(long, value_name = "EST.csv")]
     pub csv: Option<PathBuf>,
+    /// Append det_score, cam_dx, cam_dy to the CSV (after the contract's columns).
+    #[arg(long)]
+    pub csv_extra: bool,
     /// Write every annotated frame as PNG into this folder (frame_000001.png, …).
     #[arg(long, value_name = "DIR")]
     pub frames_dir: Option<PathBuf>,
@@ -278,6 +281,7 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
         compare: a.compare,
         progress: !a.no_progress && !a.quiet,
         gt: a.gt.clone(),
+        csv_extra: a.csv_extra,
     };
     let s = run_track(cfg, &opts, interrupt)?;
     if s.interrupted {

@@ -64,38 +64,20 @@ impl Drop for AtomicFile {
     }
 }
 
-/// The per-frame CSV header: DESIGN.md §6's twenty columns (a contract: never reorder or rename
-/// them), then extensions — the accepted detection's score and the camera's motion since the
-/// previous frame (image px).
-pub const CSV_HEADER: [&str; 23] = [
-    "frame",
-    "time_s",
-    "status",
-    "det_x",
-    "det_y",
-    "det_w",
-    "det_h",
-    "est_x",
-    "est_y",
-    "est_vx",
-    "est_vy",
-    "box_x",
-    "box_y",
-    "box_w",
-    "box_h",
-    "ell_cx",
-    "ell_cy",
-    "ell_sxx",
-    "ell_sxy",
-    "ell_syy",
-    "det_score",
-    "cam_dx",
-    "cam_dy",
+/// The per-frame CSV header of DESIGN.md §6 — a contract: never reorder or rename these.
+pub const CSV_HEADER: [&str; 20] = [
+    "frame", "time_s", "status", "det_x", "det_y", "det_w", "det_h", "est_x", "est_y", "est_vx", "est_vy", "box_x",
+    "box_y", "box_w", "box_h", "ell_cx", "ell_cy", "ell_sxx", "ell_sxy", "ell_syy",
 ];
+
+/// Columns appended with `--csv-extra`: the accepted detection's score and the camera's motion
+/// since the previous frame (image px).
+pub const CSV_EXTRA: [&str; 3] = ["det_score", "cam_dx", "cam_dy"];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
 pub struct CsvWriter {
     inner: csv::Writer<AtomicFile>,
+    extra: bool,
 }
 
 fn num(v: f64, decimals: usize) -> String {
@@ -107,10 +89,15 @@ fn num(v: f64, decimals: usize) -> String {
 }
 
 impl CsvWriter {
-    pub fn create(path: &Path) -> io::Result<CsvWriter> {
+    /// `extra` appends [`CSV_EXTRA`] after the contract's columns.
+    pub fn create(path: &Path, extra: bool) -> io::Result<CsvWriter> {
         let mut inner = csv::Writer::from_writer(AtomicFile::create(path)?);
-        inner.write_record(CSV_HEADER)?;
-        Ok(CsvWriter { inner })
+        if extra {
+            inner.write_record(CSV_HEADER.iter().chain(CSV_EXTRA.iter()))?;
+        } else {
+            inner.write_record(CSV_HEADER)?;
+        }
+        Ok(CsvWriter { inner, extra })
     }
 
     pub fn write(&mut self, r: &FrameResult) -> io::Result<()> {
@@ -135,9 +122,11 @@ impl CsvWriter {
             }
             None => rec.extend(std::iter::repeat_n(String::new(), 13)),
         }
-        rec.push(r.detection_score.map(|v| num(v, 4)).unwrap_or_default());
-        rec.push(num(r.ego.image_from_prev.t.x, 3));
-        rec.push(num(r.ego.image_from_prev.t.y, 3));
+        if self.extra {
+            rec.push(r.detection_score.map(|v| num(v, 4)).unwrap_or_default());
+            rec.push(num(r.ego.image_from_prev.t.x, 3));
+            rec.push(num(r.ego.image_from_prev.t.y, 3));
+        }
         self.inner.write_record(&rec)?;
         Ok(())
     }

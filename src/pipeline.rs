@@ -614,6 +614,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// OTB ground truth: when given, the summary carries the metrics.
     pub gt: Option<PathBuf>,
+    /// Append the extension columns (detection score, camera motion) to the CSV.
+    pub csv_extra: bool,
 }
 
 /// What a run did (the JSON summary).
@@ -645,8 +647,12 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
     let mut metrics = gt.as_ref().map(|_| crate::eval::MetricsAcc::default());
     let fps = source.fps();
     // Open every file output before the first frame, so a bad path fails before any work.
-    let mut csv =
-        opts.csv.as_deref().map(CsvWriter::create).transpose().map_err(|e| out_err(opts.csv.as_deref(), e))?;
+    let mut csv = opts
+        .csv
+        .as_deref()
+        .map(|p| CsvWriter::create(p, opts.csv_extra))
+        .transpose()
+        .map_err(|e| out_err(opts.csv.as_deref(), e))?;
     let mut mot =
         opts.mot.as_deref().map(AtomicFile::create).transpose().map_err(|e| out_err(opts.mot.as_deref(), e))?;
     let pngs = opts.frames_dir.as_deref().map(PngDirSink::create).transpose()?;

@@ -45,13 +45,10 @@ fn track_csv_has_the_contract_header_and_a_row_per_frame() {
         .assert()
         .success();
     let text = std::fs::read_to_string(&csv).unwrap();
-    // DESIGN.md §6's columns first, in this order; extensions may follow.
-    assert!(
-        text.lines().next().unwrap().starts_with(
-            "frame,time_s,status,det_x,det_y,det_w,det_h,est_x,est_y,est_vx,est_vy,box_x,box_y,box_w,box_h,ell_cx,ell_cy,ell_sxx,ell_sxy,ell_syy"
-        ),
-        "{}",
-        text.lines().next().unwrap()
+    // exactly DESIGN.md §6's header
+    assert_eq!(
+        text.lines().next().unwrap(),
+        "frame,time_s,status,det_x,det_y,det_w,det_h,est_x,est_y,est_vx,est_vy,box_x,box_y,box_w,box_h,ell_cx,ell_cy,ell_sxx,ell_sxy,ell_syy"
     );
     let rows = csv_rows(&csv);
     assert_eq!(rows.len(), 40);
