@@ -5,6 +5,7 @@
 # Defaults: the demo clip and its first ground-truth box, 3 rounds (the median is reported).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+calc() { awk "BEGIN { printf \"%.6f\", $1 }"; }
 cargo build --release --quiet --bin ellitrack --example floor
 BIN=target/release/ellitrack
 FLOOR=target/release/examples/floor
@@ -14,7 +15,7 @@ ROUNDS=${3:-3}
 TMP=$(mktemp -d)
 trap 'rm -rf "$TMP"' EXIT
 
-secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); echo "$t1 - $t0" | bc -l; }
+secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); calc "$t1 - $t0"; }
 declare -A T
 for r in $(seq "$ROUNDS"); do
   T[decode]+="$(secs $FLOOR decode "$CLIP") "
@@ -29,10 +30,10 @@ printf '%s: %s frames, %s rounds (wall time per whole process, median)\n' "$CLIP
 declare -A FPS
 for k in decode track track_csv transcode track_clip; do
   m=$(echo "${T[$k]}" | median)
-  FPS[$k]=$(echo "$FRAMES / $m" | bc -l)
+  FPS[$k]=$(calc "$FRAMES / $m")
   printf '  %-12s %8.1f fps\n' "$k" "${FPS[$k]}"
 done
 printf 'ratios: track / decode-only = %.2f   track+csv / decode-only = %.2f   track+csv+clip / decode+encode = %.2f\n' \
-  "$(echo "${FPS[track]} / ${FPS[decode]}" | bc -l)" \
-  "$(echo "${FPS[track_csv]} / ${FPS[decode]}" | bc -l)" \
-  "$(echo "${FPS[track_clip]} / ${FPS[transcode]}" | bc -l)"
+  "$(calc "${FPS[track]} / ${FPS[decode]}")" \
+  "$(calc "${FPS[track_csv]} / ${FPS[decode]}")" \
+  "$(calc "${FPS[track_clip]} / ${FPS[transcode]}")"

@@ -3,6 +3,7 @@
 # clip output on a 450-frame and an 1800-frame 640×480 clip (GNU time, package `time`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+calc() { awk "BEGIN { printf \"%.6f\", $1 }"; }
 command -v /usr/bin/time >/dev/null || { echo "needs /usr/bin/time (apt-get install time)"; exit 1; }
 cargo build --release --quiet --bin ellitrack
 BIN=target/release/ellitrack
@@ -14,4 +15,4 @@ for n in 450 1800; do
      -q --no-progress --csv "$TMP/e$n.csv" -o "$TMP/o$n.avi" >/dev/null 2>&1
 done
 a=$(cat "$TMP/rss450"); b=$(cat "$TMP/rss1800")
-printf 'peak RSS: 450 frames %d KiB, 1800 frames %d KiB, ratio %.3f (must be <= 1.15)\n' "$a" "$b" "$(echo "$b / $a" | bc -l)"
+printf 'peak RSS: 450 frames %d KiB, 1800 frames %d KiB, ratio %.3f (must be <= 1.15)\n' "$a" "$b" "$(calc "$b / $a")"

@@ -7,6 +7,7 @@
 # target/ the first time (PyPI). Usage: bash bench/speed.sh [ROUNDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+calc() { awk "BEGIN { printf \"%.6f\", $1 }"; }
 ROUNDS=${1:-3}
 cargo build --release --quiet --bin ellitrack --example floor
 BIN=target/release/ellitrack
@@ -21,7 +22,7 @@ trap 'rm -rf "$TMP"' EXIT
 $BIN synth "$TMP/clip" --width 640 --height 480 --vehicle-size 80x36 --speed 120 --frames 450 --seed 5 >/dev/null 2>&1
 CLIP="$TMP/clip/clip.avi"
 BOX=$(head -1 "$TMP/clip/groundtruth_rect.txt")
-secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); echo "$t1 - $t0" | bc -l; }
+secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); calc "$t1 - $t0"; }
 A=""; B=""; C=""
 for _ in $(seq "$ROUNDS"); do
   A+="$(secs $BIN track "$CLIP" --init-box "$BOX" -q --no-progress --csv "$TMP/e.csv" -o "$TMP/a.avi") "
@@ -30,11 +31,11 @@ for _ in $(seq "$ROUNDS"); do
 done
 median() { tr ' ' '\n' | grep -v '^$' | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 N=$($FLOOR decode "$CLIP" | cut -d' ' -f1)
-fa=$(echo "$N / $(echo "$A" | median)" | bc -l)
-fb=$(echo "$N / $(echo "$B" | median)" | bc -l)
-fc=$(echo "$N / $(echo "$C" | median)" | bc -l)
+fa=$(calc "$N / $(echo "$A" | median)")
+fb=$(calc "$N / $(echo "$B" | median)")
+fc=$(calc "$N / $(echo "$C" | median)")
 printf '640x480, %s frames, %s rounds (whole-process wall time, median)\n' "$N" "$ROUNDS"
 printf '  (a) ellitrack track + overlay + CSV + clip   %7.1f fps\n' "$fa"
 printf '  (b) decode+encode floor                      %7.1f fps\n' "$fb"
 printf '  (c) Python/OpenCV reference pipeline         %7.1f fps\n' "$fc"
-printf 'ratios: a/b = %.2f (goal >= 0.8)   a/c = %.2f (goal >= 2)\n' "$(echo "$fa / $fb" | bc -l)" "$(echo "$fa / $fc" | bc -l)"
+printf 'ratios: a/b = %.2f (goal >= 0.8)   a/c = %.2f (goal >= 2)\n' "$(calc "$fa / $fb")" "$(calc "$fa / $fc")"
