@@ -254,27 +254,12 @@ impl EgoMotion {
                 &core::no_array(),
             )
             .cv("ego-motion: matching")?;
-            let mut best = 0.0;
-            let mut loc = core::Point::default();
-            core::min_max_loc(&self.ncc, None, Some(&mut best), None, Some(&mut loc), &core::no_array())
-                .cv("ego-motion: peak")?;
+            let Some((loc, best, fx, fy)) = crate::detect::ncc_peak(&self.ncc)? else { continue };
             let (rw, rh) = (self.ncc.cols(), self.ncc.rows());
             // a peak on the search window's edge may be cut off: not trusted
             if best < self.cfg.min_patch_score || loc.x <= 0 || loc.y <= 0 || loc.x >= rw - 1 || loc.y >= rh - 1 {
                 continue;
             }
-            let at =
-                |x: i32, y: i32| -> Result<f64> { Ok(*self.ncc.at_2d::<f32>(y, x).cv("ego-motion: peak")? as f64) };
-            let sub = |l: f64, c: f64, r: f64| {
-                let d = l - 2.0 * c + r;
-                if d < 0.0 {
-                    (0.5 * (l - r) / d).clamp(-0.5, 0.5)
-                } else {
-                    0.0
-                }
-            };
-            let fx = sub(at(loc.x - 1, loc.y)?, best, at(loc.x + 1, loc.y)?);
-            let fy = sub(at(loc.x, loc.y - 1)?, best, at(loc.x, loc.y + 1)?);
             shifts_x.push((cx - r + loc.x) as f64 + fx);
             shifts_y.push((cy - r + loc.y) as f64 + fy);
         }

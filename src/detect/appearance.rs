@@ -12,7 +12,7 @@ use crate::config::DetectorConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
 use nalgebra::Vector2;
-use opencv::core::{self, Mat, Point, Point2f, Rect, Size, CV_32F};
+use opencv::core::{self, Mat, Point2f, Rect, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -105,32 +105,8 @@ impl Appearance {
             &core::no_array(),
         )
         .cv("appearance: matching")?;
-        let mut max_val = 0.0;
-        let mut max_loc = Point::default();
-        core::min_max_loc(&self.result, None, Some(&mut max_val), None, Some(&mut max_loc), &core::no_array())
-            .cv("appearance: peak")?;
-        if !max_val.is_finite() {
+        let Some((max_loc, max_val, dx, dy)) = super::ncc_peak(&self.result)? else {
             return Ok(None);
-        }
-        let (rx, ry) = (self.result.cols(), self.result.rows());
-        let at = |x: i32, y: i32| -> Result<f64> { Ok(*self.result.at_2d::<f32>(y, x).cv("appearance: peak")? as f64) };
-        let parabola = |l: f64, c: f64, r: f64| {
-            let d = l - 2.0 * c + r;
-            if d < 0.0 {
-                (0.5 * (l - r) / d).clamp(-0.5, 0.5)
-            } else {
-                0.0
-            }
-        };
-        let dx = if max_loc.x > 0 && max_loc.x < rx - 1 {
-            parabola(at(max_loc.x - 1, max_loc.y)?, max_val, at(max_loc.x + 1, max_loc.y)?)
-        } else {
-            0.0
-        };
-        let dy = if max_loc.y > 0 && max_loc.y < ry - 1 {
-            parabola(at(max_loc.x, max_loc.y - 1)?, max_val, at(max_loc.x, max_loc.y + 1)?)
-        } else {
-            0.0
         };
         let centre = Vector2::new(
             x0 as f64 + max_loc.x as f64 + dx + tw as f64 / 2.0,

@@ -325,37 +325,7 @@ pub fn volume_minkowski_weight_from_matrix<const N: usize>(M: &SMatrix<f64, N, N
         }
         (h, dh)
     };
-    let guess = (n / e[1]).sqrt().clamp(1e-12, 1e12);
-    let (mut lo, mut hi) = (guess, guess);
-    while eval(lo).0 > 0.0 && lo > 1e-200 {
-        lo *= 0.25;
-    }
-    while eval(hi).0 < 0.0 && hi < 1e200 {
-        hi *= 4.0;
-    }
-    let mut p = (lo * hi).sqrt();
-    for _ in 0..100 {
-        let (h, dh) = eval(p);
-        if !h.is_finite() {
-            break;
-        }
-        if h < 0.0 {
-            lo = p;
-        } else {
-            hi = p;
-        }
-        // p is only a weight (any p > 0 is a valid bound): 1e-10 relative is far more than enough.
-        let step = h / dh;
-        if dh > 0.0 && step.abs() <= 1e-10 * p {
-            return Some(p - step);
-        }
-        let newton = p - step;
-        p = if dh > 0.0 && newton > lo && newton < hi { newton } else { (lo * hi).sqrt() };
-        if hi / lo - 1.0 < 1e-12 {
-            return Some(p);
-        }
-    }
-    Some(p)
+    positive_root_increasing(eval, (n / e[1]).sqrt())
 }
 
 /// Unique positive root of p(p+1) Σ νᵢ/(1+pνᵢ) = n (the volume-optimal Minkowski weight).
@@ -374,21 +344,30 @@ pub fn volume_minkowski_weight(n: f64, nu: &[f64]) -> Option<f64> {
         }
         (p * (p + 1.0) * s - n, (2.0 * p + 1.0) * s - p * (p + 1.0) * s2)
     };
-    // Bracket from the trace-like guess 1/√(mean ν), by factors of 4.
     let mean = nu.iter().sum::<f64>() / nu.len() as f64;
-    let guess = (1.0 / mean.sqrt()).clamp(1e-12, 1e12);
+    positive_root_increasing(eval, 1.0 / mean.sqrt())
+}
+
+/// The root in p > 0 of a function that is negative below it and positive above (as both
+/// volume-weight conditions are), given `eval(p) = (f, f′)` and a first guess: bracketed by
+/// factors of 4 from the guess, then Newton's method kept inside the bracket (bisection in
+/// log p when a step would leave it). The weight only needs ~1e-10 relative accuracy: any p > 0
+/// gives a valid bound.
+fn positive_root_increasing(eval: impl Fn(f64) -> (f64, f64), guess: f64) -> Option<f64> {
+    let guess = guess.clamp(1e-12, 1e12);
     let (mut lo, mut hi) = (guess, guess);
-    while eval(lo).0 > 0.0 && lo > 1e-300 {
+    while eval(lo).0 > 0.0 && lo > 1e-200 {
         lo *= 0.25;
     }
-    while eval(hi).0 < 0.0 && hi < 1e300 {
+    while eval(hi).0 < 0.0 && hi < 1e200 {
         hi *= 4.0;
     }
-    // Newton's method kept inside the bracket (bisection in log p when a step would leave it):
-    // f increases in p, so the bracket always holds the root.
     let mut p = (lo * hi).sqrt();
     for _ in 0..100 {
         let (f, df) = eval(p);
+        if !f.is_finite() {
+            break;
+        }
         if f < 0.0 {
             lo = p;
         } else {
