@@ -150,6 +150,33 @@ impl Scenario {
             opts.vehicle_w,
             opts.vehicle_h
         );
+        for (name, v) in [
+            ("--pan-lag", opts.pan_lag_s),
+            ("--pan-jitter", opts.pan_jitter_px),
+            ("--speed", opts.speed_px_s),
+            ("--accel", opts.accel_px_s2),
+            ("--noise", opts.noise),
+            ("--exposure-drift", opts.exposure_drift),
+            ("--parallax", opts.parallax),
+            ("--post-width", opts.post_width),
+            ("--scale-rate", opts.scale_rate),
+        ] {
+            anyhow::ensure!(v.is_finite(), "synth: {name} must be a finite number, got {v}");
+        }
+        for (name, v) in [
+            ("--pan-jitter", opts.pan_jitter_px),
+            ("--noise", opts.noise),
+            ("--exposure-drift", opts.exposure_drift),
+            ("--accel", opts.accel_px_s2),
+        ] {
+            anyhow::ensure!(v >= 0.0, "synth: {name} must not be negative, got {v}");
+        }
+        anyhow::ensure!(opts.pan_lag_s > 0.0, "synth: --pan-lag must be positive");
+        anyhow::ensure!(
+            opts.parallax > 0.0 && opts.post_width > 0.0,
+            "synth: --parallax and --post-width must be positive"
+        );
+        anyhow::ensure!(opts.exposure_drift < 1.0, "synth: --exposure-drift must be below 1 (a share of the exposure)");
         let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
         let (w, h) = (opts.width as f64, opts.height as f64);
         let dt = 1.0 / opts.fps;
