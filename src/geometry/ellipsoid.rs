@@ -354,16 +354,11 @@ pub fn volume_minkowski_weight(n: f64, nu: &[f64]) -> Option<f64> {
 /// log p when a step would leave it). The weight only needs ~1e-10 relative accuracy: any p > 0
 /// gives a valid bound.
 fn positive_root_increasing(eval: impl Fn(f64) -> (f64, f64), guess: f64) -> Option<f64> {
-    let guess = guess.clamp(1e-12, 1e12);
-    let (mut lo, mut hi) = (guess, guess);
-    while eval(lo).0 > 0.0 && lo > 1e-200 {
-        lo *= 0.25;
-    }
-    while eval(hi).0 < 0.0 && hi < 1e200 {
-        hi *= 4.0;
-    }
-    let mut p = (lo * hi).sqrt();
-    for _ in 0..100 {
+    // The bracket [lo, hi] starts open (0, ∞) and closes as Newton's iterates fall on either side;
+    // a step that would leave it becomes ×4, ÷4 or the geometric mean instead.
+    let (mut lo, mut hi) = (0.0f64, f64::INFINITY);
+    let mut p = guess.clamp(1e-12, 1e12);
+    for _ in 0..200 {
         let (f, df) = eval(p);
         if !f.is_finite() {
             break;
@@ -378,12 +373,23 @@ fn positive_root_increasing(eval: impl Fn(f64) -> (f64, f64), guess: f64) -> Opt
             return Some(p - step);
         }
         let newton = p - step;
-        p = if df > 0.0 && newton > lo && newton < hi { newton } else { (lo * hi).sqrt() };
-        if hi / lo - 1.0 < 1e-12 {
+        p = if df > 0.0 && newton > lo && newton < hi {
+            newton
+        } else if hi.is_infinite() {
+            p * 4.0
+        } else if lo == 0.0 {
+            p * 0.25
+        } else {
+            (lo * hi).sqrt()
+        };
+        if hi.is_finite() && lo > 0.0 && hi / lo - 1.0 < 1e-12 {
             return Some(p);
         }
+        if !(1e-200..=1e200).contains(&p) {
+            break;
+        }
     }
-    Some(p)
+    (p.is_finite() && p > 0.0).then_some(p)
 }
 
 /// Minimum-volume strip weight (DESIGN.md §3): q = 0 (`None`) if n(1−ε²) ≥ g, else the positive
