@@ -20,6 +20,9 @@ use opencv::core::{self, Mat, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
 
+/// How much wider the fine stage searches when the first search finds too few patches.
+const WIDE_REFINE_FACTOR: f64 = 3.0;
+
 /// Grey-level standard deviation below which a patch is too flat to locate.
 const MIN_PATCH_STDDEV: f64 = 3.0;
 
@@ -166,7 +169,13 @@ impl EgoMotion {
             .cv("ego-motion: phase correlation")?;
         let coarse_ok = response.is_finite() && response >= self.cfg.min_response;
         let coarse = if coarse_ok { (shift.x / sx, shift.y / sy) } else { self.last_shift };
-        let fine = self.refine(grey, coarse, exclude)?;
+        // A coarse estimate off by more than the fine stage's reach (a repetitive texture, a
+        // blurred frame) gets a second, wider search before the coarse value is used alone.
+        let r = self.cfg.refine_radius_px;
+        let fine = match self.refine(grey, coarse, exclude, r)? {
+            Some(f) => Some(f),
+            None => self.refine(grey, coarse, exclude, WIDE_REFINE_FACTOR * r)?,
+        };
         let trusted = coarse_ok || fine.is_some();
         let (dx, dy) = fine.unwrap_or(coarse);
         grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
@@ -180,7 +189,13 @@ impl EgoMotion {
 
     /// Fine stage: median shift of the most textured background patches, found again by NCC
     /// within `refine_radius_px` of `coarse`. `None` when fewer than three patches agree.
-    fn refine(&mut self, grey: &Mat, coarse: (f64, f64), exclude: Option<&BBox>) -> Result<Option<(f64, f64)>> {
+    fn refine(
+        &mut self,
+        grey: &Mat,
+        coarse: (f64, f64),
+        exclude: Option<&BBox>,
+        radius: f64,
+    ) -> Result<Option<(f64, f64)>> {
         let n_patches = self.cfg.refine_patches as usize;
         if n_patches == 0 || self.prev_full.empty() {
             return Ok(None);
@@ -188,7 +203,7 @@ impl EgoMotion {
         let (w, h) = (grey.cols(), grey.rows());
         // small patches keep the NCC direct (no FFT) and cheap; a dozen of them is plenty
         let p = ((w.min(h) as f64 / 16.0).round() as i32).clamp(12, 32);
-        let r = self.cfg.refine_radius_px.ceil() as i32;
+        let r = radius.ceil() as i32;
         let (cx, cy) = (coarse.0.round() as i32, coarse.1.round() as i32);
         let margin = self.cfg.target_margin_px;
         // Candidate patches on a grid, inside the frame in both images, off the target.
