@@ -191,11 +191,13 @@ pub struct TrackingConfig {
     pub lost_after_misses: u32,
     /// The track is `lost` when the position set's area exceeds this multiple of the box area.
     pub lost_area_ratio: f64,
+    /// While lost, the whole-frame re-acquisition search runs every this many frames.
+    pub reacquire_every: u32,
 }
 
 impl Default for TrackingConfig {
     fn default() -> Self {
-        Self { reset_after_outliers: 2, lost_after_misses: 60, lost_area_ratio: 25.0 }
+        Self { reset_after_outliers: 2, lost_after_misses: 60, lost_area_ratio: 25.0, reacquire_every: 3 }
     }
 }
 
@@ -331,6 +333,9 @@ impl Config {
             return Err(bad("tracking.lost_after_misses", "must be at least 1".into()));
         }
         positive("tracking.lost_area_ratio", t.lost_area_ratio)?;
+        if t.reacquire_every == 0 {
+            return Err(bad("tracking.reacquire_every", "must be at least 1".into()));
+        }
         Ok(())
     }
 }

@@ -295,6 +295,8 @@ pub struct Tracker {
     box_size: (f64, f64),
     last_box: Option<BBox>,
     acquire_history: Vec<Detection>,
+    /// Frames spent lost since the last track (for `reacquire_every`).
+    lost_frames: u64,
     frames_seen: usize,
 }
 
@@ -325,6 +327,7 @@ impl Tracker {
             box_size: (0.0, 0.0),
             last_box: None,
             acquire_history: Vec::new(),
+            lost_frames: 0,
             frames_seen: 0,
         })
     }
@@ -513,6 +516,7 @@ impl Tracker {
         self.misses = 0;
         self.outliers = 0;
         self.acquire_history.clear();
+        self.lost_frames = 0;
         Ok(())
     }
 
@@ -546,6 +550,11 @@ impl Tracker {
         if self.appearance.is_seeded()
             && matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance)
         {
+            // A whole-frame search is costly: while lost, try every `reacquire_every` frames.
+            self.lost_frames += 1;
+            if !(self.lost_frames - 1).is_multiple_of(self.cfg.tracking.reacquire_every as u64) {
+                return Ok(None);
+            }
             let found = self.appearance.detect(input, None)?;
             return Ok(found.into_iter().find(|d| d.score >= self.cfg.detector.reacquire_min_score && inside(d)));
         }
