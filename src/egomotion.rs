@@ -53,6 +53,7 @@ pub struct EgoMotion {
     hann: Mat,
     window: Mat,
     hole: Mat,
+    hole_blurred: Mat,
     scene_from_image: Affine2,
     last_shift: (f64, f64),
 }
@@ -72,6 +73,7 @@ impl EgoMotion {
             hann: Mat::default(),
             window: Mat::default(),
             hole: Mat::default(),
+            hole_blurred: Mat::default(),
             scene_from_image: Affine2::identity(),
             last_shift: (0.0, 0.0),
         }
@@ -141,22 +143,27 @@ impl EgoMotion {
                 let x1 = ((b.x + b.w + m) * sx).ceil().min(sw as f64) as i32;
                 let y1 = ((b.y + b.h + m) * sy).ceil().min(sh as f64) as i32;
                 if x1 > x0 && y1 > y0 {
-                    self.hole =
-                        Mat::new_rows_cols_with_default(sh, sw, CV_32F, Scalar::all(1.0)).cv("ego-motion: mask")?;
+                    // reuse the mask buffer: refill it rather than allocate one per frame
+                    if self.hole.rows() != sh || self.hole.cols() != sw {
+                        self.hole =
+                            Mat::new_rows_cols_with_default(sh, sw, CV_32F, Scalar::all(1.0)).cv("ego-motion: mask")?;
+                    } else {
+                        self.hole.set_to(&Scalar::all(1.0), &core::no_array()).cv("ego-motion: mask")?;
+                    }
                     Mat::roi_mut(&mut self.hole, Rect::new(x0, y0, x1 - x0, y1 - y0))
                         .cv("ego-motion: hole")?
                         .set_to(&Scalar::all(0.0), &core::no_array())
                         .cv("ego-motion: hole")?;
-                    let mut blurred = Mat::default();
                     imgproc::blur(
                         &self.hole,
-                        &mut blurred,
+                        &mut self.hole_blurred,
                         Size::new(9, 9),
                         core::Point::new(-1, -1),
                         core::BORDER_REPLICATE,
                     )
                     .cv("ego-motion: hole")?;
-                    core::multiply(&self.hann, &blurred, &mut self.window, 1.0, -1).cv("ego-motion: window")?;
+                    core::multiply(&self.hann, &self.hole_blurred, &mut self.window, 1.0, -1)
+                        .cv("ego-motion: window")?;
                     &self.window
                 } else {
                     &self.hann

@@ -145,8 +145,9 @@ impl Detector for Appearance {
         let mut results: Vec<(f64, Vector2<f64>, f64)> = Vec::with_capacity(self.cfg.scales.len());
         let search_scales = self.frames.is_multiple_of(self.cfg.scale_search_every as u64);
         self.frames += 1;
-        let scales: Vec<f64> = if search_scales { self.cfg.scales.clone() } else { vec![1.0] };
-        for rel in scales {
+        let n_scales = if search_scales { self.cfg.scales.len() } else { 1 };
+        for i in 0..n_scales {
+            let rel = if search_scales { self.cfg.scales[i] } else { 1.0 };
             if let Some((c, score)) = self.match_at(input.grey, gate, self.scale * rel)? {
                 results.push((rel, c, score));
             }
