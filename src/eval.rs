@@ -43,6 +43,8 @@ pub struct EstRow {
     pub status: Option<TrackStatus>,
     pub bbox: Option<BBox>,
     pub ellipse: Option<Ellipse2>,
+    /// The accepted detection (`det_*` columns; absent in CSVs without them).
+    pub detection: Option<BBox>,
 }
 
 /// Reads the per-frame CSV of DESIGN.md §6 (columns found by name).
@@ -61,6 +63,8 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstRow>> {
             .iter()
             .map(|n| col(n))
             .collect::<Result<_>>()?;
+    // Optional: the detection's box (other tools' CSVs may leave the columns out).
+    let det_idx = ["det_x", "det_y", "det_w", "det_h"].map(|n| headers.iter().position(|h| h == n));
     let mut out = Vec::new();
     for (line, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(|e| Error::input(&name, format!("row {}: {e}", line + 2)))?;
@@ -82,7 +86,14 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstRow>> {
             }
             _ => None,
         };
-        out.push(EstRow { frame, status, bbox, ellipse });
+        let g = |i: Option<usize>| i.and_then(|i| rec.get(i)).and_then(|s| s.trim().parse::<f64>().ok());
+        let detection = match det_idx.map(g) {
+            [Some(x), Some(y), Some(w), Some(h)] if [x, y, w, h].iter().all(|v| v.is_finite()) => {
+                Some(BBox::new(x, y, w, h))
+            }
+            _ => None,
+        };
+        out.push(EstRow { frame, status, bbox, ellipse, detection });
     }
     Ok(out)
 }
@@ -112,6 +123,22 @@ pub struct Metrics {
     pub statuses: BTreeMap<String, usize>,
     /// Frames with no estimate.
     pub no_estimate: usize,
+    /// The detector's centre error against the ground truth, per axis (accepted detections,
+    /// not counting the initial box): what `filter.sigma_px` and `sigma_rel` must cover.
+    pub detector_error: Option<DetectorError>,
+}
+
+/// Per-axis centre error of the accepted detections, px and relative to the true box's side.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct DetectorError {
+    pub detections: usize,
+    pub x_p95_px: f64,
+    pub x_max_px: f64,
+    pub y_p95_px: f64,
+    pub y_max_px: f64,
+    /// Largest |dx| ÷ true width and |dy| ÷ true height.
+    pub x_max_rel: f64,
+    pub y_max_rel: f64,
 }
 
 /// Scores estimates against ground truth (frame N of the CSV against line N).
@@ -143,6 +170,8 @@ pub struct MetricsAcc {
     err_sum: f64,
     err_n: usize,
     ratios: Vec<f32>,
+    /// |dx|, |dy| of accepted detections and the true box's w, h.
+    det_err: Vec<[f64; 4]>,
 }
 
 impl MetricsAcc {
@@ -162,6 +191,12 @@ impl MetricsAcc {
         self.n += 1;
         let (gx, gy) = g.centre();
         let gc = Vector2::new(gx, gy);
+        if let Some((d, r)) = row.and_then(|r| r.detection.map(|d| (d, r))) {
+            if r.status != Some(TrackStatus::Init) {
+                let (dx, dy) = d.centre();
+                self.det_err.push([(dx - gx).abs(), (dy - gy).abs(), g.w, g.h]);
+            }
+        }
         match row.and_then(|r| r.bbox) {
             Some(b) => {
                 let (bx, by) = b.centre();
@@ -205,8 +240,33 @@ impl MetricsAcc {
             inside_and_tight: share(self.both),
             statuses: self.statuses,
             no_estimate: self.none,
+            detector_error: detector_error(&self.det_err),
         }
     }
+}
+
+fn detector_error(e: &[[f64; 4]]) -> Option<DetectorError> {
+    if e.is_empty() {
+        return None;
+    }
+    let stats = |axis: usize| {
+        let mut v: Vec<f64> = e.iter().map(|r| r[axis]).collect();
+        v.sort_by(|a, b| a.total_cmp(b));
+        // Nearest-rank 95th percentile.
+        let p95 = v[((0.95 * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+        let rel = e.iter().map(|r| r[axis] / r[axis + 2].max(1.0)).fold(0.0, f64::max);
+        (p95, v[v.len() - 1], rel)
+    };
+    let ((xp, xm, xr), (yp, ym, yr)) = (stats(0), stats(1));
+    Some(DetectorError {
+        detections: e.len(),
+        x_p95_px: xp,
+        x_max_px: xm,
+        y_p95_px: yp,
+        y_max_px: ym,
+        x_max_rel: xr,
+        y_max_rel: yr,
+    })
 }
 
 /// The evaluation's view of a tracker's frame result.
@@ -216,6 +276,7 @@ pub fn row_from_result(r: &crate::pipeline::FrameResult) -> EstRow {
         status: Some(r.status),
         bbox: r.estimate.map(|e| e.bbox),
         ellipse: r.estimate.map(|e| e.ellipse_in_image),
+        detection: r.detection,
     }
 }
 
@@ -237,6 +298,12 @@ impl Metrics {
         );
         s += &format!("inside and no larger       {:.3}\n", self.inside_and_tight);
         s += &format!("frames without estimate    {}\n", self.no_estimate);
+        if let Some(d) = &self.detector_error {
+            s += &format!(
+                "detector centre error      |dx| p95 {:.2} max {:.2} px, |dy| p95 {:.2} max {:.2} px ({} detections)\n",
+                d.x_p95_px, d.x_max_px, d.y_p95_px, d.y_max_px, d.detections
+            );
+        }
         let st: Vec<String> = self.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
         s += &format!("statuses                   {}\n", st.join(", "));
         s
@@ -248,7 +315,7 @@ mod tests {
     use super::*;
 
     fn row(frame: usize, b: BBox, e: Option<Ellipse2>) -> EstRow {
-        EstRow { frame, status: Some(TrackStatus::Update), bbox: Some(b), ellipse: e }
+        EstRow { frame, status: Some(TrackStatus::Update), bbox: Some(b), ellipse: e, detection: None }
     }
 
     #[test]
@@ -264,7 +331,7 @@ mod tests {
             row(1, g, circle(5.0, 5.0, 1.0)),
             row(2, BBox::new(30.0, 0.0, 10.0, 10.0), circle(35.0, 5.0, 1.0)),
             row(3, BBox::new(5.0, 0.0, 10.0, 10.0), circle(10.0, 5.0, 6.0)),
-            EstRow { frame: 4, status: Some(TrackStatus::Lost), bbox: None, ellipse: None },
+            EstRow { frame: 4, status: Some(TrackStatus::Lost), bbox: None, ellipse: None, detection: None },
         ];
         let m = evaluate(&gt, &est);
         assert_eq!(m.frames, 4);
@@ -282,6 +349,33 @@ mod tests {
         assert_eq!(m.no_estimate, 1);
         // within 2 px: frame 2's circle at distance 30 (29 px outside) fails; 2/4
         assert!((m.inside_ellipse_2px - 0.5).abs() < 1e-12);
+        assert_eq!(m.detector_error, None, "no detections in these rows");
+    }
+
+    #[test]
+    fn detector_error_by_hand() {
+        // Truth: a 10×20 box centred at (5, 10). Detections centred 1 px right, 3 px up, then
+        // 2 px left; the init row's detection is the seed box and does not count.
+        let g = BBox::new(0.0, 0.0, 10.0, 20.0);
+        let det = |frame: usize, dx: f64, dy: f64, status: TrackStatus| EstRow {
+            frame,
+            status: Some(status),
+            bbox: Some(g),
+            ellipse: None,
+            detection: Some(BBox::new(dx, dy, 10.0, 20.0)),
+        };
+        let est = vec![
+            det(1, 7.0, 7.0, TrackStatus::Init),
+            det(2, 1.0, 0.0, TrackStatus::Update),
+            det(3, 0.0, -3.0, TrackStatus::Update),
+            det(4, -2.0, 0.0, TrackStatus::Reset),
+        ];
+        let d = evaluate(&[Some(g); 4], &est).detector_error.expect("three detections");
+        assert_eq!(d.detections, 3);
+        assert_eq!((d.x_max_px, d.y_max_px), (2.0, 3.0));
+        // nearest rank: ceil(0.95·3) = 3rd smallest = the largest
+        assert_eq!((d.x_p95_px, d.y_p95_px), (2.0, 3.0));
+        assert_eq!((d.x_max_rel, d.y_max_rel), (0.2, 0.15));
     }
 }
 
