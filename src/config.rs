@@ -45,6 +45,9 @@ pub struct FilterConfig {
     pub jerk_bound_px_s3: f64,
     /// Bound on the detector's centre error in px (per axis): the strip half-width σ.
     pub sigma_px: f64,
+    /// Part of the detector's centre error that grows with the target: each axis's strip
+    /// half-width is `sigma_px + sigma_rel ×` the box's side along it.
+    pub sigma_rel: f64,
     /// Bound on the per-frame camera-motion (ego-motion) error in px, added to the process bound.
     pub ego_bound_px: f64,
     /// Bound on the target's speed in scene px/s when a track starts (initial set).
@@ -64,7 +67,8 @@ impl Default for FilterConfig {
             model: MotionModel::ConstantVelocity,
             accel_bound_px_s2: 400.0,
             jerk_bound_px_s3: 4000.0,
-            sigma_px: 4.0,
+            sigma_px: 3.0,
+            sigma_rel: 0.05,
             ego_bound_px: 0.5,
             init_speed_bound_px_s: 400.0,
             init_accel_bound_px_s2: 400.0,
@@ -125,6 +129,36 @@ pub struct DetectorConfig {
     pub color_hsv_low: [f64; 3],
     /// HSV upper bound for the color detector.
     pub color_hsv_high: [f64; 3],
+    /// What the appearance detector runs in the gated window: a correlation filter ("dcf") or
+    /// the grey template ("ncc"). A lost target is always searched for with the template.
+    pub appearance_model: AppearanceModel,
+    /// Context around the target the filter sees, per side, in target sizes.
+    pub dcf_padding: f64,
+    /// Long side of the filter's model grid, px (its cost per frame).
+    pub dcf_window_px: u32,
+    /// Gradient-orientation channels (0 = grey only).
+    pub dcf_orientations: u32,
+    /// Blend rate of the filter towards each confident frame.
+    pub dcf_learning_rate: f64,
+    /// Lowest peak-to-sidelobe ratio accepted as a detection.
+    pub dcf_min_psr: f64,
+    /// Lowest peak-to-sidelobe ratio at which the filter learns (and needed after coasting,
+    /// when the gate is wide).
+    pub dcf_update_min_psr: f64,
+    /// Samples of the scale filter (odd; 1 = fixed size) and the scale ratio between them.
+    pub dcf_scales: u32,
+    pub dcf_scale_step: f64,
+}
+
+/// The appearance detector's model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum AppearanceModel {
+    /// Discriminative correlation filter on gradient-orientation features, with scale search.
+    #[default]
+    Dcf,
+    /// Normalised cross-correlation of a grey template.
+    Ncc,
 }
 
 impl Default for DetectorConfig {
@@ -145,6 +179,15 @@ impl Default for DetectorConfig {
             acquire_frames: 3,
             color_hsv_low: [15.0, 100.0, 100.0],
             color_hsv_high: [35.0, 255.0, 255.0],
+            appearance_model: AppearanceModel::Dcf,
+            dcf_padding: 1.5,
+            dcf_window_px: 64,
+            dcf_orientations: 6,
+            dcf_learning_rate: 0.02,
+            dcf_min_psr: 5.0,
+            dcf_update_min_psr: 8.0,
+            dcf_scales: 17,
+            dcf_scale_step: 1.02,
         }
     }
 }
@@ -280,6 +323,9 @@ impl Config {
         positive("filter.accel_bound_px_s2", f.accel_bound_px_s2)?;
         positive("filter.jerk_bound_px_s3", f.jerk_bound_px_s3)?;
         positive("filter.sigma_px", f.sigma_px)?;
+        if !(f.sigma_rel.is_finite() && (0.0..=1.0).contains(&f.sigma_rel)) {
+            return Err(bad("filter.sigma_rel", format!("must be in 0…1, got {}", f.sigma_rel)));
+        }
         non_negative("filter.ego_bound_px", f.ego_bound_px)?;
         positive("filter.init_speed_bound_px_s", f.init_speed_bound_px_s)?;
         positive("filter.init_accel_bound_px_s2", f.init_accel_bound_px_s2)?;
@@ -309,6 +355,24 @@ impl Config {
         positive("detector.motion_min_area_px", d.motion_min_area_px)?;
         if d.scale_search_every == 0 {
             return Err(bad("detector.scale_search_every", "must be at least 1".into()));
+        }
+        positive("detector.dcf_padding", d.dcf_padding)?;
+        if !(16..=512).contains(&d.dcf_window_px) {
+            return Err(bad("detector.dcf_window_px", format!("must be in 16…512, got {}", d.dcf_window_px)));
+        }
+        if d.dcf_orientations > 18 {
+            return Err(bad("detector.dcf_orientations", format!("must be at most 18, got {}", d.dcf_orientations)));
+        }
+        if !(d.dcf_learning_rate.is_finite() && (0.0..=1.0).contains(&d.dcf_learning_rate)) {
+            return Err(bad("detector.dcf_learning_rate", format!("must be in 0…1, got {}", d.dcf_learning_rate)));
+        }
+        non_negative("detector.dcf_min_psr", d.dcf_min_psr)?;
+        non_negative("detector.dcf_update_min_psr", d.dcf_update_min_psr)?;
+        if d.dcf_scales == 0 || d.dcf_scales > 65 {
+            return Err(bad("detector.dcf_scales", format!("must be in 1…65, got {}", d.dcf_scales)));
+        }
+        if !(d.dcf_scale_step.is_finite() && (1.0..=1.5).contains(&d.dcf_scale_step)) {
+            return Err(bad("detector.dcf_scale_step", format!("must be in 1…1.5, got {}", d.dcf_scale_step)));
         }
         if d.acquire_frames == 0 {
             return Err(bad("detector.acquire_frames", "must be at least 1".into()));

@@ -6,8 +6,8 @@
 //!       ─▶ FrameResult (image px) ─▶ overlay, CSV, clip
 //! ```
 
-use crate::config::{Config, DetectorKind, MotionModel};
-use crate::detect::{Appearance, ColorBlobs, DetectInput, Detection, Detector, Gate, MotionBlobs};
+use crate::config::{AppearanceModel, Config, DetectorKind, MotionModel};
+use crate::detect::{Appearance, ColorBlobs, Dcf, DetectInput, Detection, Detector, Gate, MotionBlobs};
 use crate::egomotion::{EgoMotion, EgoStep};
 use crate::error::{CvContext, Error, Result};
 use crate::filter::{model, AnyFilter, Estimate, FilterKind, StateFilter, StepStatus};
@@ -141,13 +141,13 @@ impl<const N: usize> Track<N> {
     }
 
     /// True when the measured centre's strips meet the predicted region (DESIGN.md §4 gating).
-    fn consistent(&self, z_scene: Vector2<f64>, sigma: f64) -> bool {
+    fn consistent(&self, z_scene: Vector2<f64>, sigma: Vector2<f64>) -> bool {
         let Some(p) = self.predicted.as_ref() else { return false };
         let r = self.filter.region(p);
         (0..2).all(|i| {
             let mut h = SVector::<f64, N>::zeros();
             h[i] = 1.0;
-            (z_scene[i] - r.centre[i]).abs() <= sigma + r.extent_along(&h)
+            (z_scene[i] - r.centre[i]).abs() <= sigma[i] + r.extent_along(&h)
         })
     }
 
@@ -224,18 +224,20 @@ impl AnyTrack {
         })
     }
 
-    fn init(&mut self, cfg: &Config, centre_scene: Vector2<f64>) {
+    /// A track on a detection at `centre_scene` whose error is bounded by `sigma` per axis.
+    fn init(&mut self, cfg: &Config, centre_scene: Vector2<f64>, sigma: Vector2<f64>) {
         let f = &cfg.filter;
+        self.set_sigma(sigma);
         match self {
             AnyTrack::Cv(t) => t.init(
                 centre_scene,
-                SVector::from([f.sigma_px, f.sigma_px, f.init_speed_bound_px_s, f.init_speed_bound_px_s]),
+                SVector::from([sigma.x, sigma.y, f.init_speed_bound_px_s, f.init_speed_bound_px_s]),
             ),
             AnyTrack::Ca(t) => t.init(
                 centre_scene,
                 SVector::from([
-                    f.sigma_px,
-                    f.sigma_px,
+                    sigma.x,
+                    sigma.y,
                     f.init_speed_bound_px_s,
                     f.init_speed_bound_px_s,
                     f.init_accel_bound_px_s2,
@@ -248,6 +250,9 @@ impl AnyTrack {
     fn active(&self) -> bool {
         with_track!(self, t => t.est.is_some())
     }
+    fn set_sigma(&mut self, sigma: Vector2<f64>) {
+        with_track!(self, t => t.filter.set_sigma(sigma))
+    }
     fn clear(&mut self) {
         with_track!(self, t => { t.est = None; t.predicted = None; })
     }
@@ -257,7 +262,7 @@ impl AnyTrack {
     fn predicted_position(&self) -> Option<Ellipse2> {
         with_track!(self, t => t.predicted_position())
     }
-    fn consistent(&self, z: Vector2<f64>, sigma: f64) -> bool {
+    fn consistent(&self, z: Vector2<f64>, sigma: Vector2<f64>) -> bool {
         with_track!(self, t => t.consistent(z, sigma))
     }
     fn apply(&mut self, z: Option<Vector2<f64>>) -> Result<StepStatus> {
@@ -286,7 +291,10 @@ pub struct Tracker {
     track: AnyTrack,
     compare: Option<AnyTrack>,
     ego: EgoMotion,
+    /// Template matcher: the appearance detector when `appearance_model = "ncc"`, and the
+    /// whole-frame search for a lost target either way.
     appearance: Appearance,
+    dcf: Dcf,
     motion: MotionBlobs,
     color: ColorBlobs,
     grey: Mat,
@@ -315,6 +323,7 @@ impl Tracker {
         Ok(Self {
             ego: EgoMotion::new(cfg.egomotion.clone()),
             appearance: Appearance::new(cfg.detector.clone()),
+            dcf: Dcf::new(cfg.detector.clone()),
             motion: MotionBlobs::new(cfg.detector.clone())?,
             color: ColorBlobs::new(cfg.detector.clone())?,
             cfg,
@@ -353,7 +362,7 @@ impl Tracker {
         let input = DetectInput { bgr: img, grey: &grey, image_from_prev: ego.image_from_prev };
         let first_frame = self.frames_seen == 0;
         self.frames_seen += 1;
-        let sigma = self.cfg.filter.sigma_px;
+        let sigma = self.sigma();
 
         let mut status;
         let mut accepted: Option<Detection> = None;
@@ -379,15 +388,17 @@ impl Tracker {
             }
         } else {
             self.track.predict()?;
+            self.track.set_sigma(sigma);
             if let Some(c) = self.compare.as_mut() {
                 c.predict()?;
+                c.set_sigma(sigma);
             }
             let pred_scene = self.track.predicted_position().expect("predicted after predict");
             let pred_img = pred_scene.transformed(&image_from_scene);
             predicted_in_image = Some(pred_img);
             let gate = Gate {
                 centre: pred_img.centre,
-                half: Vector2::new(pred_img.shape[(0, 0)].sqrt() + sigma, pred_img.shape[(1, 1)].sqrt() + sigma),
+                half: Vector2::new(pred_img.shape[(0, 0)].sqrt() + sigma.x, pred_img.shape[(1, 1)].sqrt() + sigma.y),
             };
             let candidates = self.detect(&input, &gate)?;
             let mut best: Option<(f64, Detection)> = None;
@@ -500,6 +511,12 @@ impl Tracker {
         })
     }
 
+    /// The measurement bound per axis for the current box: `sigma_px + sigma_rel × side`.
+    fn sigma(&self) -> Vector2<f64> {
+        let f = &self.cfg.filter;
+        Vector2::new(f.sigma_px + f.sigma_rel * self.box_size.0, f.sigma_px + f.sigma_rel * self.box_size.1)
+    }
+
     fn any_track_started(&self) -> bool {
         self.box_size.0 > 0.0
     }
@@ -507,12 +524,16 @@ impl Tracker {
     fn start(&mut self, input: &DetectInput<'_>, b: &BBox, scene_from_image: &Affine2, _st: TrackStatus) -> Result<()> {
         let (cx, cy) = b.centre();
         let z = scene_from_image.apply(&Vector2::new(cx, cy));
-        self.track.init(&self.cfg, z);
+        self.box_size = (b.w, b.h);
+        let sigma = self.sigma();
+        self.track.init(&self.cfg, z, sigma);
         if let Some(c) = self.compare.as_mut() {
-            c.init(&self.cfg, z);
+            c.init(&self.cfg, z, sigma);
         }
         self.appearance.seed(input, b)?;
-        self.box_size = (b.w, b.h);
+        if self.cfg.detector.appearance_model == AppearanceModel::Dcf {
+            self.dcf.seed(input, b)?;
+        }
         self.misses = 0;
         self.outliers = 0;
         self.acquire_history.clear();
@@ -522,7 +543,10 @@ impl Tracker {
 
     fn detect(&mut self, input: &DetectInput<'_>, gate: &Gate) -> Result<Vec<Detection>> {
         match self.cfg.detector.kind {
-            DetectorKind::Auto | DetectorKind::Appearance => self.appearance.detect(input, Some(gate)),
+            DetectorKind::Auto | DetectorKind::Appearance => match self.cfg.detector.appearance_model {
+                AppearanceModel::Dcf => self.dcf.detect(input, Some(gate)),
+                AppearanceModel::Ncc => self.appearance.detect(input, Some(gate)),
+            },
             DetectorKind::Motion => self.motion.detect(input, Some(gate)),
             DetectorKind::Color => self.color.detect(input, Some(gate)),
         }
@@ -530,8 +554,18 @@ impl Tracker {
 
     fn detector_accepted(&mut self, input: &DetectInput<'_>, d: &Detection) -> Result<()> {
         if matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance) {
-            self.appearance.accepted(input, d)?;
-            self.box_size = self.appearance.box_size();
+            if self.cfg.detector.appearance_model == AppearanceModel::Dcf {
+                self.dcf.accepted(input, d)?;
+                self.box_size = self.dcf.box_size();
+                // Keep the re-acquisition template at the tracked size, learning only what the
+                // filter learned from.
+                if self.dcf.learned_last() {
+                    self.appearance.follow(input, d.centre, self.box_size)?;
+                }
+            } else {
+                self.appearance.accepted(input, d)?;
+                self.box_size = self.appearance.box_size();
+            }
         } else {
             let a = self.cfg.detector.scale_smoothing;
             self.box_size = (self.box_size.0 * (1.0 - a) + d.bbox.w * a, self.box_size.1 * (1.0 - a) + d.bbox.h * a);

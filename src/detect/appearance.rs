@@ -115,6 +115,41 @@ impl Appearance {
         Ok(Some((centre, max_val)))
     }
 
+    /// Follows a target tracked by another detector: the box size becomes `size` and the
+    /// template blends in the patch at `centre` at `template_update_rate`.
+    pub fn follow(&mut self, input: &DetectInput<'_>, centre: Vector2<f64>, size: (f64, f64)) -> Result<()> {
+        if !self.is_seeded() {
+            return Ok(());
+        }
+        self.scale = (size.0 * size.1 / (self.base_w * self.base_h)).sqrt();
+        self.last_scale = self.scale;
+        self.blend(input.grey, centre)
+    }
+
+    fn blend(&mut self, grey: &Mat, centre: Vector2<f64>) -> Result<()> {
+        let r = self.cfg.template_update_rate;
+        if r <= 0.0 {
+            return Ok(());
+        }
+        let tw = ((self.base_w * self.last_scale).round() as i32).max(MIN_TEMPLATE_PX);
+        let th = ((self.base_h * self.last_scale).round() as i32).max(MIN_TEMPLATE_PX);
+        Self::extract(grey, centre, tw, th, &mut self.patch)?;
+        imgproc::resize(
+            &self.patch,
+            &mut self.patch_f,
+            Size::new(self.base_w as i32, self.base_h as i32),
+            0.0,
+            0.0,
+            imgproc::INTER_LINEAR,
+        )
+        .cv("appearance: template update")?;
+        let mut blended = Mat::default();
+        core::add_weighted(&self.template, 1.0 - r, &self.patch_f, r, 0.0, &mut blended, -1)
+            .cv("appearance: template update")?;
+        self.template = blended;
+        Ok(())
+    }
+
     /// Search the whole frame (re-acquisition); expensive, so only when lost.
     pub fn full_frame_gate(grey: &Mat) -> Gate {
         let (w, h) = (grey.cols() as f64, grey.rows() as f64);
@@ -187,27 +222,10 @@ impl Detector for Appearance {
         // so a search moves the size as far as that many frames of smoothing would.
         let a = 1.0 - (1.0 - self.cfg.scale_smoothing).powi(self.cfg.scale_search_every as i32);
         self.scale = self.scale * (1.0 - a) + self.last_scale * a;
-        if det.score < self.cfg.template_update_min_score || self.cfg.template_update_rate <= 0.0 {
+        if det.score < self.cfg.template_update_min_score {
             return Ok(());
         }
-        let tw = ((self.base_w * self.last_scale).round() as i32).max(MIN_TEMPLATE_PX);
-        let th = ((self.base_h * self.last_scale).round() as i32).max(MIN_TEMPLATE_PX);
-        Self::extract(input.grey, det.centre, tw, th, &mut self.patch)?;
-        imgproc::resize(
-            &self.patch,
-            &mut self.patch_f,
-            Size::new(self.base_w as i32, self.base_h as i32),
-            0.0,
-            0.0,
-            imgproc::INTER_LINEAR,
-        )
-        .cv("appearance: template update")?;
-        let r = self.cfg.template_update_rate;
-        let mut blended = Mat::default();
-        core::add_weighted(&self.template, 1.0 - r, &self.patch_f, r, 0.0, &mut blended, -1)
-            .cv("appearance: template update")?;
-        self.template = blended;
-        Ok(())
+        self.blend(input.grey, det.centre)
     }
 }
 

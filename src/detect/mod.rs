@@ -1,6 +1,8 @@
 //! Detectors behind one trait (DESIGN.md §5). A detector proposes candidate boxes in image px;
 //! the tracker gates them with the filter's predicted set and picks one.
 //!
+//! - [`dcf`]: a correlation filter on gradient-orientation features searched in the gated window
+//!   (the default appearance model);
 //! - [`appearance`]: normalised cross-correlation template search inside the gated window,
 //!   with a scale search and a slow, score-gated template update;
 //! - [`motion`]: moving blobs in ego-motion-compensated frame differences (acquisition);
@@ -8,10 +10,12 @@
 
 pub mod appearance;
 pub mod color;
+pub mod dcf;
 pub mod motion;
 
 pub use appearance::Appearance;
 pub use color::ColorBlobs;
+pub use dcf::Dcf;
 pub use motion::MotionBlobs;
 
 use crate::error::Result;

@@ -142,6 +142,16 @@ impl<const N: usize, const M: usize> AnyFilter<N, M> {
         }
     }
 
+    /// Replaces the measurement bounds σ (one per output) for the following updates: a detector's
+    /// error bound may change with the target, e.g. its size.
+    pub fn set_sigma(&mut self, sigma: nalgebra::SVector<f64, M>) {
+        match self {
+            AnyFilter::SetMembership(f) => f.model.sigma = sigma,
+            AnyFilter::Kalman(f) => f.model.sigma = sigma,
+            AnyFilter::Paper(f) => f.model.sigma = sigma,
+        }
+    }
+
     pub fn kind(&self) -> FilterKind {
         match self {
             AnyFilter::SetMembership(_) => FilterKind::SetMembership,

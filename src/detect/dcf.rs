@@ -1,0 +1,759 @@
+//! Appearance detector: a discriminative correlation filter (DCF) on dense gradient-orientation
+//! features, with a scale search — the MOSSE/DSST family (Bolme et al. 2010; Danelljan et al.
+//! 2014), set-gated: the response peak is searched only where the filter's predicted set allows.
+//!
+//! - **Window.** The filter sees the target padded by `dcf_padding` on each side, resampled to a
+//!   fixed model grid whose long side is `dcf_window_px` (so a small target is upsampled and a
+//!   large one shrunk; the cost per frame does not depend on the target's size).
+//! - **Features.** Zero-mean grey plus `dcf_orientations` channels of gradient magnitude binned by
+//!   unsigned orientation, pooled over 3×3 and divided by the local gradient energy (as in HOG):
+//!   a car driving into a shadow keeps its edges' directions while its grey levels change.
+//! - **Filter.** Per frequency, numerator Aᶜ = Ĝ·conj(F̂ᶜ) and denominator B = Σᶜ|F̂ᶜ|², blended at
+//!   `dcf_learning_rate`; the response to a patch Z is F⁻¹(Σᶜ Aᶜ Ẑᶜ / (B + λ)), a Gaussian peaked at
+//!   the target's displacement.
+//! - **Confidence.** The peak-to-sidelobe ratio (PSR). Below `dcf_min_psr` there is no detection
+//!   (the tracker coasts); the filter learns only at `dcf_update_min_psr` or more, so an occluder
+//!   or a drift is not learned.
+//! - **Scale.** A separate one-dimensional filter over `dcf_scales` samples of the target at
+//!   scales `dcf_scale_step^i` around the current one (DSST's scale filter), taken every frame at
+//!   the new position; its peak is the size change, used as it is.
+//!
+//! Pixel convention as in [`super::appearance`]: a box's centre is `x + w/2`; OpenCV pixel indices
+//! are continuous coordinates minus ½.
+
+use super::{DetectInput, Detection, Detector, Gate};
+use crate::config::DetectorConfig;
+use crate::error::{CvContext, Result};
+use crate::geometry::BBox;
+use nalgebra::Vector2;
+use opencv::core::{Mat, Point2f, Size, CV_32F};
+use opencv::imgproc;
+use opencv::prelude::*;
+use rustfft::num_complex::Complex32;
+use rustfft::{Fft, FftPlanner};
+use std::sync::Arc;
+
+/// Ridge regulariser of the filter (features are O(1)).
+const LAMBDA: f32 = 1e-4;
+/// Width of the label Gaussian relative to the target's size in model px.
+const LABEL_SIGMA: f64 = 0.1;
+/// Half-side of the region around the peak left out of the PSR's sidelobe, model px.
+const PSR_EXCLUDE: i64 = 5;
+/// Gradient energy below which orientation channels are damped (grey units of 1/255 per px).
+const NORM_EPS: f32 = 0.02;
+
+/// Two-dimensional FFT on a row-major `w × h` buffer (rows, then columns through a transpose).
+struct Fft2 {
+    w: usize,
+    h: usize,
+    row: Arc<dyn Fft<f32>>,
+    col: Arc<dyn Fft<f32>>,
+    row_inv: Arc<dyn Fft<f32>>,
+    col_inv: Arc<dyn Fft<f32>>,
+    tr: Vec<Complex32>,
+    scratch: Vec<Complex32>,
+}
+
+impl Fft2 {
+    fn new(w: usize, h: usize) -> Self {
+        let mut p = FftPlanner::new();
+        let (row, col, row_inv, col_inv) =
+            (p.plan_fft_forward(w), p.plan_fft_forward(h), p.plan_fft_inverse(w), p.plan_fft_inverse(h));
+        let scratch_len =
+            [&row, &col, &row_inv, &col_inv].iter().map(|f| f.get_inplace_scratch_len()).max().unwrap_or(0);
+        Self {
+            w,
+            h,
+            row,
+            col,
+            row_inv,
+            col_inv,
+            tr: vec![Complex32::default(); w * h],
+            scratch: vec![Complex32::default(); scratch_len],
+        }
+    }
+
+    fn run(&mut self, data: &mut [Complex32], inverse: bool) {
+        let (w, h) = (self.w, self.h);
+        let (row, col) = if inverse { (&self.row_inv, &self.col_inv) } else { (&self.row, &self.col) };
+        row.process_with_scratch(data, &mut self.scratch);
+        for y in 0..h {
+            for x in 0..w {
+                self.tr[x * h + y] = data[y * w + x];
+            }
+        }
+        col.process_with_scratch(&mut self.tr, &mut self.scratch);
+        for x in 0..w {
+            for y in 0..h {
+                data[y * w + x] = self.tr[x * h + y];
+            }
+        }
+        if inverse {
+            let k = 1.0 / (w * h) as f32;
+            data.iter_mut().for_each(|v| *v *= k);
+        }
+    }
+}
+
+/// The smallest n' ≥ n whose prime factors are 2, 3 and 5 (fast FFT lengths).
+fn fft_friendly(n: usize) -> usize {
+    (n.max(1)..)
+        .find(|&m| {
+            let mut k = m;
+            for p in [2, 3, 5] {
+                while k % p == 0 {
+                    k /= p;
+                }
+            }
+            k == 1
+        })
+        .expect("2-3-5 smooth numbers are unbounded")
+}
+
+/// The scale filter (DSST): a one-dimensional correlation filter over `n` samples of the target
+/// (no context) at relative scales `step^i`, i = −(n−1)/2 … (n−1)/2, each resampled to a fixed
+/// grid and flattened into a feature column. Its response peaks at the scale change.
+struct ScaleFilter {
+    n: usize,
+    factors: Vec<f64>,
+    window: Vec<f32>,
+    /// Sample grid (px) and its feature length.
+    sw: usize,
+    sh: usize,
+    dim: usize,
+    fft: Arc<dyn Fft<f32>>,
+    ifft: Arc<dyn Fft<f32>>,
+    label_hat: Vec<Complex32>,
+    /// Per feature row d: `n` spectral values at `d·n …`.
+    num: Vec<Complex32>,
+    den: Vec<f32>,
+    buf: Vec<Complex32>,
+    resp: Vec<Complex32>,
+    scratch: Vec<Complex32>,
+    patch: Mat,
+    patch_m: Mat,
+    feat: Vec<f32>,
+    work: Vec<f32>,
+}
+
+/// Ridge regulariser of the scale filter (as in DSST).
+const SCALE_LAMBDA: f32 = 1e-2;
+/// Largest sample grid of the scale filter, px² (as in DSST).
+const SCALE_MODEL_AREA: f64 = 512.0;
+
+impl ScaleFilter {
+    fn new(n: usize, step: f64, base_w: f64, base_h: f64, bins: usize) -> Self {
+        let n = n.max(3) | 1;
+        let half = (n / 2) as i32;
+        let factors = (0..n as i32).map(|i| step.powi(i - half)).collect();
+        let window = (0..n)
+            .map(|i| (0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / (n as f64 - 1.0)).cos()) as f32)
+            .collect();
+        let k = (SCALE_MODEL_AREA / (base_w * base_h).max(1.0)).sqrt().min(1.0);
+        let (sw, sh) = (((base_w * k).floor() as usize).max(4), ((base_h * k).floor() as usize).max(4));
+        let dim = (1 + bins) * sw * sh;
+        let mut p = FftPlanner::new();
+        let (fft, ifft) = (p.plan_fft_forward(n), p.plan_fft_inverse(n));
+        let scratch = vec![Complex32::default(); fft.get_inplace_scratch_len().max(ifft.get_inplace_scratch_len())];
+        // Gaussian label over the scale index, σ = √n / 4, peaked at index 0 (circularly).
+        let sigma = (n as f64).sqrt() / 4.0;
+        let mut label_hat: Vec<Complex32> = (0..n)
+            .map(|i| {
+                let d = i.min(n - i) as f64;
+                Complex32::new((-(d * d) / (2.0 * sigma * sigma)).exp() as f32, 0.0)
+            })
+            .collect();
+        fft.process(&mut label_hat);
+        Self {
+            n,
+            factors,
+            window,
+            sw,
+            sh,
+            dim,
+            fft,
+            ifft,
+            label_hat,
+            num: vec![Complex32::default(); dim * n],
+            den: vec![0.0; n],
+            buf: vec![Complex32::default(); dim * n],
+            resp: vec![Complex32::default(); n],
+            scratch,
+            patch: Mat::default(),
+            patch_m: Mat::default(),
+            feat: Vec::new(),
+            work: Vec::new(),
+        }
+    }
+
+    /// Samples the target at `centre` with size `size × factor_i` into `buf` (spectra along
+    /// the scale index, one row per feature). Sample i sits at index (i − (n−1)/2) mod n, so the
+    /// current scale is index 0.
+    fn sample(&mut self, grey: &Mat, centre: Vector2<f64>, size: (f64, f64), bins: usize) -> Result<()> {
+        let (n, half) = (self.n, self.n / 2);
+        for i in 0..n {
+            let f = self.factors[i];
+            let (w, h) = (((size.0 * f).round() as i32).max(2), ((size.1 * f).round() as i32).max(2));
+            imgproc::get_rect_sub_pix(
+                grey,
+                Size::new(w, h),
+                Point2f::new((centre.x - 0.5) as f32, (centre.y - 0.5) as f32),
+                &mut self.patch,
+                CV_32F,
+            )
+            .cv("dcf: scale sample")?;
+            let interp = if w as usize > self.sw { imgproc::INTER_AREA } else { imgproc::INTER_LINEAR };
+            imgproc::resize(
+                &self.patch,
+                &mut self.patch_m,
+                Size::new(self.sw as i32, self.sh as i32),
+                0.0,
+                0.0,
+                interp,
+            )
+            .cv("dcf: scale sample")?;
+            let px = self.patch_m.data_typed::<f32>().cv("dcf: scale sample")?;
+            features(px, self.sw, self.sh, bins, &mut self.feat, &mut self.work);
+            let slot = (i + n - half) % n;
+            let wgt = self.window[i];
+            for (d, v) in self.feat.iter().enumerate() {
+                self.buf[d * n + slot] = Complex32::new(v * wgt, 0.0);
+            }
+        }
+        self.fft.process_with_scratch(&mut self.buf, &mut self.scratch);
+        Ok(())
+    }
+
+    fn learn(&mut self, rate: f32) {
+        let n = self.n;
+        self.den.iter_mut().for_each(|d| *d *= 1.0 - rate);
+        for (num, buf) in self.num.chunks_exact_mut(n).zip(self.buf.chunks_exact(n)) {
+            for (((slot, f), g), den) in num.iter_mut().zip(buf).zip(&self.label_hat).zip(self.den.iter_mut()) {
+                *slot = *slot * (1.0 - rate) + g * f.conj() * rate;
+                *den += f.norm_sqr() * rate;
+            }
+        }
+    }
+
+    /// Relative scale change of the sampled target: the response's peak, refined by a parabola.
+    fn estimate(&mut self) -> f64 {
+        let n = self.n;
+        self.resp.iter_mut().for_each(|v| *v = Complex32::default());
+        for d in 0..self.dim {
+            for k in 0..n {
+                self.resp[k] += self.num[d * n + k] * self.buf[d * n + k];
+            }
+        }
+        for k in 0..n {
+            self.resp[k] /= self.den[k] + SCALE_LAMBDA;
+        }
+        self.ifft.process_with_scratch(&mut self.resp, &mut self.scratch);
+        let at = |k: usize| self.resp[k % n].re as f64;
+        let best = (0..n).max_by(|&a, &b| at(a).total_cmp(&at(b))).unwrap_or(0);
+        let (l, c, r) = (at(best + n - 1), at(best), at(best + 1));
+        let dd = l - 2.0 * c + r;
+        let sub = if dd < 0.0 { (0.5 * (l - r) / dd).clamp(-0.5, 0.5) } else { 0.0 };
+        let half = n / 2;
+        let index = if best <= half { best as f64 } else { best as f64 - n as f64 } + sub;
+        let step = self.factors[half + 1];
+        step.powf(index)
+    }
+}
+
+/// One response map's best peak.
+#[derive(Debug, Clone, Copy)]
+struct Peak {
+    /// Displacement of the target from the window centre, native px.
+    shift: Vector2<f64>,
+    psr: f64,
+}
+
+pub struct Dcf {
+    cfg: DetectorConfig,
+    /// Model grid (FFT size).
+    mw: usize,
+    mh: usize,
+    /// Target size in native px at scale 1 (the seed's box).
+    base_w: f64,
+    base_h: f64,
+    /// Native px per model px at scale 1.
+    native_per_model: f64,
+    /// Current size relative to the seed.
+    scale: f64,
+    channels: usize,
+    num: Vec<Complex32>,
+    den: Vec<f32>,
+    label_hat: Vec<Complex32>,
+    hann: Vec<f32>,
+    fft: Option<Fft2>,
+    scale_filter: Option<ScaleFilter>,
+    // Buffers reused every frame.
+    patch: Mat,
+    patch_m: Mat,
+    feat: Vec<f32>,
+    spec: Vec<Complex32>,
+    resp: Vec<Complex32>,
+    work: Vec<f32>,
+    /// Scale and PSR of the last detection, for [`Detector::accepted`].
+    last_scale: f64,
+    last_psr: f64,
+}
+
+impl Dcf {
+    pub fn new(cfg: DetectorConfig) -> Self {
+        let channels = 1 + cfg.dcf_orientations as usize;
+        Self {
+            cfg,
+            mw: 0,
+            mh: 0,
+            base_w: 0.0,
+            base_h: 0.0,
+            native_per_model: 1.0,
+            scale: 1.0,
+            channels,
+            num: Vec::new(),
+            den: Vec::new(),
+            label_hat: Vec::new(),
+            hann: Vec::new(),
+            fft: None,
+            scale_filter: None,
+            patch: Mat::default(),
+            patch_m: Mat::default(),
+            feat: Vec::new(),
+            spec: Vec::new(),
+            resp: Vec::new(),
+            work: Vec::new(),
+            last_scale: 1.0,
+            last_psr: 0.0,
+        }
+    }
+
+    pub fn is_seeded(&self) -> bool {
+        self.fft.is_some()
+    }
+
+    /// Current box size in px.
+    pub fn box_size(&self) -> (f64, f64) {
+        (self.base_w * self.scale, self.base_h * self.scale)
+    }
+
+    /// True when the last accepted detection was confident enough to learn from.
+    pub fn learned_last(&self) -> bool {
+        self.last_psr >= self.cfg.dcf_update_min_psr && self.cfg.dcf_learning_rate > 0.0
+    }
+
+    /// Native px per model px along x and y for a window at relative scale `s`, as extracted
+    /// (the native window is a whole number of px).
+    fn native_window(&self, s: f64) -> (i32, i32) {
+        let k = self.native_per_model * s;
+        (((self.mw as f64 * k).round() as i32).max(1), ((self.mh as f64 * k).round() as i32).max(1))
+    }
+
+    /// Features of the window centred on `centre` (image px) at relative scale `s`, into
+    /// `self.spec` (their 2-D spectra, channel after channel).
+    fn extract(&mut self, grey: &Mat, centre: Vector2<f64>, s: f64) -> Result<()> {
+        let (nw, nh) = self.native_window(s);
+        imgproc::get_rect_sub_pix(
+            grey,
+            Size::new(nw, nh),
+            Point2f::new((centre.x - 0.5) as f32, (centre.y - 0.5) as f32),
+            &mut self.patch,
+            CV_32F,
+        )
+        .cv("dcf: extracting the window")?;
+        let (mw, mh) = (self.mw, self.mh);
+        let interp = if nw as usize > mw { imgproc::INTER_AREA } else { imgproc::INTER_LINEAR };
+        imgproc::resize(&self.patch, &mut self.patch_m, Size::new(mw as i32, mh as i32), 0.0, 0.0, interp)
+            .cv("dcf: resampling the window")?;
+        let px = self.patch_m.data_typed::<f32>().cv("dcf: window data")?;
+        features(px, mw, mh, self.cfg.dcf_orientations as usize, &mut self.feat, &mut self.work);
+        let n = mw * mh;
+        self.spec.resize(self.channels * n, Complex32::default());
+        let fft = self.fft.as_mut().expect("seeded");
+        for c in 0..self.channels {
+            let f = &self.feat[c * n..(c + 1) * n];
+            let out = &mut self.spec[c * n..(c + 1) * n];
+            for i in 0..n {
+                out[i] = Complex32::new(f[i] * self.hann[i], 0.0);
+            }
+            fft.run(out, false);
+        }
+        Ok(())
+    }
+
+    /// Blends the filter towards the spectra in `self.spec` at `rate` (1 = replace).
+    fn learn(&mut self, rate: f32) {
+        let n = self.mw * self.mh;
+        for i in 0..n {
+            let mut d = 0.0;
+            for c in 0..self.channels {
+                let f = self.spec[c * n + i];
+                let a = self.label_hat[i] * f.conj();
+                let slot = &mut self.num[c * n + i];
+                *slot = *slot * (1.0 - rate) + a * rate;
+                d += f.norm_sqr();
+            }
+            self.den[i] = self.den[i] * (1.0 - rate) + d * rate;
+        }
+    }
+
+    /// The response to the window at `centre`, scale `s`, and its best peak among displacements
+    /// that put the centre inside `gate` (plus the search margin).
+    fn respond(&mut self, grey: &Mat, centre: Vector2<f64>, s: f64, gate: &Gate) -> Result<Option<Peak>> {
+        self.extract(grey, centre, s)?;
+        let (mw, mh) = (self.mw, self.mh);
+        let n = mw * mh;
+        self.resp.clear();
+        self.resp.resize(n, Complex32::default());
+        for i in 0..n {
+            let mut acc = Complex32::default();
+            for c in 0..self.channels {
+                acc += self.num[c * n + i] * self.spec[c * n + i];
+            }
+            self.resp[i] = acc / (self.den[i] + LAMBDA);
+        }
+        self.fft.as_mut().expect("seeded").run(&mut self.resp, true);
+        let (nw, nh) = self.native_window(s);
+        let (kx, ky) = (nw as f64 / mw as f64, nh as f64 / mh as f64);
+        let signed = |i: usize, len: usize| if i <= len / 2 { i as i64 } else { i as i64 - len as i64 };
+        let m = self.cfg.search_margin_px;
+        let allowed = |dx: i64, dy: i64| {
+            let c = centre + Vector2::new(dx as f64 * kx, dy as f64 * ky);
+            (c.x - gate.centre.x).abs() <= gate.half.x + m && (c.y - gate.centre.y).abs() <= gate.half.y + m
+        };
+        let mut best: Option<(usize, usize, f32)> = None;
+        for y in 0..mh {
+            let dy = signed(y, mh);
+            for x in 0..mw {
+                let v = self.resp[y * mw + x].re;
+                if best.map(|b| v > b.2).unwrap_or(true) && allowed(signed(x, mw), dy) {
+                    best = Some((x, y, v));
+                }
+            }
+        }
+        let Some((bx, by, peak)) = best else { return Ok(None) };
+        let at = |x: usize, y: usize| self.resp[y * mw + x].re as f64;
+        let vertex = |l: f64, c: f64, r: f64| {
+            let d = l - 2.0 * c + r;
+            if d < 0.0 {
+                (0.5 * (l - r) / d).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        };
+        let p = peak as f64;
+        let sx = vertex(at((bx + mw - 1) % mw, by), p, at((bx + 1) % mw, by));
+        let sy = vertex(at(bx, (by + mh - 1) % mh), p, at(bx, (by + 1) % mh));
+        // Sidelobe: everything but a square around the peak (circular distance).
+        let (mut sum, mut sum2, mut count) = (0.0f64, 0.0f64, 0usize);
+        for y in 0..mh {
+            let ddy = signed((y + mh - by) % mh, mh).abs();
+            for x in 0..mw {
+                let ddx = signed((x + mw - bx) % mw, mw).abs();
+                if ddx <= PSR_EXCLUDE && ddy <= PSR_EXCLUDE {
+                    continue;
+                }
+                let v = self.resp[y * mw + x].re as f64;
+                sum += v;
+                sum2 += v * v;
+                count += 1;
+            }
+        }
+        let psr = if count > 1 {
+            let mean = sum / count as f64;
+            let sd = (sum2 / count as f64 - mean * mean).max(0.0).sqrt();
+            (p - mean) / sd.max(1e-9)
+        } else {
+            0.0
+        };
+        let shift = Vector2::new((signed(bx, mw) as f64 + sx) * kx, (signed(by, mh) as f64 + sy) * ky);
+        Ok(Some(Peak { shift, psr }))
+    }
+}
+
+/// Dense features of a `w × h` grey window (0–255) into `out` (`1 + bins` channels, each
+/// `w·h`, channel-major): zero-mean grey /255, then gradient magnitude soft-binned by unsigned
+/// orientation, pooled 3×3 and divided by the local (5×5) mean magnitude plus [`NORM_EPS`].
+fn features(px: &[f32], w: usize, h: usize, bins: usize, out: &mut Vec<f32>, work: &mut Vec<f32>) {
+    let n = w * h;
+    out.clear();
+    out.resize((1 + bins) * n, 0.0);
+    let mean = px.iter().sum::<f32>() / n as f32;
+    for i in 0..n {
+        out[i] = (px[i] - mean) / 255.0;
+    }
+    work.clear();
+    work.resize(2 * n, 0.0);
+    let (mag, tmp) = work.split_at_mut(n);
+    let idx = |x: usize, y: usize| y * w + x;
+    for y in 0..h {
+        let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        for x in 0..w {
+            let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+            let gx = (px[idx(xp, y)] - px[idx(xm, y)]) / 510.0;
+            let gy = (px[idx(x, yp)] - px[idx(x, ym)]) / 510.0;
+            let m = (gx * gx + gy * gy).sqrt();
+            mag[idx(x, y)] = m;
+            if bins == 0 || m == 0.0 {
+                continue;
+            }
+            let theta = unsigned_orientation(gx, gy);
+            let pos = theta / std::f32::consts::PI * bins as f32;
+            let b0 = (pos.floor() as usize) % bins;
+            let f = pos - pos.floor();
+            out[(1 + b0) * n + idx(x, y)] += m * (1.0 - f);
+            out[(1 + (b0 + 1) % bins) * n + idx(x, y)] += m * f;
+        }
+    }
+    for b in 0..bins {
+        let ch = &mut out[(1 + b) * n..(2 + b) * n];
+        box_blur(ch, tmp, w, h, 1);
+    }
+    box_blur(mag, tmp, w, h, 2);
+    for b in 0..bins {
+        let ch = &mut out[(1 + b) * n..(2 + b) * n];
+        for i in 0..n {
+            ch[i] /= mag[i] + NORM_EPS;
+        }
+    }
+}
+
+/// In-place mean over a (2r+1)² square, edges clamped; `tmp` holds `w·h` values.
+fn box_blur(v: &mut [f32], tmp: &mut [f32], w: usize, h: usize, r: usize) {
+    let k = 1.0 / (2 * r + 1) as f32;
+    let clamp = |i: isize, len: usize| i.clamp(0, len as isize - 1) as usize;
+    // Rows: a running sum.
+    for (row, out) in v.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
+        let mut s: f32 = (-(r as isize)..=r as isize).map(|d| row[clamp(d, w)]).sum();
+        for x in 0..w {
+            out[x] = s * k;
+            s += row[clamp(x as isize + r as isize + 1, w)] - row[clamp(x as isize - r as isize, w)];
+        }
+    }
+    // Columns: whole rows added at once (vectorised).
+    for y in 0..h {
+        let out = &mut v[y * w..(y + 1) * w];
+        out.fill(0.0);
+        for d in -(r as isize)..=r as isize {
+            let src = &tmp[clamp(y as isize + d, h) * w..][..w];
+            for (o, s) in out.iter_mut().zip(src) {
+                *o += s * k;
+            }
+        }
+    }
+}
+
+/// Orientation of (x, y) folded into [0, π), to about 0.005 rad (a polynomial arctangent).
+fn unsigned_orientation(x: f32, y: f32) -> f32 {
+    use std::f32::consts::{FRAC_PI_2, PI};
+    let (ax, ay) = (x.abs(), y.abs());
+    let (num, den) = if ax >= ay { (ay, ax) } else { (ax, ay) };
+    let t = if den > 0.0 { num / den } else { 0.0 };
+    // atan(t) on [0, 1]
+    let a = t * (std::f32::consts::FRAC_PI_4 + 0.273 * (1.0 - t));
+    let a = if ax >= ay { a } else { FRAC_PI_2 - a };
+    // Quadrant, then fold by π.
+    let full = match (x >= 0.0, y >= 0.0) {
+        (true, true) => a,
+        (false, true) => PI - a,
+        (false, false) => -PI + a,
+        (true, false) => -a,
+    };
+    if full < 0.0 {
+        full + PI
+    } else if full >= PI {
+        full - PI
+    } else {
+        full
+    }
+}
+
+impl Detector for Dcf {
+    fn name(&self) -> &'static str {
+        "appearance"
+    }
+
+    /// A gate is required: the filter searches one window around the predicted centre. Without
+    /// one (a whole-frame search) it returns nothing; re-acquisition uses the template matcher.
+    fn detect(&mut self, input: &DetectInput<'_>, gate: Option<&Gate>) -> Result<Vec<Detection>> {
+        let Some(gate) = gate else { return Ok(Vec::new()) };
+        if !self.is_seeded() {
+            return Ok(Vec::new());
+        }
+        let Some(best) = self.respond(input.grey, gate.centre, self.scale, gate)? else {
+            return Ok(Vec::new());
+        };
+        self.last_psr = best.psr;
+        self.last_scale = self.scale;
+        let centre = gate.centre + best.shift;
+        let size = self.box_size();
+        let bins = self.cfg.dcf_orientations as usize;
+        if let Some(sf) = self.scale_filter.as_mut() {
+            sf.sample(input.grey, centre, size, bins)?;
+            self.last_scale = self.scale * sf.estimate();
+        }
+        let box_area = self.base_w * self.base_h * self.scale * self.scale;
+        let wide = 4.0 * gate.half.x * gate.half.y > self.cfg.wide_gate_area_ratio * box_area;
+        let needed = if wide { self.cfg.dcf_update_min_psr } else { self.cfg.dcf_min_psr };
+        if best.psr < needed {
+            return Ok(Vec::new());
+        }
+        let (w, h) = (self.base_w * self.last_scale, self.base_h * self.last_scale);
+        Ok(vec![Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score: best.psr }])
+    }
+
+    fn seed(&mut self, input: &DetectInput<'_>, bbox: &BBox) -> Result<()> {
+        let pad = 1.0 + 2.0 * self.cfg.dcf_padding;
+        let (ww, wh) = (bbox.w.max(1.0) * pad, bbox.h.max(1.0) * pad);
+        let long = self.cfg.dcf_window_px as f64;
+        self.native_per_model = ww.max(wh) / long;
+        self.mw = fft_friendly((ww / self.native_per_model).round() as usize).max(8);
+        self.mh = fft_friendly((wh / self.native_per_model).round() as usize).max(8);
+        self.base_w = bbox.w;
+        self.base_h = bbox.h;
+        self.scale = 1.0;
+        self.last_scale = 1.0;
+        let (mw, mh) = (self.mw, self.mh);
+        let n = mw * mh;
+        self.hann = (0..n)
+            .map(|i| {
+                let (x, y) = ((i % mw) as f64, (i / mw) as f64);
+                let hx = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * x / (mw as f64 - 1.0)).cos();
+                let hy = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * y / (mh as f64 - 1.0)).cos();
+                (hx * hy) as f32
+            })
+            .collect();
+        let mut fft = Fft2::new(mw, mh);
+        let sigma = LABEL_SIGMA * (bbox.w * bbox.h).sqrt() / self.native_per_model;
+        let circ = |i: usize, len: usize| i.min(len - i) as f64;
+        let mut label: Vec<Complex32> = (0..n)
+            .map(|i| {
+                let (dx, dy) = (circ(i % mw, mw), circ(i / mw, mh));
+                Complex32::new((-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).exp() as f32, 0.0)
+            })
+            .collect();
+        fft.run(&mut label, false);
+        self.label_hat = label;
+        self.fft = Some(fft);
+        self.num = vec![Complex32::default(); self.channels * n];
+        self.den = vec![0.0; n];
+        let (cx, cy) = bbox.centre();
+        self.extract(input.grey, Vector2::new(cx, cy), 1.0)?;
+        self.learn(1.0);
+        let bins = self.cfg.dcf_orientations as usize;
+        self.scale_filter = if self.cfg.dcf_scales > 1 && self.cfg.dcf_scale_step > 1.0 {
+            let mut sf = ScaleFilter::new(self.cfg.dcf_scales as usize, self.cfg.dcf_scale_step, bbox.w, bbox.h, bins);
+            sf.sample(input.grey, Vector2::new(cx, cy), (bbox.w, bbox.h), bins)?;
+            sf.learn(1.0);
+            Some(sf)
+        } else {
+            None
+        };
+        Ok(())
+    }
+
+    fn accepted(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()> {
+        // The scale filter's estimate is taken as it is (as in DSST): smoothing it would make the
+        // filter learn at a lagging size and lock the size in.
+        self.scale = self.last_scale;
+        if self.last_psr < self.cfg.dcf_update_min_psr || self.cfg.dcf_learning_rate <= 0.0 {
+            return Ok(());
+        }
+        let rate = self.cfg.dcf_learning_rate as f32;
+        self.extract(input.grey, det.centre, self.scale)?;
+        self.learn(rate);
+        let size = self.box_size();
+        let bins = self.cfg.dcf_orientations as usize;
+        if let Some(sf) = self.scale_filter.as_mut() {
+            sf.sample(input.grey, det.centre, size, bins)?;
+            sf.learn(rate);
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fast_orientation_agrees_with_atan2() {
+        for i in 0..3600 {
+            let a = i as f32 * 0.1f32.to_radians();
+            let (x, y) = (a.cos() * 3.0, a.sin() * 3.0);
+            let mut want = y.atan2(x);
+            if want < 0.0 {
+                want += std::f32::consts::PI;
+            }
+            let got = unsigned_orientation(x, y);
+            let d = (got - want).abs();
+            let d = d.min(std::f32::consts::PI - d);
+            assert!(d < 0.006, "angle {a}: {got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn box_blur_matches_a_direct_sum() {
+        let (w, h, r) = (7, 5, 2);
+        let v0: Vec<f32> = (0..w * h).map(|i| ((i * 13) % 7) as f32).collect();
+        let mut v = v0.clone();
+        let mut tmp = vec![0.0; w * h];
+        box_blur(&mut v, &mut tmp, w, h, r);
+        for y in 0..h {
+            for x in 0..w {
+                let mut s = 0.0;
+                for dy in -2i32..=2 {
+                    for dx in -2i32..=2 {
+                        let xx = (x as i32 + dx).clamp(0, w as i32 - 1) as usize;
+                        let yy = (y as i32 + dy).clamp(0, h as i32 - 1) as usize;
+                        s += v0[yy * w + xx];
+                    }
+                }
+                assert!((v[y * w + x] - s / 25.0).abs() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn fft_friendly_lengths() {
+        assert_eq!(fft_friendly(7), 8);
+        assert_eq!(fft_friendly(53), 54);
+        assert_eq!(fft_friendly(64), 64);
+        assert_eq!(fft_friendly(97), 100);
+    }
+
+    #[test]
+    fn fft2_round_trip_and_a_known_transform() {
+        let (w, h) = (6, 4);
+        let mut f = Fft2::new(w, h);
+        let orig: Vec<Complex32> = (0..w * h).map(|i| Complex32::new((i * 7 % 5) as f32, 0.0)).collect();
+        let mut v = orig.clone();
+        f.run(&mut v, false);
+        // The DC term is the sum of the values.
+        let sum: f32 = orig.iter().map(|c| c.re).sum();
+        assert!((v[0].re - sum).abs() < 1e-4 && v[0].im.abs() < 1e-4);
+        f.run(&mut v, true);
+        for (a, b) in v.iter().zip(&orig) {
+            assert!((a - b).norm() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn orientation_channels_of_a_vertical_edge() {
+        // A vertical step edge has a horizontal gradient: orientation 0, all in bin 0.
+        let (w, h) = (12, 10);
+        let px: Vec<f32> = (0..w * h).map(|i| if i % w < 6 { 50.0 } else { 200.0 }).collect();
+        let (mut out, mut work) = (Vec::new(), Vec::new());
+        features(&px, w, h, 4, &mut out, &mut work);
+        let n = w * h;
+        let at = |c: usize, x: usize, y: usize| out[c * n + y * w + x];
+        assert!(at(1, 6, 5) > 0.5, "bin 0 on the edge: {}", at(1, 6, 5));
+        for c in 2..5 {
+            assert!(at(c, 6, 5).abs() < 1e-6);
+        }
+        // Far from the edge there is no gradient.
+        assert_eq!(at(1, 0, 5), 0.0);
+        // Grey channel is zero-mean.
+        assert!(out[..n].iter().sum::<f32>().abs() < 1e-3);
+    }
+}
