@@ -2,6 +2,7 @@
 
 mod bad_input;
 mod cli;
+mod detectors;
 mod egomotion;
 mod pipeline;
 mod properties;

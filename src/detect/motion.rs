@@ -1,7 +1,8 @@
 //! Motion detector: the previous frame is warped by the camera motion onto this one, and what
 //! still differs — beyond `motion_threshold` grey levels — is a moving object. Morphology joins
-//! the pieces; each outer contour's bounding box is a candidate. Works while the camera pans,
-//! because the background's motion is compensated first.
+//! the pieces and nearby pieces are joined ([`merge_nearby`]); each outer contour's bounding box
+//! is a candidate. Works while the camera pans, because the background's motion is compensated
+//! first.
 
 use super::{DetectInput, Detection, Detector, Gate};
 use crate::config::DetectorConfig;
@@ -60,6 +61,38 @@ pub fn blobs(mask: &impl opencv::core::ToInputArray, min_area: f64, offset: Poin
     Ok(out)
 }
 
+/// Joins blobs that are parts of one object: a frame difference of a uniformly coloured vehicle
+/// lights up its leading and trailing edges as two blobs a body-length apart. Two boxes join when
+/// they overlap after each grows by half the larger side of the smaller one; repeated until
+/// nothing joins. The score becomes the blobs' share of the joined box.
+pub fn merge_nearby(mut found: Vec<Detection>) -> Vec<Detection> {
+    let near = |a: &BBox, b: &BBox| {
+        let small = if a.area() < b.area() { a } else { b };
+        let g = 0.5 * small.w.max(small.h);
+        a.x - g < b.x + b.w + g && b.x - g < a.x + a.w + g && a.y - g < b.y + b.h + g && b.y - g < a.y + a.h + g
+    };
+    let mut filled: Vec<f64> = found.iter().map(|d| d.score * d.bbox.area()).collect();
+    'outer: loop {
+        for i in 0..found.len() {
+            for j in i + 1..found.len() {
+                if near(&found[i].bbox, &found[j].bbox) {
+                    let (a, b) = (found[i].bbox, found[j].bbox);
+                    let x0 = a.x.min(b.x);
+                    let y0 = a.y.min(b.y);
+                    let u = BBox::new(x0, y0, (a.x + a.w).max(b.x + b.w) - x0, (a.y + a.h).max(b.y + b.h) - y0);
+                    let fill = filled[i] + filled[j];
+                    found.swap_remove(j);
+                    filled.swap_remove(j);
+                    found[i] = Detection::from_box(u, (fill / u.area().max(1.0)).min(1.0));
+                    filled[i] = fill;
+                    continue 'outer;
+                }
+            }
+        }
+        return found;
+    }
+}
+
 impl Detector for MotionBlobs {
     fn name(&self) -> &'static str {
         "motion"
@@ -113,7 +146,7 @@ impl Detector for MotionBlobs {
         )
         .cv("motion: morphology")?;
         let roi = Mat::roi(&self.mask, inner).cv("motion: roi")?;
-        let mut found = blobs(&roi, self.cfg.motion_min_area_px, Point::new(inner.x, inner.y))?;
+        let mut found = merge_nearby(blobs(&roi, self.cfg.motion_min_area_px, Point::new(inner.x, inner.y))?);
         if let Some(g) = gate {
             found.retain(|d| {
                 (d.centre.x - g.centre.x).abs() <= g.half.x + self.cfg.search_margin_px
@@ -133,5 +166,24 @@ impl Detector for MotionBlobs {
 
     fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {
         input.grey.copy_to(&mut self.prev).cv("motion: remembering the frame")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edges_of_one_vehicle_join_and_distant_blobs_do_not() {
+        let d = |x: f64, y: f64, w: f64, h: f64| Detection::from_box(BBox::new(x, y, w, h), 1.0);
+        // Two 20×14 edge blobs 19 px apart (each grows by 10): one box 0…59 × 0…14.
+        // A blob 100 px away stays apart.
+        let out = merge_nearby(vec![d(0.0, 0.0, 20.0, 14.0), d(39.0, 0.0, 20.0, 14.0), d(160.0, 0.0, 20.0, 14.0)]);
+        assert_eq!(out.len(), 2);
+        let joined = out.iter().find(|o| o.bbox.x == 0.0).unwrap();
+        assert_eq!((joined.bbox.w, joined.bbox.h), (59.0, 14.0));
+        assert!((joined.score - 2.0 * 280.0 / (59.0 * 14.0)).abs() < 1e-12);
+        // Gap 21 px > 2 × 10: apart.
+        assert_eq!(merge_nearby(vec![d(0.0, 0.0, 20.0, 14.0), d(41.0, 0.0, 20.0, 14.0)]).len(), 2);
     }
 }

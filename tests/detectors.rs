@@ -1,0 +1,113 @@
+//! The detector contract on a synthetic clip whose camera pans: given a gate around where the
+//! target is, each detector returns one detection per frame, within a stated distance of the true
+//! centre. Gates are centred on the previous frame's true centre moved by the measured camera
+//! motion, 25 px wide each side, so a detector that returned the gate's centre would fail.
+
+use ellitrack::config::{AppearanceModel, DetectorConfig, EgoMotionConfig};
+use ellitrack::detect::{Appearance, ColorBlobs, Dcf, DetectInput, Detector, Gate, MotionBlobs};
+use ellitrack::egomotion::EgoMotion;
+use ellitrack::geometry::BBox;
+use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
+use nalgebra::Vector2;
+use opencv::core::Mat;
+use opencv::imgproc;
+
+const GATE_HALF_PX: f64 = 25.0;
+
+/// Which detection a detector's user takes: the tracker needs exactly one from an appearance
+/// detector; acquisition takes the largest blob.
+#[derive(Clone, Copy)]
+enum Pick {
+    Only,
+    Largest,
+}
+
+/// Runs `det` over a panning clip; returns (frames asked, frames whose picked detection is within
+/// `tol` px of the truth, worst error of those, largest true frame-to-frame target motion in the
+/// image).
+fn contract(det: &mut dyn Detector, opts: SynthOptions, gated: bool, rule: Pick, tol: f64) -> (usize, usize, f64, f64) {
+    let mut sc = Scenario::new(opts).unwrap();
+    let truth = sc.truth().to_vec();
+    let mut ego = EgoMotion::new(EgoMotionConfig::default());
+    let (mut img, mut grey) = (Mat::default(), Mat::default());
+    let (mut asked, mut good, mut worst, mut moved) = (0, 0, 0.0f64, 0.0f64);
+    for (k, t) in truth.iter().enumerate() {
+        sc.render(k, &mut img).unwrap();
+        imgproc::cvt_color(&img, &mut grey, imgproc::COLOR_BGR2GRAY, 0).unwrap();
+        let true_box = BBox::new(t.box_x, t.box_y, t.box_w, t.box_h);
+        let step = ego.update(&grey, Some(&true_box)).unwrap();
+        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: step.image_from_prev };
+        let centre = Vector2::new(t.cx, t.cy);
+        if k == 0 {
+            det.seed(&input, &true_box).unwrap();
+        } else if k >= 5 {
+            // (frames 1–4 let differencing detectors build their history)
+            let prev = Vector2::new(truth[k - 1].cx, truth[k - 1].cy);
+            moved = moved.max((centre - prev).norm());
+            let gate = Gate { centre: step.image_from_prev.apply(&prev), half: Vector2::repeat(GATE_HALF_PX) };
+            let found = det.detect(&input, if gated { Some(&gate) } else { None }).unwrap();
+            asked += 1;
+            let pick = match rule {
+                Pick::Only => (found.len() == 1).then(|| found[0]),
+                Pick::Largest => found.iter().max_by(|a, b| a.bbox.area().total_cmp(&b.bbox.area())).copied(),
+            };
+            if let Some(d) = &pick {
+                let e = (d.centre - centre).norm();
+                if e <= tol {
+                    good += 1;
+                    worst = worst.max(e);
+                }
+                det.accepted(&input, d).unwrap();
+            }
+        }
+        det.end_frame(&input).unwrap();
+    }
+    (asked, good, worst, moved)
+}
+
+fn panning_clip(seed: u64) -> SynthOptions {
+    SynthOptions {
+        seed,
+        frames: 120,
+        pan: PanBehaviour::Overshoot,
+        pan_jitter_px: 1.0,
+        occluders: 0,
+        noise: 4.0,
+        exposure_drift: 0.2,
+        ..SynthOptions::default()
+    }
+}
+
+#[test]
+fn correlation_filter_one_detection_per_frame_within_2px() {
+    let mut d = Dcf::new(DetectorConfig::default());
+    let (asked, good, worst, moved) = contract(&mut d, panning_clip(31), true, Pick::Only, 2.0);
+    assert!(moved > 3.0, "the target should move in the image (max {moved:.1} px/frame)");
+    assert_eq!(good, asked, "one detection within 2 px on {good}/{asked} frames");
+    assert!(worst > 0.0, "an exact answer on every frame would mean the test sees the truth");
+}
+
+#[test]
+fn template_one_detection_per_frame_within_2px() {
+    let cfg = DetectorConfig { appearance_model: AppearanceModel::Ncc, ..DetectorConfig::default() };
+    let mut d = Appearance::new(cfg);
+    let (asked, good, _, _) = contract(&mut d, panning_clip(32), true, Pick::Only, 2.0);
+    assert_eq!(good, asked, "one detection within 2 px on {good}/{asked} frames");
+}
+
+#[test]
+fn colour_blob_largest_within_4px_on_every_frame() {
+    // The synthetic vehicle is yellow, the default colour range.
+    let mut d = ColorBlobs::new(DetectorConfig::default()).unwrap();
+    let (asked, good, _, _) = contract(&mut d, panning_clip(33), true, Pick::Largest, 4.0);
+    assert_eq!(good, asked, "largest blob within 4 px on {good}/{asked} frames");
+}
+
+#[test]
+fn motion_blob_finds_the_vehicle_while_the_camera_pans() {
+    // Ungated (as for acquisition): the largest moving blob on compensated differences. A blob's
+    // box is the union of the lit edges of the car, which is ragged on a few frames.
+    let mut d = MotionBlobs::new(DetectorConfig::default()).unwrap();
+    let (asked, good, _, _) = contract(&mut d, panning_clip(34), false, Pick::Largest, 4.0);
+    assert!(good as f64 >= 0.9 * asked as f64, "largest blob within 4 px on {good}/{asked} frames");
+}
