@@ -236,11 +236,20 @@ pub struct TrackingConfig {
     pub lost_area_ratio: f64,
     /// While lost, the whole-frame re-acquisition search runs every this many frames.
     pub reacquire_every: u32,
+    /// A detection whose box has less than this share of its area inside the frame is not used
+    /// (the target is leaving the view; its centre error is no longer bounded by σ).
+    pub min_visible_fraction: f64,
 }
 
 impl Default for TrackingConfig {
     fn default() -> Self {
-        Self { reset_after_outliers: 2, lost_after_misses: 60, lost_area_ratio: 25.0, reacquire_every: 3 }
+        Self {
+            reset_after_outliers: 2,
+            lost_after_misses: 60,
+            lost_area_ratio: 25.0,
+            reacquire_every: 3,
+            min_visible_fraction: 0.75,
+        }
     }
 }
 
@@ -397,6 +406,12 @@ impl Config {
             return Err(bad("tracking.lost_after_misses", "must be at least 1".into()));
         }
         positive("tracking.lost_area_ratio", t.lost_area_ratio)?;
+        if !(t.min_visible_fraction.is_finite() && (0.0..=1.0).contains(&t.min_visible_fraction)) {
+            return Err(bad(
+                "tracking.min_visible_fraction",
+                format!("must be in 0…1, got {}", t.min_visible_fraction),
+            ));
+        }
         if t.reacquire_every == 0 {
             return Err(bad("tracking.reacquire_every", "must be at least 1".into()));
         }

@@ -400,7 +400,9 @@ impl Tracker {
                 centre: pred_img.centre,
                 half: Vector2::new(pred_img.shape[(0, 0)].sqrt() + sigma.x, pred_img.shape[(1, 1)].sqrt() + sigma.y),
             };
-            let candidates = self.detect(&input, &gate)?;
+            let mut candidates = self.detect(&input, &gate)?;
+            let min_visible = self.cfg.tracking.min_visible_fraction;
+            candidates.retain(|d| d.bbox.visible_fraction(fw as f64, fh as f64) >= min_visible);
             let mut best: Option<(f64, Detection)> = None;
             for d in &candidates {
                 let z = scene_from_image.apply(&d.centre);

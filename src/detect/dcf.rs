@@ -26,7 +26,7 @@ use crate::config::DetectorConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
 use nalgebra::Vector2;
-use opencv::core::{Mat, Point2f, Size, CV_32F};
+use opencv::core::{Mat, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
 use rustfft::num_complex::Complex32;
@@ -95,6 +95,86 @@ impl Fft2 {
     }
 }
 
+/// The grey frame and its 2× reductions (built on demand, once per frame). A window is resampled
+/// bilinearly, with its exact fractional size and centre, from the finest level whose pixels are
+/// no more than 2× smaller than the output's, so shrinking does not alias.
+#[derive(Default)]
+struct Pyramid {
+    /// Levels 1, 2, … (level 0 is the frame itself).
+    levels: Vec<Mat>,
+    built: usize,
+    tmp: Mat,
+}
+
+/// Coarsest pyramid level used.
+const MAX_LEVEL: usize = 3;
+
+impl Pyramid {
+    /// A new frame: the reductions of the previous one are stale.
+    fn new_frame(&mut self) {
+        self.built = 0;
+    }
+
+    /// The level to sample a window from when it shrinks by `shrink`.
+    fn level_for(shrink: f64) -> usize {
+        if shrink >= 2.0 {
+            (shrink.log2().floor() as usize).min(MAX_LEVEL)
+        } else {
+            0
+        }
+    }
+
+    /// Resamples the `native.0 × native.1` window centred on `centre` (image px) to `out_size`
+    /// px, into `out` (f32), from pyramid `level` (see [`Pyramid::level_for`]; the samples of one
+    /// scale search share a level, so they differ only in scale, not in blur).
+    fn sample(
+        &mut self,
+        grey: &Mat,
+        centre: Vector2<f64>,
+        native: (f64, f64),
+        out_size: (usize, usize),
+        level: usize,
+        out: &mut Mat,
+    ) -> Result<()> {
+        let (ow, oh) = (out_size.0 as f64, out_size.1 as f64);
+        let mut level = level;
+        while self.built < level {
+            if self.levels.len() <= self.built {
+                self.levels.push(Mat::default());
+            }
+            let (done, rest) = self.levels.split_at_mut(self.built);
+            let src = if self.built == 0 { grey } else { &done[self.built - 1] };
+            if src.cols() < 16 || src.rows() < 16 {
+                break;
+            }
+            imgproc::pyr_down(src, &mut rest[0], Size::default(), opencv::core::BORDER_REPLICATE).cv("dcf: pyramid")?;
+            self.built += 1;
+        }
+        level = level.min(self.built);
+        let src = if level == 0 { grey } else { &self.levels[level - 1] };
+        let ls = 0.5f64.powi(level as i32);
+        let (kx, ky) = (native.0 * ls / ow, native.1 * ls / oh);
+        let (cx, cy) = (centre.x * ls, centre.y * ls);
+        // Output pixel j's centre (j + ½) maps to cx + (j + ½ − ow/2)·kx, an index ½ below that.
+        let m = Mat::from_slice_2d(&[
+            [kx, 0.0, cx + (0.5 - ow / 2.0) * kx - 0.5],
+            [0.0, ky, cy + (0.5 - oh / 2.0) * ky - 0.5],
+        ])
+        .cv("dcf: window")?;
+        imgproc::warp_affine(
+            src,
+            &mut self.tmp,
+            &m,
+            Size::new(out_size.0 as i32, out_size.1 as i32),
+            imgproc::INTER_LINEAR | imgproc::WARP_INVERSE_MAP,
+            opencv::core::BORDER_REPLICATE,
+            opencv::core::Scalar::default(),
+        )
+        .cv("dcf: window")?;
+        self.tmp.convert_to(out, CV_32F, 1.0, 0.0).cv("dcf: window")
+    }
+}
+
 /// The smallest n' ≥ n whose prime factors are 2, 3 and 5 (fast FFT lengths).
 fn fft_friendly(n: usize) -> usize {
     (n.max(1)..)
@@ -130,14 +210,16 @@ struct ScaleFilter {
     buf: Vec<Complex32>,
     resp: Vec<Complex32>,
     scratch: Vec<Complex32>,
-    patch: Mat,
     patch_m: Mat,
+    blurred: Mat,
     feat: Vec<f32>,
     work: Vec<f32>,
 }
 
 /// Ridge regulariser of the scale filter (as in DSST).
 const SCALE_LAMBDA: f32 = 1e-2;
+/// Gaussian blur (σ, px of the sample grid) applied to every scale sample.
+const SCALE_SAMPLE_BLUR: f64 = 1.0;
 /// Largest sample grid of the scale filter, px² (as in DSST).
 const SCALE_MODEL_AREA: f64 = 512.0;
 
@@ -179,8 +261,8 @@ impl ScaleFilter {
             buf: vec![Complex32::default(); dim * n],
             resp: vec![Complex32::default(); n],
             scratch,
-            patch: Mat::default(),
             patch_m: Mat::default(),
+            blurred: Mat::default(),
             feat: Vec::new(),
             work: Vec::new(),
         }
@@ -189,30 +271,31 @@ impl ScaleFilter {
     /// Samples the target at `centre` with size `size × factor_i` into `buf` (spectra along
     /// the scale index, one row per feature). Sample i sits at index (i − (n−1)/2) mod n, so the
     /// current scale is index 0.
-    fn sample(&mut self, grey: &Mat, centre: Vector2<f64>, size: (f64, f64), bins: usize) -> Result<()> {
+    fn sample(
+        &mut self,
+        pyr: &mut Pyramid,
+        grey: &Mat,
+        centre: Vector2<f64>,
+        size: (f64, f64),
+        bins: usize,
+    ) -> Result<()> {
         let (n, half) = (self.n, self.n / 2);
+        let level = Pyramid::level_for((size.0 / self.sw as f64).min(size.1 / self.sh as f64));
         for i in 0..n {
             let f = self.factors[i];
-            let (w, h) = (((size.0 * f).round() as i32).max(2), ((size.1 * f).round() as i32).max(2));
-            imgproc::get_rect_sub_pix(
-                grey,
-                Size::new(w, h),
-                Point2f::new((centre.x - 0.5) as f32, (centre.y - 0.5) as f32),
-                &mut self.patch,
-                CV_32F,
+            pyr.sample(grey, centre, (size.0 * f, size.1 * f), (self.sw, self.sh), level, &mut self.patch_m)?;
+            // Resampling blurs the wider samples more; a common blur on top makes the samples
+            // differ in scale only (otherwise a model blurred by averaging prefers wide ones).
+            imgproc::gaussian_blur(
+                &self.patch_m,
+                &mut self.blurred,
+                Size::new(0, 0),
+                SCALE_SAMPLE_BLUR,
+                0.0,
+                opencv::core::BORDER_REPLICATE,
             )
             .cv("dcf: scale sample")?;
-            let interp = if w as usize > self.sw { imgproc::INTER_AREA } else { imgproc::INTER_LINEAR };
-            imgproc::resize(
-                &self.patch,
-                &mut self.patch_m,
-                Size::new(self.sw as i32, self.sh as i32),
-                0.0,
-                0.0,
-                interp,
-            )
-            .cv("dcf: scale sample")?;
-            let px = self.patch_m.data_typed::<f32>().cv("dcf: scale sample")?;
+            let px = self.blurred.data_typed::<f32>().cv("dcf: scale sample")?;
             features(px, self.sw, self.sh, bins, &mut self.feat, &mut self.work);
             let slot = (i + n - half) % n;
             let wgt = self.window[i];
@@ -287,8 +370,8 @@ pub struct Dcf {
     hann: Vec<f32>,
     fft: Option<Fft2>,
     scale_filter: Option<ScaleFilter>,
+    pyr: Pyramid,
     // Buffers reused every frame.
-    patch: Mat,
     patch_m: Mat,
     feat: Vec<f32>,
     spec: Vec<Complex32>,
@@ -317,7 +400,7 @@ impl Dcf {
             hann: Vec::new(),
             fft: None,
             scale_filter: None,
-            patch: Mat::default(),
+            pyr: Pyramid::default(),
             patch_m: Mat::default(),
             feat: Vec::new(),
             spec: Vec::new(),
@@ -342,29 +425,13 @@ impl Dcf {
         self.last_psr >= self.cfg.dcf_update_min_psr && self.cfg.dcf_learning_rate > 0.0
     }
 
-    /// Native px per model px along x and y for a window at relative scale `s`, as extracted
-    /// (the native window is a whole number of px).
-    fn native_window(&self, s: f64) -> (i32, i32) {
-        let k = self.native_per_model * s;
-        (((self.mw as f64 * k).round() as i32).max(1), ((self.mh as f64 * k).round() as i32).max(1))
-    }
-
     /// Features of the window centred on `centre` (image px) at relative scale `s`, into
     /// `self.spec` (their 2-D spectra, channel after channel).
     fn extract(&mut self, grey: &Mat, centre: Vector2<f64>, s: f64) -> Result<()> {
-        let (nw, nh) = self.native_window(s);
-        imgproc::get_rect_sub_pix(
-            grey,
-            Size::new(nw, nh),
-            Point2f::new((centre.x - 0.5) as f32, (centre.y - 0.5) as f32),
-            &mut self.patch,
-            CV_32F,
-        )
-        .cv("dcf: extracting the window")?;
         let (mw, mh) = (self.mw, self.mh);
-        let interp = if nw as usize > mw { imgproc::INTER_AREA } else { imgproc::INTER_LINEAR };
-        imgproc::resize(&self.patch, &mut self.patch_m, Size::new(mw as i32, mh as i32), 0.0, 0.0, interp)
-            .cv("dcf: resampling the window")?;
+        let k = self.native_per_model * s;
+        let level = Pyramid::level_for(k);
+        self.pyr.sample(grey, centre, (mw as f64 * k, mh as f64 * k), (mw, mh), level, &mut self.patch_m)?;
         let px = self.patch_m.data_typed::<f32>().cv("dcf: window data")?;
         features(px, mw, mh, self.cfg.dcf_orientations as usize, &mut self.feat, &mut self.work);
         let n = mw * mh;
@@ -413,8 +480,7 @@ impl Dcf {
             self.resp[i] = acc / (self.den[i] + LAMBDA);
         }
         self.fft.as_mut().expect("seeded").run(&mut self.resp, true);
-        let (nw, nh) = self.native_window(s);
-        let (kx, ky) = (nw as f64 / mw as f64, nh as f64 / mh as f64);
+        let (kx, ky) = (self.native_per_model * s, self.native_per_model * s);
         let signed = |i: usize, len: usize| if i <= len / 2 { i as i64 } else { i as i64 - len as i64 };
         let m = self.cfg.search_margin_px;
         let allowed = |dx: i64, dy: i64| {
@@ -580,6 +646,7 @@ impl Detector for Dcf {
         if !self.is_seeded() {
             return Ok(Vec::new());
         }
+        self.pyr.new_frame();
         let Some(best) = self.respond(input.grey, gate.centre, self.scale, gate)? else {
             return Ok(Vec::new());
         };
@@ -589,7 +656,7 @@ impl Detector for Dcf {
         let size = self.box_size();
         let bins = self.cfg.dcf_orientations as usize;
         if let Some(sf) = self.scale_filter.as_mut() {
-            sf.sample(input.grey, centre, size, bins)?;
+            sf.sample(&mut self.pyr, input.grey, centre, size, bins)?;
             self.last_scale = self.scale * sf.estimate();
         }
         let box_area = self.base_w * self.base_h * self.scale * self.scale;
@@ -603,6 +670,7 @@ impl Detector for Dcf {
     }
 
     fn seed(&mut self, input: &DetectInput<'_>, bbox: &BBox) -> Result<()> {
+        self.pyr.new_frame();
         let pad = 1.0 + 2.0 * self.cfg.dcf_padding;
         let (ww, wh) = (bbox.w.max(1.0) * pad, bbox.h.max(1.0) * pad);
         let long = self.cfg.dcf_window_px as f64;
@@ -643,7 +711,7 @@ impl Detector for Dcf {
         let bins = self.cfg.dcf_orientations as usize;
         self.scale_filter = if self.cfg.dcf_scales > 1 && self.cfg.dcf_scale_step > 1.0 {
             let mut sf = ScaleFilter::new(self.cfg.dcf_scales as usize, self.cfg.dcf_scale_step, bbox.w, bbox.h, bins);
-            sf.sample(input.grey, Vector2::new(cx, cy), (bbox.w, bbox.h), bins)?;
+            sf.sample(&mut self.pyr, input.grey, Vector2::new(cx, cy), (bbox.w, bbox.h), bins)?;
             sf.learn(1.0);
             Some(sf)
         } else {
@@ -665,7 +733,7 @@ impl Detector for Dcf {
         let size = self.box_size();
         let bins = self.cfg.dcf_orientations as usize;
         if let Some(sf) = self.scale_filter.as_mut() {
-            sf.sample(input.grey, det.centre, size, bins)?;
+            sf.sample(&mut self.pyr, input.grey, det.centre, size, bins)?;
             sf.learn(rate);
         }
         Ok(())

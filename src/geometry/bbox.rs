@@ -47,6 +47,17 @@ impl BBox {
     }
 
     /// True when the whole box lies inside a `width × height` image.
+    /// Share of the box's area inside a `width × height` frame (0 for an empty box).
+    pub fn visible_fraction(&self, width: f64, height: f64) -> f64 {
+        let w = (self.x + self.w).min(width) - self.x.max(0.0);
+        let h = (self.y + self.h).min(height) - self.y.max(0.0);
+        if self.w <= 0.0 || self.h <= 0.0 || w <= 0.0 || h <= 0.0 {
+            0.0
+        } else {
+            (w * h) / (self.w * self.h)
+        }
+    }
+
     pub fn inside(&self, width: f64, height: f64) -> bool {
         self.x >= 0.0 && self.y >= 0.0 && self.x + self.w <= width && self.y + self.h <= height
     }
@@ -121,5 +132,15 @@ mod tests {
         assert!((a.iou(&b) - 50.0 / 150.0).abs() < 1e-12);
         assert_eq!(a.iou(&BBox::new(20.0, 20.0, 1.0, 1.0)), 0.0);
         assert!((a.iou(&a) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn visible_fraction_hand_computed() {
+        // A 10×10 box hanging 4 px over the right edge of a 100×50 frame: 60% inside.
+        assert!((BBox::new(94.0, 0.0, 10.0, 10.0).visible_fraction(100.0, 50.0) - 0.6).abs() < 1e-12);
+        // Over a corner: 5×8 of 10×10 inside.
+        assert!((BBox::new(-5.0, 42.0, 10.0, 10.0).visible_fraction(100.0, 50.0) - 0.4).abs() < 1e-12);
+        assert_eq!(BBox::new(0.0, 0.0, 10.0, 10.0).visible_fraction(100.0, 50.0), 1.0);
+        assert_eq!(BBox::new(200.0, 0.0, 10.0, 10.0).visible_fraction(100.0, 50.0), 0.0);
     }
 }
