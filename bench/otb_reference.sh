@@ -18,7 +18,14 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" bench/otb_reference.py "$CLIP" "$GT" "$OUT"
 
-cargo build --release --quiet --bin ellitrack
+cargo build --release --quiet --bin ellitrack --example floor
+# ellitrack itself, timed beside its own decode-only floor (the same FFmpeg build).
+calc() { awk "BEGIN { printf \"%.3f\", $1 }"; }
+secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); calc "$t1 - $t0"; }
+T_DEC=$(secs target/release/examples/floor decode "$CLIP")
+T_TRK=$(secs target/release/ellitrack track "$CLIP" --init-box "$(head -1 "$GT")" --csv "$OUT/ellitrack.csv" -q --no-progress)
+echo
+echo "ellitrack: decode-only $T_DEC s, decode+track $T_TRK s: track / decode-only = $(calc "$T_DEC / $T_TRK")"
 echo
 echo "ellitrack eval on the same CSVs"
 printf '%-11s %6s %6s %9s\n' tracker AUC P@20 'mean err'

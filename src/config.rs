@@ -148,6 +148,8 @@ pub struct DetectorConfig {
     /// Samples of the scale filter (odd; 1 = fixed size) and the scale ratio between them.
     pub dcf_scales: u32,
     pub dcf_scale_step: f64,
+    /// The scale filter runs every this many frames (1 = every frame).
+    pub dcf_scale_every: u32,
 }
 
 /// The appearance detector's model.
@@ -188,6 +190,7 @@ impl Default for DetectorConfig {
             dcf_update_min_psr: 8.0,
             dcf_scales: 17,
             dcf_scale_step: 1.02,
+            dcf_scale_every: 1,
         }
     }
 }
@@ -382,6 +385,9 @@ impl Config {
         }
         if !(d.dcf_scale_step.is_finite() && (1.0..=1.5).contains(&d.dcf_scale_step)) {
             return Err(bad("detector.dcf_scale_step", format!("must be in 1…1.5, got {}", d.dcf_scale_step)));
+        }
+        if d.dcf_scale_every == 0 {
+            return Err(bad("detector.dcf_scale_every", "must be at least 1".into()));
         }
         if d.acquire_frames == 0 {
             return Err(bad("detector.acquire_frames", "must be at least 1".into()));

@@ -15,8 +15,8 @@
 //!   (the tracker coasts); the filter learns only at `dcf_update_min_psr` or more, so an occluder
 //!   or a drift is not learned.
 //! - **Scale.** A separate one-dimensional filter over `dcf_scales` samples of the target at
-//!   scales `dcf_scale_step^i` around the current one (DSST's scale filter), taken every frame at
-//!   the new position; its peak is the size change, used as it is.
+//!   scales `dcf_scale_step^i` around the current one (DSST's scale filter), taken every
+//!   `dcf_scale_every` frames at the new position; its peak is the size change, used as it is.
 //!
 //! Pixel convention as in [`super::appearance`]: a box's centre is `x + w/2`; OpenCV pixel indices
 //! are continuous coordinates minus ½.
@@ -380,6 +380,9 @@ pub struct Dcf {
     /// Scale and PSR of the last detection, for [`Detector::accepted`].
     last_scale: f64,
     last_psr: f64,
+    /// Frames detected since seeding, and whether this frame's detection ran the scale filter.
+    frames: u64,
+    scaled_now: bool,
 }
 
 impl Dcf {
@@ -408,6 +411,8 @@ impl Dcf {
             work: Vec::new(),
             last_scale: 1.0,
             last_psr: 0.0,
+            frames: 0,
+            scaled_now: false,
         }
     }
 
@@ -652,10 +657,12 @@ impl Detector for Dcf {
         };
         self.last_psr = best.psr;
         self.last_scale = self.scale;
+        self.scaled_now = self.frames.is_multiple_of(self.cfg.dcf_scale_every as u64);
+        self.frames += 1;
         let centre = gate.centre + best.shift;
         let size = self.box_size();
         let bins = self.cfg.dcf_orientations as usize;
-        if let Some(sf) = self.scale_filter.as_mut() {
+        if let (true, Some(sf)) = (self.scaled_now, self.scale_filter.as_mut()) {
             sf.sample(&mut self.pyr, input.grey, centre, size, bins)?;
             self.last_scale = self.scale * sf.estimate();
         }
@@ -670,6 +677,7 @@ impl Detector for Dcf {
     }
 
     fn seed(&mut self, input: &DetectInput<'_>, bbox: &BBox) -> Result<()> {
+        self.frames = 0;
         self.pyr.new_frame();
         let pad = 1.0 + 2.0 * self.cfg.dcf_padding;
         let (ww, wh) = (bbox.w.max(1.0) * pad, bbox.h.max(1.0) * pad);
@@ -732,7 +740,9 @@ impl Detector for Dcf {
         self.learn(rate);
         let size = self.box_size();
         let bins = self.cfg.dcf_orientations as usize;
-        if let Some(sf) = self.scale_filter.as_mut() {
+        if let (true, Some(sf)) = (self.scaled_now, self.scale_filter.as_mut()) {
+            // Re-sampled at the new size: learning from the samples the estimate was taken from
+            // (centred on the old size) biases the filter towards "no change".
             sf.sample(&mut self.pyr, input.grey, det.centre, size, bins)?;
             sf.learn(rate);
         }
