@@ -4,6 +4,7 @@ mod bad_input;
 mod cli;
 mod detectors;
 mod egomotion;
+mod otb;
 mod pipeline;
 mod properties;
 mod util;
