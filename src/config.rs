@@ -134,8 +134,10 @@ pub struct DetectorConfig {
     pub appearance_model: AppearanceModel,
     /// Context around the target the filter sees, per side, in target sizes.
     pub dcf_padding: f64,
-    /// Long side of the filter's model grid, px (its cost per frame).
+    /// Long side of the filter's model grid, px (its cost per frame), and its largest value for
+    /// large targets (the grid grows so that one model px is at most 5 image px).
     pub dcf_window_px: u32,
+    pub dcf_window_max_px: u32,
     /// Gradient-orientation channels (0 = grey only).
     pub dcf_orientations: u32,
     /// Blend rate of the filter towards each confident frame.
@@ -184,6 +186,7 @@ impl Default for DetectorConfig {
             appearance_model: AppearanceModel::Dcf,
             dcf_padding: 1.5,
             dcf_window_px: 64,
+            dcf_window_max_px: 128,
             dcf_orientations: 6,
             dcf_learning_rate: 0.02,
             dcf_min_psr: 5.0,
@@ -371,6 +374,12 @@ impl Config {
         positive("detector.dcf_padding", d.dcf_padding)?;
         if !(16..=512).contains(&d.dcf_window_px) {
             return Err(bad("detector.dcf_window_px", format!("must be in 16…512, got {}", d.dcf_window_px)));
+        }
+        if !(16..=512).contains(&d.dcf_window_max_px) || d.dcf_window_max_px < d.dcf_window_px {
+            return Err(bad(
+                "detector.dcf_window_max_px",
+                format!("must be in dcf_window_px…512, got {}", d.dcf_window_max_px),
+            ));
         }
         if d.dcf_orientations > 18 {
             return Err(bad("detector.dcf_orientations", format!("must be at most 18, got {}", d.dcf_orientations)));

@@ -3,8 +3,9 @@
 //! 2014), set-gated: the response peak is searched only where the filter's predicted set allows.
 //!
 //! - **Window.** The filter sees the target padded by `dcf_padding` on each side, resampled to a
-//!   fixed model grid whose long side is `dcf_window_px` (so a small target is upsampled and a
-//!   large one shrunk; the cost per frame does not depend on the target's size).
+//!   model grid whose long side is `dcf_window_px` (a small target is upsampled, a large one
+//!   shrunk, so the cost hardly depends on the target's size), growing up to `dcf_window_max_px`
+//!   for large targets so that a model px is at most 5 image px.
 //! - **Features.** Zero-mean grey plus `dcf_orientations` channels of gradient magnitude binned by
 //!   unsigned orientation, pooled over 3×3 and divided by the local gradient energy (as in HOG):
 //!   a car driving into a shadow keeps its edges' directions while its grey levels change.
@@ -33,6 +34,9 @@ use rustfft::num_complex::Complex32;
 use rustfft::{Fft, FftPlanner};
 use std::sync::Arc;
 
+/// Native px per model px beyond which a large target's model grid grows (to
+/// `dcf_window_max_px`): a coarse grid localises a big target poorly.
+const MAX_NATIVE_PER_MODEL: f64 = 5.0;
 /// Ridge regulariser of the filter (features are O(1)).
 const LAMBDA: f32 = 1e-4;
 /// Width of the label Gaussian relative to the target's size in model px.
@@ -681,7 +685,10 @@ impl Detector for Dcf {
         self.pyr.new_frame();
         let pad = 1.0 + 2.0 * self.cfg.dcf_padding;
         let (ww, wh) = (bbox.w.max(1.0) * pad, bbox.h.max(1.0) * pad);
-        let long = self.cfg.dcf_window_px as f64;
+        // Long side of the model grid: at most MAX_NATIVE_PER_MODEL native px per model px while
+        // the grid stays within [dcf_window_px, dcf_window_max_px].
+        let (lo, hi) = (self.cfg.dcf_window_px as f64, self.cfg.dcf_window_max_px.max(self.cfg.dcf_window_px) as f64);
+        let long = (ww.max(wh) / MAX_NATIVE_PER_MODEL).clamp(lo, hi);
         self.native_per_model = ww.max(wh) / long;
         self.mw = fft_friendly((ww / self.native_per_model).round() as usize).max(8);
         self.mh = fft_friendly((wh / self.native_per_model).round() as usize).max(8);
