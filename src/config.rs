@@ -184,7 +184,7 @@ impl Default for DetectorConfig {
             color_hsv_low: [15.0, 100.0, 100.0],
             color_hsv_high: [35.0, 255.0, 255.0],
             appearance_model: AppearanceModel::Dcf,
-            dcf_padding: 1.5,
+            dcf_padding: 1.0,
             dcf_window_px: 64,
             dcf_window_max_px: 128,
             dcf_orientations: 6,
