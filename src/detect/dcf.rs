@@ -338,8 +338,7 @@ impl ScaleFilter {
         let at = |k: usize| self.resp[k % n].re as f64;
         let best = (0..n).max_by(|&a, &b| at(a).total_cmp(&at(b))).unwrap_or(0);
         let (l, c, r) = (at(best + n - 1), at(best), at(best + 1));
-        let dd = l - 2.0 * c + r;
-        let sub = if dd < 0.0 { (0.5 * (l - r) / dd).clamp(-0.5, 0.5) } else { 0.0 };
+        let sub = super::parabola_vertex(l, c, r);
         let half = n / 2;
         let index = if best <= half { best as f64 } else { best as f64 - n as f64 } + sub;
         let step = self.factors[half + 1];
@@ -508,14 +507,7 @@ impl Dcf {
         }
         let Some((bx, by, peak)) = best else { return Ok(None) };
         let at = |x: usize, y: usize| self.resp[y * mw + x].re as f64;
-        let vertex = |l: f64, c: f64, r: f64| {
-            let d = l - 2.0 * c + r;
-            if d < 0.0 {
-                (0.5 * (l - r) / d).clamp(-0.5, 0.5)
-            } else {
-                0.0
-            }
-        };
+        let vertex = super::parabola_vertex;
         let p = peak as f64;
         let sx = vertex(at((bx + mw - 1) % mw, by), p, at((bx + 1) % mw, by));
         let sy = vertex(at(bx, (by + mh - 1) % mh), p, at(bx, (by + 1) % mh));
