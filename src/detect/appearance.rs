@@ -32,6 +32,8 @@ pub struct Appearance {
     result: Mat,
     patch: Mat,
     patch_f: Mat,
+    /// The blended template before it replaces the old one (reused).
+    blended: Mat,
     /// Scale of the last match.
     last_scale: f64,
     /// Frames matched since seeding (for `scale_search_every`).
@@ -51,6 +53,7 @@ impl Appearance {
             result: Mat::default(),
             patch: Mat::default(),
             patch_f: Mat::default(),
+            blended: Mat::default(),
             last_scale: 1.0,
             frames: 0,
         }
@@ -143,10 +146,9 @@ impl Appearance {
             imgproc::INTER_LINEAR,
         )
         .cv("appearance: template update")?;
-        let mut blended = Mat::default();
-        core::add_weighted(&self.template, 1.0 - r, &self.patch_f, r, 0.0, &mut blended, -1)
+        core::add_weighted(&self.template, 1.0 - r, &self.patch_f, r, 0.0, &mut self.blended, -1)
             .cv("appearance: template update")?;
-        self.template = blended;
+        std::mem::swap(&mut self.template, &mut self.blended);
         Ok(())
     }
 

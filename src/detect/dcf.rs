@@ -108,6 +108,8 @@ struct Pyramid {
     levels: Vec<Mat>,
     built: usize,
     tmp: Mat,
+    /// The 2×3 warp of the last sample (reused).
+    warp: Option<Mat>,
 }
 
 /// Coarsest pyramid level used.
@@ -160,15 +162,20 @@ impl Pyramid {
         let (kx, ky) = (native.0 * ls / ow, native.1 * ls / oh);
         let (cx, cy) = (centre.x * ls, centre.y * ls);
         // Output pixel j's centre (j + ½) maps to cx + (j + ½ − ow/2)·kx, an index ½ below that.
-        let m = Mat::from_slice_2d(&[
-            [kx, 0.0, cx + (0.5 - ow / 2.0) * kx - 0.5],
-            [0.0, ky, cy + (0.5 - oh / 2.0) * ky - 0.5],
-        ])
-        .cv("dcf: window")?;
+        let rows = [[kx, 0.0, cx + (0.5 - ow / 2.0) * kx - 0.5], [0.0, ky, cy + (0.5 - oh / 2.0) * ky - 0.5]];
+        let m = match &mut self.warp {
+            Some(m) => m,
+            slot => slot.insert(Mat::from_slice_2d(&rows).cv("dcf: window")?),
+        };
+        for (r, row) in rows.iter().enumerate() {
+            for (c, v) in row.iter().enumerate() {
+                *m.at_2d_mut::<f64>(r as i32, c as i32).cv("dcf: window")? = *v;
+            }
+        }
         imgproc::warp_affine(
             src,
             &mut self.tmp,
-            &m,
+            &*m,
             Size::new(out_size.0 as i32, out_size.1 as i32),
             imgproc::INTER_LINEAR | imgproc::WARP_INVERSE_MAP,
             opencv::core::BORDER_REPLICATE,
@@ -177,6 +184,11 @@ impl Pyramid {
         .cv("dcf: window")?;
         self.tmp.convert_to(out, CV_32F, 1.0, 0.0).cv("dcf: window")
     }
+}
+
+/// The Hann window's i-th of n weights (0 at both ends, 1 in the middle).
+fn hann(i: usize, n: usize) -> f64 {
+    0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / (n as f64 - 1.0)).cos()
 }
 
 /// The smallest n' ≥ n whose prime factors are 2, 3 and 5 (fast FFT lengths).
@@ -232,9 +244,7 @@ impl ScaleFilter {
         let n = n.max(3) | 1;
         let half = (n / 2) as i32;
         let factors = (0..n as i32).map(|i| step.powi(i - half)).collect();
-        let window = (0..n)
-            .map(|i| (0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / (n as f64 - 1.0)).cos()) as f32)
-            .collect();
+        let window = (0..n).map(|i| hann(i, n) as f32).collect();
         let k = (SCALE_MODEL_AREA / (base_w * base_h).max(1.0)).sqrt().min(1.0);
         let (sw, sh) = (((base_w * k).floor() as usize).max(4), ((base_h * k).floor() as usize).max(4));
         let dim = (1 + bins) * sw * sh;
@@ -690,14 +700,7 @@ impl Detector for Dcf {
         self.last_scale = 1.0;
         let (mw, mh) = (self.mw, self.mh);
         let n = mw * mh;
-        self.hann = (0..n)
-            .map(|i| {
-                let (x, y) = ((i % mw) as f64, (i / mw) as f64);
-                let hx = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * x / (mw as f64 - 1.0)).cos();
-                let hy = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * y / (mh as f64 - 1.0)).cos();
-                (hx * hy) as f32
-            })
-            .collect();
+        self.hann = (0..n).map(|i| (hann(i % mw, mw) * hann(i / mw, mh)) as f32).collect();
         let mut fft = Fft2::new(mw, mh);
         let sigma = LABEL_SIGMA * (bbox.w * bbox.h).sqrt() / self.native_per_model;
         let circ = |i: usize, len: usize| i.min(len - i) as f64;

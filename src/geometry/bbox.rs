@@ -31,13 +31,18 @@ impl BBox {
         self.w.max(0.0) * self.h.max(0.0)
     }
 
-    /// Intersection over union; 0 for disjoint or empty boxes.
-    pub fn iou(&self, other: &BBox) -> f64 {
+    /// Area of the overlap with `other` (0 when disjoint).
+    pub fn intersection_area(&self, other: &BBox) -> f64 {
         let x0 = self.x.max(other.x);
         let y0 = self.y.max(other.y);
         let x1 = (self.x + self.w).min(other.x + other.w);
         let y1 = (self.y + self.h).min(other.y + other.h);
-        let inter = (x1 - x0).max(0.0) * (y1 - y0).max(0.0);
+        (x1 - x0).max(0.0) * (y1 - y0).max(0.0)
+    }
+
+    /// Intersection over union; 0 for disjoint or empty boxes.
+    pub fn iou(&self, other: &BBox) -> f64 {
+        let inter = self.intersection_area(other);
         let union = self.area() + other.area() - inter;
         if union <= 0.0 {
             0.0
@@ -46,18 +51,15 @@ impl BBox {
         }
     }
 
-    /// True when the whole box lies inside a `width × height` image.
     /// Share of the box's area inside a `width × height` frame (0 for an empty box).
     pub fn visible_fraction(&self, width: f64, height: f64) -> f64 {
-        let w = (self.x + self.w).min(width) - self.x.max(0.0);
-        let h = (self.y + self.h).min(height) - self.y.max(0.0);
-        if self.w <= 0.0 || self.h <= 0.0 || w <= 0.0 || h <= 0.0 {
-            0.0
-        } else {
-            (w * h) / (self.w * self.h)
+        if self.w <= 0.0 || self.h <= 0.0 {
+            return 0.0;
         }
+        self.intersection_area(&BBox::new(0.0, 0.0, width, height)) / (self.w * self.h)
     }
 
+    /// True when the whole box lies inside a `width × height` image.
     pub fn inside(&self, width: f64, height: f64) -> bool {
         self.x >= 0.0 && self.y >= 0.0 && self.x + self.w <= width && self.y + self.h <= height
     }
