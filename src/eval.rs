@@ -119,6 +119,17 @@ pub struct Metrics {
     pub median_ellipse_to_box: f64,
     /// Share of frames with the true centre inside an ellipse no larger than the true box.
     pub inside_and_tight: f64,
+    /// Share of the frames that vouch for their set (every status but `uncertain` and `lost`)
+    /// whose true centre is within 2 px of the ellipse: how far the guarantee can be trusted.
+    /// `NaN` when no frame vouches.
+    pub honest: f64,
+    /// Share of all frames that vouch, hold the true centre (±2 px) and whose ellipse is no
+    /// larger than the true box: how often the guarantee is worth having.
+    pub useful: f64,
+    /// Frames that vouch for their set.
+    pub vouching: usize,
+    /// Per status (scored frames only): frames, and the share within 2 px of the ellipse.
+    pub by_status: BTreeMap<String, StatusScore>,
     /// Frames per status.
     pub statuses: BTreeMap<String, usize>,
     /// Frames with no estimate.
@@ -126,6 +137,19 @@ pub struct Metrics {
     /// The detector's centre error against the ground truth, per axis (accepted detections,
     /// not counting the initial box): what `filter.sigma_px` and `sigma_rel` must cover.
     pub detector_error: Option<DetectorError>,
+}
+
+/// How the frames of one status scored.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct StatusScore {
+    /// Scored frames (valid ground truth) with this status.
+    pub frames: usize,
+    /// Share of them whose true centre is within 2 px of the ellipse (`NaN` without ellipses).
+    pub within_2px: f64,
+    #[serde(skip)]
+    within: usize,
+    #[serde(skip)]
+    with_ellipse: usize,
 }
 
 /// Per-axis centre error of the accepted detections, px and relative to the true box's side.
@@ -166,6 +190,10 @@ pub struct MetricsAcc {
     inside2: usize,
     tight: usize,
     both: usize,
+    vouching: usize,
+    honest: usize,
+    useful: usize,
+    by_status: BTreeMap<String, StatusScore>,
     none: usize,
     err_sum: f64,
     err_n: usize,
@@ -213,15 +241,28 @@ impl MetricsAcc {
             }
             None => self.none += 1,
         }
+        let status = row.and_then(|r| r.status);
+        let vouches = status.map(|s| s.vouches()).unwrap_or(false);
+        let score = self.by_status.entry(status.map(|s| s.as_str()).unwrap_or("unknown").to_string()).or_default();
+        score.frames += 1;
         if let Some(el) = row.and_then(|r| r.ellipse) {
             let is_in = el.mahalanobis2(&gc) <= 1.0;
+            let within2 = el.radial_distance_outside(&gc) <= 2.0;
             let is_tight = el.area() <= g.area();
             self.inside += is_in as usize;
-            self.inside2 += (el.radial_distance_outside(&gc) <= 2.0) as usize;
+            self.inside2 += within2 as usize;
             self.tight += is_tight as usize;
             self.both += (is_in && is_tight) as usize;
             self.ratios.push((el.area() / g.area()) as f32);
+            score.with_ellipse += 1;
+            score.within += within2 as usize;
+            if vouches {
+                self.honest += within2 as usize;
+                self.useful += (within2 && is_tight) as usize;
+            }
         }
+        // A vouching row without an ellipse claims a set it does not give: counted as not held.
+        self.vouching += vouches as usize;
     }
 
     pub fn finish(mut self) -> Metrics {
@@ -238,6 +279,17 @@ impl MetricsAcc {
             ellipse_le_box: share(self.tight),
             median_ellipse_to_box: self.ratios.get(self.ratios.len() / 2).map(|&v| v as f64).unwrap_or(f64::NAN),
             inside_and_tight: share(self.both),
+            honest: if self.vouching == 0 { f64::NAN } else { self.honest as f64 / self.vouching as f64 },
+            useful: share(self.useful),
+            vouching: self.vouching,
+            by_status: self
+                .by_status
+                .into_iter()
+                .map(|(k, mut v)| {
+                    v.within_2px = if v.with_ellipse == 0 { f64::NAN } else { v.within as f64 / v.with_ellipse as f64 };
+                    (k, v)
+                })
+                .collect(),
             statuses: self.statuses,
             no_estimate: self.none,
             detector_error: detector_error(&self.det_err),
@@ -297,6 +349,14 @@ impl Metrics {
             self.ellipse_le_box, self.median_ellipse_to_box
         );
         s += &format!("inside and no larger       {:.3}\n", self.inside_and_tight);
+        s += &format!(
+            "honest                     {:.3} (of {} frames that vouch for their set, within 2 px)\n",
+            self.honest, self.vouching
+        );
+        s += &format!("useful                     {:.3} (vouch, within 2 px, ellipse <= box)\n", self.useful);
+        let bs: Vec<String> =
+            self.by_status.iter().map(|(k, v)| format!("{k} {:.3} of {}", v.within_2px, v.frames)).collect();
+        s += &format!("within 2 px by status      {}\n", bs.join(", "));
         s += &format!("frames without estimate    {}\n", self.no_estimate);
         if let Some(d) = &self.detector_error {
             s += &format!(
@@ -350,6 +410,28 @@ mod tests {
         // within 2 px: frame 2's circle at distance 30 (29 px outside) fails; 2/4
         assert!((m.inside_ellipse_2px - 0.5).abs() < 1e-12);
         assert_eq!(m.detector_error, None, "no detections in these rows");
+        // honest: frames 1–3 vouch (`update`), frame 4 is lost; 1 and 3 hold the centre → 2/3.
+        // useful: of all 4 frames, only frame 1 vouches, holds and is no larger than the box.
+        assert_eq!(m.vouching, 3);
+        assert!((m.honest - 2.0 / 3.0).abs() < 1e-12);
+        assert!((m.useful - 0.25).abs() < 1e-12);
+        assert!((m.by_status["update"].within_2px - 2.0 / 3.0).abs() < 1e-12);
+        assert_eq!(m.by_status["lost"].frames, 1);
+    }
+
+    #[test]
+    fn uncertain_rows_do_not_vouch() {
+        // The same missed ellipse as `uncertain` no longer counts against honesty, nor for use.
+        let g = BBox::new(0.0, 0.0, 10.0, 10.0);
+        let far = Some(Ellipse2 { centre: Vector2::new(40.0, 5.0), shape: Matrix2::identity() });
+        let near = Some(Ellipse2 { centre: Vector2::new(5.0, 5.0), shape: Matrix2::identity() });
+        let mut est = vec![row(1, g, near), row(2, g, far)];
+        est[1].status = Some(TrackStatus::Uncertain);
+        let m = evaluate(&[Some(g); 2], &est);
+        assert_eq!(m.vouching, 1);
+        assert_eq!(m.honest, 1.0);
+        assert!((m.useful - 0.5).abs() < 1e-12);
+        assert_eq!(m.by_status["uncertain"].within_2px, 0.0);
     }
 
     #[test]
