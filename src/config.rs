@@ -245,6 +245,22 @@ pub struct TrackingConfig {
     /// A detection whose box has less than this share of its area inside the frame is not used
     /// (the target is leaving the view; its centre error is no longer bounded by σ).
     pub min_visible_fraction: f64,
+    /// The premise monitor (DESIGN.md §4): a detection is used only when the long-term memory
+    /// (the first frame's template and one that learns only from verified frames) finds the
+    /// target near it: its best NCC score there is at least this (−1…1)…
+    pub verify_min_score: f64,
+    /// …and its peak lies within this many σ of the detection's centre on both axes, or scores
+    /// at most `verify_margin` above the detection.
+    pub verify_agree_sigmas: f64,
+    pub verify_margin: f64,
+    /// How far around the detection the memory is searched, in σ per axis.
+    pub verify_search_sigmas: f64,
+    /// A detection the memory does not vouch for updates the set with its bound widened by this
+    /// factor (the correlation filter still adapts to it; the memory does not learn).
+    pub unverified_sigma_factor: f64,
+    /// Consecutive frames without a verified detection after which the set is no longer vouched
+    /// for (status `uncertain`) and the track re-acquires on the next verified detection.
+    pub uncertain_after_misses: u32,
 }
 
 impl Default for TrackingConfig {
@@ -255,6 +271,12 @@ impl Default for TrackingConfig {
             lost_area_ratio: 25.0,
             reacquire_every: 3,
             min_visible_fraction: 0.75,
+            verify_min_score: 0.5,
+            verify_agree_sigmas: 1.0,
+            verify_margin: 0.1,
+            verify_search_sigmas: 3.0,
+            unverified_sigma_factor: 1.0,
+            uncertain_after_misses: 10,
         }
     }
 }
@@ -429,6 +451,27 @@ impl Config {
         }
         if t.reacquire_every == 0 {
             return Err(bad("tracking.reacquire_every", "must be at least 1".into()));
+        }
+        if !(t.verify_min_score.is_finite() && (-1.0..=1.0).contains(&t.verify_min_score)) {
+            return Err(bad("tracking.verify_min_score", format!("must be in -1…1, got {}", t.verify_min_score)));
+        }
+        positive("tracking.verify_agree_sigmas", t.verify_agree_sigmas)?;
+        non_negative("tracking.verify_margin", t.verify_margin)?;
+        positive("tracking.verify_search_sigmas", t.verify_search_sigmas)?;
+        if !(t.unverified_sigma_factor.is_finite() && t.unverified_sigma_factor >= 1.0) {
+            return Err(bad(
+                "tracking.unverified_sigma_factor",
+                format!("must be at least 1, got {}", t.unverified_sigma_factor),
+            ));
+        }
+        if t.verify_search_sigmas < t.verify_agree_sigmas {
+            return Err(bad(
+                "tracking.verify_search_sigmas",
+                format!("must be at least verify_agree_sigmas ({})", t.verify_agree_sigmas),
+            ));
+        }
+        if t.uncertain_after_misses == 0 {
+            return Err(bad("tracking.uncertain_after_misses", "must be at least 1".into()));
         }
         Ok(())
     }

@@ -51,6 +51,7 @@ pub mod output;
 pub mod overlay;
 pub mod pipeline;
 pub mod plot;
+pub mod premise;
 pub mod simulate;
 pub mod synth;
 pub mod video;

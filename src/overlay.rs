@@ -25,7 +25,12 @@ pub const CYAN: Scalar = Scalar::new(255.0, 255.0, 0.0, 0.0);
 pub const GREEN: Scalar = Scalar::new(0.0, 220.0, 0.0, 0.0);
 pub const GREY: Scalar = Scalar::new(200.0, 200.0, 200.0, 0.0);
 pub const ORANGE: Scalar = Scalar::new(0.0, 140.0, 255.0, 0.0);
+pub const MAGENTA: Scalar = Scalar::new(255.0, 80.0, 255.0, 0.0);
 pub const WHITE: Scalar = Scalar::new(255.0, 255.0, 255.0, 0.0);
+
+/// A target whose shorter side is below this many box line widths is small: its box is drawn
+/// outside its edges, so the line does not cover the target.
+const SMALL_TARGET_LINES: f64 = 4.0;
 
 /// Fractional bits for sub-pixel drawing.
 const SHIFT: i32 = 4;
@@ -104,9 +109,18 @@ impl Overlay {
                 imgproc::arrowed_line(img, fp(e.centre_in_image), fp(tip), WHITE, thin, imgproc::LINE_AA, SHIFT, 0.25)
                     .cv("overlay: arrow")?;
             }
-            // the two things the CSV's numbers describe, last and on top
-            draw_ellipse(img, &e.ellipse_in_image, CYAN, thick)?;
-            draw_box(img, &e.bbox, RED, thick)?;
+            // The two things the CSV's numbers describe, last and on top. A small target would
+            // vanish under a box drawn on its edges: then the box goes just outside them and the
+            // ellipse gets a thin line. A set that is not vouched for is dashed, in magenta.
+            let small = e.bbox.w.min(e.bbox.h) < SMALL_TARGET_LINES * thick as f64;
+            let ell_w = if small { thin } else { thick };
+            if r.status.vouches() {
+                draw_ellipse(img, &e.ellipse_in_image, CYAN, ell_w)?;
+            } else {
+                draw_dashed_ellipse(img, &e.ellipse_in_image, MAGENTA, ell_w)?;
+            }
+            let b = if small { e.bbox.grown(thick as f64 / 2.0 + 1.0) } else { e.bbox };
+            draw_box(img, &b, RED, thick)?;
         }
         Ok(())
     }
@@ -126,6 +140,9 @@ impl Overlay {
             };
             if r.compare.is_some() {
                 items.push((if short { "KF 99%" } else { "Kalman 99%" }, ORANGE, thin));
+            }
+            if !r.status.vouches() && r.estimate.is_some() {
+                items[1] = (if short { "set?" } else { "set, not vouched for" }, MAGENTA, thick);
             }
             if self.legend(img, &items, u)? {
                 break;
@@ -186,6 +203,9 @@ impl Overlay {
     fn draw_hud(&mut self, img: &mut Mat, r: &FrameResult, u: f64) -> Result<()> {
         let mut lines =
             vec![format!("frame {}  t {:.2} s  {}", r.index + 1, r.time_s, r.status.as_str().to_uppercase())];
+        if r.status == TrackStatus::Uncertain {
+            lines[0] += "  (no bound claimed)";
+        }
         match &r.estimate {
             Some(e) => {
                 let s = &e.ellipse_in_image.shape;
@@ -232,6 +252,7 @@ fn status_colour(s: TrackStatus) -> Scalar {
         TrackStatus::Update | TrackStatus::Init => Scalar::new(120.0, 255.0, 120.0, 0.0),
         TrackStatus::Coast => Scalar::new(120.0, 230.0, 255.0, 0.0),
         TrackStatus::Outlier | TrackStatus::Reset => Scalar::new(80.0, 160.0, 255.0, 0.0),
+        TrackStatus::Uncertain => MAGENTA,
         TrackStatus::Lost => Scalar::new(100.0, 100.0, 255.0, 0.0),
     }
 }

@@ -6,12 +6,13 @@
 //!       ─▶ FrameResult (image px) ─▶ overlay, CSV, clip
 //! ```
 
-use crate::config::{AppearanceModel, Config, DetectorKind, MotionModel};
+use crate::config::{AppearanceModel, Config, DetectorConfig, DetectorKind, MotionModel};
 use crate::detect::{Appearance, ColorBlobs, Dcf, DetectInput, Detection, Detector, Gate, MotionBlobs};
 use crate::egomotion::{EgoMotion, EgoStep};
 use crate::error::{CvContext, Error, Result};
 use crate::filter::{model, AnyFilter, Estimate, FilterKind, StateFilter, StepStatus};
 use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid};
+use crate::premise::{self, Evidence, Premise};
 use crate::video::Frame;
 use nalgebra::{SVector, Vector2};
 use opencv::core::Mat;
@@ -30,6 +31,10 @@ pub enum TrackStatus {
     Coast,
     /// A detection contradicted the set and was not applied.
     Outlier,
+    /// Evidence that the detector is on the target and within σ has been missing too long: the
+    /// row still carries the estimate and the set, but containment is no longer claimed, and
+    /// re-acquisition runs (DESIGN.md §4, "the premise").
+    Uncertain,
     /// The track was re-initialised on a detection after repeated outliers or loss.
     Reset,
     /// No valid estimate (not yet acquired, or the set grew past use).
@@ -37,11 +42,12 @@ pub enum TrackStatus {
 }
 
 impl TrackStatus {
-    pub const ALL: [TrackStatus; 6] = [
+    pub const ALL: [TrackStatus; 7] = [
         TrackStatus::Init,
         TrackStatus::Update,
         TrackStatus::Coast,
         TrackStatus::Outlier,
+        TrackStatus::Uncertain,
         TrackStatus::Reset,
         TrackStatus::Lost,
     ];
@@ -52,9 +58,16 @@ impl TrackStatus {
             TrackStatus::Update => "update",
             TrackStatus::Coast => "coast",
             TrackStatus::Outlier => "outlier",
+            TrackStatus::Uncertain => "uncertain",
             TrackStatus::Reset => "reset",
             TrackStatus::Lost => "lost",
         }
+    }
+
+    /// True when the row vouches for its set: the ellipse contains the true centre whenever the
+    /// stated bounds hold. `uncertain` and `lost` rows do not.
+    pub fn vouches(&self) -> bool {
+        !matches!(self, TrackStatus::Uncertain | TrackStatus::Lost)
     }
 
     pub fn parse(s: &str) -> Option<Self> {
@@ -295,6 +308,10 @@ pub struct Tracker {
     /// whole-frame search for a lost target either way.
     appearance: Appearance,
     dcf: Dcf,
+    /// The first frame's template: never learns, follows only the tracked size (long-term
+    /// memory for the premise check).
+    anchor: Appearance,
+    premise: Premise,
     motion: MotionBlobs,
     color: ColorBlobs,
     grey: Mat,
@@ -324,6 +341,8 @@ impl Tracker {
             ego: EgoMotion::new(cfg.egomotion.clone()),
             appearance: Appearance::new(cfg.detector.clone()),
             dcf: Dcf::new(cfg.detector.clone()),
+            anchor: Appearance::new(DetectorConfig { template_update_rate: 0.0, ..cfg.detector.clone() }),
+            premise: Premise::default(),
             motion: MotionBlobs::new(cfg.detector.clone())?,
             color: ColorBlobs::new(cfg.detector.clone())?,
             cfg,
@@ -401,31 +420,70 @@ impl Tracker {
                 half: Vector2::new(pred_img.shape[(0, 0)].sqrt() + sigma.x, pred_img.shape[(1, 1)].sqrt() + sigma.y),
             };
             let mut candidates = self.detect(&input, &gate)?;
+            let uncertain = self.premise.uncertain(&self.cfg.tracking);
+            if self.premise.unverified_frames() > 0 {
+                // Without verified evidence the detector may be what drifted: let the verified
+                // memory look for the target in the gate as well (a strong match only, as for a
+                // whole-frame re-acquisition).
+                if let Some(d) = self.memory_candidate(&input, &gate)? {
+                    candidates.push(d);
+                }
+            }
             let min_visible = self.cfg.tracking.min_visible_fraction;
             candidates.retain(|d| d.bbox.visible_fraction(fw as f64, fh as f64) >= min_visible);
+            // Among the candidates the set allows (any, once the set is no longer vouched for),
+            // the one nearest the predicted centre; then the premise check on it.
             let mut best: Option<(f64, Detection)> = None;
             for d in &candidates {
                 let z = scene_from_image.apply(&d.centre);
-                if self.track.consistent(z, sigma) {
+                if uncertain || self.track.consistent(z, sigma) {
                     let m = pred_scene.mahalanobis2(&z);
                     if best.as_ref().map(|b| m < b.0).unwrap_or(true) {
                         best = Some((m, *d));
                     }
                 }
             }
+            let mut unverified = false;
+            if let Some((_, d)) = best {
+                unverified = !self.verified(&input, &d, sigma)?;
+            }
             match best {
+                Some((_, d)) if uncertain && !unverified => {
+                    // Evidence is back after too long without: start again on it.
+                    self.start(&input, &d.bbox, &scene_from_image, TrackStatus::Reset)?;
+                    self.detector_accepted(&input, &d)?;
+                    accepted = Some(d);
+                    status = TrackStatus::Reset;
+                }
                 Some((_, d)) => {
+                    // A verified detection is bounded by σ. One the memory does not vouch for is
+                    // used only with the bound the memory's search covers (a weaker cut that
+                    // still holds while the detector is off by less than that), and no detector
+                    // learns from it.
+                    let bound = if unverified { sigma * self.cfg.tracking.unverified_sigma_factor } else { sigma };
                     let z = scene_from_image.apply(&d.centre);
+                    self.track.set_sigma(bound);
                     let st = self.track.apply(Some(z))?;
+                    self.track.set_sigma(sigma);
                     if let Some(c) = self.compare.as_mut() {
+                        c.set_sigma(bound);
                         c.apply(Some(z))?;
+                        c.set_sigma(sigma);
                     }
                     if st == StepStatus::Outlier {
                         status = TrackStatus::Outlier;
                         self.outliers += 1;
+                    } else if unverified {
+                        // Used, so not a miss for `lost_after_misses`; but no evidence either.
+                        status = TrackStatus::Coast;
+                        self.detector_learns(&input, &d)?;
+                        self.outliers = 0;
+                        self.misses = 0;
+                        accepted = Some(d);
                     } else {
                         status = TrackStatus::Update;
                         self.detector_accepted(&input, &d)?;
+                        self.premise.verified();
                         self.outliers = 0;
                         self.misses = 0;
                         accepted = Some(d);
@@ -436,7 +494,7 @@ impl Tracker {
                     if let Some(c) = self.compare.as_mut() {
                         c.apply(None)?;
                     }
-                    if candidates.is_empty() {
+                    if candidates.is_empty() || unverified {
                         status = TrackStatus::Coast;
                         self.misses += 1;
                     } else {
@@ -448,7 +506,8 @@ impl Tracker {
             }
             if status == TrackStatus::Outlier && self.outliers >= self.cfg.tracking.reset_after_outliers {
                 // Repeated confident detections that contradict the set: the model was violated
-                // (a manoeuvre beyond the bound, a camera jump). Start again on the detection.
+                // (a manoeuvre beyond the bound, a camera jump). Start again on the detection,
+                // if the memory vouches for it.
                 let (w, h) = (fw as f64, fh as f64);
                 if let Some(d) = candidates
                     .iter()
@@ -456,14 +515,22 @@ impl Tracker {
                     .max_by(|a, b| a.score.total_cmp(&b.score))
                     .copied()
                 {
-                    self.start(&input, &d.bbox, &scene_from_image, TrackStatus::Reset)?;
-                    self.detector_accepted(&input, &d)?;
-                    accepted = Some(d);
-                    status = TrackStatus::Reset;
+                    if self.verified(&input, &d, sigma)? {
+                        self.start(&input, &d.bbox, &scene_from_image, TrackStatus::Reset)?;
+                        self.detector_accepted(&input, &d)?;
+                        accepted = Some(d);
+                        status = TrackStatus::Reset;
+                    }
+                }
+            }
+            if matches!(status, TrackStatus::Coast | TrackStatus::Outlier) {
+                self.premise.missed();
+                if self.premise.uncertain(&self.cfg.tracking) {
+                    status = TrackStatus::Uncertain;
                 }
             }
             // Lost: too many frames without a detection, or the set is too large to mean anything.
-            if matches!(status, TrackStatus::Coast | TrackStatus::Outlier) {
+            if matches!(status, TrackStatus::Coast | TrackStatus::Outlier | TrackStatus::Uncertain) {
                 let too_long = self.misses >= self.cfg.tracking.lost_after_misses;
                 let est = self.track.estimate_in_image(&image_from_scene, self.box_size);
                 let too_big = est
@@ -523,7 +590,7 @@ impl Tracker {
         self.box_size.0 > 0.0
     }
 
-    fn start(&mut self, input: &DetectInput<'_>, b: &BBox, scene_from_image: &Affine2, _st: TrackStatus) -> Result<()> {
+    fn start(&mut self, input: &DetectInput<'_>, b: &BBox, scene_from_image: &Affine2, st: TrackStatus) -> Result<()> {
         let (cx, cy) = b.centre();
         let z = scene_from_image.apply(&Vector2::new(cx, cy));
         self.box_size = (b.w, b.h);
@@ -533,6 +600,13 @@ impl Tracker {
             c.init(&self.cfg, z, sigma);
         }
         self.appearance.seed(input, b)?;
+        // The anchor is the target as first given; a reset (on verified evidence) keeps it.
+        if st == TrackStatus::Init || !self.anchor.is_seeded() {
+            self.anchor.seed(input, b)?;
+        } else {
+            self.anchor.follow(input, Vector2::new(cx, cy), self.box_size)?;
+        }
+        self.premise.verified();
         if self.cfg.detector.appearance_model == AppearanceModel::Dcf {
             self.dcf.seed(input, b)?;
         }
@@ -554,6 +628,21 @@ impl Tracker {
         }
     }
 
+    /// A detection the memory did not vouch for was used with a widened bound: the correlation
+    /// filter still adapts to it (appearance changes that the memory has not seen), but the
+    /// memory does not learn.
+    fn detector_learns(&mut self, input: &DetectInput<'_>, d: &Detection) -> Result<()> {
+        if matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance)
+            && self.cfg.detector.appearance_model == AppearanceModel::Dcf
+        {
+            self.dcf.accepted(input, d)?;
+            self.box_size = self.dcf.box_size();
+            self.appearance.follow_size(self.box_size);
+            return self.anchor.follow(input, d.centre, self.box_size);
+        }
+        Ok(())
+    }
+
     fn detector_accepted(&mut self, input: &DetectInput<'_>, d: &Detection) -> Result<()> {
         if matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance) {
             if self.cfg.detector.appearance_model == AppearanceModel::Dcf {
@@ -572,7 +661,50 @@ impl Tracker {
             let a = self.cfg.detector.scale_smoothing;
             self.box_size = (self.box_size.0 * (1.0 - a) + d.bbox.w * a, self.box_size.1 * (1.0 - a) + d.bbox.h * a);
         }
-        Ok(())
+        self.anchor.follow(input, d.centre, self.box_size)
+    }
+
+    /// What the long-term memory sees around a detection: the best of the anchor and (unless
+    /// it is the detector itself) the template that learns only from verified frames, searched
+    /// `verify_search_sigmas`·σ around the detection's centre.
+    fn evidence(&mut self, input: &DetectInput<'_>, d: &Detection, sigma: Vector2<f64>) -> Result<Option<Evidence>> {
+        let gate = Gate { centre: d.centre, half: sigma * self.cfg.tracking.verify_search_sigmas };
+        let look = |m: &mut Appearance| -> Result<Option<Evidence>> {
+            Ok(m.locate(input.grey, &gate)?.and_then(|(c, score)| {
+                m.score_at(d.centre).map(|at| Evidence { score, score_at_detection: at, offset: c - d.centre })
+            }))
+        };
+        let mut best = look(&mut self.anchor)?;
+        let template_is_detector = matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance)
+            && self.cfg.detector.appearance_model == AppearanceModel::Ncc;
+        if !template_is_detector {
+            if let Some(m) = look(&mut self.appearance)? {
+                if best.map(|b| m.score_at_detection > b.score_at_detection).unwrap_or(true) {
+                    best = Some(m);
+                }
+            }
+        }
+        Ok(best)
+    }
+
+    /// True when the long-term memory vouches for `d` within σ (DESIGN.md §4, "the premise").
+    fn verified(&mut self, input: &DetectInput<'_>, d: &Detection, sigma: Vector2<f64>) -> Result<bool> {
+        let e = self.evidence(input, d, sigma)?;
+        Ok(premise::supports(&self.cfg.tracking, e.as_ref(), sigma))
+    }
+
+    /// While the set is not vouched for: the verified memory's own strong match in the gate, as
+    /// a candidate beside the detector's (which may be what drifted).
+    fn memory_candidate(&mut self, input: &DetectInput<'_>, gate: &Gate) -> Result<Option<Detection>> {
+        if self.cfg.detector.appearance_model == AppearanceModel::Ncc {
+            return Ok(None);
+        }
+        let Some((centre, score)) = self.appearance.locate(input.grey, gate)? else { return Ok(None) };
+        if score < self.cfg.detector.reacquire_min_score {
+            return Ok(None);
+        }
+        let (w, h) = self.box_size;
+        Ok(Some(Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score }))
     }
 
     /// Finds a target to start on. With a template (after a loss) only the appearance detector

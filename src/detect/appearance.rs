@@ -36,6 +36,8 @@ pub struct Appearance {
     blended: Mat,
     /// Scale of the last match.
     last_scale: f64,
+    /// Where the last result map lies: the search window's origin and the template's size.
+    last_window: (i32, i32, i32, i32),
     /// Frames matched since seeding (for `scale_search_every`).
     frames: u64,
 }
@@ -55,6 +57,7 @@ impl Appearance {
             patch_f: Mat::default(),
             blended: Mat::default(),
             last_scale: 1.0,
+            last_window: (0, 0, 0, 0),
             frames: 0,
         }
     }
@@ -108,6 +111,7 @@ impl Appearance {
             &core::no_array(),
         )
         .cv("appearance: matching")?;
+        self.last_window = (x0, y0, tw, th);
         let Some((max_loc, max_val, dx, dy)) = super::ncc_peak(&self.result)? else {
             return Ok(None);
         };
@@ -116,6 +120,28 @@ impl Appearance {
             y0 as f64 + max_loc.y as f64 + dy + th as f64 / 2.0,
         );
         Ok(Some((centre, max_val)))
+    }
+
+    /// The template's best match, at the tracked size, for centres in `gate` (plus the search
+    /// margin, so a peak beyond the gate is seen where it is rather than clipped to its edge):
+    /// the long-term memory's view of where the target is.
+    pub fn locate(&mut self, grey: &Mat, gate: &Gate) -> Result<Option<(Vector2<f64>, f64)>> {
+        if !self.is_seeded() {
+            return Ok(None);
+        }
+        self.match_at(grey, gate, self.scale)
+    }
+
+    /// The last match's score for a template centred at `centre` (nearest pixel of the result
+    /// map); `None` outside it.
+    pub fn score_at(&self, centre: Vector2<f64>) -> Option<f64> {
+        let (x0, y0, tw, th) = self.last_window;
+        let x = (centre.x - tw as f64 / 2.0 - x0 as f64).round() as i32;
+        let y = (centre.y - th as f64 / 2.0 - y0 as f64).round() as i32;
+        if self.result.empty() || x < 0 || y < 0 || x >= self.result.cols() || y >= self.result.rows() {
+            return None;
+        }
+        self.result.at_2d::<f32>(y, x).ok().map(|v| *v as f64)
     }
 
     /// Follows a target tracked by another detector: the box size becomes `size` and the
@@ -127,6 +153,14 @@ impl Appearance {
         self.scale = (size.0 * size.1 / (self.base_w * self.base_h)).sqrt();
         self.last_scale = self.scale;
         self.blend(input.grey, centre)
+    }
+
+    /// Follows the tracked size only (the template does not learn).
+    pub fn follow_size(&mut self, size: (f64, f64)) {
+        if self.is_seeded() {
+            self.scale = (size.0 * size.1 / (self.base_w * self.base_h)).sqrt();
+            self.last_scale = self.scale;
+        }
     }
 
     fn blend(&mut self, grey: &Mat, centre: Vector2<f64>) -> Result<()> {

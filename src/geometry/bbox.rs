@@ -59,6 +59,11 @@ impl BBox {
         self.intersection_area(&BBox::new(0.0, 0.0, width, height)) / (self.w * self.h)
     }
 
+    /// The box with `by` px added on every side (same centre).
+    pub fn grown(&self, by: f64) -> BBox {
+        BBox::new(self.x - by, self.y - by, self.w + 2.0 * by, self.h + 2.0 * by)
+    }
+
     /// True when the whole box lies inside a `width × height` image.
     pub fn inside(&self, width: f64, height: f64) -> bool {
         self.x >= 0.0 && self.y >= 0.0 && self.x + self.w <= width && self.y + self.h <= height
