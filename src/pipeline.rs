@@ -443,47 +443,47 @@ impl Tracker {
                     }
                 }
             }
-            let mut unverified = false;
-            if let Some((_, d)) = best {
-                unverified = !self.verified(&input, &d, sigma)?;
-            }
-            match best {
-                Some((_, d)) if uncertain && !unverified => {
+            let judged = match best {
+                Some((_, d)) => {
+                    let e = self.evidence(&input, &d, sigma)?;
+                    Some((d, self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma)))
+                }
+                None => None,
+            };
+            match judged {
+                Some((d, u)) if u.restart => {
                     // Evidence is back after too long without: start again on it.
                     self.start(&input, &d.bbox, &scene_from_image, TrackStatus::Reset)?;
                     self.detector_accepted(&input, &d)?;
                     accepted = Some(d);
                     status = TrackStatus::Reset;
                 }
-                Some((_, d)) => {
-                    // A verified detection is bounded by σ. One the memory does not vouch for is
-                    // used only with the bound the memory's search covers (a weaker cut that
-                    // still holds while the detector is off by less than that), and no detector
-                    // learns from it.
-                    let bound = if unverified { sigma * self.cfg.tracking.unverified_sigma_factor } else { sigma };
+                Some((d, u)) => {
+                    // A verified detection is bounded by σ; one the memory does not vouch for
+                    // updates with `u.bound`, teaches the correlation filter (so it follows
+                    // appearance the memory has not seen) but not the memory, and counts towards
+                    // `uncertain`.
                     let z = scene_from_image.apply(&d.centre);
-                    self.track.set_sigma(bound);
+                    self.track.set_sigma(u.bound);
                     let st = self.track.apply(Some(z))?;
                     self.track.set_sigma(sigma);
                     if let Some(c) = self.compare.as_mut() {
-                        c.set_sigma(bound);
+                        c.set_sigma(u.bound);
                         c.apply(Some(z))?;
                         c.set_sigma(sigma);
                     }
                     if st == StepStatus::Outlier {
                         status = TrackStatus::Outlier;
                         self.outliers += 1;
-                    } else if unverified {
-                        // Used, so not a miss for `lost_after_misses`; but no evidence either.
-                        status = TrackStatus::Coast;
-                        self.detector_learns(&input, &d)?;
-                        self.outliers = 0;
-                        self.misses = 0;
-                        accepted = Some(d);
                     } else {
                         status = TrackStatus::Update;
-                        self.detector_accepted(&input, &d)?;
-                        self.premise.verified();
+                        if u.verified {
+                            self.detector_accepted(&input, &d)?;
+                            self.premise.verified();
+                        } else {
+                            self.detector_learns(&input, &d)?;
+                            self.premise.missed();
+                        }
                         self.outliers = 0;
                         self.misses = 0;
                         accepted = Some(d);
@@ -494,7 +494,7 @@ impl Tracker {
                     if let Some(c) = self.compare.as_mut() {
                         c.apply(None)?;
                     }
-                    if candidates.is_empty() || unverified {
+                    if candidates.is_empty() {
                         status = TrackStatus::Coast;
                         self.misses += 1;
                     } else {
@@ -515,7 +515,8 @@ impl Tracker {
                     .max_by(|a, b| a.score.total_cmp(&b.score))
                     .copied()
                 {
-                    if self.verified(&input, &d, sigma)? {
+                    let e = self.evidence(&input, &d, sigma)?;
+                    if premise::supports(&self.cfg.tracking, e.as_ref(), sigma) {
                         self.start(&input, &d.bbox, &scene_from_image, TrackStatus::Reset)?;
                         self.detector_accepted(&input, &d)?;
                         accepted = Some(d);
@@ -525,9 +526,9 @@ impl Tracker {
             }
             if matches!(status, TrackStatus::Coast | TrackStatus::Outlier) {
                 self.premise.missed();
-                if self.premise.uncertain(&self.cfg.tracking) {
-                    status = TrackStatus::Uncertain;
-                }
+            }
+            if status != TrackStatus::Reset && self.premise.uncertain(&self.cfg.tracking) {
+                status = TrackStatus::Uncertain;
             }
             // Lost: too many frames without a detection, or the set is too large to mean anything.
             if matches!(status, TrackStatus::Coast | TrackStatus::Outlier | TrackStatus::Uncertain) {
@@ -685,12 +686,6 @@ impl Tracker {
             }
         }
         Ok(best)
-    }
-
-    /// True when the long-term memory vouches for `d` within σ (DESIGN.md §4, "the premise").
-    fn verified(&mut self, input: &DetectInput<'_>, d: &Detection, sigma: Vector2<f64>) -> Result<bool> {
-        let e = self.evidence(input, d, sigma)?;
-        Ok(premise::supports(&self.cfg.tracking, e.as_ref(), sigma))
     }
 
     /// While the set is not vouched for: the verified memory's own strong match in the gate, as

@@ -40,6 +40,18 @@ pub fn supports(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector
     agrees || e.score - e.score_at_detection <= cfg.verify_margin
 }
 
+/// How one frame's chosen detection is to be used.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Use {
+    /// The memory vouched for it: the detector and the memory may learn from it.
+    pub verified: bool,
+    /// The strip half-widths to update the set with: σ when verified, σ ×
+    /// `unverified_sigma_factor` otherwise.
+    pub bound: Vector2<f64>,
+    /// The set was no longer vouched for and evidence is back: start the track again on it.
+    pub restart: bool,
+}
+
 /// How long the track has gone without verified evidence.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct Premise {
@@ -48,6 +60,16 @@ pub struct Premise {
 }
 
 impl Premise {
+    /// How to use a detection with bound `sigma`, given what the memory saw around it.
+    pub fn judge(&self, cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector2<f64>) -> Use {
+        let verified = supports(cfg, evidence, sigma);
+        Use {
+            verified,
+            bound: if verified { sigma } else { sigma * cfg.unverified_sigma_factor },
+            restart: verified && self.uncertain(cfg),
+        }
+    }
+
     /// A verified detection updated the set (or a track started on one).
     pub fn verified(&mut self) {
         self.unverified = 0;
@@ -108,5 +130,80 @@ mod tests {
         p.verified();
         assert!(!p.uncertain(&cfg));
         assert_eq!(p.unverified_frames(), 0);
+    }
+
+    /// A scripted run through the premise and the real set-membership filter: the target moves
+    /// at constant velocity; the detector's error ramps from 0 past σ (a drift, every step inside
+    /// the gate); a memory that does not drift sees the target where it is. Verified updates
+    /// keep the truth in the set; every detection off by more than (1 + agree)·σ goes
+    /// unverified; and from `uncertain_after_misses` frames after the drift is seen, the set is
+    /// not vouched for until evidence is back.
+    #[test]
+    fn slow_drift_ends_uncertain_never_in_a_verified_claim() {
+        use crate::filter::{model, AnyFilter, FilterKind, StateFilter};
+        use crate::geometry::Ellipsoid;
+        use nalgebra::SVector;
+        let cfg = TrackingConfig::default();
+        let (dt, sigma_px) = (0.1, 2.0);
+        let sigma = Vector2::new(sigma_px, sigma_px);
+        let mut f = AnyFilter::new(FilterKind::SetMembership, model::constant_velocity_2d(dt, 400.0, 0.0, sigma_px));
+        let truth = |k: usize| Vector2::new(100.0 + 30.0 * dt * k as f64, 50.0);
+        let drift_per_frame = 0.15; // px: each step far inside σ
+        let mut est = f.initial(&Ellipsoid::from_box(
+            SVector::from([truth(0).x, truth(0).y, 0.0, 0.0]),
+            SVector::from([sigma_px, sigma_px, 400.0, 400.0]),
+        ));
+        let mut p = Premise::default();
+        let mut first_unverified = None;
+        let mut last_uncertain_free = 0;
+        for k in 1..200 {
+            let t = truth(k);
+            let err = drift_per_frame * k as f64;
+            let det = t + Vector2::new(err, 0.0);
+            // The memory's peak is at the truth; its score falls as the detection leaves it.
+            let e = Evidence { score: 0.9, score_at_detection: 0.9 - 0.05 * err, offset: t - det };
+            let u = p.judge(&cfg, Some(&e), sigma);
+            if u.verified {
+                assert!(err <= (1.0 + cfg.verify_agree_sigmas) * sigma_px, "frame {k}: error {err} verified");
+                p.verified();
+            } else {
+                first_unverified.get_or_insert(k);
+                p.missed();
+            }
+            f.set_sigma(u.bound);
+            let pred = f.predict(&est).unwrap();
+            est = f.update(&pred, &[Some(det.x), Some(det.y)]).unwrap();
+            let inside = est.as_set().project2(0, 1).mahalanobis2(&t) <= 1.0 + 1e-9;
+            if first_unverified.is_none() {
+                assert!(inside, "frame {k}: verified updates lost the truth");
+            }
+            if !p.uncertain(&cfg) {
+                last_uncertain_free = k;
+            }
+        }
+        let seen = first_unverified.expect("the drift is seen");
+        assert!(seen as f64 * drift_per_frame <= (1.0 + cfg.verify_agree_sigmas) * sigma_px);
+        // Uncertain from `uncertain_after_misses` frames after the drift was seen, to the end.
+        assert_eq!(last_uncertain_free, seen + cfg.uncertain_after_misses as usize - 2);
+    }
+
+    #[test]
+    fn evidence_back_after_uncertain_restarts_the_track() {
+        let cfg = TrackingConfig { uncertain_after_misses: 2, ..Default::default() };
+        let s = Vector2::new(2.0, 2.0);
+        let mut p = Premise::default();
+        let good = ev(0.9, 0.9, 0.0, 0.0);
+        assert!(!p.judge(&cfg, Some(&good), s).restart, "a vouched-for set is updated, not restarted");
+        let bad = ev(0.9, 0.3, 5.0, 0.0);
+        for _ in 0..2 {
+            let u = p.judge(&cfg, Some(&bad), s);
+            assert!(!u.verified && !u.restart);
+            assert_eq!(u.bound, s * cfg.unverified_sigma_factor);
+            p.missed();
+        }
+        assert!(p.uncertain(&cfg));
+        assert!(!p.judge(&cfg, None, s).restart, "no evidence, no restart");
+        let u = p.judge(&cfg, Some(&good), s);
+        assert!(u.verified && u.restart && u.bound == s);
     }
 }
