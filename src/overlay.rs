@@ -29,7 +29,7 @@ pub const MAGENTA: Scalar = Scalar::new(255.0, 80.0, 255.0, 0.0);
 pub const WHITE: Scalar = Scalar::new(255.0, 255.0, 255.0, 0.0);
 
 /// A target whose shorter side is below this many box line widths is small: its box is drawn
-/// outside its edges, so the line does not cover the target.
+/// outside its edges with a thinner line, so the line does not cover the target.
 const SMALL_TARGET_LINES: f64 = 4.0;
 
 /// Fractional bits for sub-pixel drawing.
@@ -119,8 +119,9 @@ impl Overlay {
             } else {
                 draw_dashed_ellipse(img, &e.ellipse_in_image, MAGENTA, ell_w)?;
             }
-            let b = if small { e.bbox.grown(thick as f64 / 2.0 + 1.0) } else { e.bbox };
-            draw_box(img, &b, RED, thick)?;
+            let box_w = if small { thin.max(2) } else { thick };
+            let b = if small { e.bbox.grown(box_w as f64 / 2.0 + 1.0) } else { e.bbox };
+            draw_box(img, &b, RED, box_w)?;
         }
         Ok(())
     }
@@ -395,6 +396,36 @@ mod tests {
             }
             // and not through its centre
             assert!(!is_cyan(px(&img, cx, cy)));
+        }
+    }
+
+    #[test]
+    fn small_target_is_boxed_outside_its_edges_and_uncertain_sets_are_not_cyan() {
+        // 1280×720: the box line is 5 px, more than a quarter of an 11×8 target's short side.
+        let (w, h) = (1280, 720);
+        let mut img = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::all(60.0)).unwrap();
+        let b = BBox::new(600.0, 300.0, 11.0, 8.0);
+        let e = Ellipse2 { centre: Vector2::new(605.5, 304.0), shape: Matrix2::new(30.0, 0.0, 0.0, 20.0) };
+        let mut r = result(b, e);
+        r.frame_width = w;
+        r.frame_height = h;
+        let mut ov = Overlay::new(OverlayConfig { hud: false, ..OverlayConfig::default() });
+        ov.draw(&mut img, &r).unwrap();
+        // the target's own pixels just inside its edges stay free of red; the border lies outside
+        assert!(!is_red(px(&img, 605.5, 300.5)), "{:?}", px(&img, 605.5, 300.5));
+        assert!(!is_red(px(&img, 600.5, 304.0)));
+        assert!(is_red(px(&img, 605.5, 297.5)), "{:?}", px(&img, 605.5, 297.5));
+        assert!(is_red(px(&img, 613.5, 304.0)), "{:?}", px(&img, 613.5, 304.0));
+
+        // The same set under `uncertain`: no cyan anywhere on its boundary.
+        let mut img = Mat::new_rows_cols_with_default(240, 320, CV_8UC3, Scalar::all(60.0)).unwrap();
+        let e = Ellipse2 { centre: Vector2::new(160.0, 120.0), shape: Matrix2::new(1600.0, 0.0, 0.0, 900.0) };
+        let mut r = result(BBox::from_centre(160.0, 120.0, 120.0, 100.0), e);
+        r.status = TrackStatus::Uncertain;
+        Overlay::new(OverlayConfig::default()).draw(&mut img, &r).unwrap();
+        for k in 0..48 {
+            let p = e.boundary_point(k as f64 / 48.0 * std::f64::consts::TAU);
+            assert!(!is_cyan(px(&img, p.x, p.y)), "uncertain set drawn as guaranteed at {p:?}");
         }
     }
 }
