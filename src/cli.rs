@@ -80,7 +80,8 @@ pub struct TrackArgs {
     /// Write the annotated clip here; the codec follows the extension (.mp4, .avi, .mkv).
     #[arg(short = 'o', long = "output", value_name = "OUT")]
     pub output: Option<PathBuf>,
-    /// Write per-frame estimates as CSV (one row per input frame; columns in DESIGN.md §6).
+    /// Write per-frame estimates as CSV (one row per input frame; the columns and the status
+    /// vocabulary, `uncertain` included, are in the README's "Per-frame CSV" section).
     #[arg(long, value_name = "EST.csv")]
     pub csv: Option<PathBuf>,
     /// Append det_score, cam_dx, cam_dy to the CSV (after the contract's columns).

@@ -598,6 +598,7 @@ pub fn plot(path: &Path, gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) ->
             Some(TrackStatus::Coast) => ("coast", RGBColor(240, 200, 0)),
             Some(TrackStatus::Outlier) => ("outlier", RGBColor(255, 120, 0)),
             Some(TrackStatus::Reset) => ("reset", RGBColor(160, 60, 200)),
+            Some(TrackStatus::Uncertain) => ("uncertain", RGBColor(255, 80, 255)),
             Some(TrackStatus::Lost) => ("lost", RGBColor(220, 0, 0)),
             _ => continue,
         };
