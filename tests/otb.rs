@@ -1,22 +1,22 @@
 //! Real footage, when it is there: OTB Car1 from `../shared/data/otb-car1` (not shipped with the
-//! project; the test says so and passes without it). OTB one-pass protocol: the first
+//! project; the tests say so and pass without it), and the aerial clips of `../shared/data/uav`. OTB one-pass protocol: the first
 //! ground-truth box seeds the tracker, which is never re-seeded. The thresholds are the issue's
 //! acceptance figures: success AUC at least OpenCV CSRT's 0.459 less the 0.02 decoder margin,
 //! and the true centre within 2 px of an ellipse no larger than the true box on ≥ 95% of frames.
 
 use ellitrack::config::Config;
-use ellitrack::eval::{read_groundtruth, row_from_result, MetricsAcc};
+use ellitrack::eval::{read_groundtruth, row_from_result, Metrics, MetricsAcc};
 use ellitrack::pipeline::{Tracker, TrackerOptions};
 use ellitrack::video::{open_source, Frame};
 use std::path::Path;
 
-#[test]
-fn car1_one_pass_beats_csrt_with_a_tight_guaranteed_ellipse() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/otb-car1");
-    let (clip, gt_path) = (dir.join("car1.mp4"), dir.join("groundtruth_rect.txt"));
+/// One-pass OTB run of the default tracker on `clip`, scored against `gt_path`; `None` (with a
+/// message) when the data is absent.
+fn one_pass(dir: &Path, clip: &str) -> Option<Metrics> {
+    let (clip, gt_path) = (dir.join(clip), dir.join("groundtruth_rect.txt"));
     if !clip.exists() || !gt_path.exists() {
         eprintln!("skipped: {} not found (evaluation data, not part of the project)", dir.display());
-        return;
+        return None;
     }
     let gt = read_groundtruth(&gt_path).unwrap();
     let mut source = open_source(clip.to_str().unwrap(), None).unwrap();
@@ -28,10 +28,34 @@ fn car1_one_pass_beats_csrt_with_a_tight_guaranteed_ellipse() {
         acc.add(gt.get(k).and_then(|g| g.as_ref()), &row_from_result(&r));
         k += 1;
     }
-    let m = acc.finish();
+    Some(acc.finish())
+}
+
+fn shared_data() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data")
+}
+
+#[test]
+fn car1_one_pass_beats_csrt_with_a_tight_guaranteed_ellipse() {
+    let Some(m) = one_pass(&shared_data().join("otb-car1"), "car1.mp4") else { return };
     assert_eq!(m.frames, 1020, "Car1 has 1020 annotated frames");
     assert!(m.success_auc >= 0.459 - 0.02, "success AUC {:.3}", m.success_auc);
     assert!(m.precision_20px >= 0.95, "precision@20 {:.3}", m.precision_20px);
     assert!(m.inside_ellipse_2px >= 0.95, "centre within 2 px of the ellipse on {:.3}", m.inside_ellipse_2px);
     assert!(m.ellipse_le_box >= 0.95, "ellipse no larger than the box on {:.3}", m.ellipse_le_box);
+    // The honest-bounds issue's no-regression bar: AUC ≥ 0.80 with every vouching frame held.
+    assert!(m.success_auc >= 0.80, "success AUC {:.3}", m.success_auc);
+    assert!(m.honest >= 0.999, "honest {:.3}", m.honest);
+}
+
+/// Aerial clips on which the premise monitor keeps the guarantee honest (the bar:
+/// honest ≥ 0.95): a rotating night camera (S1301), a spinning car (DriftCar1), a truck growing
+/// from 11 to 63 px (truck4_2). The monitor must not reach it by vouching for nothing.
+#[test]
+fn aerial_clips_vouch_only_for_sets_that_hold() {
+    for name in ["S1301", "DriftCar1", "truck4_2"] {
+        let Some(m) = one_pass(&shared_data().join("uav").join(name), &format!("{name}.mp4")) else { continue };
+        assert!(m.honest >= 0.95, "{name}: honest {:.3} of {} vouching frames", m.honest, m.vouching);
+        assert!(m.vouching >= m.frames / 20, "{name}: vouches on {} of {} frames", m.vouching, m.frames);
+    }
 }
