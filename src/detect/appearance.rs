@@ -18,6 +18,8 @@ use opencv::prelude::*;
 
 /// Smallest template side in px.
 const MIN_TEMPLATE_PX: i32 = 4;
+/// Longest template side matched by [`Appearance::locate`]; larger targets are matched shrunk.
+const LOCATE_MAX_SIDE_PX: f64 = 96.0;
 
 pub struct Appearance {
     cfg: DetectorConfig,
@@ -38,6 +40,11 @@ pub struct Appearance {
     last_scale: f64,
     /// Where the last result map lies: the search window's origin and the template's size.
     last_window: (i32, i32, i32, i32),
+    /// The last `locate`'s shrink factor and the image px origin of its shrunk window.
+    locate_scale: f64,
+    locate_origin: (i32, i32),
+    /// The shrunk search window (reused).
+    small: Mat,
     /// Frames matched since seeding (for `scale_search_every`).
     frames: u64,
 }
@@ -58,6 +65,9 @@ impl Appearance {
             blended: Mat::default(),
             last_scale: 1.0,
             last_window: (0, 0, 0, 0),
+            locate_scale: 1.0,
+            locate_origin: (0, 0),
+            small: Mat::default(),
             frames: 0,
         }
     }
@@ -124,20 +134,58 @@ impl Appearance {
 
     /// The template's best match, at the tracked size, for centres in `gate` (plus the search
     /// margin, so a peak beyond the gate is seen where it is rather than clipped to its edge):
-    /// the long-term memory's view of where the target is.
+    /// the long-term memory's view of where the target is. A large target is matched on a
+    /// window shrunk so the template's long side is `LOCATE_MAX_SIDE_PX` (the cost of NCC grows
+    /// with the template's area; the peak is refined to sub-pixel and mapped back).
     pub fn locate(&mut self, grey: &Mat, gate: &Gate) -> Result<Option<(Vector2<f64>, f64)>> {
         if !self.is_seeded() {
             return Ok(None);
         }
-        self.match_at(grey, gate, self.scale)
+        let long = (self.base_w.max(self.base_h) * self.scale).max(1.0);
+        let f = (LOCATE_MAX_SIDE_PX / long).min(1.0);
+        if f >= 1.0 {
+            self.locate_scale = 1.0;
+            return self.match_at(grey, gate, self.scale);
+        }
+        // The window of image px the full-size search would cover, shrunk by f.
+        let (tw, th) = (self.base_w * self.scale, self.base_h * self.scale);
+        let m = self.cfg.search_margin_px;
+        let x0 = ((gate.centre.x - gate.half.x - m - tw / 2.0).floor() as i32).max(0);
+        let y0 = ((gate.centre.y - gate.half.y - m - th / 2.0).floor() as i32).max(0);
+        let x1 = ((gate.centre.x + gate.half.x + m + tw / 2.0).ceil() as i32).min(grey.cols());
+        let y1 = ((gate.centre.y + gate.half.y + m + th / 2.0).ceil() as i32).min(grey.rows());
+        if x1 - x0 < tw as i32 || y1 - y0 < th as i32 {
+            return Ok(None);
+        }
+        let roi = Mat::roi(grey, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("appearance: search window")?;
+        let size = Size::new((((x1 - x0) as f64) * f).round() as i32, (((y1 - y0) as f64) * f).round() as i32);
+        imgproc::resize(&roi, &mut self.small, size, 0.0, 0.0, imgproc::INTER_AREA).cv("appearance: shrinking")?;
+        // Match in the shrunk window's own pixels: a gate centred on it, the margin folded in.
+        let half = Vector2::new(size.width as f64 / 2.0, size.height as f64 / 2.0);
+        let shrunk_gate = Gate { centre: half, half: (half - Vector2::new(tw, th) * f / 2.0).map(|v| v.max(0.0)) };
+        let saved = std::mem::replace(&mut self.cfg.search_margin_px, 0.0);
+        let small = std::mem::take(&mut self.small);
+        let found = self.match_at(&small, &shrunk_gate, self.scale * f);
+        self.small = small;
+        self.cfg.search_margin_px = saved;
+        self.locate_scale = f;
+        self.locate_origin = (x0, y0);
+        Ok(found?.map(|(c, score)| (Vector2::new(x0 as f64 + c.x / f, y0 as f64 + c.y / f), score)))
     }
 
-    /// The last match's score for a template centred at `centre` (nearest pixel of the result
-    /// map); `None` outside it.
+    /// The last match's score for a template centred at `centre` (image px; nearest pixel of the
+    /// result map, in the shrunk window after a shrunk [`Self::locate`]); `None` outside it.
     pub fn score_at(&self, centre: Vector2<f64>) -> Option<f64> {
         let (x0, y0, tw, th) = self.last_window;
-        let x = (centre.x - tw as f64 / 2.0 - x0 as f64).round() as i32;
-        let y = (centre.y - th as f64 / 2.0 - y0 as f64).round() as i32;
+        let f = self.locate_scale;
+        let c = if f < 1.0 {
+            let (ox, oy) = self.locate_origin;
+            Vector2::new((centre.x - ox as f64) * f, (centre.y - oy as f64) * f)
+        } else {
+            centre
+        };
+        let x = (c.x - tw as f64 / 2.0 - x0 as f64).round() as i32;
+        let y = (c.y - th as f64 / 2.0 - y0 as f64).round() as i32;
         if self.result.empty() || x < 0 || y < 0 || x >= self.result.cols() || y >= self.result.rows() {
             return None;
         }
