@@ -629,9 +629,9 @@ impl Tracker {
         }
     }
 
-    /// A detection the memory did not vouch for was used with a widened bound: the correlation
-    /// filter still adapts to it (appearance changes that the memory has not seen), but the
-    /// memory does not learn.
+    /// A detection the memory did not vouch for was used (with σ × `unverified_sigma_factor`):
+    /// the correlation filter still adapts to it (appearance the memory has not seen), the
+    /// memory only follows the size.
     fn detector_learns(&mut self, input: &DetectInput<'_>, d: &Detection) -> Result<()> {
         if matches!(self.cfg.detector.kind, DetectorKind::Auto | DetectorKind::Appearance)
             && self.cfg.detector.appearance_model == AppearanceModel::Dcf
@@ -688,8 +688,8 @@ impl Tracker {
         Ok(best)
     }
 
-    /// While the set is not vouched for: the verified memory's own strong match in the gate, as
-    /// a candidate beside the detector's (which may be what drifted).
+    /// After a frame without verified evidence: the verified memory's own strong match in the
+    /// gate, as a candidate beside the detector's (which may be what drifted).
     fn memory_candidate(&mut self, input: &DetectInput<'_>, gate: &Gate) -> Result<Option<Detection>> {
         if self.cfg.detector.appearance_model == AppearanceModel::Ncc {
             return Ok(None);
