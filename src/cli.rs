@@ -4,6 +4,7 @@
 use crate::config::{Config, DetectorKind};
 use crate::filter::FilterKind;
 use crate::geometry::BBox;
+use crate::paths::Named;
 use crate::pipeline::{run_track, RunOptions};
 use crate::synth::{PanBehaviour, Scenario, SynthOptions};
 use anyhow::{bail, Context, Result};
@@ -283,6 +284,7 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
         progress: !a.no_progress && !a.quiet,
         gt: a.gt.clone(),
         csv_extra: a.csv_extra,
+        config: a.config.clone(),
     };
     let s = run_track(cfg, &opts, interrupt)?;
     if s.interrupted {
@@ -409,6 +411,11 @@ fn synth(a: SynthArgs) -> Result<()> {
 }
 
 fn eval(a: EvalArgs) -> Result<()> {
+    if let Some(p) = &a.plot {
+        let mut inputs = vec![Named::new("--gt", &a.gt)];
+        inputs.extend(a.est.iter().map(|e| Named::new("--est", e)));
+        crate::paths::check(&inputs, &[Named::new("--plot", p)])?;
+    }
     let gt = crate::eval::read_groundtruth(&a.gt)?;
     let mut runs = Vec::with_capacity(a.est.len());
     for p in &a.est {
@@ -439,6 +446,9 @@ fn eval(a: EvalArgs) -> Result<()> {
 }
 
 fn filter(a: FilterArgs) -> Result<()> {
+    if let Some(p) = &a.output {
+        crate::paths::check(&[Named::new("MEAS", &a.meas), Named::new("--model", &a.model)], &[Named::new("-o", p)])?;
+    }
     let model = crate::offline::ModelFile::load(&a.model)?;
     let meas = crate::offline::read_measurements(&a.meas, model.m())?;
     let rows = crate::offline::run(&model, &meas, a.filter, &a.model.display().to_string())?;

@@ -49,6 +49,7 @@ pub mod geometry;
 pub mod offline;
 pub mod output;
 pub mod overlay;
+pub mod paths;
 pub mod pipeline;
 pub mod plot;
 pub mod premise;

@@ -788,6 +788,8 @@ pub struct RunOptions {
     pub gt: Option<PathBuf>,
     /// Append the extension columns (detection score, camera motion) to the CSV.
     pub csv_extra: bool,
+    /// The config file read (an input no output may replace).
+    pub config: Option<PathBuf>,
 }
 
 /// What a run did (the JSON summary).
@@ -814,6 +816,7 @@ pub struct RunSummary {
 /// Runs the tracker over a whole input. `interrupt` is polled between frames: when it is set,
 /// the current frame is finished and every output is closed so it is complete for the frames done.
 pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Result<RunSummary> {
+    check_paths(opts)?;
     let mut source: Box<dyn FrameSource> = crate::video::open_source(&opts.input, opts.fps)?;
     let gt = opts.gt.as_deref().map(crate::eval::read_groundtruth).transpose()?;
     let mut metrics = gt.as_ref().map(|_| crate::eval::MetricsAcc::default());
@@ -1042,6 +1045,33 @@ fn write_frames(
         }
     }
     Err(Error::Usage("the run stopped before its outputs were complete".into()))
+}
+
+/// Before any work: no output on an input or on another output, every output folder present.
+fn check_paths(opts: &RunOptions) -> Result<()> {
+    use crate::paths::{check, check_folder, Named};
+    let input = crate::paths::input_location(&opts.input);
+    let mut inputs: Vec<Named<'_>> = Vec::new();
+    if let Some(p) = &input {
+        inputs.push(Named::new("INPUT", p));
+    }
+    for (flag, p) in [("--gt", &opts.gt), ("--config", &opts.config)] {
+        if let Some(p) = p {
+            inputs.push(Named::new(flag, p));
+        }
+    }
+    let outputs: Vec<Named<'_>> =
+        [("-o", &opts.output_clip), ("--csv", &opts.csv), ("--mot", &opts.mot), ("--summary-json", &opts.summary_json)]
+            .into_iter()
+            .filter_map(|(flag, p)| p.as_deref().map(|p| Named::new(flag, p)))
+            .collect();
+    check(&inputs, &outputs)?;
+    if let Some(d) = &opts.frames_dir {
+        let mut all = inputs.clone();
+        all.extend(outputs.iter().cloned());
+        check_folder(&all, &Named::new("--frames-dir", d))?;
+    }
+    Ok(())
 }
 
 fn out_err(p: Option<&std::path::Path>, e: std::io::Error) -> Error {

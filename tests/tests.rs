@@ -5,6 +5,7 @@ mod cli;
 mod detectors;
 mod egomotion;
 mod otb;
+mod paths;
 mod pipeline;
 mod properties;
 mod util;
