@@ -144,7 +144,7 @@ impl FrameSource for CaptureSource {
     }
 }
 
-/// Image files read one by one: a folder (sorted by name; OTB's `img/` subfolder is entered)
+/// Image files read one by one: a folder (in natural order, 2 before 10; OTB's `img/` subfolder is entered)
 /// or a printf pattern such as `img/%04d.jpg` (first index 0 or 1, up to the first gap).
 pub struct ImageListSource {
     files: Vec<PathBuf>,
@@ -170,7 +170,8 @@ impl ImageListSource {
                             .unwrap_or(false)
                 })
                 .collect();
-            v.sort();
+            // Natural order: numbers compare as numbers, so 2.png comes before 10.png.
+            v.sort_by(|a, b| natord::compare(&a.to_string_lossy(), &b.to_string_lossy()));
             Ok(v)
         };
         let mut files = list(&dir)?;

@@ -307,3 +307,43 @@ fn annotated_frames_agree_with_the_csv() {
     assert!(box_ok as f64 >= 0.95 * box_n as f64, "box: {box_ok}/{box_n} border points red");
     assert!(ell_ok as f64 >= 0.95 * ell_n as f64, "ellipse: {ell_ok}/{ell_n} boundary points cyan");
 }
+
+/// A folder of frames named 1.png … 12.png is read in natural order (2 before 10): tracking it
+/// gives the same rows as tracking the clip the frames came from.
+#[test]
+fn frame_folder_is_read_in_natural_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_clip(d, 12, 6);
+    let boxarg = ["--init-box", "200,140,56,26", "--fps", "25", "-q"];
+    let plain = d.join("plain");
+    std::fs::create_dir(&plain).unwrap();
+    // The clip's own frames, unpadded names.
+    let mut cap =
+        opencv::videoio::VideoCapture::from_file(d.join("clip.avi").to_str().unwrap(), opencv::videoio::CAP_ANY)
+            .unwrap();
+    let mut m = opencv::core::Mat::default();
+    let mut k = 0;
+    while opencv::prelude::VideoCaptureTrait::read(&mut cap, &mut m).unwrap()
+        && !opencv::prelude::MatTraitConst::empty(&m)
+    {
+        k += 1;
+        let p = plain.join(format!("{k}.png"));
+        opencv::imgcodecs::imwrite(p.to_str().unwrap(), &m, &opencv::core::Vector::new()).unwrap();
+    }
+    assert_eq!(k, 12);
+    let (a, b) = (d.join("a.csv"), d.join("b.csv"));
+    ellitrack().arg("track").arg(d.join("clip.avi")).arg("--csv").arg(&a).args(boxarg).assert().success();
+    ellitrack().arg("track").arg(&plain).arg("--csv").arg(&b).args(boxarg).assert().success();
+    let (ra, rb) = (csv_rows(&a), csv_rows(&b));
+    assert_eq!(ra.len(), rb.len());
+    for (x, y) in ra.iter().zip(&rb) {
+        // status, detection and estimate columns (time_s is the same too at the same --fps)
+        assert_eq!(
+            x.iter().skip(2).take(9).collect::<Vec<_>>(),
+            y.iter().skip(2).take(9).collect::<Vec<_>>(),
+            "frame {}",
+            &x[0]
+        );
+    }
+}
