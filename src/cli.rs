@@ -288,7 +288,7 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
     };
     let s = run_track(cfg, &opts, interrupt)?;
     if s.interrupted {
-        eprintln!("interrupted: outputs are complete for the {} frames processed", s.frames);
+        eprintln!("interrupted at frame {}: outputs are complete for the {} frames processed", s.frames, s.frames);
     }
     if !a.quiet {
         let st: Vec<String> = s.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
@@ -355,7 +355,7 @@ fn demo(a: DemoArgs, interrupt: &AtomicBool) -> Result<()> {
     crate::output::write_text(&report_path, &report)?;
     print!("{report}");
     if s.interrupted {
-        eprintln!("interrupted: outputs are complete for the {} frames processed", s.frames);
+        eprintln!("interrupted at frame {}: outputs are complete for the {} frames processed", s.frames, s.frames);
     }
     Ok(())
 }

@@ -5,6 +5,30 @@ use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
+/// SIGINT (Ctrl-C), SIGTERM (a scheduler's or `kill`'s stop) and SIGHUP (a closed terminal) all
+/// finish the current frame and close every output for the frames done; a second one aborts
+/// (leaving only hidden temporary files, never a final name). Either way the exit code is
+/// 128 + the signal's number (130, 143, 129), so a script can tell an interrupted run from a
+/// complete one.
+fn install_signal_handlers(interrupt: &Arc<AtomicBool>, which: &Arc<AtomicUsize>) -> std::io::Result<()> {
+    use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
+    for sig in [SIGINT, SIGTERM, SIGHUP] {
+        // Registered first, so it sees the flag as it was before this signal set it.
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, interrupt.clone())?;
+        signal_hook::flag::register_usize(sig, which.clone(), sig as usize)?;
+        signal_hook::flag::register(sig, interrupt.clone())?;
+    }
+    // The handlers only set flags; this thread says so once, outside the signal context.
+    let interrupt = interrupt.clone();
+    std::thread::spawn(move || {
+        while !interrupt.load(Ordering::SeqCst) {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        eprintln!("\ninterrupt: finishing the current frame and closing the outputs (again to abort)");
+    });
+    Ok(())
+}
+
 fn main() -> ExitCode {
     // FFmpeg's own log lines ("moov atom not found", …) would repeat our one-line error in its
     // words; keep them off unless the user asked for them.
@@ -13,24 +37,18 @@ fn main() -> ExitCode {
     }
     let cli = ellitrack::cli::Cli::parse();
     let interrupt = Arc::new(AtomicBool::new(false));
-    let presses = Arc::new(AtomicUsize::new(0));
-    {
-        let interrupt = interrupt.clone();
-        let _ = ctrlc::set_handler(move || {
-            if presses.fetch_add(1, Ordering::SeqCst) == 0 {
-                eprintln!("\ninterrupt: finishing the current frame and closing the outputs (Ctrl-C again to abort)");
-                interrupt.store(true, Ordering::SeqCst);
-            } else {
-                // Only temporary (hidden .partial) files can be left; no final name is written.
-                std::process::exit(130);
-            }
-        });
+    let which = Arc::new(AtomicUsize::new(0));
+    if let Err(e) = install_signal_handlers(&interrupt, &which) {
+        eprintln!("warning: signals will stop the run at once (cannot install handlers: {e})");
     }
-    match ellitrack::cli::run(cli, &interrupt) {
-        Ok(()) => ExitCode::SUCCESS,
+    let result = ellitrack::cli::run(cli, &interrupt);
+    let signal = which.load(Ordering::SeqCst);
+    match result {
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE
         }
+        Ok(()) if signal != 0 => ExitCode::from((128 + signal).min(255) as u8),
+        Ok(()) => ExitCode::SUCCESS,
     }
 }

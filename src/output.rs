@@ -16,6 +16,32 @@ pub fn partial_path(target: &Path) -> PathBuf {
     target.with_file_name(tmp)
 }
 
+/// [`partial_path`] for a new write of `target`, after removing the temporary files that runs
+/// no longer alive left for the same target (a `kill -9`, a power cut): they are ours, by name,
+/// and can never be completed.
+pub fn claim_partial(target: &Path) -> PathBuf {
+    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let ext = target.extension().map(|e| format!(".{}", e.to_string_lossy())).unwrap_or_default();
+    let dir = target.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    remove_stale_partials(dir, &name, &ext);
+    partial_path(target)
+}
+
+/// Removes `dir`'s temporary files (`.NAME….partial-PID.EXT`, as [`partial_path`] names them)
+/// whose NAME starts with `name_prefix` and whose writing process is no longer alive.
+pub fn remove_stale_partials(dir: &Path, name_prefix: &str, ext: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let file = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = file.strip_prefix('.').filter(|r| r.starts_with(name_prefix)) else { continue };
+        let Some((_, tail)) = rest.rsplit_once(".partial-") else { continue };
+        let Some(Ok(pid)) = tail.strip_suffix(ext).map(str::parse::<u32>) else { continue };
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
 /// A file written to a temporary name and renamed onto its target by [`AtomicFile::commit`].
 /// Dropped without a commit (an error, a panic, an interrupt), the temporary file is removed
 /// and the target is left untouched.
@@ -27,7 +53,7 @@ pub struct AtomicFile {
 
 impl AtomicFile {
     pub fn create(target: &Path) -> io::Result<AtomicFile> {
-        let tmp = partial_path(target);
+        let tmp = claim_partial(target);
         let f = File::create(&tmp).map_err(|e| io::Error::new(e.kind(), format!("cannot create the file: {e}")))?;
         Ok(AtomicFile { target: target.to_path_buf(), tmp, out: Some(BufWriter::new(f)) })
     }
@@ -179,6 +205,22 @@ mod tests {
         f.commit().unwrap();
         assert_eq!(std::fs::read_to_string(&target).unwrap(), "whole\n");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn stale_partials_of_dead_runs_are_removed_live_ones_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("est.csv");
+        // pid 4194304 is above Linux's pid_max: never alive
+        let dead = dir.path().join(".est.csv.partial-4194304.csv");
+        let live = dir.path().join(format!(".est.csv.partial-{}.csv", 1)); // init is alive
+        let other = dir.path().join(".other.csv.partial-4194304.csv");
+        for p in [&dead, &live, &other] {
+            std::fs::write(p, b"x").unwrap();
+        }
+        let tmp = claim_partial(&target);
+        assert!(!dead.exists() && live.exists() && other.exists());
+        assert_eq!(tmp, partial_path(&target));
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! PNG folder). Sources need not know their length. Everything OpenCV-video-facing is here.
 
 use crate::error::{CvContext, Error, Result};
-use crate::output::partial_path;
+use crate::output::{claim_partial, partial_path};
 use opencv::core::{Mat, Size};
 use opencv::prelude::*;
 use opencv::{imgcodecs, imgproc, videoio};
@@ -315,7 +315,7 @@ pub struct VideoSink {
 impl VideoSink {
     pub fn create(target: &Path, fps: f64, size: Size) -> Result<Self> {
         let codecs = codecs_for(target)?;
-        let tmp = partial_path(target);
+        let tmp = claim_partial(target);
         let tmp_s = tmp.display().to_string();
         let name = target.display().to_string();
         if let Some(parent) = target.parent().filter(|p| !p.as_os_str().is_empty()) {
@@ -395,6 +395,7 @@ impl PngDirSink {
     pub fn create(dir: &Path) -> Result<Self> {
         std::fs::create_dir_all(dir)
             .map_err(|e| Error::output(dir.display(), format!("cannot create the folder: {e}")))?;
+        crate::output::remove_stale_partials(dir, "frame_", ".png");
         Ok(Self { dir: dir.to_path_buf(), next: 1, rgb: Mat::default() })
     }
 }

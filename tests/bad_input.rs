@@ -119,10 +119,16 @@ fn truncated_video_is_processed_as_far_as_it_decodes() {
     assert_eq!(crate::util::count_frames(&d.join("out.avi")), rows);
 }
 
-/// Ctrl-C (SIGINT) finishes the current frame, closes the clip so it plays, writes the CSV for
-/// the frames done, and says so.
+/// Ctrl-C (SIGINT), SIGTERM and SIGHUP finish the current frame, close the clip so it plays,
+/// write the CSV for the frames done, say so, and exit 128 + the signal (not 0).
 #[test]
 fn interrupt_closes_every_output_for_the_frames_done() {
+    for (sig, code) in [(libc::SIGINT, 130), (libc::SIGTERM, 143), (libc::SIGHUP, 129)] {
+        interrupted_run(sig, code);
+    }
+}
+
+fn interrupted_run(sig: libc::c_int, code: i32) {
     use ellitrack::synth::{Scenario, SynthOptions};
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -155,12 +161,19 @@ fn interrupt_closes_every_output_for_the_frames_done() {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     // SAFETY: sending a signal to our own child process.
-    let rc = unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) };
+    let rc = unsafe { libc::kill(child.id() as libc::pid_t, sig) };
     assert_eq!(rc, 0);
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(out.status.success(), "exit {:?}: {err}", out.status);
-    assert!(err.contains("interrupted"), "{err}");
+    assert_eq!(out.status.code(), Some(code), "signal {sig}: {err}");
+    assert!(err.contains("interrupted at frame"), "{err}");
+    let partial: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .chain(std::fs::read_dir(d.join("png")).unwrap())
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".partial"))
+        .collect();
+    assert!(partial.is_empty(), "signal {sig}: temporary files left: {partial:?}");
     let rows = csv_rows(&d.join("est.csv")).len();
     assert!((20..400).contains(&rows), "{rows} rows");
     assert_eq!(crate::util::count_frames(&d.join("out.avi")), rows, "the clip holds every frame done");
@@ -172,4 +185,38 @@ fn interrupt_closes_every_output_for_the_frames_done() {
             .count(),
         rows
     );
+}
+
+/// `kill -9` leaves hidden temporary files; the next run on the same targets removes them.
+#[test]
+fn the_next_run_removes_what_a_killed_one_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_clip(d, 200, 3);
+    let first = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap().lines().next().unwrap().to_string();
+    let args =
+        ["track", "clip.avi", "--init-box", &first, "--csv", "est.csv", "-o", "out.avi", "--frames-dir", "png", "-q"];
+    let bin = assert_cmd::cargo::cargo_bin("ellitrack");
+    let mut child = std::process::Command::new(&bin).current_dir(d).args(args).spawn().unwrap();
+    let start = std::time::Instant::now();
+    while std::fs::read_dir(d.join("png")).map(|r| r.count()).unwrap_or(0) < 10 {
+        assert!(start.elapsed().as_secs() < 60, "no progress");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    child.kill().unwrap(); // SIGKILL
+    child.wait().unwrap();
+    let partials = |d: &Path| -> Vec<String> {
+        std::fs::read_dir(d)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n.contains(".partial-"))
+            .collect()
+    };
+    assert!(!partials(d).is_empty(), "a killed run leaves its temporary files");
+    assert!(!d.join("est.csv").exists() && !d.join("out.avi").exists(), "and no final name");
+    ellitrack().current_dir(d).args(args).assert().success();
+    assert!(partials(d).is_empty(), "left: {:?}", partials(d));
+    assert!(partials(&d.join("png")).is_empty(), "left: {:?}", partials(&d.join("png")));
+    assert_eq!(csv_rows(&d.join("est.csv")).len(), 200);
 }
