@@ -101,7 +101,7 @@ pub struct TrackArgs {
     #[arg(long, value_name = "GT.txt")]
     pub gt: Option<PathBuf>,
     /// Start from this box in the first frame, as X,Y,W,H in pixels (top-left corner and size).
-    #[arg(long, value_name = "X,Y,W,H")]
+    #[arg(long, value_name = "X,Y,W,H", allow_hyphen_values = true)]
     pub init_box: Option<BBox>,
     /// Which detector finds the target (overrides the config).
     #[arg(long, value_enum, value_name = "KIND")]
@@ -116,7 +116,7 @@ pub struct TrackArgs {
     #[arg(long, value_name = "CFG.toml")]
     pub config: Option<PathBuf>,
     /// Frame rate of the input, when the source has none or it is wrong.
-    #[arg(long, value_name = "F")]
+    #[arg(long, value_name = "F", allow_negative_numbers = true)]
     pub fps: Option<f64>,
     /// Do not show a progress bar.
     #[arg(long)]

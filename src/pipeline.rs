@@ -360,6 +360,13 @@ impl Tracker {
         })
     }
 
+    /// Replaces the seed box before the first frame (e.g. clipped to the frame).
+    pub fn replace_init_box(&mut self, b: BBox) {
+        if self.frames_seen == 0 {
+            self.opts.init_box = Some(b);
+        }
+    }
+
     pub fn config(&self) -> &Config {
         &self.cfg
     }
@@ -889,11 +896,12 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
                 width = frame.image.cols();
                 height = frame.image.rows();
                 if let Some(b) = &opts.init_box {
-                    if !b.inside(width as f64, height as f64) {
-                        return Err(Error::Usage(format!(
-                            "--init-box {b} lies outside the {width}x{height} first frame of {}",
-                            opts.input
-                        )));
+                    let clipped = fit_init_box(b, width, height, &opts.input)?;
+                    if clipped != *b {
+                        eprintln!(
+                            "note: --init-box {b} overhangs the {width}x{height} first frame: clipped to {clipped}"
+                        );
+                        tracker.replace_init_box(clipped);
                     }
                 }
             } else if frame.image.cols() != width || frame.image.rows() != height {
@@ -1047,6 +1055,29 @@ fn write_frames(
     Err(Error::Usage("the run stopped before its outputs were complete".into()))
 }
 
+/// The share of an init box that must lie in the first frame for it to be clipped to the frame
+/// rather than refused.
+const INIT_BOX_MIN_INSIDE: f64 = 0.5;
+
+/// An init box clipped to the frame when it is mostly inside; refused, with its overlap, when not.
+fn fit_init_box(b: &BBox, width: i32, height: i32, input: &str) -> Result<BBox> {
+    let (w, h) = (width as f64, height as f64);
+    if b.inside(w, h) {
+        return Ok(*b);
+    }
+    let inside = b.visible_fraction(w, h);
+    if inside < INIT_BOX_MIN_INSIDE {
+        return Err(Error::Usage(format!(
+            "--init-box {b} lies mostly outside the {width}x{height} first frame of {input} ({:.0}% of it inside; at least {:.0}% needed)",
+            inside * 100.0,
+            INIT_BOX_MIN_INSIDE * 100.0
+        )));
+    }
+    let (x0, y0) = (b.x.max(0.0), b.y.max(0.0));
+    let (x1, y1) = ((b.x + b.w).min(w), (b.y + b.h).min(h));
+    Ok(BBox::new(x0, y0, x1 - x0, y1 - y0))
+}
+
 /// Before any work: no output on an input or on another output, every output folder present.
 fn check_paths(opts: &RunOptions) -> Result<()> {
     use crate::paths::{check, check_folder, Named};
@@ -1093,4 +1124,22 @@ pub fn progress_bar(len: Option<usize>, enabled: bool) -> indicatif::ProgressBar
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn init_box_is_clipped_when_mostly_inside_and_refused_otherwise() {
+        let b = BBox::new(-1.0, 10.0, 20.0, 10.0);
+        assert_eq!(fit_init_box(&b, 100, 50, "x").unwrap(), BBox::new(0.0, 10.0, 19.0, 10.0));
+        let inside = BBox::new(5.0, 5.0, 10.0, 10.0);
+        assert_eq!(fit_init_box(&inside, 100, 50, "x").unwrap(), inside);
+        // 0,0,1e9,1e9 holds the frame but is almost all outside it
+        let e = fit_init_box(&BBox::new(0.0, 0.0, 1e9, 1e9), 100, 50, "x").unwrap_err().to_string();
+        assert!(e.contains("mostly outside") && e.contains("0% of it inside"), "{e}");
+        let e = fit_init_box(&BBox::new(90.0, 0.0, 40.0, 10.0), 100, 50, "x").unwrap_err().to_string();
+        assert!(e.contains("25% of it inside"), "{e}");
+    }
 }

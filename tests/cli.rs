@@ -111,6 +111,25 @@ fn init_box_outside_the_frame_fails_and_leaves_nothing() {
         .assert()
         .failure()
         .stderr(predicate::str::contains("three"));
+    // Overhanging by 1 px: clipped to the frame, said so, and tracked from the clipped box.
+    ellitrack()
+        .arg("track")
+        .arg(dir.path().join("clip.avi"))
+        .args(["--init-box", "-1,100,50,20", "--csv"])
+        .arg(&csv)
+        .assert()
+        .success()
+        .stderr(predicate::str::contains("clipped to 0,100,49,20"));
+    let rows = csv_rows(&csv);
+    assert_eq!((&rows[0][3], &rows[0][5]), ("0.00", "49.00"), "det_x, det_w of the seed");
+    // A negative number is a value, not an unknown flag.
+    ellitrack()
+        .arg("track")
+        .arg(dir.path().join("clip.avi"))
+        .args(["--fps", "-5"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("--fps must be a positive number, got -5"));
 }
 
 #[test]
