@@ -44,48 +44,88 @@ pub fn remove_stale_partials(dir: &Path, name_prefix: &str, ext: &str) {
 
 /// A file written to a temporary name and renamed onto its target by [`AtomicFile::commit`].
 /// Dropped without a commit (an error, a panic, an interrupt), the temporary file is removed
-/// and the target is left untouched.
+/// and the target is left untouched. Targets that are not regular files — `-` (standard
+/// output), a character device such as `/dev/null`, a FIFO — are written directly: a rename
+/// would replace the device with a regular file.
 pub struct AtomicFile {
     target: PathBuf,
-    tmp: PathBuf,
-    out: Option<BufWriter<File>>,
+    /// The temporary file, for a regular target.
+    tmp: Option<PathBuf>,
+    out: Option<Out>,
+}
+
+enum Out {
+    File(BufWriter<File>),
+    Stdout(BufWriter<io::Stdout>),
+}
+
+/// True for a target written in place: `-`, anything under `/dev` or `/proc` (`/dev/stdout` may
+/// lead to a regular file, but its link must stay), or an existing file that is not a regular
+/// file.
+fn written_directly(target: &Path) -> bool {
+    target.as_os_str() == "-"
+        || target.starts_with("/dev")
+        || target.starts_with("/proc")
+        || std::fs::metadata(target).map(|m| !m.is_file() && !m.is_dir()).unwrap_or(false)
 }
 
 impl AtomicFile {
     pub fn create(target: &Path) -> io::Result<AtomicFile> {
-        let tmp = claim_partial(target);
-        let f = File::create(&tmp).map_err(|e| io::Error::new(e.kind(), format!("cannot create the file: {e}")))?;
-        Ok(AtomicFile { target: target.to_path_buf(), tmp, out: Some(BufWriter::new(f)) })
+        let cannot = |e: io::Error| io::Error::new(e.kind(), format!("cannot create the file: {e}"));
+        let (tmp, out) = if target.as_os_str() == "-" {
+            (None, Out::Stdout(BufWriter::new(io::stdout())))
+        } else if written_directly(target) {
+            let f = std::fs::OpenOptions::new().write(true).open(target).map_err(cannot)?;
+            (None, Out::File(BufWriter::new(f)))
+        } else {
+            let tmp = claim_partial(target);
+            let f = File::create(&tmp).map_err(cannot)?;
+            (Some(tmp), Out::File(BufWriter::new(f)))
+        };
+        Ok(AtomicFile { target: target.to_path_buf(), tmp, out: Some(out) })
     }
 
     pub fn target(&self) -> &Path {
         &self.target
     }
 
-    /// Flushes, syncs and renames onto the target.
+    /// Flushes, syncs and renames onto the target (only flushes a target written directly).
     pub fn commit(mut self) -> io::Result<()> {
-        let out = self.out.take().expect("not yet committed");
-        let f = out.into_inner().map_err(|e| e.into_error())?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&self.tmp, &self.target)
-            .map_err(|e| io::Error::new(e.kind(), format!("cannot move the output into place: {e}")))
+        match self.out.take().expect("not yet committed") {
+            Out::Stdout(mut w) => w.flush(),
+            Out::File(w) => {
+                let f = w.into_inner().map_err(|e| e.into_error())?;
+                let Some(tmp) = self.tmp.take() else { return Ok(()) };
+                f.sync_all()?;
+                drop(f);
+                std::fs::rename(&tmp, &self.target)
+                    .map_err(|e| io::Error::new(e.kind(), format!("cannot move the output into place: {e}")))
+            }
+        }
     }
 }
 
 impl Write for AtomicFile {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.out.as_mut().expect("not yet committed").write(buf)
+        match self.out.as_mut().expect("not yet committed") {
+            Out::File(w) => w.write(buf),
+            Out::Stdout(w) => w.write(buf),
+        }
     }
     fn flush(&mut self) -> io::Result<()> {
-        self.out.as_mut().expect("not yet committed").flush()
+        match self.out.as_mut().expect("not yet committed") {
+            Out::File(w) => w.flush(),
+            Out::Stdout(w) => w.flush(),
+        }
     }
 }
 
 impl Drop for AtomicFile {
     fn drop(&mut self) {
         if self.out.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
+            if let Some(tmp) = &self.tmp {
+                let _ = std::fs::remove_file(tmp);
+            }
         }
     }
 }

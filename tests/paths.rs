@@ -101,3 +101,33 @@ fn eval_and_filter_never_overwrite_their_inputs() {
     refused(d, &["filter", "meas.csv", "--model", "m.toml", "-o", "meas.csv"], "MEAS");
     refused(d, &["filter", "meas.csv", "--model", "m.toml", "-o", "./m.toml"], "--model");
 }
+
+/// Special targets are written in place, never replaced by a rename: `/dev/null` stays a device,
+/// and `-` is standard output.
+#[test]
+fn special_targets_are_written_in_place() {
+    use std::os::unix::fs::FileTypeExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    small_clip(d, 5, 4);
+    let first = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap().lines().next().unwrap().to_string();
+    let base = ["track", "clip.avi", "--init-box", first.as_str(), "-q"];
+    ellitrack()
+        .current_dir(d)
+        .args(base)
+        .args(["--csv", "/dev/null", "--summary-json", "/dev/null"])
+        .assert()
+        .success();
+    assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device(), "/dev/null was replaced");
+    let out = ellitrack().current_dir(d).args(base).args(["--csv", "-"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("frame,time_s,status,"), "{text}");
+    assert_eq!(text.lines().count(), 6, "header and a row per frame");
+    let leftovers: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".partial"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
