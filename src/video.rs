@@ -310,6 +310,8 @@ pub struct VideoSink {
     size: Size,
     fourcc: String,
     finished: bool,
+    /// Frames handed to the writer.
+    written: usize,
 }
 
 impl VideoSink {
@@ -336,6 +338,7 @@ impl VideoSink {
                         size,
                         fourcc: code.to_string(),
                         finished: false,
+                        written: 0,
                     });
                 }
             }
@@ -362,16 +365,52 @@ impl FrameSink for VideoSink {
                 format!("frame size changed from {}x{} to {}x{}", self.size.width, self.size.height, s.width, s.height),
             ));
         }
-        self.writer.write(image).cv(&self.target.display().to_string())
+        self.writer.write(image).cv(&self.target.display().to_string())?;
+        self.written += 1;
+        Ok(())
     }
 
     fn finish(mut self: Box<Self>) -> Result<()> {
         self.writer.release().cv(&self.target.display().to_string())?;
+        // OpenCV's writer swallows write errors (a full disk gives a clip without its index):
+        // the finished file must open and hold every frame before it takes the target's name.
+        let readable = readable_frames(&self.tmp);
+        if readable < self.written {
+            return Err(Error::output(
+                self.target.display(),
+                format!(
+                    "the clip came out incomplete ({readable} of {} frames readable; is the disk full?); nothing was written",
+                    self.written
+                ),
+            ));
+        }
         std::fs::rename(&self.tmp, &self.target)
             .map_err(|e| Error::output(self.target.display(), format!("cannot move the clip into place: {e}")))?;
         self.finished = true;
         Ok(())
     }
+}
+
+/// Frames a finished clip says it holds (its index, so no decoding); 0 when it does not open.
+fn readable_frames(path: &Path) -> usize {
+    let Ok(mut cap) = quietly(|| videoio::VideoCapture::from_file(&path.display().to_string(), videoio::CAP_ANY))
+    else {
+        return 0;
+    };
+    if !cap.is_opened().unwrap_or(false) {
+        return 0;
+    }
+    let n = cap.get(videoio::CAP_PROP_FRAME_COUNT).unwrap_or(0.0);
+    let n = if n.is_finite() && n > 0.0 { n.round() as usize } else { 0 };
+    // An index without frames behind it: the last one must decode.
+    if n > 0 {
+        let mut m = Mat::default();
+        let _ = cap.set(videoio::CAP_PROP_POS_FRAMES, (n - 1) as f64);
+        if !cap.read(&mut m).unwrap_or(false) || m.empty() {
+            return n - 1;
+        }
+    }
+    n
 }
 
 impl Drop for VideoSink {
@@ -417,8 +456,15 @@ impl FrameSink for PngDirSink {
         let img = mat_to_rgb_image(image, &mut self.rgb)?;
         let target = self.dir.join(format!("frame_{:06}.png", self.next));
         let tmp = partial_path(&target);
-        img.save_with_format(&tmp, image::ImageFormat::Png)
-            .map_err(|e| Error::output(target.display(), e.to_string()))?;
+        if let Err(e) = img.save_with_format(&tmp, image::ImageFormat::Png) {
+            // A full disk must not leave a half-written frame behind.
+            let _ = std::fs::remove_file(&tmp);
+            let msg = match e {
+                image::ImageError::IoError(io) => io.to_string(),
+                other => other.to_string(),
+            };
+            return Err(Error::output(target.display(), format!("cannot write the frame: {msg}")));
+        }
         std::fs::rename(&tmp, &target).map_err(|e| Error::output(target.display(), e.to_string()))?;
         self.next += 1;
         Ok(())

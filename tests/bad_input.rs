@@ -220,3 +220,56 @@ fn the_next_run_removes_what_a_killed_one_left() {
     assert!(partials(&d.join("png")).is_empty(), "left: {:?}", partials(&d.join("png")));
     assert_eq!(csv_rows(&d.join("est.csv")).len(), 200);
 }
+
+/// A full disk: every output fails with the reason and a non-zero exit, and leaves neither a
+/// broken file under its name nor a temporary one. Needs a 32 KB tmpfs (root); skipped otherwise.
+#[test]
+fn a_full_disk_fails_loudly_and_leaves_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_clip(d, 60, 2);
+    let first = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap().lines().next().unwrap().to_string();
+    let full = d.join("full");
+    std::fs::create_dir(&full).unwrap();
+    let mounted = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=32k", "tmpfs"])
+        .arg(&full)
+        .stderr(std::process::Stdio::null())
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false);
+    if !mounted {
+        eprintln!("skipped: cannot mount a small tmpfs here (needs root)");
+        return;
+    }
+    let cases: [&[&str]; 3] = [&["-o", "full/out.mp4"], &["-o", "full/out.avi"], &["--frames-dir", "full/png"]];
+    let mut failures = Vec::new();
+    for extra in cases {
+        let out = ellitrack()
+            .current_dir(d)
+            .args(["track", "clip.avi", "--init-box", &first, "-q"])
+            .args(extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        let names: Vec<String> = walk(&full);
+        if out.status.success() || names.iter().any(|n| n.contains(".partial") || n.starts_with("out.")) {
+            failures.push(format!("{extra:?}: exit {:?}, {err:?}, left {names:?}", out.status.code()));
+        }
+        let _ = std::fs::remove_dir_all(full.join("png"));
+    }
+    let _ = std::process::Command::new("umount").arg(&full).status();
+    assert!(failures.is_empty(), "{failures:#?}");
+}
+
+fn walk(d: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(d).unwrap().flatten() {
+        if e.path().is_dir() {
+            out.extend(walk(&e.path()));
+        } else {
+            out.push(e.file_name().to_string_lossy().into_owned());
+        }
+    }
+    out
+}
