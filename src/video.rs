@@ -393,8 +393,7 @@ impl FrameSink for VideoSink {
 
 /// Frames a finished clip says it holds (its index, so no decoding); 0 when it does not open.
 fn readable_frames(path: &Path) -> usize {
-    let Ok(mut cap) = quietly(|| videoio::VideoCapture::from_file(&path.display().to_string(), videoio::CAP_ANY))
-    else {
+    let Ok(mut cap) = quietly(|| videoio::VideoCapture::from_file(path, videoio::CAP_ANY)) else {
         return 0;
     };
     if !cap.is_opened().unwrap_or(false) {
