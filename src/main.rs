@@ -29,6 +29,17 @@ fn install_signal_handlers(interrupt: &Arc<AtomicBool>, which: &Arc<AtomicUsize>
     Ok(())
 }
 
+/// True when the error is a write to a closed pipe.
+fn broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        let io = c.downcast_ref::<std::io::Error>().or(match c.downcast_ref::<ellitrack::Error>() {
+            Some(ellitrack::Error::Io(io)) => Some(io),
+            _ => None,
+        });
+        io.is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
+
 fn main() -> ExitCode {
     // FFmpeg's own log lines ("moov atom not found", …) would repeat our one-line error in its
     // words; keep them off unless the user asked for them.
@@ -44,6 +55,8 @@ fn main() -> ExitCode {
     let result = ellitrack::cli::run(cli, &interrupt);
     let signal = which.load(Ordering::SeqCst);
     match result {
+        // A reader that stopped early (`ellitrack filter … | head`) is not a failure of ours.
+        Err(e) if broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE

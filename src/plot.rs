@@ -114,7 +114,19 @@ pub fn draw(path: &Path, width: u32, height: u32, cols: usize, panels: &[Panel])
     fonts();
     let name = path.display().to_string();
     let err = |e: String| Error::output(&name, format!("plot: {e}"));
-    let tmp = crate::output::partial_path(path);
+    let tmp = crate::output::claim_partial(path);
+    // The backend reports a bad path only when it saves, wrapped three errors deep: try it first.
+    std::fs::File::create(&tmp).map_err(|e| err(format!("cannot create the file: {e}")))?;
+    /// Removes the temporary file unless the plot was moved into place.
+    struct Cleanup<'a>(&'a Path, bool);
+    impl Drop for Cleanup<'_> {
+        fn drop(&mut self) {
+            if !self.1 {
+                let _ = std::fs::remove_file(self.0);
+            }
+        }
+    }
+    let mut cleanup = Cleanup(&tmp, false);
     {
         let root = BitMapBackend::new(&tmp, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
@@ -193,5 +205,7 @@ pub fn draw(path: &Path, width: u32, height: u32, cols: usize, panels: &[Panel])
         }
         root.present().map_err(|e| err(e.to_string()))?;
     }
-    std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
+    std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))?;
+    cleanup.1 = true;
+    Ok(())
 }

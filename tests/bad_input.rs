@@ -273,3 +273,51 @@ fn walk(d: &Path) -> Vec<String> {
     }
     out
 }
+
+/// Messages a user can act on: a plot into a folder that cannot hold it names the file and the
+/// system's reason (not the backend's nested error types); a reader closing the pipe early is
+/// not an error.
+#[test]
+fn plot_path_errors_and_closed_pipes_read_well() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("gt.txt"), "0,0,10,10\n").unwrap();
+    std::fs::write(
+        d.join("est.csv"),
+        "frame,status,box_x,box_y,box_w,box_h,ell_cx,ell_cy,ell_sxx,ell_sxy,ell_syy\n1,update,0,0,10,10,5,5,1,0,1\n",
+    )
+    .unwrap();
+    let out = ellitrack()
+        .current_dir(d)
+        .args(["eval", "--gt", "gt.txt", "--est", "est.csv", "--plot", "/proc/x.png"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(!out.status.success());
+    assert!(
+        err.contains("/proc/x.png") && err.contains("cannot create the file") && !err.contains("ImageError"),
+        "{err}"
+    );
+
+    std::fs::write(
+        d.join("m.toml"),
+        "a = [[1.0]]\nc = [[1.0]]\nprocess_shape = [[0.1]]\nsigma = [1.0]\ninit_centre = [0.0]\ninit_shape = [[4.0]]\n",
+    )
+    .unwrap();
+    let rows: String = (0..200_000).map(|k| format!("{k},0.5\n")).collect();
+    std::fs::write(d.join("meas.csv"), format!("k,y0\n{rows}")).unwrap();
+    let bin = assert_cmd::cargo::cargo_bin("ellitrack");
+    let mut child = std::process::Command::new(bin)
+        .current_dir(d)
+        .args(["filter", "meas.csv", "--model", "m.toml"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 64];
+    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut first).unwrap();
+    drop(child.stdout.take()); // the reader goes away, as `head` does
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success() && !err.contains("Broken pipe"), "exit {:?}: {err}", out.status);
+}
