@@ -420,7 +420,18 @@ fn eval(a: EvalArgs) -> Result<()> {
     let mut runs = Vec::with_capacity(a.est.len());
     for p in &a.est {
         let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string());
-        runs.push((name, crate::eval::read_estimates(p)?));
+        let est = crate::eval::read_estimates(p)?;
+        let last = est.iter().map(|r| r.frame).max().unwrap_or(0);
+        if last > gt.len() {
+            eprintln!(
+                "warning: {} has {last} frames but {} only {} lines: frames {}–{last} are not scored",
+                p.display(),
+                a.gt.display(),
+                gt.len(),
+                gt.len() + 1
+            );
+        }
+        runs.push((name, est));
     }
     let metrics: Vec<(String, crate::eval::Metrics)> =
         runs.iter().map(|(n, e)| (n.clone(), crate::eval::evaluate(&gt, e))).collect();
