@@ -234,7 +234,7 @@ pub fn run(cli: Cli, interrupt: &AtomicBool) -> Result<()> {
     match cli.command {
         Command::Track(a) => track(a, interrupt),
         Command::Demo(a) => demo(a, interrupt),
-        Command::Synth(a) => synth(a),
+        Command::Synth(a) => synth(a, interrupt),
         Command::Eval(a) => eval(a),
         Command::Filter(a) => filter(a),
         Command::Simulate(a) => simulate(a),
@@ -368,7 +368,7 @@ fn parse_size(s: &str) -> Result<(i32, i32)> {
     ))
 }
 
-fn synth(a: SynthArgs) -> Result<()> {
+fn synth(a: SynthArgs, interrupt: &AtomicBool) -> Result<()> {
     let (vw, vh) = parse_size(&a.vehicle_size)?;
     let opts = SynthOptions {
         seed: a.seed,
@@ -395,7 +395,7 @@ fn synth(a: SynthArgs) -> Result<()> {
     if out > 0 {
         eprintln!("warning: the vehicle is partly or wholly out of view in {out} of {} frames (slow the vehicle or the pan lag)", sc.len());
     }
-    let (clip, codec) = sc.write_all(&a.outdir, &a.clip_name)?;
+    let (clip, codec) = sc.write_all_until(&a.outdir, &a.clip_name, interrupt)?;
     let first = sc.truth()[0];
     eprintln!(
         "wrote {} ({} frames, {codec}), groundtruth_rect.txt and state.csv in {}; first box {:.2},{:.2},{:.2},{:.2}",

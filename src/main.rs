@@ -59,7 +59,11 @@ fn main() -> ExitCode {
         Err(e) if broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            if signal != 0 {
+                ExitCode::from((128 + signal).min(255) as u8)
+            } else {
+                ExitCode::FAILURE
+            }
         }
         Ok(()) if signal != 0 => ExitCode::from((128 + signal).min(255) as u8),
         Ok(()) => ExitCode::SUCCESS,

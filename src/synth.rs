@@ -135,6 +135,12 @@ impl Scenario {
     pub fn new(opts: SynthOptions) -> Result<Self> {
         anyhow::ensure!(opts.frames > 0, "synth: --frames must be at least 1");
         anyhow::ensure!(
+            opts.width <= 4096 && opts.height <= 4096,
+            "synth: the frame must be at most 4096x4096, got {}x{}",
+            opts.width,
+            opts.height
+        );
+        anyhow::ensure!(
             opts.width >= 64 && opts.height >= 48,
             "synth: the frame must be at least 64x48, got {}x{}",
             opts.width,
@@ -261,7 +267,15 @@ impl Scenario {
         let max_pan = raw.iter().map(|r| r.5).fold(f64::NEG_INFINITY, f64::max);
         let margin = 64.0;
         let origin = margin - min_pan; // scene x of the panorama's x = 0 is -origin
-        let pano_w = (max_pan - min_pan + w + 2.0 * margin).ceil() as i32;
+        let span = max_pan - min_pan + w + 2.0 * margin;
+        // OpenCV's remap addresses at most SHRT_MAX px, and the panorama is held in memory.
+        anyhow::ensure!(
+            span.is_finite() && span <= MAX_PANORAMA_PX,
+            "synth: the camera would pan over {span:.0} px of scene, more than {MAX_PANORAMA_PX:.0}: lower --speed or --frames (now {} px/s for {} frames)",
+            opts.speed_px_s,
+            opts.frames
+        );
+        let pano_w = span.ceil() as i32;
         let pano_h = opts.height + 16;
         let panorama = render_panorama(&mut rng, pano_w, pano_h, road_y + 8.0, opts.vehicle_h as f64)?;
         let (sprite, sprite_alpha) = render_vehicle(&mut rng, opts.vehicle_w, opts.vehicle_h)?;
@@ -488,6 +502,19 @@ impl Scenario {
 
     /// Writes the clip, `groundtruth_rect.txt` and `state.csv` into `dir`; returns the clip path.
     pub fn write_all(&mut self, dir: &Path, clip_name: &str) -> Result<(PathBuf, String)> {
+        self.write_all_until(dir, clip_name, &std::sync::atomic::AtomicBool::new(false))
+    }
+
+    /// [`Self::write_all`], stopping with an error (and nothing written) once `interrupt` is set.
+    pub fn write_all_until(
+        &mut self,
+        dir: &Path,
+        clip_name: &str,
+        interrupt: &std::sync::atomic::AtomicBool,
+    ) -> Result<(PathBuf, String)> {
+        // A bare file name: the clip goes into `dir`, never beside or above it.
+        let bare = Path::new(clip_name).file_name().map(|n| n == std::ffi::OsStr::new(clip_name)).unwrap_or(false);
+        anyhow::ensure!(bare, "synth: --clip-name must be a file name inside OUTDIR, got {clip_name:?}");
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let clip = dir.join(clip_name);
         let mut sink =
@@ -495,6 +522,11 @@ impl Scenario {
         let codec = sink.fourcc().to_string();
         let mut frame = Mat::default();
         for k in 0..self.len() {
+            anyhow::ensure!(
+                !interrupt.load(std::sync::atomic::Ordering::SeqCst),
+                "synth: interrupted at frame {}; nothing was written",
+                k + 1
+            );
             self.render(k, &mut frame)?;
             crate::video::FrameSink::write(&mut sink, &frame)?;
         }
@@ -534,6 +566,9 @@ fn fill_rect_subpixel(img: &mut Mat, x: f64, y: f64, w: f64, h: f64, color: Scal
     imgproc::fill_convex_poly(img, &pts, color, imgproc::LINE_AA, SHIFT)?;
     Ok(())
 }
+
+/// Widest panorama the synthetic camera may pan over, px (OpenCV's remap limit, SHRT_MAX).
+const MAX_PANORAMA_PX: f64 = 32_000.0;
 
 /// A wide textured scene: sky with clouds, a skyline of buildings and trees, a road, grass.
 fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h: f64) -> Result<Mat> {

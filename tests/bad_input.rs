@@ -321,3 +321,43 @@ fn plot_path_errors_and_closed_pipes_read_well() {
     let err = String::from_utf8_lossy(&out.stderr).to_string();
     assert!(out.status.success() && !err.contains("Broken pipe"), "exit {:?}: {err}", out.status);
 }
+
+/// `synth` checks its limits up front (no OpenCV assertion, no runaway memory), keeps the clip
+/// inside OUTDIR, and stops on Ctrl-C with nothing written and exit 130.
+#[test]
+fn synth_limits_paths_and_interrupt() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for (args, mention) in [
+        (&["--frames", "100000"][..], "lower --speed or --frames"),
+        (&["--speed", "1e5"][..], "lower --speed or --frames"),
+        (&["--speed", "1e7", "--frames", "20"][..], "lower --speed or --frames"),
+        (&["--clip-name", "../../x.avi"][..], "must be a file name inside OUTDIR"),
+    ] {
+        let out = ellitrack().current_dir(d).args(["synth", "out"]).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(!out.status.success() && err.contains(mention) && err.lines().count() == 1, "{args:?}: {err}");
+    }
+    assert!(!d.join("x.avi").exists() && !d.parent().unwrap().join("x.avi").exists());
+    let bin = assert_cmd::cargo::cargo_bin("ellitrack");
+    let child = std::process::Command::new(bin)
+        .current_dir(d)
+        .args(["synth", "long", "--frames", "8000"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    // the clip's temporary file appears once rendering has begun
+    while !std::fs::read_dir(d.join("long")).map(|r| r.count() > 0).unwrap_or(false) {
+        assert!(start.elapsed().as_secs() < 60, "no progress");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    assert_eq!(unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGINT) }, 0);
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted at frame"), "{err}");
+    assert!(start.elapsed().as_secs() < 30, "Ctrl-C was not honoured");
+    let left: Vec<_> = std::fs::read_dir(d.join("long")).unwrap().flatten().map(|e| e.file_name()).collect();
+    assert!(left.is_empty(), "left: {left:?}");
+}
