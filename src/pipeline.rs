@@ -210,6 +210,32 @@ macro_rules! with_track {
 }
 
 impl AnyTrack {
+    /// Replaces the dynamics for a time step of `dt` s (a variable-frame-rate source). The
+    /// anchored coast assumes one A throughout, so it restarts from the current set.
+    fn set_dt(&mut self, cfg: &Config, dt: f64) {
+        let f = &cfg.filter;
+        match self {
+            AnyTrack::Cv(t) => {
+                t.filter.set_dynamics(&model::constant_velocity_2d(
+                    dt,
+                    f.accel_bound_px_s2,
+                    f.ego_bound_px,
+                    f.sigma_px,
+                ));
+                t.coast = None;
+            }
+            AnyTrack::Ca(t) => {
+                t.filter.set_dynamics(&model::constant_acceleration_2d(
+                    dt,
+                    f.jerk_bound_px_s3,
+                    f.ego_bound_px,
+                    f.sigma_px,
+                ));
+                t.coast = None;
+            }
+        }
+    }
+
     fn new(cfg: &Config, kind: FilterKind, fps: f64) -> Result<Self> {
         let f = &cfg.filter;
         let dt = 1.0 / fps;
@@ -323,6 +349,9 @@ pub struct Tracker {
     /// Frames spent lost since the last track (for `reacquire_every`).
     lost_frames: u64,
     frames_seen: usize,
+    /// The previous frame's time and the time step the model is built for, s.
+    last_time_s: Option<f64>,
+    dt: f64,
 }
 
 impl Tracker {
@@ -331,6 +360,7 @@ impl Tracker {
             return Err(Error::Usage(format!("frame rate must be positive, got {}", opts.fps)));
         }
         cfg.validate("configuration")?;
+        let nominal_dt = 1.0 / opts.fps;
         let track = AnyTrack::new(&cfg, cfg.filter.kind, opts.fps)?;
         let compare = if opts.compare && cfg.filter.kind != FilterKind::Kalman {
             Some(AnyTrack::new(&cfg, FilterKind::Kalman, opts.fps)?)
@@ -357,6 +387,8 @@ impl Tracker {
             acquire_history: Vec::new(),
             lost_frames: 0,
             frames_seen: 0,
+            last_time_s: None,
+            dt: nominal_dt,
         })
     }
 
@@ -388,6 +420,7 @@ impl Tracker {
         let input = DetectInput { bgr: img, grey: &grey, image_from_prev: ego.image_from_prev };
         let first_frame = self.frames_seen == 0;
         self.frames_seen += 1;
+        self.follow_time_step(frame.time_s);
         let sigma = self.sigma();
 
         let mut status;
@@ -586,6 +619,20 @@ impl Tracker {
             frame_width: fw,
             frame_height: fh,
         })
+    }
+
+    /// Keeps the model's time step at the frames' own spacing (variable frame rate): a step that
+    /// differs from the model's by more than 1% rebuilds A and Q.
+    fn follow_time_step(&mut self, time_s: f64) {
+        let prev = self.last_time_s.replace(time_s);
+        let Some(dt) = prev.map(|p| time_s - p).filter(|d| d.is_finite() && *d > 0.0) else { return };
+        if (dt - self.dt).abs() > 0.01 * self.dt {
+            self.dt = dt;
+            self.track.set_dt(&self.cfg, dt);
+            if let Some(c) = self.compare.as_mut() {
+                c.set_dt(&self.cfg, dt);
+            }
+        }
     }
 
     /// The measurement bound per axis for the current box: `sigma_px + sigma_rel × side`.

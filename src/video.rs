@@ -71,6 +71,12 @@ pub struct CaptureSource {
     len: Option<usize>,
     next_index: usize,
     pending: Option<Mat>,
+    /// The user gave the rate: times are index ÷ fps, whatever the container says.
+    fps_given: bool,
+    /// The previous frame's time, s.
+    last_time_s: Option<f64>,
+    /// The container's timestamps were missing or not increasing (said once).
+    warned_time: bool,
 }
 
 impl CaptureSource {
@@ -109,11 +115,40 @@ impl CaptureSource {
 
     fn from_capture(cap: videoio::VideoCapture, name: String, fps: Option<f64>) -> Result<Self> {
         let src_fps = cap.get(videoio::CAP_PROP_FPS).cv(&name)?;
+        let fps_given = fps.is_some();
         let fps =
             fps.unwrap_or(if src_fps.is_finite() && src_fps > 0.0 && src_fps < 1000.0 { src_fps } else { DEFAULT_FPS });
         let n = cap.get(videoio::CAP_PROP_FRAME_COUNT).cv(&name)?;
         let len = (n.is_finite() && n > 0.0).then_some(n as usize);
-        Ok(Self { cap, name, fps, len, next_index: 0, pending: None })
+        Ok(Self { fps_given, cap, name, fps, len, next_index: 0, pending: None, last_time_s: None, warned_time: false })
+    }
+}
+
+impl CaptureSource {
+    /// The frame just read's own time (a variable frame rate is kept), s: the container's
+    /// timestamp, unless the user gave the rate; index ÷ fps where timestamps are missing or do
+    /// not increase (said once, on standard error).
+    fn frame_time(&mut self) -> f64 {
+        let nominal = self.next_index as f64 / self.fps;
+        if self.fps_given || self.len.is_none() {
+            return nominal;
+        }
+        let ms = self.cap.get(videoio::CAP_PROP_POS_MSEC).unwrap_or(f64::NAN);
+        let t = ms / 1000.0;
+        let fine = t.is_finite() && t >= 0.0 && self.last_time_s.map(|p| t > p).unwrap_or(true);
+        if fine {
+            return t;
+        }
+        if !self.warned_time {
+            self.warned_time = true;
+            eprintln!(
+                "warning: {}: frame {} has no increasing timestamp; times follow {:.3} fps from there",
+                self.name,
+                self.next_index + 1,
+                self.fps
+            );
+        }
+        self.last_time_s.map(|p| p + 1.0 / self.fps).unwrap_or(nominal)
     }
 }
 
@@ -129,7 +164,8 @@ impl FrameSource for CaptureSource {
         }
         to_bgr8(&mut frame.image, &self.name)?;
         frame.index = self.next_index;
-        frame.time_s = self.next_index as f64 / self.fps;
+        frame.time_s = self.frame_time();
+        self.last_time_s = Some(frame.time_s);
         self.next_index += 1;
         Ok(true)
     }

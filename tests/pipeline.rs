@@ -104,3 +104,40 @@ fn static_camera_is_the_identity_case() {
     });
     check("static", o);
 }
+
+/// A variable frame rate: the same frames stamped at twice their spacing for the second half.
+/// The tracker steps by each frame's own time, so the scene velocity it reports there is half
+/// the synthetic truth's (the same displacement over twice the time), and the set still holds
+/// the truth.
+#[test]
+fn each_frame_steps_by_its_own_timestamp() {
+    let mut sc = Scenario::new(SynthOptions { frames: 120, seed: 3, ..SynthOptions::default() }).unwrap();
+    let truth = sc.truth().to_vec();
+    let first = truth[0];
+    let fps = sc.opts.fps;
+    let opts = TrackerOptions {
+        fps,
+        init_box: Some(BBox::new(first.box_x, first.box_y, first.box_w, first.box_h)),
+        compare: false,
+    };
+    let mut tracker = Tracker::new(Config::default(), opts).unwrap();
+    let mut frame = Frame::default();
+    let half = truth.len() / 2;
+    let time = |k: usize| if k <= half { k as f64 / fps } else { (half + 2 * (k - half)) as f64 / fps };
+    let (mut ratios, mut inside) = (Vec::new(), 0);
+    for (k, t) in truth.iter().enumerate() {
+        sc.render(k, &mut frame.image).unwrap();
+        frame.index = k;
+        frame.time_s = time(k);
+        let r = tracker.process(&frame).unwrap();
+        let Some(e) = r.estimate else { continue };
+        inside += (e.ellipse_in_image.mahalanobis2(&Vector2::new(t.cx, t.cy)) <= 1.0) as usize;
+        if k > half + 20 && t.scene_vx.abs() > 20.0 {
+            ratios.push(e.velocity_scene.x / t.scene_vx);
+        }
+    }
+    ratios.sort_by(|a, b| a.total_cmp(b));
+    let median = ratios[ratios.len() / 2];
+    assert!((median - 0.5).abs() < 0.1, "median velocity ratio {median:.3} over {} frames", ratios.len());
+    assert!(inside as f64 >= 0.99 * truth.len() as f64, "inside on {inside}/{}", truth.len());
+}

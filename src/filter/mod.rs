@@ -152,6 +152,19 @@ impl<const N: usize, const M: usize> AnyFilter<N, M> {
         }
     }
 
+    /// Replaces the model's dynamics (A, Q and the process centre) for the following steps, e.g.
+    /// when the time step changes; σ and C stay.
+    pub fn set_dynamics(&mut self, from: &LinearModel<N, M>) {
+        let m = match self {
+            AnyFilter::SetMembership(f) => &mut f.model,
+            AnyFilter::Kalman(f) => &mut f.model,
+            AnyFilter::Paper(f) => &mut f.model,
+        };
+        m.A = from.A;
+        m.Q = from.Q;
+        m.w_centre = from.w_centre;
+    }
+
     pub fn kind(&self) -> FilterKind {
         match self {
             AnyFilter::SetMembership(_) => FilterKind::SetMembership,
