@@ -460,18 +460,7 @@ fn filter(a: FilterArgs) -> Result<()> {
     if let Some(p) = &a.output {
         crate::paths::check(&[Named::new("MEAS", &a.meas), Named::new("--model", &a.model)], &[Named::new("-o", p)])?;
     }
-    let model = crate::offline::ModelFile::load(&a.model)?;
-    let meas = crate::offline::read_measurements(&a.meas, model.m())?;
-    let rows = crate::offline::run(&model, &meas, a.filter, &a.model.display().to_string())?;
-    match &a.output {
-        Some(p) => crate::offline::write_output(p, model.n(), &rows)?,
-        None => {
-            let stdout = std::io::stdout();
-            let mut lock = std::io::BufWriter::new(stdout.lock());
-            crate::offline::write_rows(&mut lock, model.n(), &rows)?;
-            std::io::Write::flush(&mut lock)?;
-        }
-    }
+    crate::offline::filter_file(&a.model, &a.meas, a.output.as_deref(), a.filter)?;
     Ok(())
 }
 

@@ -137,39 +137,54 @@ impl ModelFile {
     }
 }
 
-/// Reads MEAS.csv: header `k,y0,…,y{m-1}`; an empty value is a missing measurement.
-pub fn read_measurements(path: &Path, m: usize) -> Result<Vec<MeasRow>> {
-    let name = path.display().to_string();
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| Error::input(&name, format!("cannot read: {e}")))?;
-    let headers = rdr.headers().map_err(|e| Error::input(&name, e.to_string()))?.clone();
-    let expected: Vec<String> = std::iter::once("k".to_string()).chain((0..m).map(|i| format!("y{i}"))).collect();
-    let got: Vec<&str> = headers.iter().collect();
-    if got != expected {
-        return Err(Error::input(
-            &name,
-            format!("header must be {:?} for a model with {m} outputs, got {:?}", expected.join(","), got.join(",")),
-        ));
+/// MEAS.csv read row by row (header `k,y0,…,y{m-1}`; an empty value is a missing measurement),
+/// so a long file is never held in memory. Each item is a row or the first error, naming its line.
+pub struct MeasReader {
+    rdr: csv::Reader<std::fs::File>,
+    name: String,
+    m: usize,
+    line: usize,
+    last: Option<i64>,
+    done: bool,
+}
+
+impl MeasReader {
+    pub fn open(path: &Path, m: usize) -> Result<Self> {
+        let name = path.display().to_string();
+        let mut rdr = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_path(path)
+            .map_err(|e| Error::input(&name, format!("cannot read: {e}")))?;
+        let headers = rdr.headers().map_err(|e| Error::input(&name, e.to_string()))?.clone();
+        let expected: Vec<String> = std::iter::once("k".to_string()).chain((0..m).map(|i| format!("y{i}"))).collect();
+        let got: Vec<&str> = headers.iter().collect();
+        if got != expected {
+            return Err(Error::input(
+                &name,
+                format!(
+                    "header must be {:?} for a model with {m} outputs, got {:?}",
+                    expected.join(","),
+                    got.join(",")
+                ),
+            ));
+        }
+        Ok(Self { rdr, name, m, line: 1, last: None, done: false })
     }
-    let mut rows = Vec::new();
-    let mut last: Option<i64> = None;
-    for (i, rec) in rdr.records().enumerate() {
-        let line = i + 2;
-        let rec = rec.map_err(|e| Error::input(&name, format!("line {line}: {e}")))?;
+
+    fn parse(&mut self, rec: csv::StringRecord) -> Result<MeasRow> {
+        let (name, m, line) = (&self.name, self.m, self.line);
         if rec.len() != m + 1 {
-            return Err(Error::input(&name, format!("line {line}: expected {} values, got {}", m + 1, rec.len())));
+            return Err(Error::input(name, format!("line {line}: expected {} values, got {}", m + 1, rec.len())));
         }
         let k: i64 = rec[0]
             .parse()
-            .map_err(|_| Error::input(&name, format!("line {line}: k {:?} is not an integer", &rec[0])))?;
-        if let Some(l) = last {
+            .map_err(|_| Error::input(name, format!("line {line}: k {:?} is not an integer", &rec[0])))?;
+        if let Some(l) = self.last {
             if k <= l {
-                return Err(Error::input(&name, format!("line {line}: k must increase (k = {k} after {l})")));
+                return Err(Error::input(name, format!("line {line}: k must increase (k = {k} after {l})")));
             }
         }
-        last = Some(k);
+        self.last = Some(k);
         let mut y = Vec::with_capacity(m);
         for j in 0..m {
             let s = &rec[j + 1];
@@ -177,22 +192,46 @@ pub fn read_measurements(path: &Path, m: usize) -> Result<Vec<MeasRow>> {
                 y.push(None);
             } else {
                 let v: f64 =
-                    s.parse().map_err(|_| Error::input(&name, format!("line {line}: y{j} {s:?} is not a number")))?;
+                    s.parse().map_err(|_| Error::input(name, format!("line {line}: y{j} {s:?} is not a number")))?;
                 if !v.is_finite() {
                     return Err(Error::input(
-                        &name,
+                        name,
                         format!("line {line}: y{j} is {v}; leave it empty for a missing value"),
                     ));
                 }
                 y.push(Some(v));
             }
         }
-        rows.push(MeasRow { k, y });
+        Ok(MeasRow { k, y })
     }
-    if rows.is_empty() {
-        return Err(Error::input(&name, "no measurement rows"));
+}
+
+impl Iterator for MeasReader {
+    type Item = Result<MeasRow>;
+
+    fn next(&mut self) -> Option<Result<MeasRow>> {
+        if self.done {
+            return None;
+        }
+        let mut rec = csv::StringRecord::new();
+        self.line += 1;
+        let item = match self.rdr.read_record(&mut rec) {
+            Ok(true) => self.parse(rec),
+            Ok(false) if self.last.is_none() => Err(Error::input(&self.name, "no measurement rows")),
+            Ok(false) => {
+                self.done = true;
+                return None;
+            }
+            Err(e) => Err(Error::input(&self.name, format!("line {}: {e}", self.line))),
+        };
+        self.done = item.is_err();
+        Some(item)
     }
-    Ok(rows)
+}
+
+/// Reads all of MEAS.csv (see [`MeasReader`]).
+pub fn read_measurements(path: &Path, m: usize) -> Result<Vec<MeasRow>> {
+    MeasReader::open(path, m)?.collect()
 }
 
 /// One output row: the set after the update at step k.
@@ -211,6 +250,23 @@ const CHI2_99: [f64; 8] =
 
 /// Runs the chosen filter over the measurements.
 pub fn run(model: &ModelFile, meas: &[MeasRow], kind: FilterKind, name: &str) -> Result<Vec<OutRow>> {
+    let mut out = Vec::with_capacity(meas.len());
+    run_streaming(model, meas.iter().cloned().map(Ok), kind, name, &mut |r| {
+        out.push(r.clone());
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// Runs the chosen filter over measurements as they come, handing each output row to `sink`
+/// (nothing is kept per row).
+pub fn run_streaming(
+    model: &ModelFile,
+    meas: impl Iterator<Item = Result<MeasRow>>,
+    kind: FilterKind,
+    name: &str,
+    sink: &mut dyn FnMut(&OutRow) -> Result<()>,
+) -> Result<()> {
     macro_rules! dispatch {
         ($($n:literal),*; $($m:literal),*) => {
             dispatch!(@n [$($n),*] [$($m),*])
@@ -223,7 +279,7 @@ pub fn run(model: &ModelFile, meas: &[MeasRow], kind: FilterKind, name: &str) ->
         };
         (@m $n:literal [$($m:literal),*]) => {
             match model.m() {
-                $( $m => run_sized::<$n, $m>(model, meas, kind, name), )*
+                $( $m => run_sized::<$n, $m>(model, meas, kind, name, sink), )*
                 m => Err(Error::input(name, format!("output size {m} is not supported (1…{MAX_M})"))),
             }
         };
@@ -233,10 +289,11 @@ pub fn run(model: &ModelFile, meas: &[MeasRow], kind: FilterKind, name: &str) ->
 
 fn run_sized<const N: usize, const M: usize>(
     model: &ModelFile,
-    meas: &[MeasRow],
+    meas: impl Iterator<Item = Result<MeasRow>>,
     kind: FilterKind,
     name: &str,
-) -> Result<Vec<OutRow>> {
+    sink: &mut dyn FnMut(&OutRow) -> Result<()>,
+) -> Result<()> {
     let (lm, init) = model.matrices::<N, M>(name)?;
     let mut filter = AnyFilter::new(kind, lm);
     if let AnyFilter::SetMembership(s) = &mut filter {
@@ -244,12 +301,13 @@ fn run_sized<const N: usize, const M: usize>(
         s.update_criterion = model.update_criterion;
     }
     let mut est = filter.initial(&init);
-    let mut out = Vec::with_capacity(meas.len());
     let mut prev_k: Option<i64> = None;
     for row in meas {
+        let row = row?;
+        let at = |e: crate::filter::FilterError| Error::input(name, format!("step k = {}: {e}", row.k));
         if let Some(pk) = prev_k {
             for _ in pk..row.k {
-                est = filter.predict(&est)?;
+                est = filter.predict(&est).map_err(at)?;
             }
         }
         prev_k = Some(row.k);
@@ -258,7 +316,7 @@ fn run_sized<const N: usize, const M: usize>(
             *slot = *v;
         }
         est = if z.iter().any(|v| v.is_some()) {
-            filter.update(&est, &z)?
+            filter.update(&est, &z).map_err(at)?
         } else {
             crate::filter::Estimate { status: StepStatus::Coast, ..est }
         };
@@ -272,7 +330,7 @@ fn run_sized<const N: usize, const M: usize>(
                 upper.push(region.shape[(i, j)]);
             }
         }
-        out.push(OutRow {
+        sink(&OutRow {
             k: row.k,
             status: match est.status {
                 StepStatus::Update => "update",
@@ -281,14 +339,20 @@ fn run_sized<const N: usize, const M: usize>(
             },
             centre: region.centre.iter().copied().collect(),
             upper,
-        });
+        })?;
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Writes the rows as OUT.csv text (`k,status,x0,…,p00,p01,…`) at full precision: `{}` prints
 /// the shortest decimal that reads back as the same f64, so nothing is lost.
 pub fn write_rows<W: Write>(w: &mut W, n: usize, rows: &[OutRow]) -> std::io::Result<()> {
+    write_header(w, n)?;
+    rows.iter().try_for_each(|r| write_row(w, r))
+}
+
+/// OUT.csv's header for a state of size `n`.
+pub fn write_header<W: Write>(w: &mut W, n: usize) -> std::io::Result<()> {
     let mut header: Vec<String> = vec!["k".into(), "status".into()];
     header.extend((0..n).map(|i| format!("x{i}")));
     for i in 0..n {
@@ -296,12 +360,33 @@ pub fn write_rows<W: Write>(w: &mut W, n: usize, rows: &[OutRow]) -> std::io::Re
             header.push(format!("p{i}{j}"));
         }
     }
-    writeln!(w, "{}", header.join(","))?;
-    for r in rows {
-        let nums: Vec<String> = r.centre.iter().chain(&r.upper).map(|v| format!("{v}")).collect();
-        writeln!(w, "{},{},{}", r.k, r.status, nums.join(","))?;
+    writeln!(w, "{}", header.join(","))
+}
+
+/// One OUT.csv row.
+pub fn write_row<W: Write>(w: &mut W, r: &OutRow) -> std::io::Result<()> {
+    write!(w, "{},{}", r.k, r.status)?;
+    for v in r.centre.iter().chain(&r.upper) {
+        write!(w, ",{v}")?;
     }
-    Ok(())
+    writeln!(w)
+}
+
+/// `filter`: MEAS.csv streamed through the filter into OUT.csv (atomically; `-` or `None` is
+/// standard output), one row at a time.
+pub fn filter_file(model_path: &Path, meas_path: &Path, out: Option<&Path>, kind: FilterKind) -> Result<()> {
+    let model = ModelFile::load(model_path)?;
+    let meas = MeasReader::open(meas_path, model.m())?;
+    let target = out.unwrap_or(Path::new("-"));
+    let name = target.display().to_string();
+    let io = |e: std::io::Error| match e.kind() {
+        std::io::ErrorKind::BrokenPipe => Error::Io(e),
+        _ => Error::output(&name, e.to_string()),
+    };
+    let mut f = crate::output::AtomicFile::create(target).map_err(io)?;
+    write_header(&mut f, model.n()).map_err(io)?;
+    run_streaming(&model, meas, kind, &model_path.display().to_string(), &mut |r| write_row(&mut f, r).map_err(io))?;
+    f.commit().map_err(io)
 }
 
 /// Writes OUT.csv atomically.
