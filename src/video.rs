@@ -382,7 +382,17 @@ impl VideoSink {
         }
         Err(Error::output(
             &name,
-            format!("cannot open a video writer (tried {}); is the folder writable?", codecs.join(", ")),
+            format!(
+                "cannot open a video writer for {}x{} frames (tried {}): {}",
+                size.width,
+                size.height,
+                codecs.join(", "),
+                if size.width < 16 || size.height < 16 || size.width % 2 == 1 || size.height % 2 == 1 {
+                    "these codecs refuse frames this small or with odd sides; try .avi (MJPG)"
+                } else {
+                    "is the folder writable?"
+                }
+            ),
         ))
     }
 
