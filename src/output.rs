@@ -16,6 +16,19 @@ pub fn partial_path(target: &Path) -> PathBuf {
     target.with_file_name(tmp)
 }
 
+/// Bytes free to an unprivileged writer on the file system holding `path` (a folder or a file);
+/// `None` when it cannot be told.
+pub fn free_bytes(path: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(path.as_os_str().as_bytes()).ok()?;
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    // SAFETY: `c` is a valid NUL-terminated path and `st` a writable statvfs.
+    if unsafe { libc::statvfs(c.as_ptr(), &mut st) } != 0 {
+        return None;
+    }
+    Some((st.f_bavail as u64).saturating_mul(st.f_frsize as u64))
+}
+
 /// [`partial_path`] for a new write of `target`, after removing the temporary files that runs
 /// no longer alive left for the same target (a `kill -9`, a power cut): they are ours, by name,
 /// and can never be completed.

@@ -338,6 +338,11 @@ pub fn codecs_for(path: &Path) -> Result<&'static [&'static str]> {
     })
 }
 
+/// Frames between checks of the clip's free disk space.
+const DISK_CHECK_EVERY: usize = 16;
+/// Free space below which a clip is not written on, bytes.
+const MIN_FREE_BYTES: u64 = 64 * 1024;
+
 /// An annotated clip written to a temporary name and renamed into place on `finish`.
 pub struct VideoSink {
     writer: videoio::VideoWriter,
@@ -404,6 +409,21 @@ impl VideoSink {
 
 impl FrameSink for VideoSink {
     fn write(&mut self, image: &Mat) -> Result<()> {
+        // The writer swallows write errors: look at the disk now and then instead, so a full one
+        // stops the run at the frame it filled up, not after the whole clip.
+        if self.written.is_multiple_of(DISK_CHECK_EVERY) {
+            let folder = self.tmp.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            if crate::output::free_bytes(folder).is_some_and(|b| b < MIN_FREE_BYTES) {
+                return Err(Error::output(
+                    self.target.display(),
+                    format!(
+                        "the disk is full (under {} KB free after {} frames); nothing was written",
+                        MIN_FREE_BYTES / 1024,
+                        self.written
+                    ),
+                ));
+            }
+        }
         let s = image.size().cv("frame size")?;
         if s != self.size {
             return Err(Error::output(
