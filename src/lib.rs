@@ -54,6 +54,7 @@ pub mod pipeline;
 pub mod plot;
 pub mod premise;
 pub mod simulate;
+pub mod streams;
 pub mod synth;
 pub mod video;
 

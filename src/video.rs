@@ -91,6 +91,9 @@ impl CaptureSource {
         if !cap.is_opened().cv(&name)? {
             return Err(Error::input(&name, "not a video OpenCV can open (unknown or damaged format)"));
         }
+        if let Some(n) = crate::streams::video_streams(path).filter(|&n| n > 1) {
+            eprintln!("note: {name} holds {n} video streams; reading the first");
+        }
         let mut s = Self::from_capture(cap, name.clone(), fps)?;
         // Decode one frame now so that a file that opens but does not decode fails here.
         let mut first = Mat::default();

@@ -366,3 +366,27 @@ fn frame_folder_is_read_in_natural_order() {
         );
     }
 }
+
+/// A container with two video streams: the run says so and which one it reads, and that is the
+/// one decoded (the fixtures' stream 0 is dark grey, stream 1 bright; `tests/data/make_streams.py`
+/// made them with PyAV). A one-stream file says nothing.
+#[test]
+fn a_second_video_stream_is_named() {
+    use opencv::prelude::*;
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    for ext in ["mkv", "mp4", "avi"] {
+        let clip = data.join(format!("two_streams.{ext}"));
+        let out = ellitrack().arg("track").arg(&clip).args(["--fps", "10"]).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr).to_string();
+        assert!(out.status.success(), "{ext}: {err}");
+        assert!(err.contains("holds 2 video streams; reading the first"), "{ext}: {err}");
+        let mut cap =
+            opencv::videoio::VideoCapture::from_file(clip.to_str().unwrap(), opencv::videoio::CAP_ANY).unwrap();
+        let mut m = opencv::core::Mat::default();
+        assert!(cap.read(&mut m).unwrap());
+        let p = *m.at_2d::<opencv::core::Vec3b>(20, 30).unwrap();
+        assert!(p[0] < 80, "{ext}: the first stream is the dark one, read {p:?}");
+    }
+    let out = ellitrack().arg("track").arg(data.join("one_stream.mp4")).args(["--fps", "10"]).output().unwrap();
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("video streams"));
+}
