@@ -390,3 +390,25 @@ fn a_second_video_stream_is_named() {
     let out = ellitrack().arg("track").arg(data.join("one_stream.mp4")).args(["--fps", "10"]).output().unwrap();
     assert!(!String::from_utf8_lossy(&out.stderr).contains("video streams"));
 }
+
+/// A variable-frame-rate clip (`tests/data/vfr.mp4`: 10 fps for 10 frames, then 5 fps): each
+/// row's `time_s` is the frame's own time; `--fps` asks for index ÷ fps instead.
+#[test]
+fn variable_frame_rate_times_are_the_frames_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let clip = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/vfr.mp4");
+    let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
+    ellitrack().arg("track").arg(&clip).arg("--csv").arg(&a).arg("-q").assert().success();
+    ellitrack().arg("track").arg(&clip).arg("--csv").arg(&b).args(["-q", "--fps", "10"]).assert().success();
+    let t = |p: &std::path::Path, k: usize| csv_rows(p)[k][1].parse::<f64>().unwrap();
+    assert_eq!((t(&a, 1), t(&a, 10), t(&a, 29)), (0.1, 1.1, 4.9), "0.1 s apart for 10 frames, then 0.2 s");
+    assert_eq!(t(&b, 29), 2.9);
+}
+
+/// `track --help` points to what users have: the README's CSV section and the statuses.
+#[test]
+fn track_help_points_to_the_readme() {
+    let out = ellitrack().args(["track", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(help.contains("README") && help.contains("uncertain") && !help.contains("DESIGN.md"), "{help}");
+}

@@ -30,7 +30,7 @@ use nalgebra::SVector;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum FilterKind {
-    /// Ellipsoidal set-membership filter (DESIGN.md §3): the guaranteed set.
+    /// Ellipsoidal set-membership filter (README, "How the guarantee works"): the guaranteed set.
     #[default]
     #[value(name = "setmember")]
     #[serde(rename = "setmember")]
