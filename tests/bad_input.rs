@@ -361,3 +361,27 @@ fn synth_limits_paths_and_interrupt() {
     let left: Vec<_> = std::fs::read_dir(d.join("long")).unwrap().flatten().map(|e| e.file_name()).collect();
     assert!(left.is_empty(), "left: {left:?}");
 }
+
+/// A filter that fails mid-run names the model and the step, once; with `-o` nothing is left.
+#[test]
+fn filter_failure_names_the_step_and_leaves_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A = 1e200 overflows the predicted set at the first prediction (step k = 1).
+    std::fs::write(d.join("big.toml"), "a = [[1e200]]\nc = [[1.0]]\nprocess_shape = [[0.1]]\nsigma = [1.0]\ninit_centre = [0.0]\ninit_shape = [[4.0]]\n").unwrap();
+    std::fs::write(d.join("m.csv"), "k,y0\n0,\n1,\n2,\n").unwrap();
+    let out =
+        ellitrack().current_dir(d).args(["filter", "m.csv", "--model", "big.toml", "-o", "out.csv"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(!out.status.success());
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("big.toml: step k = 1:"), "{err}");
+    assert_eq!(err.matches("big.toml").count(), 1, "{err}");
+    let left: Vec<_> = std::fs::read_dir(d)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .filter(|n| n.to_string_lossy().contains("out"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
