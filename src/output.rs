@@ -107,12 +107,20 @@ impl AtomicFile {
         match self.out.take().expect("not yet committed") {
             Out::Stdout(mut w) => w.flush(),
             Out::File(w) => {
-                let f = w.into_inner().map_err(|e| e.into_error())?;
-                let Some(tmp) = self.tmp.take() else { return Ok(()) };
-                f.sync_all()?;
-                drop(f);
-                std::fs::rename(&tmp, &self.target)
-                    .map_err(|e| io::Error::new(e.kind(), format!("cannot move the output into place: {e}")))
+                let tmp = self.tmp.take();
+                let done = (|| {
+                    let f = w.into_inner().map_err(|e| e.into_error())?;
+                    let Some(tmp) = &tmp else { return Ok(()) };
+                    f.sync_all()?;
+                    drop(f);
+                    std::fs::rename(tmp, &self.target)
+                        .map_err(|e| io::Error::new(e.kind(), format!("cannot move the output into place: {e}")))
+                })();
+                // A failed last flush (a full disk) must not leave the temporary file behind.
+                if let (Err(_), Some(tmp)) = (&done, &tmp) {
+                    let _ = std::fs::remove_file(tmp);
+                }
+                done
             }
         }
     }

@@ -242,7 +242,15 @@ fn a_full_disk_fails_loudly_and_leaves_nothing() {
         eprintln!("skipped: cannot mount a small tmpfs here (needs root)");
         return;
     }
-    let cases: [&[&str]; 3] = [&["-o", "full/out.mp4"], &["-o", "full/out.avi"], &["--frames-dir", "full/png"]];
+    // Leave (almost) nothing: tmpfs counts whole 4 KB pages.
+    std::fs::write(full.join("filler"), vec![0u8; 30 * 1024]).unwrap();
+    let cases: [&[&str]; 5] = [
+        &["-o", "full/out.mp4"],
+        &["-o", "full/out.avi"],
+        &["--frames-dir", "full/png"],
+        &["--csv", "full/out.csv", "--csv-extra"],
+        &["--mot", "full/out.txt"],
+    ];
     let mut failures = Vec::new();
     for extra in cases {
         let out = ellitrack()
