@@ -269,63 +269,17 @@ pub fn minkowski_weight<const N: usize>(
     match criterion {
         SumCriterion::Trace => Ok(Some(p_trace)),
         SumCriterion::Volume => {
-            // ν = eigenvalues of P⁻¹Q; only symmetric functions of them are needed.
-            let Pi = P.try_inverse().ok_or(GeometryError::NotPositiveDefinite("predicted set"))?;
-            Ok(volume_minkowski_weight_from_matrix(&(Pi * Q)))
+            // ν = eigenvalues of P⁻¹Q, from the symmetric L⁻¹QL⁻ᵀ (P = LLᵀ). Not from power
+            // sums of P⁻¹Q (Newton's identities, as this once did): after a deep cut leaves the
+            // set a sliver, P is ill-conditioned, the sums cancel, and the root came out 1e59
+            // instead of 0.35 — an outer bound still, but one that blew the set up by 60 orders
+            // of magnitude until it lost positive definiteness.
+            let L = nalgebra::Cholesky::new(*P).ok_or(GeometryError::NotPositiveDefinite("predicted set"))?.l();
+            let Li = L.try_inverse().ok_or(GeometryError::NotPositiveDefinite("predicted set"))?;
+            let nu = sym_eigenvalues(&symmetrise(Li * Q * Li.transpose())).map(|v| v.max(0.0));
+            Ok(volume_minkowski_weight(N as f64, nu.as_slice()))
         }
     }
-}
-
-/// The volume-optimal Minkowski weight from M = P⁻¹Q without an eigendecomposition.
-///
-/// Math note: with g(p) = det(I + pM) = Π(1 + pνᵢ) = Σₖ eₖ pᵏ (eₖ the elementary symmetric
-/// polynomials of the νᵢ, from the traces of Mᵏ by Newton's identities; M = P⁻¹Q need not be
-/// symmetric, only its eigenvalues matter),
-/// Σ νᵢ/(1+pνᵢ) = g′/g, so the optimality condition p(p+1) Σ νᵢ/(1+pνᵢ) = n becomes the
-/// polynomial h(p) = p(p+1) g′(p) − n g(p) = 0, which has the sign of the increasing
-/// p(p+1)g′/g − n: one positive root, found by bracketed Newton. Any p > 0 gives a valid outer
-/// bound, so the coefficients' rounding can only cost optimality, never containment.
-pub fn volume_minkowski_weight_from_matrix<const N: usize>(M: &SMatrix<f64, N, N>) -> Option<f64> {
-    // eₖ from the power sums pₖ = tr(Mᵏ) by Newton's identities: k·eₖ = Σⱼ₌₁ᵏ (−1)ʲ⁻¹ eₖ₋ⱼ pⱼ.
-    let mut e = [0.0f64; 9];
-    if N > 8 {
-        let nu = sym_eigenvalues(&symmetrise(*M)).map(|v| v.max(0.0));
-        return volume_minkowski_weight(N as f64, nu.as_slice());
-    }
-    let mut powers = [0.0f64; 9];
-    let mut mk = *M;
-    powers[1] = mk.trace();
-    for p in powers.iter_mut().take(N + 1).skip(2) {
-        mk *= *M;
-        *p = mk.trace();
-    }
-    e[0] = 1.0;
-    for k in 1..=N {
-        let mut acc = 0.0;
-        for j in 1..=k {
-            let sign = if j % 2 == 1 { 1.0 } else { -1.0 };
-            acc += sign * e[k - j] * powers[j];
-        }
-        e[k] = acc / k as f64;
-    }
-    if e[1] <= 0.0 {
-        return None; // tr M = Σνᵢ = 0: Q is zero
-    }
-    let n = N as f64;
-    // h(p) = Σₖ eₖ (k p^{k+1} + (k − n) pᵏ), h′(p) = Σₖ eₖ (k(k+1) pᵏ + k(k − n) p^{k−1})
-    let eval = |p: f64| {
-        let (mut h, mut dh, mut pk) = (0.0, 0.0, 1.0); // pk = pᵏ
-        for (k, &ek) in e.iter().enumerate().take(N + 1) {
-            let kf = k as f64;
-            h += ek * (kf * pk * p + (kf - n) * pk);
-            if k > 0 {
-                dh += ek * (kf * (kf + 1.0) * pk + kf * (kf - n) * pk / p);
-            }
-            pk *= p;
-        }
-        (h, dh)
-    };
-    positive_root_increasing(eval, (n / e[1]).sqrt())
 }
 
 /// Unique positive root of p(p+1) Σ νᵢ/(1+pνᵢ) = n (the volume-optimal Minkowski weight).
@@ -623,23 +577,20 @@ mod tests {
     }
 
     #[test]
-    fn polynomial_and_eigenvalue_volume_weights_agree() {
-        let mut r = rng();
-        for _ in 0..200 {
-            let a = Matrix4::from_fn(|_, _| r.gen_range(-1.0..1.0));
-            let scale = 10f64.powf(r.gen_range(-6.0..3.0));
-            let m = a * a.transpose() * scale;
-            let nu = sym_eigenvalues(&m).map(|v| v.max(0.0));
-            let p1 = volume_minkowski_weight(4.0, nu.as_slice()).unwrap();
-            let p2 = volume_minkowski_weight_from_matrix(&m).unwrap();
-            assert!((p1 / p2 - 1.0).abs() < 1e-6, "{p1} vs {p2} (scale {scale:e})");
-        }
-        // a rank-one M (degenerate noise) too
-        let g = Vector4::new(1.0, 0.2, -0.5, 0.3);
-        let m = g * g.transpose();
-        let nu = sym_eigenvalues(&m).map(|v| v.max(0.0));
-        let p1 = volume_minkowski_weight(4.0, nu.as_slice()).unwrap();
-        assert!((p1 / volume_minkowski_weight_from_matrix(&m).unwrap() - 1.0).abs() < 1e-6);
+    fn volume_weight_of_an_ill_conditioned_set_is_optimal() {
+        // A sliver of a set (eigenvalues of P⁻¹Q from 3e-3 to 2e7, as after a deep cut) and the
+        // process set: the weight satisfies the optimality condition p(p+1)Σν/(1+pν) = n, and
+        // the sum is no larger in volume than with the trace weight.
+        let P = Matrix4::from_diagonal(&Vector4::new(1.9e-8, 8.98e-2, 1.35e2, 1.23));
+        let Q = Matrix4::from_diagonal(&Vector4::new(0.44, 6.2, 0.4, 28.0));
+        let p = minkowski_weight(&P, &Q, SumCriterion::Volume).unwrap().unwrap();
+        let nu: Vec<f64> = (0..4).map(|i| Q[(i, i)] / P[(i, i)]).collect();
+        let f: f64 = p * (p + 1.0) * nu.iter().map(|v| v / (1.0 + p * v)).sum::<f64>();
+        assert!((f - 4.0).abs() < 1e-6, "p = {p}: condition {f}");
+        let e = Ellipsoid::new(Vector4::zeros(), P);
+        let vol = e.minkowski_sum(&Q, SumCriterion::Volume).unwrap().log_volume().unwrap();
+        let tr = e.minkowski_sum(&Q, SumCriterion::Trace).unwrap().log_volume().unwrap();
+        assert!(vol <= tr + 1e-9, "{vol} vs {tr}");
     }
 
     #[test]
