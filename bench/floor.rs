@@ -2,7 +2,7 @@
 //! `decode INPUT` reads every frame; `transcode INPUT OUT` reads and writes every frame with the
 //! same writer ellitrack uses (codec from OUT's extension). Prints `frames seconds fps`.
 
-use ellitrack::video::{open_source, Frame, FrameSink, VideoSink};
+use ellitrack::io::video::{open_source, Frame, FrameSink, VideoSink};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

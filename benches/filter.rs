@@ -7,9 +7,9 @@ use ellitrack::config::Config;
 use ellitrack::filter::model::constant_velocity_2d;
 use ellitrack::filter::{Coast, Kalman, SetMembership, StateFilter};
 use ellitrack::geometry::{BBox, Ellipsoid};
-use ellitrack::pipeline::{Tracker, TrackerOptions};
+use ellitrack::io::video::Frame;
 use ellitrack::synth::{Scenario, SynthOptions};
-use ellitrack::video::Frame;
+use ellitrack::track::{Tracker, TrackerOptions};
 use nalgebra::Vector4;
 
 fn measurements(n: usize) -> Vec<[Option<f64>; 2]> {

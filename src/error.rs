@@ -22,6 +22,9 @@ pub enum Error {
     /// A wrong combination of arguments.
     #[error("{0}")]
     Usage(String),
+    /// A failure of ellitrack itself (a thread that panicked, a buffer of the wrong size).
+    #[error("internal error: {0}")]
+    Internal(String),
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -5,7 +5,7 @@
 
 use crate::error::{Error, Result};
 use crate::geometry::{BBox, Ellipse2};
-use crate::pipeline::TrackStatus;
+use crate::track::result::TrackStatus;
 use nalgebra::{Matrix2, Vector2};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -322,7 +322,7 @@ fn detector_error(e: &[[f64; 4]]) -> Option<DetectorError> {
 }
 
 /// The evaluation's view of a tracker's frame result.
-pub fn row_from_result(r: &crate::pipeline::FrameResult) -> EstRow {
+pub fn row_from_result(r: &crate::track::result::FrameResult) -> EstRow {
     EstRow {
         frame: r.index + 1,
         status: Some(r.status),

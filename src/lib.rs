@@ -6,9 +6,25 @@
 //!
 //! ```text
 //! FrameSource ─Frame─▶ EgoMotion ─scene_from_image─▶ Detector (gated by the predicted set)
-//!     ─Option<Detection>─▶ filter step ─Estimate─▶ Overlay ─▶ FrameSink (clip, PNGs)
-//!                                               └─▶ CSV, JSON summary
+//!     ─Option<Detection>─▶ Lifecycle (filter step, premise) ─FrameResult─▶ Overlay ─▶ FrameSink
+//!                                                            └─▶ ResultSink (CSV, MOT, JSON)
 //! ```
+//!
+//! ## Layers
+//! Each module uses only the ones above it in this list (`tests/architecture.rs` checks it):
+//!
+//! | layer | modules | what |
+//! |---|---|---|
+//! | maths | [`geometry`], [`filter`] | ellipsoids, affine maps, boxes; the estimators |
+//! | settings | [`config`], [`error`] | the TOML configuration; the error type |
+//! | results | [`track::result`] | statuses, estimates, detections: the leaf every layer reads |
+//! | lifecycle | [`track::premise`], [`track::lifecycle`] | pure tracking decisions, no OpenCV |
+//! | vision, io | [`vision`], [`io`] | OpenCV front end and overlay; files, videos, result sinks |
+//! | analysis | [`plot`], [`eval`] | charts; OTB metrics |
+//! | tracker | [`track`] (`Tracker`) | the vision front end around the lifecycle |
+//! | runs | [`run`], [`offline`], [`simulate`], [`synth`] | the run loop; the other commands' work |
+//!
+//! The command line (clap, anyhow, the demo asset) is the binary's, in `src/cli/`.
 //!
 //! ## Coordinate spaces
 //! - **image**: pixels of the current frame, origin top-left, x right, y down; a box's centre is
@@ -26,7 +42,7 @@
 //!
 //! ## The per-frame API
 //! ```no_run
-//! use ellitrack::{config::Config, pipeline::{Tracker, TrackerOptions}, video::{open_source, Frame}};
+//! use ellitrack::{config::Config, io::video::{open_source, Frame}, track::{Tracker, TrackerOptions}};
 //! let mut source = open_source("clip.mp4", None)?;
 //! let opts = TrackerOptions { fps: source.fps(), init_box: Some("100,80,56,26".parse()?), compare: false };
 //! let mut tracker = Tracker::new(Config::default(), opts)?;
@@ -38,24 +54,18 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-pub mod cli;
 pub mod config;
-pub mod detect;
-pub mod egomotion;
 pub mod error;
 pub mod eval;
 pub mod filter;
 pub mod geometry;
+pub mod io;
 pub mod offline;
-pub mod output;
-pub mod overlay;
-pub mod paths;
-pub mod pipeline;
 pub mod plot;
-pub mod premise;
+pub mod run;
 pub mod simulate;
-pub mod streams;
 pub mod synth;
-pub mod video;
+pub mod track;
+pub mod vision;
 
 pub use error::{Error, Result};

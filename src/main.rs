@@ -1,5 +1,7 @@
 //! The `ellitrack` binary: parse, run, print the error chain once, map it to an exit code.
 
+mod cli;
+
 use clap::Parser;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -29,6 +31,29 @@ fn install_signal_handlers(interrupt: &Arc<AtomicBool>, which: &Arc<AtomicUsize>
     Ok(())
 }
 
+/// The library reports notes and warnings through `log`; here they go to stderr as
+/// `note: …` and `warning: …` lines.
+struct StderrLog;
+
+impl log::Log for StderrLog {
+    fn enabled(&self, m: &log::Metadata) -> bool {
+        m.level() <= log::Level::Info && m.target().starts_with("ellitrack")
+    }
+    fn log(&self, r: &log::Record) {
+        if self.enabled(r.metadata()) {
+            let prefix = match r.level() {
+                log::Level::Error => "error",
+                log::Level::Warn => "warning",
+                _ => "note",
+            };
+            eprintln!("{prefix}: {}", r.args());
+        }
+    }
+    fn flush(&self) {}
+}
+
+static LOGGER: StderrLog = StderrLog;
+
 /// True when the error is a write to a closed pipe.
 fn broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
@@ -46,13 +71,16 @@ fn main() -> ExitCode {
     if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
         std::env::set_var("OPENCV_FFMPEG_LOGLEVEL", "-8");
     }
-    let cli = ellitrack::cli::Cli::parse();
+    if log::set_logger(&LOGGER).is_ok() {
+        log::set_max_level(log::LevelFilter::Info);
+    }
+    let cli = cli::Cli::parse();
     let interrupt = Arc::new(AtomicBool::new(false));
     let which = Arc::new(AtomicUsize::new(0));
     if let Err(e) = install_signal_handlers(&interrupt, &which) {
         eprintln!("warning: signals will stop the run at once (cannot install handlers: {e})");
     }
-    let result = ellitrack::cli::run(cli, &interrupt);
+    let result = cli::run(cli, &interrupt);
     let signal = which.load(Ordering::SeqCst);
     match result {
         // A reader that stopped early (`ellitrack filter … | head`) is not a failure of ours.

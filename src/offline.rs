@@ -383,7 +383,7 @@ pub fn filter_file(model_path: &Path, meas_path: &Path, out: Option<&Path>, kind
         std::io::ErrorKind::BrokenPipe => Error::Io(e),
         _ => Error::output(&name, e.to_string()),
     };
-    let mut f = crate::output::AtomicFile::create(target).map_err(io)?;
+    let mut f = crate::io::output::AtomicFile::create(target).map_err(io)?;
     write_header(&mut f, model.n()).map_err(io)?;
     run_streaming(&model, meas, kind, &model_path.display().to_string(), &mut |r| write_row(&mut f, r).map_err(io))?;
     f.commit().map_err(io)
@@ -393,7 +393,7 @@ pub fn filter_file(model_path: &Path, meas_path: &Path, out: Option<&Path>, kind
 pub fn write_output(path: &Path, n: usize, rows: &[OutRow]) -> Result<()> {
     let name = path.display().to_string();
     let io = |e: std::io::Error| Error::output(&name, e.to_string());
-    let mut f = crate::output::AtomicFile::create(path).map_err(io)?;
+    let mut f = crate::io::output::AtomicFile::create(path).map_err(io)?;
     write_rows(&mut f, n, rows).map_err(io)?;
     f.commit().map_err(io)
 }

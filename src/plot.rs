@@ -114,7 +114,7 @@ pub fn draw(path: &Path, width: u32, height: u32, cols: usize, panels: &[Panel])
     fonts();
     let name = path.display().to_string();
     let err = |e: String| Error::output(&name, format!("plot: {e}"));
-    let tmp = crate::output::claim_partial(path);
+    let tmp = crate::io::output::claim_partial(path);
     // The backend reports a bad path only when it saves, wrapped three errors deep: try it first.
     std::fs::File::create(&tmp).map_err(|e| err(format!("cannot create the file: {e}")))?;
     /// Removes the temporary file unless the plot was moved into place.

@@ -120,8 +120,8 @@ pub fn run(opts: &SimOptions, out: &Path) -> Result<Vec<FilterSummary>> {
 
     // CSV
     let csv_path = out.join("simulate.csv");
-    let mut f =
-        crate::output::AtomicFile::create(&csv_path).map_err(|e| Error::output(csv_path.display(), e.to_string()))?;
+    let mut f = crate::io::output::AtomicFile::create(&csv_path)
+        .map_err(|e| Error::output(csv_path.display(), e.to_string()))?;
     let mut header = String::from("k,t,s,v,y");
     for kind in KINDS {
         let n = kind.name();
@@ -265,7 +265,7 @@ pub fn run(opts: &SimOptions, out: &Path) -> Result<Vec<FilterSummary>> {
             s.mean_bound_s
         );
     }
-    crate::output::write_text(&out.join("summary.txt"), &text)
+    crate::io::output::write_text(&out.join("summary.txt"), &text)
         .map_err(|e| Error::output(out.display(), e.to_string()))?;
     print!("{text}");
     Ok(summaries)

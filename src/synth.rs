@@ -518,7 +518,7 @@ impl Scenario {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         let clip = dir.join(clip_name);
         let mut sink =
-            crate::video::VideoSink::create(&clip, self.opts.fps, Size::new(self.opts.width, self.opts.height))?;
+            crate::io::video::VideoSink::create(&clip, self.opts.fps, Size::new(self.opts.width, self.opts.height))?;
         let codec = sink.fourcc().to_string();
         let mut frame = Mat::default();
         for k in 0..self.len() {
@@ -528,19 +528,19 @@ impl Scenario {
                 k + 1
             );
             self.render(k, &mut frame)?;
-            crate::video::FrameSink::write(&mut sink, &frame)?;
+            crate::io::video::FrameSink::write(&mut sink, &frame)?;
         }
-        crate::video::FrameSink::finish(Box::new(sink))?;
+        crate::io::video::FrameSink::finish(Box::new(sink))?;
 
         let gt_path = dir.join("groundtruth_rect.txt");
-        let mut gt = crate::output::AtomicFile::create(&gt_path)?;
+        let mut gt = crate::io::output::AtomicFile::create(&gt_path)?;
         for t in &self.truth {
             writeln!(gt, "{:.2},{:.2},{:.2},{:.2}", t.box_x, t.box_y, t.box_w, t.box_h)?;
         }
         gt.commit()?;
 
         let state_path = dir.join("state.csv");
-        let mut st = crate::output::AtomicFile::create(&state_path)?;
+        let mut st = crate::io::output::AtomicFile::create(&state_path)?;
         {
             let mut w = csv::Writer::from_writer(&mut st);
             for t in &self.truth {

@@ -4,10 +4,10 @@
 //! motion, 25 px wide each side, so a detector that returned the gate's centre would fail.
 
 use ellitrack::config::{AppearanceModel, DetectorConfig, EgoMotionConfig};
-use ellitrack::detect::{Appearance, ColorBlobs, Dcf, DetectInput, Detector, Gate, MotionBlobs};
-use ellitrack::egomotion::EgoMotion;
 use ellitrack::geometry::BBox;
 use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
+use ellitrack::vision::detect::{Appearance, ColorBlobs, Dcf, DetectInput, Detector, Gate, MotionBlobs};
+use ellitrack::vision::egomotion::EgoMotion;
 use nalgebra::Vector2;
 use opencv::core::Mat;
 use opencv::imgproc;

@@ -2,9 +2,9 @@
 //! true pan offset to within a stated error.
 
 use ellitrack::config::EgoMotionConfig;
-use ellitrack::egomotion::EgoMotion;
 use ellitrack::geometry::BBox;
 use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
+use ellitrack::vision::egomotion::EgoMotion;
 use opencv::imgproc;
 
 #[test]

@@ -6,8 +6,8 @@
 
 use ellitrack::config::Config;
 use ellitrack::eval::{read_groundtruth, row_from_result, Metrics, MetricsAcc};
-use ellitrack::pipeline::{Tracker, TrackerOptions};
-use ellitrack::video::{open_source, Frame};
+use ellitrack::io::video::{open_source, Frame};
+use ellitrack::track::{Tracker, TrackerOptions};
 use std::path::Path;
 
 /// One-pass OTB run of the default tracker on `clip`, scored against `gt_path`; `None` (with a

@@ -3,9 +3,9 @@
 
 use ellitrack::config::Config;
 use ellitrack::geometry::BBox;
-use ellitrack::pipeline::{TrackStatus, Tracker, TrackerOptions};
+use ellitrack::io::video::Frame;
 use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
-use ellitrack::video::Frame;
+use ellitrack::track::{TrackStatus, Tracker, TrackerOptions};
 use nalgebra::Vector2;
 
 struct Outcome {

@@ -43,6 +43,22 @@ impl Affine2 {
     }
 }
 
+/// One frame's camera motion, as maps between the named coordinate spaces.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct CameraMotion {
+    /// Maps pixels of the previous frame to this frame: p_k = p_{k−1} + d.
+    pub image_from_prev: Affine2,
+    /// Maps this frame's pixels to the scene (the first frame's pixels).
+    pub scene_from_image: Affine2,
+}
+
+impl CameraMotion {
+    /// No motion, the scene being this frame.
+    pub fn identity() -> Self {
+        Self { image_from_prev: Affine2::identity(), scene_from_image: Affine2::identity() }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,7 +12,7 @@
 use crate::config::OverlayConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::{BBox, Ellipse2};
-use crate::pipeline::{FrameResult, TrackStatus};
+use crate::track::result::{FrameResult, TrackStatus};
 use nalgebra::Vector2;
 use opencv::core::{self, Mat, Point, Rect, Scalar, Size};
 use opencv::imgproc;
@@ -63,8 +63,8 @@ impl Overlay {
         // at least 2 px, so the box's colour survives 4:2:0 chroma subsampling in the clip
         let thick = (1.5 * u).round().max(2.0) as i32;
         let thin = (u * 0.6).round().max(1.0) as i32;
-        let image_from_scene = r.ego.scene_from_image.inverse().unwrap_or_default();
-        let scene_from_image = r.ego.scene_from_image;
+        let image_from_scene = r.camera.scene_from_image.inverse().unwrap_or_default();
+        let scene_from_image = r.camera.scene_from_image;
 
         // Text first, so nothing of the target's annotation is ever hidden under a panel.
         if self.cfg.hud {
@@ -312,9 +312,8 @@ fn draw_dashed_ellipse(img: &mut Mat, e: &Ellipse2, colour: Scalar, thickness: i
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::egomotion::EgoStep;
-    use crate::geometry::Affine2;
-    use crate::pipeline::TargetEstimate;
+    use crate::geometry::CameraMotion;
+    use crate::track::result::TargetEstimate;
     use nalgebra::Matrix2;
     use opencv::core::{Vec3b, CV_8UC3};
 
@@ -333,12 +332,7 @@ mod tests {
             }),
             predicted_in_image: None,
             compare: None,
-            ego: EgoStep {
-                image_from_prev: Affine2::identity(),
-                scene_from_image: Affine2::identity(),
-                response: 1.0,
-                trusted: true,
-            },
+            camera: CameraMotion::identity(),
             frame_width: 320,
             frame_height: 240,
         }

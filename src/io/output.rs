@@ -2,7 +2,6 @@
 //! temporary name beside its target and renamed into place only when complete.
 //! Also the per-frame CSV of DESIGN.md §6 and the JSON summary.
 
-use crate::pipeline::FrameResult;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -148,79 +147,6 @@ impl Drop for AtomicFile {
                 let _ = std::fs::remove_file(tmp);
             }
         }
-    }
-}
-
-/// The per-frame CSV header of DESIGN.md §6 — a contract: never reorder or rename these.
-pub const CSV_HEADER: [&str; 20] = [
-    "frame", "time_s", "status", "det_x", "det_y", "det_w", "det_h", "est_x", "est_y", "est_vx", "est_vy", "box_x",
-    "box_y", "box_w", "box_h", "ell_cx", "ell_cy", "ell_sxx", "ell_sxy", "ell_syy",
-];
-
-/// Columns appended with `--csv-extra`: the accepted detection's score and the camera's motion
-/// since the previous frame (image px).
-pub const CSV_EXTRA: [&str; 3] = ["det_score", "cam_dx", "cam_dy"];
-
-/// Writes the per-frame CSV, one row per input frame, atomically.
-pub struct CsvWriter {
-    inner: csv::Writer<AtomicFile>,
-    extra: bool,
-}
-
-fn num(v: f64, decimals: usize) -> String {
-    if v.is_finite() {
-        format!("{v:.decimals$}")
-    } else {
-        String::new()
-    }
-}
-
-impl CsvWriter {
-    /// `extra` appends [`CSV_EXTRA`] after the contract's columns.
-    pub fn create(path: &Path, extra: bool) -> io::Result<CsvWriter> {
-        let mut inner = csv::Writer::from_writer(AtomicFile::create(path)?);
-        if extra {
-            inner.write_record(CSV_HEADER.iter().chain(CSV_EXTRA.iter()))?;
-        } else {
-            inner.write_record(CSV_HEADER)?;
-        }
-        Ok(CsvWriter { inner, extra })
-    }
-
-    pub fn write(&mut self, r: &FrameResult) -> io::Result<()> {
-        let mut rec: Vec<String> = Vec::with_capacity(CSV_HEADER.len());
-        rec.push((r.index + 1).to_string());
-        rec.push(num(r.time_s, 4));
-        rec.push(r.status.as_str().to_string());
-        match &r.detection {
-            Some(d) => rec.extend([d.x, d.y, d.w, d.h].map(|v| num(v, 2))),
-            None => rec.extend(std::iter::repeat_n(String::new(), 4)),
-        }
-        match &r.estimate {
-            Some(e) => {
-                rec.extend(
-                    [e.centre_in_image.x, e.centre_in_image.y, e.velocity_scene.x, e.velocity_scene.y]
-                        .map(|v| num(v, 3)),
-                );
-                rec.extend([e.bbox.x, e.bbox.y, e.bbox.w, e.bbox.h].map(|v| num(v, 2)));
-                let el = &e.ellipse_in_image;
-                rec.extend([el.centre.x, el.centre.y].map(|v| num(v, 3)));
-                rec.extend([el.shape[(0, 0)], el.shape[(0, 1)], el.shape[(1, 1)]].map(|v| num(v, 4)));
-            }
-            None => rec.extend(std::iter::repeat_n(String::new(), 13)),
-        }
-        if self.extra {
-            rec.push(r.detection_score.map(|v| num(v, 4)).unwrap_or_default());
-            rec.push(num(r.ego.image_from_prev.t.x, 3));
-            rec.push(num(r.ego.image_from_prev.t.y, 3));
-        }
-        self.inner.write_record(&rec)?;
-        Ok(())
-    }
-
-    pub fn finish(self) -> io::Result<()> {
-        let f = self.inner.into_inner().map_err(|e| e.into_error())?;
-        f.commit()
     }
 }
 

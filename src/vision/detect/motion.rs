@@ -98,6 +98,10 @@ impl Detector for MotionBlobs {
         "motion"
     }
 
+    fn acquires(&self) -> bool {
+        true
+    }
+
     fn detect(&mut self, input: &DetectInput<'_>, gate: Option<&Gate>) -> Result<Vec<Detection>> {
         if self.prev.empty() || self.prev.size().cv("size")? != input.grey.size().cv("size")? {
             return Ok(Vec::new());

@@ -243,7 +243,15 @@ impl Appearance {
 
 impl Detector for Appearance {
     fn name(&self) -> &'static str {
-        "appearance"
+        "ncc"
+    }
+
+    fn box_size(&self) -> Option<(f64, f64)> {
+        Some(Appearance::box_size(self))
+    }
+
+    fn template(&mut self) -> Option<&mut Appearance> {
+        Some(self)
     }
 
     fn detect(&mut self, input: &DetectInput<'_>, gate: Option<&Gate>) -> Result<Vec<Detection>> {

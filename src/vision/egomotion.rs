@@ -15,7 +15,7 @@
 
 use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
-use crate::geometry::{Affine2, BBox};
+use crate::geometry::{Affine2, BBox, CameraMotion};
 use opencv::core::{self, Mat, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
@@ -25,19 +25,6 @@ const WIDE_REFINE_FACTOR: f64 = 3.0;
 
 /// Grey-level standard deviation below which a patch is too flat to locate.
 const MIN_PATCH_STDDEV: f64 = 3.0;
-
-/// One frame's camera motion.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EgoStep {
-    /// Maps pixels of the previous frame to this frame: p_k = p_{k−1} + d.
-    pub image_from_prev: Affine2,
-    /// Maps this frame's pixels to the scene (the first frame's pixels).
-    pub scene_from_image: Affine2,
-    /// Phase-correlation peak response (0…1); low means the estimate was not trusted.
-    pub response: f64,
-    /// False when the response was too low and the previous motion was reused.
-    pub trusted: bool,
-}
 
 /// Estimates and accumulates the camera motion.
 pub struct EgoMotion {
@@ -79,28 +66,11 @@ impl EgoMotion {
         }
     }
 
-    pub fn scene_from_image(&self) -> Affine2 {
-        self.scene_from_image
-    }
-
-    /// Restarts with this frame as the scene reference.
-    pub fn reset(&mut self) {
-        self.prev = Mat::default();
-        self.prev_full = Mat::default();
-        self.scene_from_image = Affine2::identity();
-        self.last_shift = (0.0, 0.0);
-    }
-
     /// Measures the motion from the previous frame to `grey` (8-bit), leaving out `exclude`
     /// (image px of this frame). The first frame gives the identity.
-    pub fn update(&mut self, grey: &Mat, exclude: Option<&BBox>) -> Result<EgoStep> {
+    pub fn update(&mut self, grey: &Mat, exclude: Option<&BBox>) -> Result<CameraMotion> {
         if !self.cfg.enabled {
-            return Ok(EgoStep {
-                image_from_prev: Affine2::identity(),
-                scene_from_image: Affine2::identity(),
-                response: 1.0,
-                trusted: true,
-            });
+            return Ok(CameraMotion { image_from_prev: Affine2::identity(), scene_from_image: Affine2::identity() });
         }
         let (w, h) = (grey.cols(), grey.rows());
         let mut scale = 1.0;
@@ -125,12 +95,7 @@ impl EgoMotion {
         if first {
             std::mem::swap(&mut self.prev, &mut self.cur);
             grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
-            return Ok(EgoStep {
-                image_from_prev: Affine2::identity(),
-                scene_from_image: self.scene_from_image,
-                response: 1.0,
-                trusted: true,
-            });
+            return Ok(CameraMotion { image_from_prev: Affine2::identity(), scene_from_image: self.scene_from_image });
         }
         // Correlation window: Hann × (1 − smooth hole over the target).
         let sx = sw as f64 / w as f64;
@@ -183,7 +148,6 @@ impl EgoMotion {
             Some(f) => Some(f),
             None => self.refine(grey, coarse, exclude, WIDE_REFINE_FACTOR * r)?,
         };
-        let trusted = coarse_ok || fine.is_some();
         let (dx, dy) = fine.unwrap_or(coarse);
         grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
         self.last_shift = (dx, dy);
@@ -191,7 +155,7 @@ impl EgoMotion {
         let image_from_prev = Affine2::translation(dx, dy);
         // A pixel p of this frame was at p − d in the previous one.
         self.scene_from_image = self.scene_from_image.compose(&image_from_prev.inverse().unwrap_or_default());
-        Ok(EgoStep { image_from_prev, scene_from_image: self.scene_from_image, response, trusted })
+        Ok(CameraMotion { image_from_prev, scene_from_image: self.scene_from_image })
     }
 
     /// Fine stage: median shift of the most textured background patches, found again by NCC
@@ -276,7 +240,7 @@ impl EgoMotion {
                 &core::no_array(),
             )
             .cv("ego-motion: matching")?;
-            let Some((loc, best, fx, fy)) = crate::detect::ncc_peak(&self.ncc)? else { continue };
+            let Some((loc, best, fx, fy)) = crate::vision::ncc::ncc_peak(&self.ncc)? else { continue };
             let (rw, rh) = (self.ncc.cols(), self.ncc.rows());
             // a peak on the search window's edge may be cut off: not trusted
             if best < self.cfg.min_patch_score || loc.x <= 0 || loc.y <= 0 || loc.x >= rw - 1 || loc.y >= rh - 1 {

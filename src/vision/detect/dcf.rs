@@ -647,7 +647,19 @@ fn unsigned_orientation(x: f32, y: f32) -> f32 {
 
 impl Detector for Dcf {
     fn name(&self) -> &'static str {
-        "appearance"
+        "dcf"
+    }
+
+    fn box_size(&self) -> Option<(f64, f64)> {
+        Some(Dcf::box_size(self))
+    }
+
+    fn learned_appearance(&self) -> bool {
+        self.learned_last()
+    }
+
+    fn learns_unverified(&self) -> bool {
+        true
     }
 
     /// A gate is required: the filter searches one window around the predicted centre. Without

@@ -2,7 +2,7 @@
 //! PNG folder). Sources need not know their length. Everything OpenCV-video-facing is here.
 
 use crate::error::{CvContext, Error, Result};
-use crate::output::{claim_partial, partial_path};
+use crate::io::output::{claim_partial, partial_path};
 use opencv::core::{Mat, Size};
 use opencv::prelude::*;
 use opencv::{imgcodecs, imgproc, videoio};
@@ -30,14 +30,16 @@ pub trait FrameSource: Send {
     fn fps(&self) -> f64;
     /// Number of frames, when the source knows it.
     fn len_hint(&self) -> Option<usize>;
-    /// What this source reads, for messages.
-    fn describe(&self) -> String;
 }
 
 /// Anything that consumes annotated frames; `finish` makes the output complete.
 pub trait FrameSink: Send {
     fn write(&mut self, image: &Mat) -> Result<()>;
     fn finish(self: Box<Self>) -> Result<()>;
+    /// The codec written, for a clip.
+    fn codec(&self) -> Option<&str> {
+        None
+    }
 }
 
 /// Default frame rate for inputs that carry none (image folders, patterns).
@@ -91,8 +93,8 @@ impl CaptureSource {
         if !cap.is_opened().cv(&name)? {
             return Err(Error::input(&name, "not a video OpenCV can open (unknown or damaged format)"));
         }
-        if let Some(n) = crate::streams::video_streams(path).filter(|&n| n > 1) {
-            eprintln!("note: {name} holds {n} video streams; reading the first");
+        if let Some(n) = crate::io::streams::video_streams(path).filter(|&n| n > 1) {
+            log::info!("{name} holds {n} video streams; reading the first");
         }
         let mut s = Self::from_capture(cap, name.clone(), fps)?;
         // Decode one frame now so that a file that opens but does not decode fails here.
@@ -144,8 +146,8 @@ impl CaptureSource {
         }
         if !self.warned_time {
             self.warned_time = true;
-            eprintln!(
-                "warning: {}: frame {} has no increasing timestamp; times follow {:.3} fps from there",
+            log::warn!(
+                "{}: frame {} has no increasing timestamp; times follow {:.3} fps from there",
                 self.name,
                 self.next_index + 1,
                 self.fps
@@ -178,16 +180,12 @@ impl FrameSource for CaptureSource {
     fn len_hint(&self) -> Option<usize> {
         self.len
     }
-    fn describe(&self) -> String {
-        self.name.clone()
-    }
 }
 
 /// Image files read one by one: a folder (in natural order, 2 before 10; OTB's `img/` subfolder is entered)
 /// or a printf pattern such as `img/%04d.jpg` (first index 0 or 1, up to the first gap).
 pub struct ImageListSource {
     files: Vec<PathBuf>,
-    name: String,
     fps: f64,
     next: usize,
 }
@@ -224,7 +222,7 @@ impl ImageListSource {
                 format!("the folder holds no image files ({})", IMAGE_EXTENSIONS.join(", ")),
             ));
         }
-        Ok(Self { files, name, fps: fps.unwrap_or(DEFAULT_FPS), next: 0 })
+        Ok(Self { files, fps: fps.unwrap_or(DEFAULT_FPS), next: 0 })
     }
 
     pub fn pattern(pattern: &str, fps: Option<f64>) -> Result<Self> {
@@ -238,7 +236,7 @@ impl ImageListSource {
             ));
         };
         let files: Vec<PathBuf> = (start..).map(|i| PathBuf::from(fmt.format(i))).take_while(|p| p.is_file()).collect();
-        Ok(Self { files, name: pattern.to_string(), fps: fps.unwrap_or(DEFAULT_FPS), next: 0 })
+        Ok(Self { files, fps: fps.unwrap_or(DEFAULT_FPS), next: 0 })
     }
 }
 
@@ -262,9 +260,6 @@ impl FrameSource for ImageListSource {
     }
     fn len_hint(&self) -> Option<usize> {
         Some(self.files.len())
-    }
-    fn describe(&self) -> String {
-        self.name.clone()
     }
 }
 
@@ -411,12 +406,16 @@ impl VideoSink {
 }
 
 impl FrameSink for VideoSink {
+    fn codec(&self) -> Option<&str> {
+        Some(&self.fourcc)
+    }
+
     fn write(&mut self, image: &Mat) -> Result<()> {
         // The writer swallows write errors: look at the disk now and then instead, so a full one
         // stops the run at the frame it filled up, not after the whole clip.
         if self.written.is_multiple_of(DISK_CHECK_EVERY) {
             let folder = self.tmp.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-            if crate::output::free_bytes(folder).is_some_and(|b| b < MIN_FREE_BYTES) {
+            if crate::io::output::free_bytes(folder).is_some_and(|b| b < MIN_FREE_BYTES) {
                 return Err(Error::output(
                     self.target.display(),
                     format!(
@@ -502,7 +501,7 @@ impl PngDirSink {
     pub fn create(dir: &Path) -> Result<Self> {
         std::fs::create_dir_all(dir)
             .map_err(|e| Error::output(dir.display(), format!("cannot create the folder: {e}")))?;
-        crate::output::remove_stale_partials(dir, "frame_", ".png");
+        crate::io::output::remove_stale_partials(dir, "frame_", ".png");
         Ok(Self { dir: dir.to_path_buf(), next: 1, rgb: Mat::default() })
     }
 }
@@ -516,7 +515,7 @@ pub fn mat_to_rgb_image(bgr: &Mat, scratch: &mut Mat) -> Result<image::RgbImage>
     } else {
         scratch.try_clone().cv("copying a frame")?.data_bytes().cv("reading frame pixels")?.to_vec()
     };
-    image::RgbImage::from_raw(w, h, bytes).ok_or_else(|| Error::Usage("frame buffer size mismatch".into()))
+    image::RgbImage::from_raw(w, h, bytes).ok_or_else(|| Error::Internal("frame buffer size mismatch".into()))
 }
 
 impl FrameSink for PngDirSink {

@@ -29,6 +29,10 @@ impl Detector for ColorBlobs {
         "color"
     }
 
+    fn acquires(&self) -> bool {
+        true
+    }
+
     fn detect(&mut self, input: &DetectInput<'_>, gate: Option<&Gate>) -> Result<Vec<Detection>> {
         imgproc::cvt_color(input.bgr, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0).cv("color: HSV")?;
         let [l0, l1, l2] = self.cfg.color_hsv_low;

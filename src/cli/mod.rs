@@ -1,14 +1,15 @@
-//! The command-line interface (DESIGN.md §6). Names of commands, flags and CSV columns are a
-//! contract: extend them, never rename them.
+//! The command-line interface (DESIGN.md §6), the binary's own: clap, anyhow and the demo asset
+//! stay out of the library. Names of commands, flags and CSV columns are a contract: extend
+//! them, never rename them.
 
-use crate::config::{Config, DetectorKind};
-use crate::filter::FilterKind;
-use crate::geometry::BBox;
-use crate::paths::Named;
-use crate::pipeline::{run_track, RunOptions};
-use crate::synth::{PanBehaviour, Scenario, SynthOptions};
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
+use ellitrack::config::{Config, DetectorKind};
+use ellitrack::filter::FilterKind;
+use ellitrack::geometry::BBox;
+use ellitrack::io::paths::Named;
+use ellitrack::run::{run_track, RunOptions};
+use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
@@ -225,9 +226,9 @@ pub struct ConfigArgs {
 }
 
 /// The demo asset, compiled into the binary so `demo` works from anywhere.
-pub const DEMO_CLIP: &[u8] = include_bytes!("../assets/demo/clip.mp4");
-pub const DEMO_GT: &str = include_str!("../assets/demo/groundtruth_rect.txt");
-pub const DEMO_CONFIG: &str = include_str!("../assets/demo/config.toml");
+pub const DEMO_CLIP: &[u8] = include_bytes!("../../assets/demo/clip.mp4");
+pub const DEMO_GT: &str = include_str!("../../assets/demo/groundtruth_rect.txt");
+pub const DEMO_CONFIG: &str = include_str!("../../assets/demo/config.toml");
 
 /// Runs a parsed command line.
 pub fn run(cli: Cli, interrupt: &AtomicBool) -> Result<()> {
@@ -313,11 +314,11 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
 fn demo(a: DemoArgs, interrupt: &AtomicBool) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     let input = a.out.join("input.mp4");
-    crate::output::write_bytes(&input, DEMO_CLIP).with_context(|| format!("writing {}", input.display()))?;
+    ellitrack::io::output::write_bytes(&input, DEMO_CLIP).with_context(|| format!("writing {}", input.display()))?;
     let gt_path = a.out.join("groundtruth_rect.txt");
-    crate::output::write_text(&gt_path, DEMO_GT).with_context(|| format!("writing {}", gt_path.display()))?;
+    ellitrack::io::output::write_text(&gt_path, DEMO_GT).with_context(|| format!("writing {}", gt_path.display()))?;
     let cfg = Config::from_toml(DEMO_CONFIG, "assets/demo/config.toml")?;
-    let gt = crate::eval::read_groundtruth(&gt_path)?;
+    let gt = ellitrack::eval::read_groundtruth(&gt_path)?;
     let init = gt.first().copied().flatten().context("the demo ground truth has no first box")?;
     let csv = a.out.join("estimates.csv");
     let clip = a.out.join("annotated.mp4");
@@ -333,9 +334,9 @@ fn demo(a: DemoArgs, interrupt: &AtomicBool) -> Result<()> {
     let opts = RunOptions { gt: Some(gt_path.clone()), ..opts };
     let s = run_track(cfg, &opts, interrupt)?;
     let m = s.metrics.clone().context("metrics missing")?;
-    let est = crate::eval::read_estimates(&csv)?;
+    let est = ellitrack::eval::read_estimates(&csv)?;
     let plot = a.out.join("plot.png");
-    crate::eval::plot(&plot, &gt, &[("demo".to_string(), est)])?;
+    ellitrack::eval::plot(&plot, &gt, &[("demo".to_string(), est)])?;
     let report = format!(
         "ellitrack demo: synthetic turntable clip (assets/demo), OTB protocol (--init-box from line 1)\n\
          {} frames {}x{} in {:.1} s ({:.1} fps, codec {})\n\n{}\n\
@@ -352,7 +353,7 @@ fn demo(a: DemoArgs, interrupt: &AtomicBool) -> Result<()> {
         plot.display()
     );
     let report_path = a.out.join("report.txt");
-    crate::output::write_text(&report_path, &report)?;
+    ellitrack::io::output::write_text(&report_path, &report)?;
     print!("{report}");
     if s.interrupted {
         eprintln!("interrupted at frame {}: outputs are complete for the {} frames processed", s.frames, s.frames);
@@ -414,13 +415,13 @@ fn eval(a: EvalArgs) -> Result<()> {
     if let Some(p) = &a.plot {
         let mut inputs = vec![Named::new("--gt", &a.gt)];
         inputs.extend(a.est.iter().map(|e| Named::new("--est", e)));
-        crate::paths::check(&inputs, &[Named::new("--plot", p)])?;
+        ellitrack::io::paths::check(&inputs, &[Named::new("--plot", p)])?;
     }
-    let gt = crate::eval::read_groundtruth(&a.gt)?;
+    let gt = ellitrack::eval::read_groundtruth(&a.gt)?;
     let mut runs = Vec::with_capacity(a.est.len());
     for p in &a.est {
         let name = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string());
-        let est = crate::eval::read_estimates(p)?;
+        let est = ellitrack::eval::read_estimates(p)?;
         let last = est.iter().map(|r| r.frame).max().unwrap_or(0);
         if last > gt.len() {
             eprintln!(
@@ -433,8 +434,8 @@ fn eval(a: EvalArgs) -> Result<()> {
         }
         runs.push((name, est));
     }
-    let metrics: Vec<(String, crate::eval::Metrics)> =
-        runs.iter().map(|(n, e)| (n.clone(), crate::eval::evaluate(&gt, e))).collect();
+    let metrics: Vec<(String, ellitrack::eval::Metrics)> =
+        runs.iter().map(|(n, e)| (n.clone(), ellitrack::eval::evaluate(&gt, e))).collect();
     if a.json {
         if metrics.len() == 1 {
             println!("{}", serde_json::to_string_pretty(&metrics[0].1)?);
@@ -451,16 +452,19 @@ fn eval(a: EvalArgs) -> Result<()> {
         }
     }
     if let Some(p) = &a.plot {
-        crate::eval::plot(p, &gt, &runs)?;
+        ellitrack::eval::plot(p, &gt, &runs)?;
     }
     Ok(())
 }
 
 fn filter(a: FilterArgs) -> Result<()> {
     if let Some(p) = &a.output {
-        crate::paths::check(&[Named::new("MEAS", &a.meas), Named::new("--model", &a.model)], &[Named::new("-o", p)])?;
+        ellitrack::io::paths::check(
+            &[Named::new("MEAS", &a.meas), Named::new("--model", &a.model)],
+            &[Named::new("-o", p)],
+        )?;
     }
-    crate::offline::filter_file(&a.model, &a.meas, a.output.as_deref(), a.filter)?;
+    ellitrack::offline::filter_file(&a.model, &a.meas, a.output.as_deref(), a.filter)?;
     Ok(())
 }
 
@@ -468,8 +472,8 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     if a.steps < 2 {
         bail!("--steps must be at least 2");
     }
-    let opts = crate::simulate::SimOptions { steps: a.steps, seed: a.seed, ..Default::default() };
-    crate::simulate::run(&opts, &a.out)?;
+    let opts = ellitrack::simulate::SimOptions { steps: a.steps, seed: a.seed, ..Default::default() };
+    ellitrack::simulate::run(&opts, &a.out)?;
     eprintln!("wrote simulate.csv, trajectories.png, errors.png and summary.txt in {}", a.out.display());
     Ok(())
 }

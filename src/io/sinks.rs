@@ -1,0 +1,169 @@
+//! Per-frame result sinks: one trait, one type per output format (DESIGN.md §6).
+//!
+//! A sink receives every [`FrameResult`] in order and, at the end, the run's summary; it writes
+//! through an [`AtomicFile`], so a run that fails or is interrupted before `finish` leaves
+//! nothing under the final name. To add a format: a type here (or in a new file beside this one)
+//! implementing [`ResultSink`], and one line in the run's sink table (`run::open_sinks`).
+
+use crate::io::output::AtomicFile;
+use crate::track::result::FrameResult;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// The run's summary, serialisable without naming its type here (it is the run loop's).
+pub trait Summary {
+    fn write_json(&self, w: &mut dyn Write) -> io::Result<()>;
+}
+
+impl<T: serde::Serialize> Summary for T {
+    fn write_json(&self, w: &mut dyn Write) -> io::Result<()> {
+        serde_json::to_writer_pretty(w, self)?;
+        Ok(())
+    }
+}
+
+/// Where per-frame results go.
+pub trait ResultSink: Send {
+    /// The file written (named in errors).
+    fn path(&self) -> &Path;
+    /// One processed frame.
+    fn write(&mut self, r: &FrameResult) -> io::Result<()>;
+    /// Every frame was written: complete the output and move it into place.
+    fn finish(self: Box<Self>, summary: &dyn Summary) -> io::Result<()>;
+}
+
+/// The per-frame CSV header of DESIGN.md §6 — a contract: never reorder or rename these.
+pub const CSV_HEADER: [&str; 20] = [
+    "frame", "time_s", "status", "det_x", "det_y", "det_w", "det_h", "est_x", "est_y", "est_vx", "est_vy", "box_x",
+    "box_y", "box_w", "box_h", "ell_cx", "ell_cy", "ell_sxx", "ell_sxy", "ell_syy",
+];
+
+/// Columns appended with `--csv-extra`: the accepted detection's score and the camera's motion
+/// since the previous frame (image px).
+pub const CSV_EXTRA: [&str; 3] = ["det_score", "cam_dx", "cam_dy"];
+
+/// Writes the per-frame CSV, one row per input frame, atomically.
+pub struct CsvSink {
+    path: PathBuf,
+    inner: csv::Writer<AtomicFile>,
+    extra: bool,
+}
+
+fn num(v: f64, decimals: usize) -> String {
+    if v.is_finite() {
+        format!("{v:.decimals$}")
+    } else {
+        String::new()
+    }
+}
+
+impl CsvSink {
+    /// `extra` appends [`CSV_EXTRA`] after the contract's columns.
+    pub fn create(path: &Path, extra: bool) -> io::Result<CsvSink> {
+        let mut inner = csv::Writer::from_writer(AtomicFile::create(path)?);
+        if extra {
+            inner.write_record(CSV_HEADER.iter().chain(CSV_EXTRA.iter()))?;
+        } else {
+            inner.write_record(CSV_HEADER)?;
+        }
+        Ok(CsvSink { path: path.to_path_buf(), inner, extra })
+    }
+}
+
+impl ResultSink for CsvSink {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn write(&mut self, r: &FrameResult) -> io::Result<()> {
+        let mut rec: Vec<String> = Vec::with_capacity(CSV_HEADER.len());
+        rec.push((r.index + 1).to_string());
+        rec.push(num(r.time_s, 4));
+        rec.push(r.status.as_str().to_string());
+        match &r.detection {
+            Some(d) => rec.extend([d.x, d.y, d.w, d.h].map(|v| num(v, 2))),
+            None => rec.extend(std::iter::repeat_n(String::new(), 4)),
+        }
+        match &r.estimate {
+            Some(e) => {
+                rec.extend(
+                    [e.centre_in_image.x, e.centre_in_image.y, e.velocity_scene.x, e.velocity_scene.y]
+                        .map(|v| num(v, 3)),
+                );
+                rec.extend([e.bbox.x, e.bbox.y, e.bbox.w, e.bbox.h].map(|v| num(v, 2)));
+                let el = &e.ellipse_in_image;
+                rec.extend([el.centre.x, el.centre.y].map(|v| num(v, 3)));
+                rec.extend([el.shape[(0, 0)], el.shape[(0, 1)], el.shape[(1, 1)]].map(|v| num(v, 4)));
+            }
+            None => rec.extend(std::iter::repeat_n(String::new(), 13)),
+        }
+        if self.extra {
+            rec.push(r.detection_score.map(|v| num(v, 4)).unwrap_or_default());
+            rec.push(num(r.camera.image_from_prev.t.x, 3));
+            rec.push(num(r.camera.image_from_prev.t.y, 3));
+        }
+        self.inner.write_record(&rec)?;
+        Ok(())
+    }
+
+    fn finish(self: Box<Self>, _summary: &dyn Summary) -> io::Result<()> {
+        let f = self.inner.into_inner().map_err(|e| e.into_error())?;
+        f.commit()
+    }
+}
+
+/// The track in MOT format (`frame,id,x,y,w,h,conf,-1,-1,-1`), a row per frame with an estimate.
+pub struct MotSink {
+    path: PathBuf,
+    out: AtomicFile,
+}
+
+impl MotSink {
+    pub fn create(path: &Path) -> io::Result<MotSink> {
+        Ok(MotSink { path: path.to_path_buf(), out: AtomicFile::create(path)? })
+    }
+}
+
+impl ResultSink for MotSink {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn write(&mut self, r: &FrameResult) -> io::Result<()> {
+        let Some(e) = &r.estimate else { return Ok(()) };
+        let b = &e.bbox;
+        writeln!(self.out, "{},1,{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1", r.index + 1, b.x, b.y, b.w, b.h)
+    }
+
+    fn finish(self: Box<Self>, _summary: &dyn Summary) -> io::Result<()> {
+        self.out.commit()
+    }
+}
+
+/// The run's summary as pretty JSON; frames are not written one by one.
+pub struct JsonSummarySink {
+    path: PathBuf,
+    out: AtomicFile,
+}
+
+impl JsonSummarySink {
+    pub fn create(path: &Path) -> io::Result<JsonSummarySink> {
+        Ok(JsonSummarySink { path: path.to_path_buf(), out: AtomicFile::create(path)? })
+    }
+}
+
+impl ResultSink for JsonSummarySink {
+    fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn write(&mut self, _r: &FrameResult) -> io::Result<()> {
+        Ok(())
+    }
+
+    fn finish(mut self: Box<Self>, summary: &dyn Summary) -> io::Result<()> {
+        summary.write_json(&mut self.out)?;
+        writeln!(self.out)?;
+        self.out.commit()
+    }
+}

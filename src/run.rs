@@ -1,0 +1,414 @@
+//! The run loop: a [`FrameSource`] → [`Tracker`] → overlay → result sinks and frame sinks, on
+//! three threads (decode, track and draw, encode). `run_track` opens the files a `track` command
+//! names; [`run`] is the loop itself, over any source and sinks (a test drives it in memory).
+
+use crate::config::Config;
+use crate::error::{CvContext, Error, Result};
+use crate::eval::{Metrics, MetricsAcc};
+use crate::geometry::BBox;
+use crate::io::sinks::{CsvSink, JsonSummarySink, MotSink, ResultSink};
+use crate::io::video::{Frame, FrameSink, FrameSource, PngDirSink, VideoSink};
+use crate::track::{Tracker, TrackerOptions};
+use crate::vision::overlay::Overlay;
+use opencv::core::{Mat, Size};
+use opencv::prelude::*;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+
+/// What `track` reads and writes.
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    pub input: String,
+    pub output_clip: Option<PathBuf>,
+    pub csv: Option<PathBuf>,
+    pub frames_dir: Option<PathBuf>,
+    pub summary_json: Option<PathBuf>,
+    pub mot: Option<PathBuf>,
+    pub init_box: Option<BBox>,
+    pub fps: Option<f64>,
+    pub compare: bool,
+    /// Show a progress bar (only when stderr is a terminal).
+    pub progress: bool,
+    /// OTB ground truth: when given, the summary carries the metrics.
+    pub gt: Option<PathBuf>,
+    /// Append the extension columns (detection score, camera motion) to the CSV.
+    pub csv_extra: bool,
+    /// The config file read (an input no output may replace).
+    pub config: Option<PathBuf>,
+}
+
+/// What a run did (the JSON summary).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RunSummary {
+    pub input: String,
+    pub frames: usize,
+    pub width: i32,
+    pub height: i32,
+    pub fps_input: f64,
+    /// Frames processed per second of wall time (decode, track, draw, encode).
+    pub fps_processing: f64,
+    pub elapsed_s: f64,
+    pub statuses: BTreeMap<String, usize>,
+    pub interrupted: bool,
+    pub filter: String,
+    pub detector: String,
+    pub clip_codec: Option<String>,
+    /// OTB metrics, when ground truth was given.
+    pub metrics: Option<Metrics>,
+    pub config: Config,
+}
+
+/// Opens a frame sink once the frame size is known (on the first annotated frame).
+pub type OpenFrameSink = Box<dyn FnOnce(Size) -> Result<Box<dyn FrameSink>> + Send>;
+
+/// What one run reads besides its frames, and where its results go.
+pub struct Job {
+    /// The input's name, for messages and the summary.
+    pub input: String,
+    pub init_box: Option<BBox>,
+    pub compare: bool,
+    /// OTB ground truth, one row per frame: the summary then carries the metrics.
+    pub gt: Option<Vec<Option<BBox>>>,
+    /// Per-frame results (CSV, MOT, the JSON summary).
+    pub results: Vec<Box<dyn ResultSink>>,
+    /// Annotated frames (a clip, PNGs); none means nothing is drawn.
+    pub frames: Vec<OpenFrameSink>,
+    /// Show a progress bar (only when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// One output a `track` command may name: its flag, where `RunOptions` holds it, how it opens.
+type SinkEntry =
+    (&'static str, fn(&RunOptions) -> Option<&Path>, fn(&Path, &RunOptions) -> std::io::Result<Box<dyn ResultSink>>);
+
+/// The result sinks, in the order they are written and finished. To add an output format: a
+/// [`ResultSink`] in `io/`, a flag, and one line here.
+const RESULT_SINKS: &[SinkEntry] = &[
+    ("--csv", |o| o.csv.as_deref(), |p, o| Ok(Box::new(CsvSink::create(p, o.csv_extra)?))),
+    ("--mot", |o| o.mot.as_deref(), |p, _| Ok(Box::new(MotSink::create(p)?))),
+    ("--summary-json", |o| o.summary_json.as_deref(), |p, _| Ok(Box::new(JsonSummarySink::create(p)?))),
+];
+
+/// Runs the tracker over the input a `track` command names, writing every output it asks for.
+/// `interrupt` is polled between frames: when it is set, the current frame is finished and every
+/// output is closed so it is complete for the frames done.
+pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Result<RunSummary> {
+    check_paths(opts)?;
+    let source = crate::io::video::open_source(&opts.input, opts.fps)?;
+    let gt = opts.gt.as_deref().map(crate::eval::read_groundtruth).transpose()?;
+    // Open every file output before the first frame, so a bad path fails before any work.
+    let mut results = Vec::new();
+    for (_, path, open) in RESULT_SINKS {
+        if let Some(p) = path(opts) {
+            results.push(open(p, opts).map_err(|e| out_err(Some(p), e))?);
+        }
+    }
+    let mut frames: Vec<OpenFrameSink> = Vec::new();
+    if let Some(p) = &opts.output_clip {
+        crate::io::video::codecs_for(p)?;
+        if let Some(parent) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if !parent.is_dir() {
+                return Err(Error::output(p.display(), "the output folder does not exist"));
+            }
+        }
+        let (p, fps) = (p.clone(), source.fps());
+        frames.push(Box::new(move |size| Ok(Box::new(VideoSink::create(&p, fps, size)?) as Box<dyn FrameSink>)));
+    }
+    if let Some(d) = &opts.frames_dir {
+        let sink = PngDirSink::create(d)?;
+        frames.push(Box::new(move |_| Ok(Box::new(sink) as Box<dyn FrameSink>)));
+    }
+    let job = Job {
+        input: opts.input.clone(),
+        init_box: opts.init_box,
+        compare: opts.compare,
+        gt,
+        results,
+        frames,
+        progress: opts.progress,
+    };
+    run(cfg, source, job, interrupt)
+}
+
+/// The run loop over any source and sinks. Results are written in frame order; sinks are
+/// finished only when every frame was processed (or the run was interrupted between frames), so
+/// a failed run leaves none of their outputs under a final name.
+pub fn run(cfg: Config, mut source: Box<dyn FrameSource>, job: Job, interrupt: &AtomicBool) -> Result<RunSummary> {
+    let Job { input, init_box, compare, gt, mut results, frames, progress } = job;
+    let mut metrics = gt.as_ref().map(|_| MetricsAcc::default());
+    let fps = source.fps();
+    let tracker_opts = TrackerOptions { fps, init_box, compare };
+    let detector = format!("{:?}", cfg.detector.kind).to_lowercase();
+    let filter = cfg.filter.kind.name().to_string();
+    let mut tracker = Tracker::new(cfg.clone(), tracker_opts)?;
+    let mut overlay = Overlay::new(cfg.overlay.clone());
+    let draw = !frames.is_empty();
+    let len_hint = source.len_hint();
+
+    let bar = progress_bar(len_hint, progress);
+    let start = std::time::Instant::now();
+    let mut statuses: BTreeMap<String, usize> = BTreeMap::new();
+    let (mut width, mut height) = (0, 0);
+    let mut n = 0usize;
+    let mut interrupted = false;
+    // Three stages on their own threads, joined by short bounded queues: decoding, tracking and
+    // drawing (here), encoding. Frame buffers travel back to the reader to be reused.
+    let clip_codec = std::thread::scope(|scope| -> Result<Option<String>> {
+        let (frame_tx, frame_rx) = mpsc::sync_channel::<Result<Frame>>(FRAMES_IN_FLIGHT);
+        let (recycle_tx, recycle_rx) = mpsc::channel::<Mat>();
+        let reader = scope.spawn(move || loop {
+            let mut f = Frame::default();
+            if let Ok(m) = recycle_rx.try_recv() {
+                f.image = m;
+            }
+            match source.read(&mut f) {
+                Ok(true) => {
+                    if frame_tx.send(Ok(f)).is_err() {
+                        break;
+                    }
+                }
+                Ok(false) => break,
+                Err(e) => {
+                    let _ = frame_tx.send(Err(e));
+                    break;
+                }
+            }
+        });
+        let (out_tx, out_rx) = mpsc::sync_channel::<ToWriter>(FRAMES_IN_FLIGHT);
+        let writer = draw.then(|| {
+            let recycle = recycle_tx.clone();
+            scope.spawn(move || write_frames(out_rx, recycle, frames))
+        });
+        let mut writer_gone = false;
+        for item in frame_rx.iter() {
+            let mut frame = item?;
+            if n == 0 {
+                width = frame.image.cols();
+                height = frame.image.rows();
+                if let Some(b) = &init_box {
+                    let clipped = fit_init_box(b, width, height, &input)?;
+                    if clipped != *b {
+                        log::info!("--init-box {b} overhangs the {width}x{height} first frame: clipped to {clipped}");
+                        tracker.replace_init_box(clipped);
+                    }
+                }
+            } else if frame.image.cols() != width || frame.image.rows() != height {
+                return Err(Error::input(
+                    &input,
+                    format!(
+                        "frame {} is {}x{}, the first was {width}x{height}",
+                        n + 1,
+                        frame.image.cols(),
+                        frame.image.rows()
+                    ),
+                ));
+            }
+            let r = tracker.process(&frame)?;
+            *statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+            if let (Some(m), Some(g)) = (metrics.as_mut(), gt.as_ref()) {
+                m.add(g.get(r.index).copied().flatten().as_ref(), &crate::eval::row_from_result(&r));
+            }
+            for s in results.iter_mut() {
+                s.write(&r).map_err(|e| out_err(Some(s.path()), e))?;
+            }
+            if draw {
+                overlay.draw(&mut frame.image, &r)?;
+                if out_tx.send(ToWriter::Frame(frame.image)).is_err() {
+                    writer_gone = true;
+                    break;
+                }
+            } else {
+                let _ = recycle_tx.send(frame.image);
+            }
+            n += 1;
+            bar.inc(1);
+            if interrupt.load(Ordering::SeqCst) {
+                interrupted = true;
+                break;
+            }
+        }
+        drop(frame_rx);
+        let _ = reader.join();
+        if !writer_gone {
+            let _ = out_tx.send(ToWriter::Finish);
+        }
+        drop(out_tx);
+        match writer {
+            Some(h) => h.join().map_err(|_| Error::Internal("the writer thread panicked".into()))?,
+            None => Ok(None),
+        }
+    })?;
+    bar.finish_and_clear();
+    if n == 0 {
+        return Err(Error::input(&input, "no frames could be read"));
+    }
+    if !interrupted {
+        if let Some(len) = len_hint {
+            if n + 1 < len {
+                log::warn!(
+                    "{input}: decoding stopped after {n} of {len} frames (truncated or damaged); outputs cover those {n}"
+                );
+            }
+        }
+    }
+    let elapsed = start.elapsed().as_secs_f64();
+    let summary = RunSummary {
+        input,
+        frames: n,
+        width,
+        height,
+        fps_input: fps,
+        fps_processing: n as f64 / elapsed.max(1e-9),
+        elapsed_s: elapsed,
+        statuses,
+        interrupted,
+        filter,
+        detector,
+        clip_codec,
+        metrics: metrics.map(|m| m.finish()),
+        config: cfg,
+    };
+    for s in results {
+        let p = s.path().to_path_buf();
+        s.finish(&summary).map_err(|e| out_err(Some(&p), e))?;
+    }
+    Ok(summary)
+}
+
+/// Frames queued between the stages: enough to smooth out jitter, few enough that memory does
+/// not depend on the clip.
+const FRAMES_IN_FLIGHT: usize = 3;
+
+enum ToWriter {
+    Frame(Mat),
+    /// Everything was sent: close the outputs and move them into place. Without it (the run
+    /// failed), the sinks are dropped and leave nothing under their final names.
+    Finish,
+}
+
+/// The encoding stage: writes annotated frames to every frame sink (opened on the first frame,
+/// when its size is known); returns the clip's codec.
+fn write_frames(
+    rx: mpsc::Receiver<ToWriter>,
+    recycle: mpsc::Sender<Mat>,
+    open: Vec<OpenFrameSink>,
+) -> Result<Option<String>> {
+    let mut open = Some(open);
+    let mut sinks: Vec<Box<dyn FrameSink>> = Vec::new();
+    for msg in rx {
+        match msg {
+            ToWriter::Frame(m) => {
+                if let Some(open) = open.take() {
+                    let size = m.size().cv("frame size")?;
+                    for o in open {
+                        sinks.push(o(size)?);
+                    }
+                }
+                for s in sinks.iter_mut() {
+                    s.write(&m)?;
+                }
+                let _ = recycle.send(m);
+            }
+            ToWriter::Finish => {
+                let codec = sinks.iter().find_map(|s| s.codec().map(str::to_string));
+                for s in sinks {
+                    s.finish()?;
+                }
+                return Ok(codec);
+            }
+        }
+    }
+    Err(Error::Internal("the run stopped before its outputs were complete".into()))
+}
+
+/// The share of an init box that must lie in the first frame for it to be clipped to the frame
+/// rather than refused.
+const INIT_BOX_MIN_INSIDE: f64 = 0.5;
+
+/// An init box clipped to the frame when it is mostly inside; refused, with its overlap, when not.
+fn fit_init_box(b: &BBox, width: i32, height: i32, input: &str) -> Result<BBox> {
+    let (w, h) = (width as f64, height as f64);
+    if b.inside(w, h) {
+        return Ok(*b);
+    }
+    let inside = b.visible_fraction(w, h);
+    if inside < INIT_BOX_MIN_INSIDE {
+        return Err(Error::Usage(format!(
+            "--init-box {b} lies mostly outside the {width}x{height} first frame of {input} ({:.0}% of it inside; at least {:.0}% needed)",
+            inside * 100.0,
+            INIT_BOX_MIN_INSIDE * 100.0
+        )));
+    }
+    let (x0, y0) = (b.x.max(0.0), b.y.max(0.0));
+    let (x1, y1) = ((b.x + b.w).min(w), (b.y + b.h).min(h));
+    Ok(BBox::new(x0, y0, x1 - x0, y1 - y0))
+}
+
+/// Before any work: no output on an input or on another output, every output folder present.
+fn check_paths(opts: &RunOptions) -> Result<()> {
+    use crate::io::paths::{check, check_folder, Named};
+    let input = crate::io::paths::input_location(&opts.input);
+    let mut inputs: Vec<Named<'_>> = Vec::new();
+    if let Some(p) = &input {
+        inputs.push(Named::new("INPUT", p));
+    }
+    for (flag, p) in [("--gt", &opts.gt), ("--config", &opts.config)] {
+        if let Some(p) = p {
+            inputs.push(Named::new(flag, p));
+        }
+    }
+    let outputs: Vec<Named<'_>> =
+        [("-o", &opts.output_clip), ("--csv", &opts.csv), ("--mot", &opts.mot), ("--summary-json", &opts.summary_json)]
+            .into_iter()
+            .filter_map(|(flag, p)| p.as_deref().map(|p| Named::new(flag, p)))
+            .collect();
+    check(&inputs, &outputs)?;
+    if let Some(d) = &opts.frames_dir {
+        let mut all = inputs.clone();
+        all.extend(outputs.iter().cloned());
+        check_folder(&all, &Named::new("--frames-dir", d))?;
+    }
+    Ok(())
+}
+
+fn out_err(p: Option<&std::path::Path>, e: std::io::Error) -> Error {
+    Error::output(p.map(|p| p.display().to_string()).unwrap_or_default(), e.to_string())
+}
+
+/// A progress bar on stderr that hides itself when stderr is not a terminal or when disabled,
+/// so callers never branch on it.
+pub fn progress_bar(len: Option<usize>, enabled: bool) -> indicatif::ProgressBar {
+    if !enabled || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = match len {
+        Some(n) => indicatif::ProgressBar::new(n as u64),
+        None => indicatif::ProgressBar::new_spinner(),
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames  {per_sec}  ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn init_box_is_clipped_when_mostly_inside_and_refused_otherwise() {
+        let b = BBox::new(-1.0, 10.0, 20.0, 10.0);
+        assert_eq!(fit_init_box(&b, 100, 50, "x").unwrap(), BBox::new(0.0, 10.0, 19.0, 10.0));
+        let inside = BBox::new(5.0, 5.0, 10.0, 10.0);
+        assert_eq!(fit_init_box(&inside, 100, 50, "x").unwrap(), inside);
+        // 0,0,1e9,1e9 holds the frame but is almost all outside it
+        let e = fit_init_box(&BBox::new(0.0, 0.0, 1e9, 1e9), 100, 50, "x").unwrap_err().to_string();
+        assert!(e.contains("mostly outside") && e.contains("0% of it inside"), "{e}");
+        let e = fit_init_box(&BBox::new(90.0, 0.0, 40.0, 10.0), 100, 50, "x").unwrap_err().to_string();
+        assert!(e.contains("25% of it inside"), "{e}");
+    }
+}

@@ -1,0 +1,284 @@
+//! The per-frame tracker: the vision front end (camera motion, the configured detector, the
+//! long-term memory) around the pure lifecycle.
+//!
+//! ```text
+//! Frame ─▶ grey ─▶ EgoMotion (scene_from_image) ─▶ Lifecycle::predict (scene) ─▶ gate (image)
+//!       ─▶ Detector candidates (+ the memory's) ─▶ Lifecycle::step: consistent with the set?
+//!          premise verified? ─▶ update / outlier / coast / reset / uncertain / lost
+//!       ─▶ FrameResult (image px)
+//! ```
+
+pub mod lifecycle;
+pub mod premise;
+pub mod result;
+
+use crate::config::Config;
+use crate::error::{CvContext, Error, Result};
+use crate::geometry::{BBox, CameraMotion};
+use crate::io::video::Frame;
+use crate::vision::detect::{self, DetectInput, Detector};
+use crate::vision::egomotion::EgoMotion;
+use crate::vision::memory::Memory;
+use lifecycle::{FrontEnd, Lifecycle, View};
+use nalgebra::Vector2;
+use opencv::core::Mat;
+use opencv::imgproc;
+use opencv::prelude::*;
+use premise::Evidence;
+pub use result::{Detection, FrameResult, Gate, TargetEstimate, TrackStatus};
+
+/// Options beyond the config file.
+#[derive(Debug, Clone, Default)]
+pub struct TrackerOptions {
+    /// Frame rate of the input (sets the model's dt).
+    pub fps: f64,
+    /// Seed box in the first frame (OTB protocol); without it the motion detector acquires.
+    pub init_box: Option<BBox>,
+    /// Also run the Kalman baseline on the same detections.
+    pub compare: bool,
+}
+
+/// The per-frame tracker: value in (a frame), value out (a [`FrameResult`]).
+pub struct Tracker {
+    cfg: Config,
+    opts: TrackerOptions,
+    life: Lifecycle,
+    ego: EgoMotion,
+    /// The configured detector (the registry's [`detect::detector_name`]).
+    detector: Box<dyn Detector>,
+    /// Finds a first target when the detector cannot without a seed (moving blobs).
+    acquirer: Option<Box<dyn Detector>>,
+    memory: Memory,
+    grey: Mat,
+    /// The last estimated box, kept out of the camera-motion estimate.
+    last_box: Option<BBox>,
+    acquire_history: Vec<Detection>,
+    frames_seen: usize,
+}
+
+/// A blob must stay within this share of its short side (at least 4 px) between frames to
+/// count as the same candidate during acquisition.
+const ACQUIRE_PERSISTENCE: f64 = 0.5;
+
+impl Tracker {
+    pub fn new(cfg: Config, opts: TrackerOptions) -> Result<Self> {
+        if !(opts.fps.is_finite() && opts.fps > 0.0) {
+            return Err(Error::input("frame rate", format!("must be positive, got {}", opts.fps)));
+        }
+        cfg.validate("configuration")?;
+        let detector = detect::build(detect::detector_name(&cfg.detector), &cfg.detector)?;
+        let acquirer = if detector.acquires() { None } else { Some(detect::build("motion", &cfg.detector)?) };
+        Ok(Self {
+            life: Lifecycle::new(&cfg, opts.compare, opts.fps)?,
+            ego: EgoMotion::new(cfg.egomotion.clone()),
+            memory: Memory::new(&cfg.detector, cfg.tracking.verify_search_sigmas),
+            detector,
+            acquirer,
+            cfg,
+            opts,
+            grey: Mat::default(),
+            last_box: None,
+            acquire_history: Vec::new(),
+            frames_seen: 0,
+        })
+    }
+
+    /// Replaces the seed box before the first frame (e.g. clipped to the frame).
+    pub fn replace_init_box(&mut self, b: BBox) {
+        if self.frames_seen == 0 {
+            self.opts.init_box = Some(b);
+        }
+    }
+
+    /// Processes one frame.
+    pub fn process(&mut self, frame: &Frame) -> Result<FrameResult> {
+        let img = &frame.image;
+        if img.empty() || img.typ() != opencv::core::CV_8UC3 {
+            return Err(Error::input(format!("frame {}", frame.index + 1), "expected a non-empty 8-bit BGR image"));
+        }
+        let (fw, fh) = (img.cols(), img.rows());
+        imgproc::cvt_color(img, &mut self.grey, imgproc::COLOR_BGR2GRAY, 0).cv("converting to grey")?;
+
+        // Camera motion, leaving out where the target is expected.
+        let camera: CameraMotion = self.ego.update(&self.grey, self.last_box.as_ref())?;
+        let view = View::new(camera.scene_from_image, fw as f64, fh as f64);
+        let grey = std::mem::take(&mut self.grey);
+        let input = DetectInput { bgr: img, grey: &grey, image_from_prev: camera.image_from_prev };
+        let first_frame = self.frames_seen == 0;
+        self.frames_seen += 1;
+        self.life.follow_time_step(frame.time_s);
+
+        let mut status = TrackStatus::Lost;
+        let mut accepted: Option<Detection> = None;
+        let mut predicted_in_image = None;
+        if !self.life.active() {
+            if let (true, Some(b)) = (first_frame, self.opts.init_box) {
+                let mut eyes =
+                    Eyes::new(&input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
+                self.life.start(&mut eyes, &view, &b, TrackStatus::Init)?;
+                accepted = Some(Detection::from_box(b, 1.0));
+                status = TrackStatus::Init;
+            } else if self.opts.init_box.is_none() || !first_frame {
+                if let Some(d) = self.acquire(&input)? {
+                    let st = if self.opts.init_box.is_none() && !self.life.ever_started() {
+                        TrackStatus::Init
+                    } else {
+                        TrackStatus::Reset
+                    };
+                    let mut eyes =
+                        Eyes::new(&input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
+                    self.life.start(&mut eyes, &view, &d.bbox, st)?;
+                    accepted = Some(d);
+                    status = st;
+                }
+            }
+        } else {
+            let (pred_img, gate) = self.life.predict(&view)?;
+            predicted_in_image = Some(pred_img);
+            let mut candidates = self.detector.detect(&input, Some(&gate))?;
+            if self.life.wants_memory() {
+                // Without verified evidence the detector may be what drifted: let the verified
+                // memory look for the target in the gate as well (a strong match only, as for a
+                // whole-frame re-acquisition).
+                let size = self.life.box_size();
+                if let Some(d) = self.memory.candidate(self.detector.as_mut(), &input, &gate, size)? {
+                    candidates.push(d);
+                }
+            }
+            let mut eyes =
+                Eyes::new(&input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
+            let step = self.life.step(&mut eyes, &view, candidates)?;
+            status = step.status;
+            accepted = step.accepted;
+        }
+
+        let (estimate, compare) = self.life.estimates(status, &view);
+        // Kept through a loss: the camera usually still points at the target, which must stay
+        // out of the ego-motion estimate.
+        if let Some(e) = &estimate {
+            self.last_box = Some(e.bbox);
+        }
+        self.end_frame(&input)?;
+        self.grey = grey;
+        Ok(FrameResult {
+            index: frame.index,
+            time_s: frame.time_s,
+            status,
+            detection: accepted.map(|d| d.bbox),
+            detection_score: accepted.map(|d| d.score),
+            estimate,
+            predicted_in_image,
+            compare,
+            camera,
+            frame_width: fw,
+            frame_height: fh,
+        })
+    }
+
+    /// Finds a target to start on. With a template (after a loss) only the appearance detector
+    /// may re-acquire, by a whole-frame search scoring at least `reacquire_min_score`: a motion
+    /// blob would replace the learned appearance by whatever moved. Without one (no `--init-box`),
+    /// the largest blob that stayed near the same place for `acquire_frames` frames (motion, or
+    /// colour for the colour detector). Candidates must lie wholly inside the frame.
+    fn acquire(&mut self, input: &DetectInput<'_>) -> Result<Option<Detection>> {
+        let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
+        let inside = |d: &Detection| d.bbox.inside(w, h);
+        if !self.detector.acquires() && self.memory.is_seeded(self.detector.as_mut()) {
+            // A whole-frame search is costly: while lost, try every `reacquire_every` frames.
+            if !self.life.reacquire_due() {
+                return Ok(None);
+            }
+            let found = self.memory.search_frame(self.detector.as_mut(), input)?;
+            return Ok(found.into_iter().find(|d| d.score >= self.cfg.detector.reacquire_min_score && inside(d)));
+        }
+        let mut found = match self.acquirer.as_mut() {
+            Some(a) => a.detect(input, None)?,
+            None => self.detector.detect(input, None)?,
+        };
+        found.retain(inside);
+        found.sort_by(|a, b| b.bbox.area().total_cmp(&a.bbox.area()));
+        let Some(best) = found.into_iter().next() else {
+            self.acquire_history.clear();
+            return Ok(None);
+        };
+        // Persistence: the blob's centre moved less than half its size since the last frame.
+        if let Some(last) = self.acquire_history.last() {
+            let moved = (best.centre - last.centre).norm();
+            if moved > ACQUIRE_PERSISTENCE * best.bbox.w.min(best.bbox.h).max(4.0) {
+                self.acquire_history.clear();
+            }
+        }
+        self.acquire_history.push(best);
+        if self.acquire_history.len() >= self.cfg.detector.acquire_frames as usize {
+            Ok(Some(best))
+        } else {
+            Ok(None)
+        }
+    }
+
+    fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {
+        self.detector.end_frame(input)?;
+        // The acquirer needs the previous frame only while it may be asked: with no template
+        // yet, or while lost.
+        let needed = !self.memory.is_seeded(self.detector.as_mut()) || !self.life.active();
+        if let (true, Some(a)) = (needed, self.acquirer.as_mut()) {
+            a.end_frame(input)?;
+        }
+        Ok(())
+    }
+}
+
+/// The vision front end as the lifecycle sees it, for one frame.
+struct Eyes<'a, 'f> {
+    input: &'a DetectInput<'f>,
+    detector: &'a mut dyn Detector,
+    memory: &'a mut Memory,
+    acquire_history: &'a mut Vec<Detection>,
+    scale_smoothing: f64,
+}
+
+impl<'a, 'f> Eyes<'a, 'f> {
+    fn new(
+        input: &'a DetectInput<'f>,
+        detector: &'a mut Box<dyn Detector>,
+        memory: &'a mut Memory,
+        acquire_history: &'a mut Vec<Detection>,
+        cfg: &Config,
+    ) -> Self {
+        let scale_smoothing = cfg.detector.scale_smoothing;
+        Self { input, detector: detector.as_mut(), memory, acquire_history, scale_smoothing }
+    }
+}
+
+impl FrontEnd for Eyes<'_, '_> {
+    fn evidence(&mut self, d: &Detection, sigma: Vector2<f64>) -> Result<Option<Evidence>> {
+        self.memory.evidence(self.detector, self.input, d, sigma)
+    }
+
+    fn start(&mut self, b: &BBox, status: TrackStatus, box_size: (f64, f64)) -> Result<()> {
+        self.memory.start(self.detector, self.input, b, status, box_size)?;
+        self.detector.seed(self.input, b)?;
+        self.acquire_history.clear();
+        Ok(())
+    }
+
+    fn accepted(&mut self, d: &Detection, box_size: (f64, f64)) -> Result<(f64, f64)> {
+        self.detector.accepted(self.input, d)?;
+        let size = self.detector.box_size().unwrap_or_else(|| {
+            let a = self.scale_smoothing;
+            (box_size.0 * (1.0 - a) + d.bbox.w * a, box_size.1 * (1.0 - a) + d.bbox.h * a)
+        });
+        self.memory.accepted(self.detector, self.input, d, size)?;
+        Ok(size)
+    }
+
+    fn unverified(&mut self, d: &Detection, box_size: (f64, f64)) -> Result<(f64, f64)> {
+        if !self.detector.learns_unverified() {
+            return Ok(box_size);
+        }
+        self.detector.accepted(self.input, d)?;
+        let size = self.detector.box_size().unwrap_or(box_size);
+        self.memory.unverified(self.input, d, size)?;
+        Ok(size)
+    }
+}

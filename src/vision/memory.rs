@@ -1,0 +1,137 @@
+//! The long-term appearance memory behind the premise check (DESIGN.md §4, "the premise"): the
+//! first frame's template (the *anchor*: never learns, follows only the tracked size) and a
+//! template that learns only from verified frames. When the detector is itself a template
+//! matcher (`appearance_model = "ncc"`), its template is the learning one, and only the anchor
+//! gives a second opinion.
+
+use crate::config::DetectorConfig;
+use crate::error::Result;
+use crate::geometry::BBox;
+use crate::track::premise::Evidence;
+use crate::track::result::{Detection, Gate, TrackStatus};
+use crate::vision::detect::{Appearance, DetectInput, Detector};
+use nalgebra::Vector2;
+
+pub struct Memory {
+    own: Appearance,
+    anchor: Appearance,
+    search_sigmas: f64,
+    reacquire_min_score: f64,
+}
+
+impl Memory {
+    pub fn new(cfg: &DetectorConfig, search_sigmas: f64) -> Self {
+        Self {
+            own: Appearance::new(cfg.clone()),
+            anchor: Appearance::new(DetectorConfig { template_update_rate: 0.0, ..cfg.clone() }),
+            search_sigmas,
+            reacquire_min_score: cfg.reacquire_min_score,
+        }
+    }
+
+    /// The learning template: the detector's own when it is a template matcher.
+    fn template<'a>(&'a mut self, detector: &'a mut dyn Detector) -> &'a mut Appearance {
+        match detector.template() {
+            Some(t) => t,
+            None => &mut self.own,
+        }
+    }
+
+    /// True once the memory holds a template of the target.
+    pub fn is_seeded(&mut self, detector: &mut dyn Detector) -> bool {
+        self.template(detector).is_seeded()
+    }
+
+    /// The track (re)starts on `b`: the learning template starts again from it; the anchor is
+    /// the target as first given, which a reset (on verified evidence) keeps.
+    pub fn start(
+        &mut self,
+        detector: &mut dyn Detector,
+        input: &DetectInput<'_>,
+        b: &BBox,
+        status: TrackStatus,
+        box_size: (f64, f64),
+    ) -> Result<()> {
+        if detector.template().is_none() {
+            self.own.seed(input, b)?;
+        }
+        if status == TrackStatus::Init || !self.anchor.is_seeded() {
+            self.anchor.seed(input, b)
+        } else {
+            let (cx, cy) = b.centre();
+            self.anchor.follow(input, Vector2::new(cx, cy), box_size)
+        }
+    }
+
+    /// What the memory sees around a detection: the best of the anchor and (unless it is the
+    /// detector itself) the learning template, searched `search_sigmas`·σ around its centre.
+    pub fn evidence(
+        &mut self,
+        detector: &mut dyn Detector,
+        input: &DetectInput<'_>,
+        d: &Detection,
+        sigma: Vector2<f64>,
+    ) -> Result<Option<Evidence>> {
+        let gate = Gate { centre: d.centre, half: sigma * self.search_sigmas };
+        let look = |m: &mut Appearance| -> Result<Option<Evidence>> {
+            Ok(m.locate(input.grey, &gate)?.and_then(|(c, score)| {
+                m.score_at(d.centre).map(|at| Evidence { score, score_at_detection: at, offset: c - d.centre })
+            }))
+        };
+        let mut best = look(&mut self.anchor)?;
+        if detector.template().is_none() {
+            if let Some(m) = look(&mut self.own)? {
+                if best.map(|b| m.score_at_detection > b.score_at_detection).unwrap_or(true) {
+                    best = Some(m);
+                }
+            }
+        }
+        Ok(best)
+    }
+
+    /// The learning template's own strong match in the gate, as a candidate beside the
+    /// detector's (which may be what drifted). None when the detector is the template.
+    pub fn candidate(
+        &mut self,
+        detector: &mut dyn Detector,
+        input: &DetectInput<'_>,
+        gate: &Gate,
+        box_size: (f64, f64),
+    ) -> Result<Option<Detection>> {
+        if detector.template().is_some() {
+            return Ok(None);
+        }
+        let Some((centre, score)) = self.own.locate(input.grey, gate)? else { return Ok(None) };
+        if score < self.reacquire_min_score {
+            return Ok(None);
+        }
+        let (w, h) = box_size;
+        Ok(Some(Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score }))
+    }
+
+    /// A whole-frame search with the learning template (re-acquisition after a loss).
+    pub fn search_frame(&mut self, detector: &mut dyn Detector, input: &DetectInput<'_>) -> Result<Vec<Detection>> {
+        self.template(detector).detect(input, None)
+    }
+
+    /// A verified detection was learned by the detector: the learning template follows when the
+    /// detector's appearance model learned, the anchor follows the size.
+    pub fn accepted(
+        &mut self,
+        detector: &mut dyn Detector,
+        input: &DetectInput<'_>,
+        d: &Detection,
+        box_size: (f64, f64),
+    ) -> Result<()> {
+        if detector.learned_appearance() {
+            self.own.follow(input, d.centre, box_size)?;
+        }
+        self.anchor.follow(input, d.centre, box_size)
+    }
+
+    /// An unverified detection taught the detector: the memory only follows the size.
+    pub fn unverified(&mut self, input: &DetectInput<'_>, d: &Detection, box_size: (f64, f64)) -> Result<()> {
+        self.own.follow_size(box_size);
+        self.anchor.follow(input, d.centre, box_size)
+    }
+}
