@@ -79,7 +79,7 @@ impl Default for FilterConfig {
 }
 
 /// Which detector runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum DetectorKind {
     /// Appearance while locked, motion to acquire.
@@ -87,10 +87,36 @@ pub enum DetectorKind {
     Auto,
     /// Moving blobs on ego-motion-compensated frame differences.
     Motion,
-    /// Normalised cross-correlation template search in the gated window.
+    /// The appearance model (`appearance_model`: correlation filter or NCC template) in the
+    /// gated window.
     Appearance,
     /// HSV colour range.
     Color,
+}
+
+impl DetectorKind {
+    pub const ALL: [DetectorKind; 4] =
+        [DetectorKind::Auto, DetectorKind::Motion, DetectorKind::Appearance, DetectorKind::Color];
+
+    /// The name in the configuration and on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            DetectorKind::Auto => "auto",
+            DetectorKind::Motion => "motion",
+            DetectorKind::Appearance => "appearance",
+            DetectorKind::Color => "color",
+        }
+    }
+
+    /// One line on what it does.
+    pub fn help(&self) -> &'static str {
+        match self {
+            DetectorKind::Auto => "Appearance while locked, motion to acquire",
+            DetectorKind::Motion => "Moving blobs on ego-motion-compensated frame differences",
+            DetectorKind::Appearance => "The appearance model (`appearance_model`) in the gated window",
+            DetectorKind::Color => "HSV colour range",
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -7,7 +7,16 @@
 //! a horizontal shift of the panorama). **image** px = scene px − (pan_px, 0). Lamp posts stand
 //! nearer the camera than the road, so they shift by `parallax` × the pan.
 
-use anyhow::{Context, Result};
+use crate::error::{CvContext, Error, Result};
+
+/// Refuses an option with a one-line reason (a usage error).
+macro_rules! ensure {
+    ($cond:expr, $($msg:tt)+) => {
+        if !$cond {
+            return Err(Error::Usage(format!($($msg)+)));
+        }
+    };
+}
 use opencv::core::{self, Mat, Point, Rect, Scalar, Size, Vec3b, CV_8UC1, CV_8UC3};
 use opencv::imgproc;
 use opencv::prelude::*;
@@ -18,7 +27,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// How the turntable follows the vehicle.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PanBehaviour {
     /// Keeps the vehicle exactly centred.
@@ -29,6 +38,31 @@ pub enum PanBehaviour {
     Overshoot,
     /// The camera does not move.
     Static,
+}
+
+impl PanBehaviour {
+    pub const ALL: [PanBehaviour; 4] =
+        [PanBehaviour::Exact, PanBehaviour::Lag, PanBehaviour::Overshoot, PanBehaviour::Static];
+
+    /// The name on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PanBehaviour::Exact => "exact",
+            PanBehaviour::Lag => "lag",
+            PanBehaviour::Overshoot => "overshoot",
+            PanBehaviour::Static => "static",
+        }
+    }
+
+    /// One line on what it does.
+    pub fn help(&self) -> &'static str {
+        match self {
+            PanBehaviour::Exact => "Keeps the vehicle exactly centred",
+            PanBehaviour::Lag => "First-order lag behind the vehicle (time constant `pan_lag_s`)",
+            PanBehaviour::Overshoot => "Under-damped second-order servo that overshoots the vehicle",
+            PanBehaviour::Static => "The camera does not move",
+        }
+    }
 }
 
 /// Everything that defines a synthetic clip; the same options and seed give the same clip.
@@ -133,21 +167,21 @@ const SUBSTEPS: usize = 20;
 
 impl Scenario {
     pub fn new(opts: SynthOptions) -> Result<Self> {
-        anyhow::ensure!(opts.frames > 0, "synth: --frames must be at least 1");
-        anyhow::ensure!(
+        ensure!(opts.frames > 0, "synth: --frames must be at least 1");
+        ensure!(
             opts.width <= 4096 && opts.height <= 4096,
             "synth: the frame must be at most 4096x4096, got {}x{}",
             opts.width,
             opts.height
         );
-        anyhow::ensure!(
+        ensure!(
             opts.width >= 64 && opts.height >= 48,
             "synth: the frame must be at least 64x48, got {}x{}",
             opts.width,
             opts.height
         );
-        anyhow::ensure!(opts.fps > 0.0 && opts.fps.is_finite(), "synth: --fps must be positive");
-        anyhow::ensure!(
+        ensure!(opts.fps > 0.0 && opts.fps.is_finite(), "synth: --fps must be positive");
+        ensure!(
             opts.vehicle_w >= 8
                 && opts.vehicle_h >= 6
                 && opts.vehicle_w < opts.width / 2
@@ -167,7 +201,7 @@ impl Scenario {
             ("--post-width", opts.post_width),
             ("--scale-rate", opts.scale_rate),
         ] {
-            anyhow::ensure!(v.is_finite(), "synth: {name} must be a finite number, got {v}");
+            ensure!(v.is_finite(), "synth: {name} must be a finite number, got {v}");
         }
         for (name, v) in [
             ("--pan-jitter", opts.pan_jitter_px),
@@ -175,14 +209,11 @@ impl Scenario {
             ("--exposure-drift", opts.exposure_drift),
             ("--accel", opts.accel_px_s2),
         ] {
-            anyhow::ensure!(v >= 0.0, "synth: {name} must not be negative, got {v}");
+            ensure!(v >= 0.0, "synth: {name} must not be negative, got {v}");
         }
-        anyhow::ensure!(opts.pan_lag_s > 0.0, "synth: --pan-lag must be positive");
-        anyhow::ensure!(
-            opts.parallax > 0.0 && opts.post_width > 0.0,
-            "synth: --parallax and --post-width must be positive"
-        );
-        anyhow::ensure!(opts.exposure_drift < 1.0, "synth: --exposure-drift must be below 1 (a share of the exposure)");
+        ensure!(opts.pan_lag_s > 0.0, "synth: --pan-lag must be positive");
+        ensure!(opts.parallax > 0.0 && opts.post_width > 0.0, "synth: --parallax and --post-width must be positive");
+        ensure!(opts.exposure_drift < 1.0, "synth: --exposure-drift must be below 1 (a share of the exposure)");
         let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
         let (w, h) = (opts.width as f64, opts.height as f64);
         let dt = 1.0 / opts.fps;
@@ -269,7 +300,7 @@ impl Scenario {
         let origin = margin - min_pan; // scene x of the panorama's x = 0 is -origin
         let span = max_pan - min_pan + w + 2.0 * margin;
         // OpenCV's remap addresses at most SHRT_MAX px, and the panorama is held in memory.
-        anyhow::ensure!(
+        ensure!(
             span.is_finite() && span <= MAX_PANORAMA_PX,
             "synth: the camera would pan over {span:.0} px of scene, more than {MAX_PANORAMA_PX:.0}: lower --speed or --frames (now {} px/s for {} frames)",
             opts.speed_px_s,
@@ -277,8 +308,9 @@ impl Scenario {
         );
         let pano_w = span.ceil() as i32;
         let pano_h = opts.height + 16;
-        let panorama = render_panorama(&mut rng, pano_w, pano_h, road_y + 8.0, opts.vehicle_h as f64)?;
-        let (sprite, sprite_alpha) = render_vehicle(&mut rng, opts.vehicle_w, opts.vehicle_h)?;
+        let panorama =
+            render_panorama(&mut rng, pano_w, pano_h, road_y + 8.0, opts.vehicle_h as f64).cv("synth: panorama")?;
+        let (sprite, sprite_alpha) = render_vehicle(&mut rng, opts.vehicle_w, opts.vehicle_h).cv("synth: vehicle")?;
 
         // Lamp posts: spread along the part of the road the vehicle passes.
         let x_start = raw.first().map(|r| r.1).unwrap_or(0.0);
@@ -392,6 +424,10 @@ impl Scenario {
 
     /// Renders frame `k` (0-based) as BGR into `out`.
     pub fn render(&mut self, k: usize, out: &mut Mat) -> Result<()> {
+        self.render_cv(k, out).cv(&format!("synth: rendering frame {}", k + 1))
+    }
+
+    fn render_cv(&mut self, k: usize, out: &mut Mat) -> opencv::Result<()> {
         let t = self.truth[k];
         let (w, h) = (self.opts.width, self.opts.height);
         // Background: the panorama window at the pan offset (sub-pixel, bilinear).
@@ -514,15 +550,16 @@ impl Scenario {
     ) -> Result<(PathBuf, String)> {
         // A bare file name: the clip goes into `dir`, never beside or above it.
         let bare = Path::new(clip_name).file_name().map(|n| n == std::ffi::OsStr::new(clip_name)).unwrap_or(false);
-        anyhow::ensure!(bare, "synth: --clip-name must be a file name inside OUTDIR, got {clip_name:?}");
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        ensure!(bare, "synth: --clip-name must be a file name inside OUTDIR, got {clip_name:?}");
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Error::output(dir.display(), format!("cannot create the folder: {e}")))?;
         let clip = dir.join(clip_name);
         let mut sink =
             crate::io::video::VideoSink::create(&clip, self.opts.fps, Size::new(self.opts.width, self.opts.height))?;
         let codec = sink.fourcc().to_string();
         let mut frame = Mat::default();
         for k in 0..self.len() {
-            anyhow::ensure!(
+            ensure!(
                 !interrupt.load(std::sync::atomic::Ordering::SeqCst),
                 "synth: interrupted at frame {}; nothing was written",
                 k + 1
@@ -544,7 +581,7 @@ impl Scenario {
         {
             let mut w = csv::Writer::from_writer(&mut st);
             for t in &self.truth {
-                w.serialize(t)?;
+                w.serialize(t).map_err(|e| Error::output(state_path.display(), e.to_string()))?;
             }
             w.flush()?;
         }
@@ -554,7 +591,7 @@ impl Scenario {
 }
 
 /// Fills an axis-aligned rectangle with sub-pixel edges (OpenCV's fractional `shift` bits).
-fn fill_rect_subpixel(img: &mut Mat, x: f64, y: f64, w: f64, h: f64, color: Scalar) -> Result<()> {
+fn fill_rect_subpixel(img: &mut Mat, x: f64, y: f64, w: f64, h: f64, color: Scalar) -> opencv::Result<()> {
     const SHIFT: i32 = 4;
     let s = (1 << SHIFT) as f64;
     let pts = core::Vector::<Point>::from_slice(&[
@@ -571,7 +608,7 @@ fn fill_rect_subpixel(img: &mut Mat, x: f64, y: f64, w: f64, h: f64, color: Scal
 const MAX_PANORAMA_PX: f64 = 32_000.0;
 
 /// A wide textured scene: sky with clouds, a skyline of buildings and trees, a road, grass.
-fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h: f64) -> Result<Mat> {
+fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h: f64) -> opencv::Result<Mat> {
     let mut pano = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::new(225.0, 190.0, 150.0, 0.0))?;
     let horizon = (road_y - 2.2 * vehicle_h).max(h as f64 * 0.3) as i32;
     // sky gradient
@@ -693,7 +730,7 @@ fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h:
 }
 
 /// A car seen from the side, yellow like the paper's target: BGR sprite and alpha (0…1).
-fn render_vehicle(rng: &mut ChaCha8Rng, w: i32, h: i32) -> Result<(Mat, Vec<f32>)> {
+fn render_vehicle(rng: &mut ChaCha8Rng, w: i32, h: i32) -> opencv::Result<(Mat, Vec<f32>)> {
     let mut img = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::new(0.0, 0.0, 0.0, 0.0))?;
     let mut mask = Mat::new_rows_cols_with_default(h, w, CV_8UC1, Scalar::all(0.0))?;
     let (wf, hf) = (w as f64, h as f64);

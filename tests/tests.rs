@@ -8,4 +8,5 @@ mod otb;
 mod paths;
 mod pipeline;
 mod properties;
+mod run_loop;
 mod util;

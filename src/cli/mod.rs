@@ -3,7 +3,17 @@
 //! them, never rename them.
 
 use anyhow::{bail, Context, Result};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
+
+/// A value parser for a library setting chosen by name (`ALL`, `name()`, `help()`): the
+/// library's types carry no clap derives.
+macro_rules! choice {
+    ($t:ty) => {
+        PossibleValuesParser::new(<$t>::ALL.iter().map(|v| PossibleValue::new(v.name()).help(v.help())))
+            .map(|s| <$t>::ALL.iter().copied().find(|v| v.name() == s).expect("clap passes only the listed names"))
+    };
+}
 use ellitrack::config::{Config, DetectorKind};
 use ellitrack::filter::FilterKind;
 use ellitrack::geometry::BBox;
@@ -57,7 +67,7 @@ pub struct FilterArgs {
     #[arg(short = 'o', long = "output", value_name = "OUT.csv")]
     pub output: Option<PathBuf>,
     /// Which estimator runs.
-    #[arg(long, value_enum, default_value = "setmember", value_name = "KIND")]
+    #[arg(long, value_parser = choice!(FilterKind), default_value = "setmember", value_name = "KIND")]
     pub filter: FilterKind,
 }
 
@@ -105,10 +115,10 @@ pub struct TrackArgs {
     #[arg(long, value_name = "X,Y,W,H", allow_hyphen_values = true)]
     pub init_box: Option<BBox>,
     /// Which detector finds the target (overrides the config).
-    #[arg(long, value_enum, value_name = "KIND")]
+    #[arg(long, value_parser = choice!(DetectorKind), value_name = "KIND")]
     pub detector: Option<DetectorKind>,
     /// Which estimator drives the track (overrides the config).
-    #[arg(long, value_enum, value_name = "KIND")]
+    #[arg(long, value_parser = choice!(FilterKind), value_name = "KIND")]
     pub filter: Option<FilterKind>,
     /// Also run the Kalman baseline on the same detections and draw its 99% ellipse.
     #[arg(long)]
@@ -158,7 +168,7 @@ pub struct SynthArgs {
     #[arg(long, default_value_t = 25.0)]
     pub fps: f64,
     /// How the turntable follows the vehicle.
-    #[arg(long, value_enum, default_value = "overshoot")]
+    #[arg(long, value_parser = choice!(PanBehaviour), default_value = "overshoot")]
     pub pan: PanBehaviour,
     /// Pan servo time constant in seconds (lag), a quarter of the overshoot period.
     #[arg(long, default_value_t = 0.35)]

@@ -27,12 +27,11 @@ use crate::geometry::{Ellipsoid, GeometryError};
 use nalgebra::SVector;
 
 /// Which estimator runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum FilterKind {
     /// Ellipsoidal set-membership filter (README, "How the guarantee works"): the guaranteed set.
     #[default]
-    #[value(name = "setmember")]
     #[serde(rename = "setmember")]
     SetMembership,
     /// Kalman filter with covariances derived from the bounds; draws its 99% region.
@@ -42,6 +41,18 @@ pub enum FilterKind {
 }
 
 impl FilterKind {
+    pub const ALL: [FilterKind; 3] = [FilterKind::SetMembership, FilterKind::Kalman, FilterKind::Paper];
+
+    /// One line on what it does.
+    pub fn help(&self) -> &'static str {
+        match self {
+            FilterKind::SetMembership => "Ellipsoidal set-membership filter: the guaranteed set",
+            FilterKind::Kalman => "Kalman filter with covariances derived from the bounds; draws its 99% region",
+            FilterKind::Paper => "The paper's printed recursion (Yue & Wang), kept only to show where it fails",
+        }
+    }
+
+    /// The name in the configuration and on the command line.
     pub fn name(&self) -> &'static str {
         match self {
             FilterKind::SetMembership => "setmember",

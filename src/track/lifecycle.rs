@@ -532,3 +532,245 @@ impl Lifecycle {
         (estimate, compare)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! The lifecycle alone, on scripted detections and a scripted memory.
+    use super::*;
+
+    /// A front end whose memory says what the script says, and which records what it was told.
+    #[derive(Default)]
+    struct Script {
+        /// Evidence for every detection: `true` → the memory agrees at the detection.
+        verify: bool,
+        starts: Vec<(BBox, TrackStatus)>,
+        accepted: usize,
+        unverified: usize,
+    }
+
+    impl FrontEnd for Script {
+        fn evidence(&mut self, _d: &Detection, _sigma: Vector2<f64>) -> Result<Option<Evidence>> {
+            Ok(self.verify.then_some(Evidence { score: 0.9, score_at_detection: 0.9, offset: Vector2::zeros() }))
+        }
+        fn start(&mut self, b: &BBox, status: TrackStatus, _box_size: (f64, f64)) -> Result<()> {
+            self.starts.push((*b, status));
+            Ok(())
+        }
+        fn accepted(&mut self, _d: &Detection, box_size: (f64, f64)) -> Result<(f64, f64)> {
+            self.accepted += 1;
+            Ok(box_size)
+        }
+        fn unverified(&mut self, _d: &Detection, box_size: (f64, f64)) -> Result<(f64, f64)> {
+            self.unverified += 1;
+            Ok(box_size)
+        }
+    }
+
+    const FPS: f64 = 25.0;
+    const W: f64 = 20.0;
+    const H: f64 = 10.0;
+
+    fn det(x: f64, y: f64) -> Detection {
+        Detection::from_box(BBox::from_centre(x, y, W, H), 1.0)
+    }
+
+    fn view(width: f64) -> View {
+        View::new(Affine2::identity(), width, 480.0)
+    }
+
+    /// A lifecycle started (as `init`) on a box centred at (x, y).
+    fn started(cfg: &Config, fe: &mut Script, x: f64, y: f64) -> Lifecycle {
+        let mut lc = Lifecycle::new(cfg, false, FPS).unwrap();
+        assert!(!lc.active());
+        lc.start(fe, &view(640.0), &BBox::from_centre(x, y, W, H), TrackStatus::Init).unwrap();
+        assert!(lc.active());
+        lc
+    }
+
+    /// One frame: predict, then step on `candidates`.
+    fn frame(lc: &mut Lifecycle, fe: &mut Script, v: &View, candidates: Vec<Detection>) -> Step {
+        lc.predict(v).unwrap();
+        lc.step(fe, v, candidates).unwrap()
+    }
+
+    #[test]
+    fn verified_detections_update_and_keep_the_truth_in_the_set() {
+        let cfg = Config::default();
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+        let v = view(640.0);
+        // The vehicle moves 2 px/frame = 50 px/s (within the default bounds); detections are exact.
+        for k in 1..=30 {
+            let x = 100.0 + 2.0 * k as f64;
+            let s = frame(&mut lc, &mut fe, &v, vec![det(x, 100.0)]);
+            assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+            let (e, _) = lc.estimates(s.status, &v);
+            let e = e.unwrap();
+            assert!(
+                e.ellipse_in_image.mahalanobis2(&Vector2::new(x, 100.0)) <= 1.0 + 1e-9,
+                "frame {k}: truth outside the set"
+            );
+        }
+        assert_eq!((fe.accepted, fe.unverified), (30, 0));
+    }
+
+    #[test]
+    fn coasting_is_lost_after_lost_after_misses_frames_without_a_detection() {
+        let mut cfg = Config::default();
+        cfg.tracking.lost_after_misses = 5;
+        cfg.tracking.lost_area_ratio = 1e12;
+        cfg.tracking.uncertain_after_misses = 100;
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 300.0, 200.0);
+        let v = view(640.0);
+        let statuses: Vec<_> = (0..5).map(|_| frame(&mut lc, &mut fe, &v, vec![]).status).collect();
+        use TrackStatus::*;
+        assert_eq!(statuses, [Coast, Coast, Coast, Coast, Lost]);
+        assert!(!lc.active());
+        assert_eq!(lc.estimates(Lost, &v).0, None);
+    }
+
+    #[test]
+    fn coasting_sets_grow_and_are_lost_once_larger_than_lost_area_ratio_boxes() {
+        let mut cfg = Config::default();
+        cfg.tracking.lost_after_misses = 1000;
+        cfg.tracking.uncertain_after_misses = 1000;
+        cfg.tracking.lost_area_ratio = 25.0;
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 300.0, 200.0);
+        let v = view(640.0);
+        let mut last_area = 0.0;
+        for k in 1..1000 {
+            let s = frame(&mut lc, &mut fe, &v, vec![]);
+            if s.status == TrackStatus::Lost {
+                // Lost well before the miss limit, and only once the set had grown.
+                assert!(k > 1 && k < 1000);
+                return;
+            }
+            assert_eq!(s.status, TrackStatus::Coast);
+            let e = lc.estimates(s.status, &v).0.unwrap();
+            let area = e.ellipse_in_image.area();
+            assert!(area > last_area, "frame {k}: a coasting set must grow");
+            assert!(area <= 25.0 * W * H, "frame {k}: a set of {area} px² is past the limit but not lost");
+            last_area = area;
+        }
+        panic!("never lost");
+    }
+
+    #[test]
+    fn a_track_whose_centre_leaves_the_frame_is_lost() {
+        let mut cfg = Config::default();
+        cfg.tracking.lost_after_misses = 1000;
+        cfg.tracking.uncertain_after_misses = 1000;
+        cfg.tracking.lost_area_ratio = 1e12;
+        // The same script in a narrow and in a wide frame: moving right at 4 px/frame, then unseen.
+        let run = |width: f64| -> Option<usize> {
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+            let v = view(width);
+            for k in 1..=20 {
+                let s = frame(&mut lc, &mut fe, &v, vec![det(100.0 + 4.0 * k as f64, 200.0)]);
+                assert_eq!(s.status, TrackStatus::Update);
+            }
+            (1..=40).find(|_| frame(&mut lc, &mut fe, &v, vec![]).status == TrackStatus::Lost)
+        };
+        // At 4 px/frame the centre (180 px after the updates) passes x = 250 some 18 frames later.
+        let lost = run(250.0).expect("lost on leaving the frame");
+        assert!((14..=22).contains(&lost), "lost after {lost} coasting frames");
+        assert_eq!(run(10_000.0), None, "a wide frame keeps the track");
+    }
+
+    #[test]
+    fn repeated_outliers_reset_on_a_verified_detection_and_not_without_one() {
+        for verify in [true, false] {
+            let mut cfg = Config::default();
+            cfg.tracking.reset_after_outliers = 3;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+            let v = view(640.0);
+            for _ in 0..5 {
+                assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status, TrackStatus::Update);
+            }
+            // The target appears 300 px away, far outside the set: a violated model.
+            fe.verify = verify;
+            let statuses: Vec<_> = (0..3).map(|_| frame(&mut lc, &mut fe, &v, vec![det(400.0, 200.0)])).collect();
+            use TrackStatus::*;
+            assert_eq!(statuses[0].status, Outlier);
+            assert_eq!(statuses[1].status, Outlier);
+            if verify {
+                assert_eq!(statuses[2].status, Reset);
+                assert_eq!(statuses[2].accepted, Some(det(400.0, 200.0)));
+                assert_eq!(fe.starts.last(), Some(&(det(400.0, 200.0).bbox, Reset)));
+                let e = lc.estimates(Reset, &v).0.unwrap();
+                assert!((e.centre_in_image - Vector2::new(400.0, 200.0)).norm() < 1e-9);
+            } else {
+                // Without the memory's support the far detection is never started on.
+                assert_eq!(statuses[2].status, Outlier);
+                assert_eq!(fe.starts.len(), 1);
+            }
+        }
+    }
+
+    #[test]
+    fn unverified_updates_become_uncertain_and_a_verified_detection_restarts() {
+        let mut cfg = Config::default();
+        cfg.tracking.uncertain_after_misses = 4;
+        let mut fe = Script { verify: false, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        let v = view(640.0);
+        use TrackStatus::*;
+        let statuses: Vec<_> = (0..6).map(|_| frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status).collect();
+        // Applied all the same (the set still follows them), but not vouched for from the 4th on.
+        assert_eq!(statuses, [Update, Update, Update, Uncertain, Uncertain, Uncertain]);
+        assert_eq!((fe.accepted, fe.unverified), (0, 6));
+        assert!(!Uncertain.vouches());
+        fe.verify = true;
+        let s = frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]);
+        assert_eq!(s.status, Reset);
+        assert_eq!(fe.starts.last().map(|s| s.1), Some(Reset));
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, Update);
+    }
+
+    #[test]
+    fn candidates_mostly_outside_the_frame_are_not_used() {
+        let cfg = Config::default();
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 630.0, 200.0);
+        let v = view(640.0);
+        // Half of a 20 px box beyond the right edge (visible 50% < min_visible_fraction 75%).
+        let s = frame(&mut lc, &mut fe, &v, vec![det(640.0, 200.0)]);
+        assert_eq!(s.status, TrackStatus::Coast);
+        assert_eq!(s.accepted, None);
+    }
+
+    #[test]
+    fn whole_frame_searches_run_every_reacquire_every_lost_frames_from_the_first() {
+        let mut cfg = Config::default();
+        cfg.tracking.reacquire_every = 3;
+        let mut fe = Script::default();
+        let mut lc = Lifecycle::new(&cfg, false, FPS).unwrap();
+        let due: Vec<bool> = (0..7).map(|_| lc.reacquire_due()).collect();
+        assert_eq!(due, [true, false, false, true, false, false, true]);
+        // A start restarts the count: the next loss searches on its first frame.
+        lc.start(&mut fe, &view(640.0), &BBox::from_centre(100.0, 100.0, W, H), TrackStatus::Init).unwrap();
+        assert!(lc.reacquire_due());
+        assert!(!lc.reacquire_due());
+    }
+
+    #[test]
+    fn a_start_after_the_first_is_a_reset_and_the_kalman_baseline_runs_beside() {
+        let cfg = Config::default();
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = Lifecycle::new(&cfg, true, FPS).unwrap();
+        assert!(!lc.ever_started());
+        let v = view(640.0);
+        lc.start(&mut fe, &v, &BBox::from_centre(100.0, 100.0, W, H), TrackStatus::Init).unwrap();
+        assert!(lc.ever_started());
+        let s = frame(&mut lc, &mut fe, &v, vec![det(101.0, 100.0)]);
+        let (ours, kalman) = lc.estimates(s.status, &v);
+        assert!(ours.is_some() && kalman.is_some());
+        // σ follows the box: sigma_px + sigma_rel × side.
+        let f = &cfg.filter;
+        assert_eq!(lc.sigma(), Vector2::new(f.sigma_px + f.sigma_rel * W, f.sigma_px + f.sigma_rel * H));
+    }
+}
