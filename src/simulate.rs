@@ -63,8 +63,8 @@ fn label(k: FilterKind) -> &'static str {
 }
 
 /// Runs the example and writes `simulate.csv`, `trajectories.png`, `errors.png` and
-/// `summary.txt` into `out`.
-pub fn run(opts: &SimOptions, out: &Path) -> Result<Vec<FilterSummary>> {
+/// `summary.txt` into `out`; returns each filter's summary and the text of `summary.txt`.
+pub fn run(opts: &SimOptions, out: &Path) -> Result<(Vec<FilterSummary>, String)> {
     std::fs::create_dir_all(out).map_err(|e| Error::output(out.display(), format!("cannot create the folder: {e}")))?;
     let dt = opts.dt;
     let Q = Matrix2::new(opts.q_s * opts.q_s, 0.0, 0.0, opts.q_v * opts.q_v);
@@ -267,6 +267,5 @@ pub fn run(opts: &SimOptions, out: &Path) -> Result<Vec<FilterSummary>> {
     }
     crate::io::output::write_text(&out.join("summary.txt"), &text)
         .map_err(|e| Error::output(out.display(), e.to_string()))?;
-    print!("{text}");
-    Ok(summaries)
+    Ok((summaries, text))
 }

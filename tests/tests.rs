@@ -1,5 +1,6 @@
 //! Integration tests, one binary (`autotests = false`): modules listed here.
 
+mod architecture;
 mod bad_input;
 mod cli;
 mod detectors;

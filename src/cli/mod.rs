@@ -483,7 +483,8 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         bail!("--steps must be at least 2");
     }
     let opts = ellitrack::simulate::SimOptions { steps: a.steps, seed: a.seed, ..Default::default() };
-    ellitrack::simulate::run(&opts, &a.out)?;
+    let (_, text) = ellitrack::simulate::run(&opts, &a.out)?;
+    print!("{text}");
     eprintln!("wrote simulate.csv, trajectories.png, errors.png and summary.txt in {}", a.out.display());
     Ok(())
 }
