@@ -58,7 +58,7 @@ fn steps(c: &mut Criterion) {
         b.iter(|| {
             let pred = sm.predict_coasting(&est, &mut coast).unwrap();
             let z = zs[k % zs.len()];
-            let ok = sm.consistent(&pred.as_set(), &z);
+            let ok = sm.consistent(&pred, &z, &sm.model.sigma);
             est = if ok { sm.update(&pred, &z).unwrap() } else { pred };
             coast = Coast::new(est.as_set());
             k += 1;

@@ -244,10 +244,6 @@ pub struct OutRow {
     pub upper: Vec<f64>,
 }
 
-/// χ² quantiles at 99% for 1…8 degrees of freedom: the Kalman filter's reported region.
-const CHI2_99: [f64; 8] =
-    [6.634_897, 9.210_340, 11.344_867, 13.276_704, 15.086_272, 16.811_894, 18.475_307, 20.090_235];
-
 /// Runs the chosen filter over the measurements.
 pub fn run(model: &ModelFile, meas: &[MeasRow], kind: FilterKind, name: &str) -> Result<Vec<OutRow>> {
     let mut out = Vec::with_capacity(meas.len());
@@ -295,10 +291,10 @@ fn run_sized<const N: usize, const M: usize>(
     sink: &mut dyn FnMut(&OutRow) -> Result<()>,
 ) -> Result<()> {
     let (lm, init) = model.matrices::<N, M>(name)?;
-    let mut filter = AnyFilter::new(kind, lm);
-    if let AnyFilter::SetMembership(s) = &mut filter {
-        s.predict_criterion = model.predict_criterion;
-        s.update_criterion = model.update_criterion;
+    let mut filter = AnyFilter::new(kind, lm).with_criteria(model.predict_criterion, model.update_criterion);
+    if let AnyFilter::Kalman(k) = &mut filter {
+        // The whole state's 99% region (the tracker reports the position's, two degrees).
+        k.region_scale = crate::filter::kalman::chi2_99(N);
     }
     let mut est = filter.initial(&init);
     let mut prev_k: Option<i64> = None;
@@ -320,10 +316,7 @@ fn run_sized<const N: usize, const M: usize>(
         } else {
             crate::filter::Estimate { status: StepStatus::Coast, ..est }
         };
-        let region = match kind {
-            FilterKind::Kalman => Ellipsoid::new(est.centre, est.shape * CHI2_99[N - 1]),
-            _ => filter.region(&est),
-        };
+        let region = filter.region(&est);
         let mut upper = Vec::with_capacity(N * (N + 1) / 2);
         for i in 0..N {
             for j in i..N {

@@ -12,6 +12,16 @@ use nalgebra::SVector;
 /// χ² quantile with 2 degrees of freedom at 99%.
 pub const CHI2_2DOF_99: f64 = 9.210_340_371_976_18;
 
+/// χ² quantiles at 99% for 1…8 degrees of freedom.
+const CHI2_99: [f64; 8] =
+    [6.634_897, 9.210_340, 11.344_867, 13.276_704, 15.086_272, 16.811_894, 18.475_307, 20.090_235];
+
+/// The 99% χ² quantile for `dof` degrees of freedom (1…8): the scale of a `dof`-dimensional
+/// 99% region of a Kalman covariance.
+pub fn chi2_99(dof: usize) -> f64 {
+    CHI2_99[dof.clamp(1, CHI2_99.len()) - 1]
+}
+
 /// Kalman filter; an estimate's `shape` is its covariance.
 #[derive(Debug, Clone)]
 pub struct Kalman<const N: usize, const M: usize> {
@@ -41,7 +51,16 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for Kalman<N, M> {
         })
     }
 
-    fn update(&self, predicted: &Estimate<N>, z: &Measurement<M>) -> Result<Estimate<N>> {
+    fn model(&self) -> &LinearModel<N, M> {
+        &self.model
+    }
+
+    fn update_within(
+        &self,
+        predicted: &Estimate<N>,
+        z: &Measurement<M>,
+        sigma: &SVector<f64, M>,
+    ) -> Result<Estimate<N>> {
         // Sequential scalar updates (the noise rows are independent), Joseph form.
         let mut x = predicted.centre;
         let mut P = predicted.shape;
@@ -50,7 +69,7 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for Kalman<N, M> {
             let Some(y) = *y else { continue };
             any = true;
             let h: SVector<f64, N> = self.model.C.row(i).transpose();
-            let r = self.model.sigma[i] * self.model.sigma[i] / 3.0;
+            let r = sigma[i] * sigma[i] / 3.0;
             let Ph = P * h;
             let s = h.dot(&Ph) + r;
             if s.is_nan() || s <= 0.0 || !s.is_finite() {

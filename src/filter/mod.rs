@@ -23,6 +23,8 @@ pub use model::LinearModel;
 pub use paper::PaperRecursion;
 pub use setmember::{Coast, SetMembership};
 
+use crate::geometry::SumCriterion;
+
 use crate::geometry::{Ellipsoid, GeometryError};
 use nalgebra::SVector;
 
@@ -112,8 +114,32 @@ pub trait StateFilter<const N: usize, const M: usize> {
     fn initial(&self, set: &Ellipsoid<N>) -> Estimate<N>;
     /// Time update to the next step (status `Coast` until a measurement is applied).
     fn predict(&self, prior: &Estimate<N>) -> Result<Estimate<N>>;
-    /// Measurement update of a predicted estimate.
-    fn update(&self, predicted: &Estimate<N>, z: &Measurement<M>) -> Result<Estimate<N>>;
+    /// The model the filter runs.
+    fn model(&self) -> &LinearModel<N, M>;
+    /// Measurement update of a predicted estimate, each row's error bounded by `sigma` (the
+    /// bound travels with the measurement: a detector's may change with the target's size).
+    fn update_within(
+        &self,
+        predicted: &Estimate<N>,
+        z: &Measurement<M>,
+        sigma: &SVector<f64, M>,
+    ) -> Result<Estimate<N>>;
+    /// Measurement update with the model's own bounds.
+    fn update(&self, predicted: &Estimate<N>, z: &Measurement<M>) -> Result<Estimate<N>> {
+        self.update_within(predicted, z, &self.model().sigma)
+    }
+    /// True when every present row's strip |y − cᵢx| ≤ σᵢ meets the region reported for
+    /// `predicted` (the gating test of DESIGN.md §4); changes nothing.
+    fn consistent(&self, predicted: &Estimate<N>, z: &Measurement<M>, sigma: &SVector<f64, M>) -> bool {
+        let r = self.region(predicted);
+        (0..M).all(|i| match z[i] {
+            None => true,
+            Some(y) => {
+                let h: SVector<f64, N> = self.model().C.row(i).transpose();
+                (y - h.dot(&r.centre)).abs() <= sigma[i] + r.extent_along(&h)
+            }
+        })
+    }
     /// The region this filter reports for an estimate: the set itself, or for a Kalman filter
     /// its confidence region.
     fn region(&self, est: &Estimate<N>) -> Ellipsoid<N>;
@@ -153,14 +179,13 @@ impl<const N: usize, const M: usize> AnyFilter<N, M> {
         }
     }
 
-    /// Replaces the measurement bounds σ (one per output) for the following updates: a detector's
-    /// error bound may change with the target, e.g. its size.
-    pub fn set_sigma(&mut self, sigma: nalgebra::SVector<f64, M>) {
-        match self {
-            AnyFilter::SetMembership(f) => f.model.sigma = sigma,
-            AnyFilter::Kalman(f) => f.model.sigma = sigma,
-            AnyFilter::Paper(f) => f.model.sigma = sigma,
+    /// The set-membership filter's weight criteria (the others have none).
+    pub fn with_criteria(mut self, predict: SumCriterion, update: SumCriterion) -> Self {
+        if let AnyFilter::SetMembership(f) = &mut self {
+            f.predict_criterion = predict;
+            f.update_criterion = update;
         }
+        self
     }
 
     /// Replaces the model's dynamics (A, Q and the process centre) for the following steps, e.g.
@@ -175,14 +200,6 @@ impl<const N: usize, const M: usize> AnyFilter<N, M> {
         m.Q = from.Q;
         m.w_centre = from.w_centre;
     }
-
-    pub fn kind(&self) -> FilterKind {
-        match self {
-            AnyFilter::SetMembership(_) => FilterKind::SetMembership,
-            AnyFilter::Kalman(_) => FilterKind::Kalman,
-            AnyFilter::Paper(_) => FilterKind::Paper,
-        }
-    }
 }
 
 impl<const N: usize, const M: usize> StateFilter<N, M> for AnyFilter<N, M> {
@@ -192,10 +209,57 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for AnyFilter<N, M> {
     fn predict(&self, prior: &Estimate<N>) -> Result<Estimate<N>> {
         self.inner().predict(prior)
     }
-    fn update(&self, predicted: &Estimate<N>, z: &Measurement<M>) -> Result<Estimate<N>> {
-        self.inner().update(predicted, z)
+    fn model(&self) -> &LinearModel<N, M> {
+        self.inner().model()
+    }
+    fn update_within(
+        &self,
+        predicted: &Estimate<N>,
+        z: &Measurement<M>,
+        sigma: &SVector<f64, M>,
+    ) -> Result<Estimate<N>> {
+        self.inner().update_within(predicted, z, sigma)
     }
     fn region(&self, est: &Estimate<N>) -> Ellipsoid<N> {
         self.inner().region(est)
+    }
+}
+
+/// A filter run along a track, one estimate after the other. The set-membership filter's coasts
+/// (predictions without a measurement) are bounded from the last measured set ([`Coast`]), not
+/// compounded step by step; the other filters predict as they are.
+#[derive(Debug, Clone)]
+pub struct TrackFilter<const N: usize, const M: usize> {
+    pub filter: AnyFilter<N, M>,
+    coast: Option<Coast<N>>,
+}
+
+impl<const N: usize, const M: usize> TrackFilter<N, M> {
+    pub fn new(filter: AnyFilter<N, M>) -> Self {
+        Self { filter, coast: None }
+    }
+
+    /// The next step's prediction from `prior` (the previous step's estimate).
+    pub fn predict(&mut self, prior: &Estimate<N>) -> Result<Estimate<N>> {
+        match &self.filter {
+            AnyFilter::SetMembership(f) => {
+                if prior.status == StepStatus::Update || self.coast.is_none() {
+                    self.coast = Some(Coast::new(prior.as_set()));
+                }
+                f.predict_coasting(prior, self.coast.as_mut().expect("set above"))
+            }
+            other => other.predict(prior),
+        }
+    }
+
+    /// Forgets the coast: a new track, or new dynamics (the coast assumes one A throughout).
+    pub fn restart(&mut self) {
+        self.coast = None;
+    }
+
+    /// Replaces the dynamics for the following steps (see [`AnyFilter::set_dynamics`]).
+    pub fn set_dynamics(&mut self, from: &LinearModel<N, M>) {
+        self.filter.set_dynamics(from);
+        self.restart();
     }
 }

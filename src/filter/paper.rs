@@ -41,7 +41,16 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for PaperRecursion<N, M> 
         })
     }
 
-    fn update(&self, predicted: &Estimate<N>, z: &Measurement<M>) -> Result<Estimate<N>> {
+    fn model(&self) -> &LinearModel<N, M> {
+        &self.model
+    }
+
+    fn update_within(
+        &self,
+        predicted: &Estimate<N>,
+        z: &Measurement<M>,
+        _sigma: &SVector<f64, M>,
+    ) -> Result<Estimate<N>> {
         let n = N as f64;
         let mut c = predicted.centre;
         let mut P = predicted.shape;

@@ -39,19 +39,6 @@ impl<const N: usize, const M: usize> SetMembership<N, M> {
         self.update_criterion = update;
         self
     }
-
-    /// Checks each present row of `z` against `set` without changing it: true when every strip
-    /// meets the set (the gating test of DESIGN.md §4).
-    pub fn consistent(&self, set: &Ellipsoid<N>, z: &Measurement<M>) -> bool {
-        (0..M).all(|i| match z[i] {
-            None => true,
-            Some(y) => {
-                let h: SVector<f64, N> = self.model.C.row(i).transpose();
-                let e = y - h.dot(&set.centre);
-                e.abs() <= self.model.sigma[i] + set.extent_along(&h)
-            }
-        })
-    }
 }
 
 /// Noise accumulated over several predictions without a measurement (a coast):
@@ -124,14 +111,23 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for SetMembership<N, M> {
         Ok(Estimate::from_set(&sum, StepStatus::Coast))
     }
 
-    fn update(&self, predicted: &Estimate<N>, z: &Measurement<M>) -> Result<Estimate<N>> {
+    fn model(&self) -> &LinearModel<N, M> {
+        &self.model
+    }
+
+    fn update_within(
+        &self,
+        predicted: &Estimate<N>,
+        z: &Measurement<M>,
+        sigma: &SVector<f64, M>,
+    ) -> Result<Estimate<N>> {
         let mut set = predicted.as_set();
         let mut any = false;
         for (i, y) in z.iter().enumerate() {
             let Some(y) = *y else { continue };
             any = true;
             let h: SVector<f64, N> = self.model.C.row(i).transpose();
-            match set.intersect_strip(&h, y, self.model.sigma[i], self.update_criterion)? {
+            match set.intersect_strip(&h, y, sigma[i], self.update_criterion)? {
                 StripOutcome::Cut(next) => set = next,
                 StripOutcome::Unchanged => {}
                 // An empty intersection: the data contradict the bounds. Nothing is applied.
@@ -252,7 +248,8 @@ mod tests {
         assert_eq!(out.status, StepStatus::Outlier);
         assert_eq!(out.centre, pred.centre);
         assert_eq!(out.shape, pred.shape);
-        assert!(!f.consistent(&pred.as_set(), &[Some(50.0), None]));
-        assert!(f.consistent(&pred.as_set(), &[Some(1.0), None]));
+        let sigma = f.model.sigma;
+        assert!(!f.consistent(&pred, &[Some(50.0), None], &sigma));
+        assert!(f.consistent(&pred, &[Some(1.0), None], &sigma));
     }
 }

@@ -8,7 +8,7 @@
 use crate::config::Config;
 use crate::config::MotionModel;
 use crate::error::Result;
-use crate::filter::{model, AnyFilter, Estimate, FilterKind, StateFilter, StepStatus};
+use crate::filter::{model, AnyFilter, Estimate, FilterKind, LinearModel, StateFilter, StepStatus, TrackFilter};
 use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid};
 use crate::track::premise::{self, Evidence, Premise};
 use crate::track::result::{Detection, Gate, TargetEstimate, TrackStatus};
@@ -17,66 +17,52 @@ use nalgebra::{SVector, Vector2};
 /// One filter with its current estimate, for state size N (positions at 0, 1; velocities at 2, 3).
 #[derive(Debug, Clone)]
 struct Track<const N: usize> {
-    filter: AnyFilter<N, 2>,
+    filter: TrackFilter<N, 2>,
     est: Option<Estimate<N>>,
     predicted: Option<Estimate<N>>,
-    /// Set-membership only: the noise accumulated since the last measurement.
-    coast: Option<crate::filter::Coast<N>>,
 }
 
 impl<const N: usize> Track<N> {
     fn new(filter: AnyFilter<N, 2>) -> Self {
-        Self { filter, est: None, predicted: None, coast: None }
+        Self { filter: TrackFilter::new(filter), est: None, predicted: None }
     }
 
     fn init(&mut self, centre_scene: Vector2<f64>, half_widths: SVector<f64, N>) {
         let mut c = SVector::<f64, N>::zeros();
         c[0] = centre_scene.x;
         c[1] = centre_scene.y;
-        self.est = Some(self.filter.initial(&Ellipsoid::from_box(c, half_widths)));
+        self.est = Some(self.filter.filter.initial(&Ellipsoid::from_box(c, half_widths)));
         self.predicted = None;
-        self.coast = None;
+        self.filter.restart();
     }
 
     fn predict(&mut self) -> Result<()> {
-        let Some(e) = &self.est else {
-            self.predicted = None;
-            return Ok(());
+        self.predicted = match &self.est {
+            Some(e) => Some(self.filter.predict(e)?),
+            None => None,
         };
-        self.predicted = Some(match &self.filter {
-            AnyFilter::SetMembership(f) => {
-                if e.status == StepStatus::Update || self.coast.is_none() {
-                    self.coast = Some(crate::filter::Coast::new(e.as_set()));
-                }
-                f.predict_coasting(e, self.coast.as_mut().expect("set above"))?
-            }
-            other => other.predict(e)?,
-        });
         Ok(())
     }
 
     /// The predicted region's position shadow (scene px).
     fn predicted_position(&self) -> Option<Ellipse2> {
-        self.predicted.as_ref().map(|p| self.filter.region(p).project2(0, 1))
+        self.predicted.as_ref().map(|p| self.filter.filter.region(p).project2(0, 1))
     }
 
     /// True when the measured centre's strips meet the predicted region (DESIGN.md §4 gating).
     fn consistent(&self, z_scene: Vector2<f64>, sigma: Vector2<f64>) -> bool {
-        let Some(p) = self.predicted.as_ref() else { return false };
-        let r = self.filter.region(p);
-        (0..2).all(|i| {
-            let mut h = SVector::<f64, N>::zeros();
-            h[i] = 1.0;
-            (z_scene[i] - r.centre[i]).abs() <= sigma[i] + r.extent_along(&h)
-        })
+        self.predicted
+            .as_ref()
+            .is_some_and(|p| self.filter.filter.consistent(p, &[Some(z_scene.x), Some(z_scene.y)], &sigma))
     }
 
-    fn apply(&mut self, z: Option<Vector2<f64>>) -> Result<StepStatus> {
+    /// Applies the measured centre bounded by `sigma` (or none: the prediction stands).
+    fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>) -> Result<StepStatus> {
         let Some(pred) = self.predicted.take() else {
             return Ok(StepStatus::Coast);
         };
         let next = match z {
-            Some(z) => self.filter.update(&pred, &[Some(z.x), Some(z.y)])?,
+            Some(z) => self.filter.filter.update_within(&pred, &[Some(z.x), Some(z.y)], &sigma)?,
             None => pred,
         };
         let status = next.status;
@@ -88,7 +74,7 @@ impl<const N: usize> Track<N> {
         let e = self.est.as_ref()?;
         let centre_scene = Vector2::new(e.centre[0], e.centre[1]);
         let centre_in_image = image_from_scene.apply(&centre_scene);
-        let ellipse_in_image = self.filter.region(e).project2(0, 1).transformed(image_from_scene);
+        let ellipse_in_image = self.filter.filter.region(e).project2(0, 1).transformed(image_from_scene);
         Some(TargetEstimate {
             centre_in_image,
             velocity_scene: Vector2::new(e.centre[2], e.centre[3]),
@@ -116,88 +102,52 @@ macro_rules! with_track {
     };
 }
 
+/// The constant-velocity and constant-acceleration models for a time step of `dt` s.
+fn cv_model(cfg: &Config, dt: f64) -> LinearModel<4, 2> {
+    let f = &cfg.filter;
+    model::constant_velocity_2d(dt, f.accel_bound_px_s2, f.ego_bound_px, f.sigma_px)
+}
+
+fn ca_model(cfg: &Config, dt: f64) -> LinearModel<6, 2> {
+    let f = &cfg.filter;
+    model::constant_acceleration_2d(dt, f.jerk_bound_px_s3, f.ego_bound_px, f.sigma_px)
+}
+
+/// The configured filter of `kind` for a model, which must be valid.
+fn filter_for<const N: usize>(cfg: &Config, kind: FilterKind, m: LinearModel<N, 2>) -> Result<AnyFilter<N, 2>> {
+    m.validate()?;
+    Ok(AnyFilter::new(kind, m).with_criteria(cfg.filter.predict_criterion, cfg.filter.update_criterion))
+}
+
 impl AnyTrack {
-    /// Replaces the dynamics for a time step of `dt` s (a variable-frame-rate source). The
-    /// anchored coast assumes one A throughout, so it restarts from the current set.
-    fn set_dt(&mut self, cfg: &Config, dt: f64) {
-        let f = &cfg.filter;
-        match self {
-            AnyTrack::Cv(t) => {
-                t.filter.set_dynamics(&model::constant_velocity_2d(
-                    dt,
-                    f.accel_bound_px_s2,
-                    f.ego_bound_px,
-                    f.sigma_px,
-                ));
-                t.coast = None;
-            }
-            AnyTrack::Ca(t) => {
-                t.filter.set_dynamics(&model::constant_acceleration_2d(
-                    dt,
-                    f.jerk_bound_px_s3,
-                    f.ego_bound_px,
-                    f.sigma_px,
-                ));
-                t.coast = None;
-            }
-        }
+    fn new(cfg: &Config, kind: FilterKind, fps: f64) -> Result<Self> {
+        let dt = 1.0 / fps;
+        Ok(match cfg.filter.model {
+            MotionModel::ConstantVelocity => AnyTrack::Cv(Track::new(filter_for(cfg, kind, cv_model(cfg, dt))?)),
+            MotionModel::ConstantAcceleration => AnyTrack::Ca(Track::new(filter_for(cfg, kind, ca_model(cfg, dt))?)),
+        })
     }
 
-    fn new(cfg: &Config, kind: FilterKind, fps: f64) -> Result<Self> {
-        let f = &cfg.filter;
-        let dt = 1.0 / fps;
-        Ok(match f.model {
-            MotionModel::ConstantVelocity => {
-                let m = model::constant_velocity_2d(dt, f.accel_bound_px_s2, f.ego_bound_px, f.sigma_px);
-                m.validate()?;
-                let mut filt = AnyFilter::new(kind, m);
-                if let AnyFilter::SetMembership(s) = &mut filt {
-                    s.predict_criterion = f.predict_criterion;
-                    s.update_criterion = f.update_criterion;
-                }
-                AnyTrack::Cv(Track::new(filt))
-            }
-            MotionModel::ConstantAcceleration => {
-                let m = model::constant_acceleration_2d(dt, f.jerk_bound_px_s3, f.ego_bound_px, f.sigma_px);
-                m.validate()?;
-                let mut filt = AnyFilter::new(kind, m);
-                if let AnyFilter::SetMembership(s) = &mut filt {
-                    s.predict_criterion = f.predict_criterion;
-                    s.update_criterion = f.update_criterion;
-                }
-                AnyTrack::Ca(Track::new(filt))
-            }
-        })
+    /// Replaces the dynamics for a time step of `dt` s (a variable-frame-rate source).
+    fn set_dt(&mut self, cfg: &Config, dt: f64) {
+        match self {
+            AnyTrack::Cv(t) => t.filter.set_dynamics(&cv_model(cfg, dt)),
+            AnyTrack::Ca(t) => t.filter.set_dynamics(&ca_model(cfg, dt)),
+        }
     }
 
     /// A track on a detection at `centre_scene` whose error is bounded by `sigma` per axis.
     fn init(&mut self, cfg: &Config, centre_scene: Vector2<f64>, sigma: Vector2<f64>) {
         let f = &cfg.filter;
-        self.set_sigma(sigma);
+        let (v, a) = (f.init_speed_bound_px_s, f.init_accel_bound_px_s2);
         match self {
-            AnyTrack::Cv(t) => t.init(
-                centre_scene,
-                SVector::from([sigma.x, sigma.y, f.init_speed_bound_px_s, f.init_speed_bound_px_s]),
-            ),
-            AnyTrack::Ca(t) => t.init(
-                centre_scene,
-                SVector::from([
-                    sigma.x,
-                    sigma.y,
-                    f.init_speed_bound_px_s,
-                    f.init_speed_bound_px_s,
-                    f.init_accel_bound_px_s2,
-                    f.init_accel_bound_px_s2,
-                ]),
-            ),
+            AnyTrack::Cv(t) => t.init(centre_scene, SVector::from([sigma.x, sigma.y, v, v])),
+            AnyTrack::Ca(t) => t.init(centre_scene, SVector::from([sigma.x, sigma.y, v, v, a, a])),
         }
     }
 
     fn active(&self) -> bool {
         with_track!(self, t => t.est.is_some())
-    }
-    fn set_sigma(&mut self, sigma: Vector2<f64>) {
-        with_track!(self, t => t.filter.set_sigma(sigma))
     }
     fn clear(&mut self) {
         with_track!(self, t => { t.est = None; t.predicted = None; })
@@ -211,8 +161,8 @@ impl AnyTrack {
     fn consistent(&self, z: Vector2<f64>, sigma: Vector2<f64>) -> bool {
         with_track!(self, t => t.consistent(z, sigma))
     }
-    fn apply(&mut self, z: Option<Vector2<f64>>) -> Result<StepStatus> {
-        with_track!(self, t => t.apply(z))
+    fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>) -> Result<StepStatus> {
+        with_track!(self, t => t.apply(z, sigma))
     }
     fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64)) -> Option<TargetEstimate> {
         with_track!(self, t => t.estimate_in_image(image_from_scene, size))
@@ -372,10 +322,8 @@ impl Lifecycle {
     pub fn predict(&mut self, view: &View) -> Result<(Ellipse2, Gate)> {
         let sigma = self.sigma();
         self.track.predict()?;
-        self.track.set_sigma(sigma);
         if let Some(c) = self.compare.as_mut() {
             c.predict()?;
-            c.set_sigma(sigma);
         }
         let pred_scene = self.track.predicted_position().expect("an active track predicts");
         self.predicted_scene = Some(pred_scene);
@@ -429,13 +377,9 @@ impl Lifecycle {
                 // updates with `u.bound`, teaches the detector (so it follows appearance the
                 // memory has not seen) but not the memory, and counts towards `uncertain`.
                 let z = view.scene_from_image.apply(&d.centre);
-                self.track.set_sigma(u.bound);
-                let st = self.track.apply(Some(z))?;
-                self.track.set_sigma(sigma);
+                let st = self.track.apply(Some(z), u.bound)?;
                 if let Some(c) = self.compare.as_mut() {
-                    c.set_sigma(u.bound);
-                    c.apply(Some(z))?;
-                    c.set_sigma(sigma);
+                    c.apply(Some(z), u.bound)?;
                 }
                 if st == StepStatus::Outlier {
                     status = TrackStatus::Outlier;
@@ -455,9 +399,9 @@ impl Lifecycle {
                 }
             }
             None => {
-                self.track.apply(None)?;
+                self.track.apply(None, sigma)?;
                 if let Some(c) = self.compare.as_mut() {
-                    c.apply(None)?;
+                    c.apply(None, sigma)?;
                 }
                 if candidates.is_empty() {
                     status = TrackStatus::Coast;

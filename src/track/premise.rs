@@ -170,9 +170,8 @@ mod tests {
                 first_unverified.get_or_insert(k);
                 p.missed();
             }
-            f.set_sigma(u.bound);
             let pred = f.predict(&est).unwrap();
-            est = f.update(&pred, &[Some(det.x), Some(det.y)]).unwrap();
+            est = f.update_within(&pred, &[Some(det.x), Some(det.y)], &u.bound).unwrap();
             let inside = est.as_set().project2(0, 1).mahalanobis2(&t) <= 1.0 + 1e-9;
             if first_unverified.is_none() {
                 assert!(inside, "frame {k}: verified updates lost the truth");
