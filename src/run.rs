@@ -136,122 +136,35 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
 /// The run loop over any source and sinks. Results are written in frame order; sinks are
 /// finished only when every frame was processed (or the run was interrupted between frames), so
 /// a failed run leaves none of their outputs under a final name.
-pub fn run(cfg: Config, mut source: Box<dyn FrameSource>, job: Job, interrupt: &AtomicBool) -> Result<RunSummary> {
-    let Job { input, init_box, compare, gt, mut results, frames, progress } = job;
-    let mut metrics = gt.as_ref().map(|_| MetricsAcc::default());
+pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &AtomicBool) -> Result<RunSummary> {
+    let Job { input, init_box, compare, gt, results, frames, progress } = job;
     let fps = source.fps();
-    let tracker_opts = TrackerOptions { fps, init_box, compare };
-    let detector = format!("{:?}", cfg.detector.kind).to_lowercase();
-    let filter = cfg.filter.kind.name().to_string();
-    let mut tracker = Tracker::new(cfg.clone(), tracker_opts)?;
-    let mut overlay = Overlay::new(cfg.overlay.clone());
-    let draw = !frames.is_empty();
     let len_hint = source.len_hint();
-
+    let mut stage = TrackStage {
+        tracker: Tracker::new(cfg.clone(), TrackerOptions { fps, init_box, compare })?,
+        overlay: Overlay::new(cfg.overlay.clone()),
+        init_box,
+        input,
+        metrics: gt.as_ref().map(|_| MetricsAcc::default()),
+        gt,
+        results,
+        statuses: BTreeMap::new(),
+        size: None,
+        frames: 0,
+    };
     let bar = progress_bar(len_hint, progress);
     let start = std::time::Instant::now();
-    let mut statuses: BTreeMap<String, usize> = BTreeMap::new();
-    let (mut width, mut height) = (0, 0);
-    let mut n = 0usize;
-    let mut interrupted = false;
-    // Three stages on their own threads, joined by short bounded queues: decoding, tracking and
-    // drawing (here), encoding. Frame buffers travel back to the reader to be reused.
-    let clip_codec = std::thread::scope(|scope| -> Result<Option<String>> {
-        let (frame_tx, frame_rx) = mpsc::sync_channel::<Result<Frame>>(FRAMES_IN_FLIGHT);
-        let (recycle_tx, recycle_rx) = mpsc::channel::<Mat>();
-        let reader = scope.spawn(move || loop {
-            let mut f = Frame::default();
-            if let Ok(m) = recycle_rx.try_recv() {
-                f.image = m;
-            }
-            match source.read(&mut f) {
-                Ok(true) => {
-                    if frame_tx.send(Ok(f)).is_err() {
-                        break;
-                    }
-                }
-                Ok(false) => break,
-                Err(e) => {
-                    let _ = frame_tx.send(Err(e));
-                    break;
-                }
-            }
-        });
-        let (out_tx, out_rx) = mpsc::sync_channel::<ToWriter>(FRAMES_IN_FLIGHT);
-        let writer = draw.then(|| {
-            let recycle = recycle_tx.clone();
-            scope.spawn(move || write_frames(out_rx, recycle, frames))
-        });
-        let mut writer_gone = false;
-        for item in frame_rx.iter() {
-            let mut frame = item?;
-            if n == 0 {
-                width = frame.image.cols();
-                height = frame.image.rows();
-                if let Some(b) = &init_box {
-                    let clipped = fit_init_box(b, width, height, &input)?;
-                    if clipped != *b {
-                        log::info!("--init-box {b} overhangs the {width}x{height} first frame: clipped to {clipped}");
-                        tracker.replace_init_box(clipped);
-                    }
-                }
-            } else if frame.image.cols() != width || frame.image.rows() != height {
-                return Err(Error::input(
-                    &input,
-                    format!(
-                        "frame {} is {}x{}, the first was {width}x{height}",
-                        n + 1,
-                        frame.image.cols(),
-                        frame.image.rows()
-                    ),
-                ));
-            }
-            let r = tracker.process(&frame)?;
-            *statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
-            if let (Some(m), Some(g)) = (metrics.as_mut(), gt.as_ref()) {
-                m.add(g.get(r.index).copied().flatten().as_ref(), &crate::eval::row_from_result(&r));
-            }
-            for s in results.iter_mut() {
-                s.write(&r).map_err(|e| out_err(Some(s.path()), e))?;
-            }
-            if draw {
-                overlay.draw(&mut frame.image, &r)?;
-                if out_tx.send(ToWriter::Frame(frame.image)).is_err() {
-                    writer_gone = true;
-                    break;
-                }
-            } else {
-                let _ = recycle_tx.send(frame.image);
-            }
-            n += 1;
-            bar.inc(1);
-            if interrupt.load(Ordering::SeqCst) {
-                interrupted = true;
-                break;
-            }
-        }
-        drop(frame_rx);
-        let _ = reader.join();
-        if !writer_gone {
-            let _ = out_tx.send(ToWriter::Finish);
-        }
-        drop(out_tx);
-        match writer {
-            Some(h) => h.join().map_err(|_| Error::Internal("the writer thread panicked".into()))?,
-            None => Ok(None),
-        }
-    })?;
+    let (clip_codec, interrupted) = three_stages(source, frames, &mut stage, &bar, interrupt)?;
     bar.finish_and_clear();
-    if n == 0 {
+    let TrackStage { input, metrics, mut results, statuses, size, frames: n, .. } = stage;
+    let Some((width, height)) = size.filter(|_| n > 0) else {
         return Err(Error::input(&input, "no frames could be read"));
-    }
-    if !interrupted {
-        if let Some(len) = len_hint {
-            if n + 1 < len {
-                log::warn!(
-                    "{input}: decoding stopped after {n} of {len} frames (truncated or damaged); outputs cover those {n}"
-                );
-            }
+    };
+    if let (false, Some(len)) = (interrupted, len_hint) {
+        if n + 1 < len {
+            log::warn!(
+                "{input}: decoding stopped after {n} of {len} frames (truncated or damaged); outputs cover those {n}"
+            );
         }
     }
     let elapsed = start.elapsed().as_secs_f64();
@@ -265,17 +178,150 @@ pub fn run(cfg: Config, mut source: Box<dyn FrameSource>, job: Job, interrupt: &
         elapsed_s: elapsed,
         statuses,
         interrupted,
-        filter,
-        detector,
+        filter: cfg.filter.kind.name().to_string(),
+        detector: format!("{:?}", cfg.detector.kind).to_lowercase(),
         clip_codec,
         metrics: metrics.map(|m| m.finish()),
         config: cfg,
     };
-    for s in results {
+    for s in results.drain(..) {
         let p = s.path().to_path_buf();
         s.finish(&summary).map_err(|e| out_err(Some(&p), e))?;
     }
     Ok(summary)
+}
+
+/// The middle stage: tracks each frame, writes its results, draws it.
+struct TrackStage {
+    tracker: Tracker,
+    overlay: Overlay,
+    init_box: Option<BBox>,
+    input: String,
+    gt: Option<Vec<Option<BBox>>>,
+    metrics: Option<MetricsAcc>,
+    results: Vec<Box<dyn ResultSink>>,
+    statuses: BTreeMap<String, usize>,
+    /// The first frame's size.
+    size: Option<(i32, i32)>,
+    frames: usize,
+}
+
+impl TrackStage {
+    /// Tracks one frame and writes its results; draws it when `draw`.
+    fn frame(&mut self, frame: &mut Frame, draw: bool) -> Result<()> {
+        self.check_size(&frame.image)?;
+        let r = self.tracker.process(frame)?;
+        *self.statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+        if let (Some(m), Some(g)) = (self.metrics.as_mut(), self.gt.as_ref()) {
+            m.add(g.get(r.index).copied().flatten().as_ref(), &crate::eval::row_from_result(&r));
+        }
+        for s in self.results.iter_mut() {
+            s.write(&r).map_err(|e| out_err(Some(s.path()), e))?;
+        }
+        if draw {
+            self.overlay.draw(&mut frame.image, &r)?;
+        }
+        self.frames += 1;
+        Ok(())
+    }
+
+    /// The first frame fixes the size (and clips the seed box to it); later ones must keep it.
+    fn check_size(&mut self, image: &Mat) -> Result<()> {
+        let (w, h) = (image.cols(), image.rows());
+        match self.size {
+            None => {
+                self.size = Some((w, h));
+                if let Some(b) = &self.init_box {
+                    let clipped = fit_init_box(b, w, h, &self.input)?;
+                    if clipped != *b {
+                        log::info!("--init-box {b} overhangs the {w}x{h} first frame: clipped to {clipped}");
+                        self.tracker.replace_init_box(clipped);
+                    }
+                }
+                Ok(())
+            }
+            Some((fw, fh)) if (fw, fh) != (w, h) => {
+                Err(Error::input(&self.input, format!("frame {} is {w}x{h}, the first was {fw}x{fh}", self.frames + 1)))
+            }
+            Some(_) => Ok(()),
+        }
+    }
+}
+
+/// Decoding, tracking and drawing (this thread), encoding: three stages joined by short bounded
+/// queues; frame buffers travel back to the reader to be reused. Returns the clip's codec and
+/// whether the run was interrupted.
+fn three_stages(
+    source: Box<dyn FrameSource>,
+    frames: Vec<OpenFrameSink>,
+    stage: &mut TrackStage,
+    bar: &indicatif::ProgressBar,
+    interrupt: &AtomicBool,
+) -> Result<(Option<String>, bool)> {
+    let draw = !frames.is_empty();
+    std::thread::scope(|scope| {
+        let (frame_tx, frame_rx) = mpsc::sync_channel::<Result<Frame>>(FRAMES_IN_FLIGHT);
+        let (recycle_tx, recycle_rx) = mpsc::channel::<Mat>();
+        let reader = scope.spawn(move || read_frames(source, frame_tx, recycle_rx));
+        let (out_tx, out_rx) = mpsc::sync_channel::<ToWriter>(FRAMES_IN_FLIGHT);
+        let writer = draw.then(|| {
+            let recycle = recycle_tx.clone();
+            scope.spawn(move || write_frames(out_rx, recycle, frames))
+        });
+        let mut writer_gone = false;
+        let mut interrupted = false;
+        for item in frame_rx.iter() {
+            let mut frame = item?;
+            stage.frame(&mut frame, draw)?;
+            if draw {
+                if out_tx.send(ToWriter::Frame(frame.image)).is_err() {
+                    writer_gone = true;
+                    break;
+                }
+            } else {
+                let _ = recycle_tx.send(frame.image);
+            }
+            bar.inc(1);
+            if interrupt.load(Ordering::SeqCst) {
+                interrupted = true;
+                break;
+            }
+        }
+        drop(frame_rx);
+        let _ = reader.join();
+        if !writer_gone {
+            let _ = out_tx.send(ToWriter::Finish);
+        }
+        drop(out_tx);
+        let codec = match writer {
+            Some(h) => h.join().map_err(|_| Error::Internal("the writer thread panicked".into()))??,
+            None => None,
+        };
+        Ok((codec, interrupted))
+    })
+}
+
+/// The decoding stage: reads frames into recycled buffers until the end, an error, or the
+/// tracking stage hanging up.
+fn read_frames(mut source: Box<dyn FrameSource>, tx: mpsc::SyncSender<Result<Frame>>, recycle: mpsc::Receiver<Mat>) {
+    loop {
+        let mut f = Frame::default();
+        if let Ok(m) = recycle.try_recv() {
+            f.image = m;
+        }
+        match source.read(&mut f) {
+            Ok(true) => {
+                if tx.send(Ok(f)).is_err() {
+                    return;
+                }
+            }
+            Ok(false) => return,
+            Err(e) => {
+                let _ = tx.send(Err(e));
+                return;
+            }
+        }
+    }
 }
 
 /// Frames queued between the stages: enough to smooth out jitter, few enough that memory does

@@ -12,7 +12,9 @@ use crate::error::{CvContext, Error, Result};
 /// Refuses an option with a one-line reason (a usage error).
 macro_rules! ensure {
     ($cond:expr, $($msg:tt)+) => {
-        if !$cond {
+        // NaN fails every comparison, so it is refused too.
+        let holds: bool = $cond;
+        if !holds {
             return Err(Error::Usage(format!($($msg)+)));
         }
     };

@@ -243,13 +243,6 @@ impl<const N: usize> Ellipsoid<N> {
         let chol = self.cholesky()?;
         Ok(2.0 * chol.l_dirty().diagonal().iter().map(|d| d.ln()).sum::<f64>())
     }
-
-    /// Semi-axis lengths (√ of the eigenvalues of P), ascending.
-    pub fn semi_axes(&self) -> SVector<f64, N> {
-        let mut ev = sym_eigenvalues(&self.shape);
-        ev.iter_mut().for_each(|v| *v = v.max(0.0).sqrt());
-        ev
-    }
 }
 
 /// The Minkowski weight p, or `None` when Q is zero (the sum is the first set itself).

@@ -10,7 +10,7 @@ use crate::config::MotionModel;
 use crate::error::Result;
 use crate::filter::{model, AnyFilter, Estimate, FilterKind, LinearModel, StateFilter, StepStatus, TrackFilter};
 use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid};
-use crate::track::premise::{self, Evidence, Premise};
+use crate::track::premise::{self, Evidence, Premise, Use};
 use crate::track::result::{Detection, Gate, TargetEstimate, TrackStatus};
 use nalgebra::{SVector, Vector2};
 
@@ -340,15 +340,50 @@ impl Lifecycle {
     pub fn step(&mut self, fe: &mut dyn FrontEnd, view: &View, mut candidates: Vec<Detection>) -> Result<Step> {
         let pred_scene = self.predicted_scene.take().expect("step follows predict");
         let sigma = self.sigma();
-        let tcfg = self.cfg.tracking.clone();
-        let uncertain = self.premise.uncertain(&tcfg);
-        candidates.retain(|d| d.bbox.visible_fraction(view.width, view.height) >= tcfg.min_visible_fraction);
-        let mut status;
-        let mut accepted = None;
-        // Among the candidates the set allows (any, once the set is no longer vouched for),
-        // the one nearest the predicted centre; then the premise check on it.
+        let min_visible = self.cfg.tracking.min_visible_fraction;
+        candidates.retain(|d| d.bbox.visible_fraction(view.width, view.height) >= min_visible);
+        let mut step = match self.choose(view, &pred_scene, &candidates, sigma) {
+            Some(d) => {
+                let e = fe.evidence(&d, sigma)?;
+                let u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
+                self.measured(fe, view, d, u)?
+            }
+            None => self.unmeasured(!candidates.is_empty(), sigma)?,
+        };
+        if step.status == TrackStatus::Outlier && self.outliers >= self.cfg.tracking.reset_after_outliers {
+            if let Some(s) = self.reset_on_outliers(fe, view, &candidates, sigma)? {
+                step = s;
+            }
+        }
+        if matches!(step.status, TrackStatus::Coast | TrackStatus::Outlier) {
+            self.premise.missed();
+        }
+        if step.status != TrackStatus::Reset && self.premise.uncertain(&self.cfg.tracking) {
+            step.status = TrackStatus::Uncertain;
+        }
+        if matches!(step.status, TrackStatus::Coast | TrackStatus::Outlier | TrackStatus::Uncertain) && self.lost(view)
+        {
+            self.track.clear();
+            if let Some(c) = self.compare.as_mut() {
+                c.clear();
+            }
+            step.status = TrackStatus::Lost;
+        }
+        Ok(step)
+    }
+
+    /// Among the candidates the set allows (any, once the set is no longer vouched for), the one
+    /// nearest the predicted centre.
+    fn choose(
+        &self,
+        view: &View,
+        pred_scene: &Ellipse2,
+        candidates: &[Detection],
+        sigma: Vector2<f64>,
+    ) -> Option<Detection> {
+        let uncertain = self.premise.uncertain(&self.cfg.tracking);
         let mut best: Option<(f64, Detection)> = None;
-        for d in &candidates {
+        for d in candidates {
             let z = view.scene_from_image.apply(&d.centre);
             if uncertain || self.track.consistent(z, sigma) {
                 let m = pred_scene.mahalanobis2(&z);
@@ -357,95 +392,81 @@ impl Lifecycle {
                 }
             }
         }
-        let judged = match best {
-            Some((_, d)) => {
-                let e = fe.evidence(&d, sigma)?;
-                Some((d, self.premise.judge(&tcfg, e.as_ref(), sigma)))
-            }
-            None => None,
-        };
-        match judged {
-            Some((d, u)) if u.restart => {
-                // Evidence is back after too long without: start again on it.
-                self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
-                self.box_size = fe.accepted(&d, self.box_size)?;
-                accepted = Some(d);
-                status = TrackStatus::Reset;
-            }
-            Some((d, u)) => {
-                // A verified detection is bounded by σ; one the memory does not vouch for
-                // updates with `u.bound`, teaches the detector (so it follows appearance the
-                // memory has not seen) but not the memory, and counts towards `uncertain`.
-                let z = view.scene_from_image.apply(&d.centre);
-                let st = self.track.apply(Some(z), u.bound)?;
-                if let Some(c) = self.compare.as_mut() {
-                    c.apply(Some(z), u.bound)?;
-                }
-                if st == StepStatus::Outlier {
-                    status = TrackStatus::Outlier;
-                    self.outliers += 1;
-                } else {
-                    status = TrackStatus::Update;
-                    if u.verified {
-                        self.box_size = fe.accepted(&d, self.box_size)?;
-                        self.premise.verified();
-                    } else {
-                        self.box_size = fe.unverified(&d, self.box_size)?;
-                        self.premise.missed();
-                    }
-                    self.outliers = 0;
-                    self.misses = 0;
-                    accepted = Some(d);
-                }
-            }
-            None => {
-                self.track.apply(None, sigma)?;
-                if let Some(c) = self.compare.as_mut() {
-                    c.apply(None, sigma)?;
-                }
-                if candidates.is_empty() {
-                    status = TrackStatus::Coast;
-                    self.misses += 1;
-                } else {
-                    status = TrackStatus::Outlier;
-                    self.outliers += 1;
-                    self.misses += 1;
-                }
-            }
+        best.map(|(_, d)| d)
+    }
+
+    /// Uses the chosen detection as the premise check said: a restart when evidence is back
+    /// after too long without; else an update bounded by σ (verified: the detector and the
+    /// memory learn) or by `u.bound` (unverified: the detector learns, so it follows appearance
+    /// the memory has not seen; the frame counts towards `uncertain`).
+    fn measured(&mut self, fe: &mut dyn FrontEnd, view: &View, d: Detection, u: Use) -> Result<Step> {
+        if u.restart {
+            self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
+            self.box_size = fe.accepted(&d, self.box_size)?;
+            return Ok(Step { status: TrackStatus::Reset, accepted: Some(d) });
         }
-        if status == TrackStatus::Outlier && self.outliers >= tcfg.reset_after_outliers {
-            // Repeated confident detections that contradict the set: the model was violated
-            // (a manoeuvre beyond the bound, a camera jump). Start again on the detection,
-            // if the memory vouches for it.
-            if let Some(d) = candidates
-                .iter()
-                .filter(|d| d.bbox.inside(view.width, view.height))
-                .max_by(|a, b| a.score.total_cmp(&b.score))
-                .copied()
-            {
-                let e = fe.evidence(&d, sigma)?;
-                if premise::supports(&tcfg, e.as_ref(), sigma) {
-                    self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
-                    self.box_size = fe.accepted(&d, self.box_size)?;
-                    accepted = Some(d);
-                    status = TrackStatus::Reset;
-                }
-            }
+        let z = view.scene_from_image.apply(&d.centre);
+        let st = self.track.apply(Some(z), u.bound)?;
+        if let Some(c) = self.compare.as_mut() {
+            c.apply(Some(z), u.bound)?;
         }
-        if matches!(status, TrackStatus::Coast | TrackStatus::Outlier) {
+        if st == StepStatus::Outlier {
+            self.outliers += 1;
+            return Ok(Step { status: TrackStatus::Outlier, accepted: None });
+        }
+        if u.verified {
+            self.box_size = fe.accepted(&d, self.box_size)?;
+            self.premise.verified();
+        } else {
+            self.box_size = fe.unverified(&d, self.box_size)?;
             self.premise.missed();
         }
-        if status != TrackStatus::Reset && self.premise.uncertain(&tcfg) {
-            status = TrackStatus::Uncertain;
+        self.outliers = 0;
+        self.misses = 0;
+        Ok(Step { status: TrackStatus::Update, accepted: Some(d) })
+    }
+
+    /// No usable detection: the prediction stands; an outlier when there were candidates.
+    fn unmeasured(&mut self, had_candidates: bool, sigma: Vector2<f64>) -> Result<Step> {
+        self.track.apply(None, sigma)?;
+        if let Some(c) = self.compare.as_mut() {
+            c.apply(None, sigma)?;
         }
-        if matches!(status, TrackStatus::Coast | TrackStatus::Outlier | TrackStatus::Uncertain) && self.lost(view) {
-            self.track.clear();
-            if let Some(c) = self.compare.as_mut() {
-                c.clear();
-            }
-            status = TrackStatus::Lost;
+        self.misses += 1;
+        let status = if had_candidates {
+            self.outliers += 1;
+            TrackStatus::Outlier
+        } else {
+            TrackStatus::Coast
+        };
+        Ok(Step { status, accepted: None })
+    }
+
+    /// Repeated confident detections that contradict the set: the model was violated (a
+    /// manoeuvre beyond the bound, a camera jump). Starts again on the best detection wholly in
+    /// the frame, if the memory vouches for it.
+    fn reset_on_outliers(
+        &mut self,
+        fe: &mut dyn FrontEnd,
+        view: &View,
+        candidates: &[Detection],
+        sigma: Vector2<f64>,
+    ) -> Result<Option<Step>> {
+        let Some(d) = candidates
+            .iter()
+            .filter(|d| d.bbox.inside(view.width, view.height))
+            .max_by(|a, b| a.score.total_cmp(&b.score))
+            .copied()
+        else {
+            return Ok(None);
+        };
+        let e = fe.evidence(&d, sigma)?;
+        if !premise::supports(&self.cfg.tracking, e.as_ref(), sigma) {
+            return Ok(None);
         }
-        Ok(Step { status, accepted })
+        self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
+        self.box_size = fe.accepted(&d, self.box_size)?;
+        Ok(Some(Step { status: TrackStatus::Reset, accepted: Some(d) }))
     }
 
     /// Lost: too many frames without a detection, the set too large to mean anything, or its

@@ -19,7 +19,7 @@ use crate::io::video::Frame;
 use crate::vision::detect::{self, DetectInput, Detector};
 use crate::vision::egomotion::EgoMotion;
 use crate::vision::memory::Memory;
-use lifecycle::{FrontEnd, Lifecycle, View};
+use lifecycle::{FrontEnd, Lifecycle, Step, View};
 use nalgebra::Vector2;
 use opencv::core::Mat;
 use opencv::imgproc;
@@ -108,50 +108,13 @@ impl Tracker {
         self.frames_seen += 1;
         self.life.follow_time_step(frame.time_s);
 
-        let mut status = TrackStatus::Lost;
-        let mut accepted: Option<Detection> = None;
-        let mut predicted_in_image = None;
-        if !self.life.active() {
-            if let (true, Some(b)) = (first_frame, self.opts.init_box) {
-                let mut eyes =
-                    Eyes::new(&input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
-                self.life.start(&mut eyes, &view, &b, TrackStatus::Init)?;
-                accepted = Some(Detection::from_box(b, 1.0));
-                status = TrackStatus::Init;
-            } else if self.opts.init_box.is_none() || !first_frame {
-                if let Some(d) = self.acquire(&input)? {
-                    let st = if self.opts.init_box.is_none() && !self.life.ever_started() {
-                        TrackStatus::Init
-                    } else {
-                        TrackStatus::Reset
-                    };
-                    let mut eyes =
-                        Eyes::new(&input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
-                    self.life.start(&mut eyes, &view, &d.bbox, st)?;
-                    accepted = Some(d);
-                    status = st;
-                }
-            }
+        let (step, predicted_in_image) = if self.life.active() {
+            let (step, predicted) = self.track_frame(&input, &view)?;
+            (step, Some(predicted))
         } else {
-            let (pred_img, gate) = self.life.predict(&view)?;
-            predicted_in_image = Some(pred_img);
-            let mut candidates = self.detector.detect(&input, Some(&gate))?;
-            if self.life.wants_memory() {
-                // Without verified evidence the detector may be what drifted: let the verified
-                // memory look for the target in the gate as well (a strong match only, as for a
-                // whole-frame re-acquisition).
-                let size = self.life.box_size();
-                if let Some(d) = self.memory.candidate(self.detector.as_mut(), &input, &gate, size)? {
-                    candidates.push(d);
-                }
-            }
-            let mut eyes =
-                Eyes::new(&input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
-            let step = self.life.step(&mut eyes, &view, candidates)?;
-            status = step.status;
-            accepted = step.accepted;
-        }
-
+            (self.start_or_acquire(&input, &view, first_frame)?, None)
+        };
+        let (status, accepted) = (step.status, step.accepted);
         let (estimate, compare) = self.life.estimates(status, &view);
         // Kept through a loss: the camera usually still points at the target, which must stay
         // out of the ego-motion estimate.
@@ -173,6 +136,44 @@ impl Tracker {
             frame_width: fw,
             frame_height: fh,
         })
+    }
+
+    /// No track yet or lost: start on the seed box (first frame), or acquire one.
+    fn start_or_acquire(&mut self, input: &DetectInput<'_>, view: &View, first_frame: bool) -> Result<Step> {
+        let lost = Step { status: TrackStatus::Lost, accepted: None };
+        let (b, status, accepted) = match (first_frame, self.opts.init_box) {
+            (true, Some(b)) => (b, TrackStatus::Init, Detection::from_box(b, 1.0)),
+            (true, None) | (false, _) => {
+                let Some(d) = self.acquire(input)? else { return Ok(lost) };
+                let st = if self.opts.init_box.is_none() && !self.life.ever_started() {
+                    TrackStatus::Init
+                } else {
+                    TrackStatus::Reset
+                };
+                (d.bbox, st, d)
+            }
+        };
+        let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
+        self.life.start(&mut eyes, view, &b, status)?;
+        Ok(Step { status, accepted: Some(accepted) })
+    }
+
+    /// A running track: predict, detect in the gate (and let the memory look when evidence has
+    /// been missing), then the lifecycle's step. Returns it and the predicted ellipse (image px).
+    fn track_frame(&mut self, input: &DetectInput<'_>, view: &View) -> Result<(Step, crate::geometry::Ellipse2)> {
+        let (pred_img, gate) = self.life.predict(view)?;
+        let mut candidates = self.detector.detect(input, Some(&gate))?;
+        if self.life.wants_memory() {
+            // Without verified evidence the detector may be what drifted: let the verified
+            // memory look for the target in the gate as well (a strong match only, as for a
+            // whole-frame re-acquisition).
+            let size = self.life.box_size();
+            if let Some(d) = self.memory.candidate(self.detector.as_mut(), input, &gate, size)? {
+                candidates.push(d);
+            }
+        }
+        let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
+        Ok((self.life.step(&mut eyes, view, candidates)?, pred_img))
     }
 
     /// Finds a target to start on. With a template (after a loss) only the appearance detector
