@@ -1,5 +1,5 @@
 //! Real footage, when it is there: OTB Car1 from `../shared/data/otb-car1` (not shipped with the
-//! project; the tests say so and pass without it), and the aerial clips of `../shared/data/uav`. OTB one-pass protocol: the first
+//! project; without it the tests print SKIPPED and pass, unless `ELLITRACK_REQUIRE_DATA` is set), and the aerial clips of `../shared/data/uav`. OTB one-pass protocol: the first
 //! ground-truth box seeds the tracker, which is never re-seeded. The thresholds are the issue's
 //! acceptance figures: success AUC at least OpenCV CSRT's 0.459 less the 0.02 decoder margin,
 //! and the true centre within 2 px of an ellipse no larger than the true box on ≥ 95% of frames.
@@ -15,7 +15,13 @@ use std::path::Path;
 fn one_pass(dir: &Path, clip: &str) -> Option<Metrics> {
     let (clip, gt_path) = (dir.join(clip), dir.join("groundtruth_rect.txt"));
     if !clip.exists() || !gt_path.exists() {
-        eprintln!("skipped: {} not found (evaluation data, not part of the project)", dir.display());
+        // A machine that has the data can say so: then a missing clip is a failure, not a skip.
+        assert!(
+            std::env::var_os("ELLITRACK_REQUIRE_DATA").is_none(),
+            "{} not found and ELLITRACK_REQUIRE_DATA is set",
+            dir.display()
+        );
+        eprintln!("SKIPPED: {} not found (evaluation data, not part of the project)", dir.display());
         return None;
     }
     let gt = read_groundtruth(&gt_path).unwrap();

@@ -511,4 +511,24 @@ mod tests {
     fn verify_cli() {
         Cli::command().debug_assert();
     }
+
+    #[test]
+    fn choice_names_are_the_configuration_names() {
+        // The CLI offers `name()`; the TOML file and the summary JSON use serde's names: one word each.
+        let serde_name = |v: String| v.trim_matches('"').to_string();
+        for k in DetectorKind::ALL {
+            assert_eq!(serde_name(serde_json::to_string(&k).unwrap()), k.name());
+        }
+        for k in FilterKind::ALL {
+            assert_eq!(serde_name(serde_json::to_string(k).unwrap()), k.name());
+        }
+        for k in PanBehaviour::ALL {
+            assert_eq!(serde_name(serde_json::to_string(&k).unwrap()), k.name());
+        }
+        let a =
+            Cli::try_parse_from(["ellitrack", "track", "x.mp4", "--detector", "color", "--filter", "kalman"]).unwrap();
+        let Command::Track(t) = a.command else { panic!("not track") };
+        assert_eq!((t.detector, t.filter), (Some(DetectorKind::Color), Some(FilterKind::Kalman)));
+        assert!(Cli::try_parse_from(["ellitrack", "track", "x.mp4", "--detector", "sonar"]).is_err());
+    }
 }

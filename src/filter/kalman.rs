@@ -55,6 +55,10 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for Kalman<N, M> {
         &self.model
     }
 
+    fn model_mut(&mut self) -> &mut LinearModel<N, M> {
+        &mut self.model
+    }
+
     fn update_within(
         &self,
         predicted: &Estimate<N>,

@@ -28,40 +28,61 @@ use crate::geometry::SumCriterion;
 use crate::geometry::{Ellipsoid, GeometryError};
 use nalgebra::SVector;
 
-/// Which estimator runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum FilterKind {
-    /// Ellipsoidal set-membership filter (README, "How the guarantee works"): the guaranteed set.
-    #[default]
-    #[serde(rename = "setmember")]
-    SetMembership,
-    /// Kalman filter with covariances derived from the bounds; draws its 99% region.
-    Kalman,
-    /// The paper's printed recursion (Yue & Wang), kept only to show where it fails.
-    Paper,
+/// The estimators, one line each: the `FilterKind` variant, its name (configuration and command
+/// line), its type, and one line on what it does. To add a filter: a file in this folder with a
+/// type implementing [`StateFilter`] (with `new(LinearModel)`), and a line here.
+macro_rules! filters {
+    ($( $(#[$attr:meta])* $variant:ident = $name:literal, $ty:ident, $help:literal; )+) => {
+        /// Which estimator runs.
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+        pub enum FilterKind {
+            $( $(#[$attr])* #[serde(rename = $name)] $variant, )+
+        }
+
+        impl FilterKind {
+            pub const ALL: &'static [FilterKind] = &[$(FilterKind::$variant),+];
+
+            /// The name in the configuration and on the command line.
+            pub fn name(&self) -> &'static str {
+                match self { $(FilterKind::$variant => $name,)+ }
+            }
+
+            /// One line on what it does.
+            pub fn help(&self) -> &'static str {
+                match self { $(FilterKind::$variant => $help,)+ }
+            }
+        }
+
+        /// Any of the filters for a model, chosen at run time.
+        #[derive(Debug, Clone)]
+        pub enum AnyFilter<const N: usize, const M: usize> {
+            $( $variant($ty<N, M>), )+
+        }
+
+        impl<const N: usize, const M: usize> AnyFilter<N, M> {
+            pub fn new(kind: FilterKind, model: LinearModel<N, M>) -> Self {
+                match kind { $(FilterKind::$variant => AnyFilter::$variant($ty::new(model)),)+ }
+            }
+
+            fn inner(&self) -> &dyn StateFilter<N, M> {
+                match self { $(AnyFilter::$variant(f) => f,)+ }
+            }
+
+            fn inner_mut(&mut self) -> &mut dyn StateFilter<N, M> {
+                match self { $(AnyFilter::$variant(f) => f,)+ }
+            }
+        }
+    };
 }
 
-impl FilterKind {
-    pub const ALL: [FilterKind; 3] = [FilterKind::SetMembership, FilterKind::Kalman, FilterKind::Paper];
-
-    /// One line on what it does.
-    pub fn help(&self) -> &'static str {
-        match self {
-            FilterKind::SetMembership => "Ellipsoidal set-membership filter: the guaranteed set",
-            FilterKind::Kalman => "Kalman filter with covariances derived from the bounds; draws its 99% region",
-            FilterKind::Paper => "The paper's printed recursion (Yue & Wang), kept only to show where it fails",
-        }
-    }
-
-    /// The name in the configuration and on the command line.
-    pub fn name(&self) -> &'static str {
-        match self {
-            FilterKind::SetMembership => "setmember",
-            FilterKind::Kalman => "kalman",
-            FilterKind::Paper => "paper",
-        }
-    }
+filters! {
+    /// Ellipsoidal set-membership filter (README, "How the guarantee works"): the guaranteed set.
+    #[default]
+    SetMembership = "setmember", SetMembership, "Ellipsoidal set-membership filter: the guaranteed set";
+    /// Kalman filter with covariances derived from the bounds; draws its 99% region.
+    Kalman = "kalman", Kalman, "Kalman filter with covariances derived from the bounds; draws its 99% region";
+    /// The paper's printed recursion (Yue & Wang), kept only to show where it fails.
+    Paper = "paper", PaperRecursion, "The paper's printed recursion (Yue & Wang), kept only to show where it fails";
 }
 
 /// What the last step did with the measurement.
@@ -116,6 +137,8 @@ pub trait StateFilter<const N: usize, const M: usize> {
     fn predict(&self, prior: &Estimate<N>) -> Result<Estimate<N>>;
     /// The model the filter runs.
     fn model(&self) -> &LinearModel<N, M>;
+    /// The model, to change (e.g. its dynamics for a new time step).
+    fn model_mut(&mut self) -> &mut LinearModel<N, M>;
     /// Measurement update of a predicted estimate, each row's error bounded by `sigma` (the
     /// bound travels with the measurement: a detector's may change with the target's size).
     fn update_within(
@@ -154,31 +177,7 @@ pub trait StateFilter<const N: usize, const M: usize> {
     }
 }
 
-/// Any of the three filters for a model, chosen at run time.
-#[derive(Debug, Clone)]
-pub enum AnyFilter<const N: usize, const M: usize> {
-    SetMembership(SetMembership<N, M>),
-    Kalman(Kalman<N, M>),
-    Paper(PaperRecursion<N, M>),
-}
-
 impl<const N: usize, const M: usize> AnyFilter<N, M> {
-    pub fn new(kind: FilterKind, model: LinearModel<N, M>) -> Self {
-        match kind {
-            FilterKind::SetMembership => AnyFilter::SetMembership(SetMembership::new(model)),
-            FilterKind::Kalman => AnyFilter::Kalman(Kalman::new(model)),
-            FilterKind::Paper => AnyFilter::Paper(PaperRecursion::new(model)),
-        }
-    }
-
-    fn inner(&self) -> &dyn StateFilter<N, M> {
-        match self {
-            AnyFilter::SetMembership(f) => f,
-            AnyFilter::Kalman(f) => f,
-            AnyFilter::Paper(f) => f,
-        }
-    }
-
     /// The set-membership filter's weight criteria (the others have none).
     pub fn with_criteria(mut self, predict: SumCriterion, update: SumCriterion) -> Self {
         if let AnyFilter::SetMembership(f) = &mut self {
@@ -191,11 +190,7 @@ impl<const N: usize, const M: usize> AnyFilter<N, M> {
     /// Replaces the model's dynamics (A, Q and the process centre) for the following steps, e.g.
     /// when the time step changes; σ and C stay.
     pub fn set_dynamics(&mut self, from: &LinearModel<N, M>) {
-        let m = match self {
-            AnyFilter::SetMembership(f) => &mut f.model,
-            AnyFilter::Kalman(f) => &mut f.model,
-            AnyFilter::Paper(f) => &mut f.model,
-        };
+        let m = self.inner_mut().model_mut();
         m.A = from.A;
         m.Q = from.Q;
         m.w_centre = from.w_centre;
@@ -211,6 +206,9 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for AnyFilter<N, M> {
     }
     fn model(&self) -> &LinearModel<N, M> {
         self.inner().model()
+    }
+    fn model_mut(&mut self) -> &mut LinearModel<N, M> {
+        self.inner_mut().model_mut()
     }
     fn update_within(
         &self,

@@ -45,6 +45,10 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for PaperRecursion<N, M> 
         &self.model
     }
 
+    fn model_mut(&mut self) -> &mut LinearModel<N, M> {
+        &mut self.model
+    }
+
     fn update_within(
         &self,
         predicted: &Estimate<N>,

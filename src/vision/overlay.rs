@@ -32,6 +32,12 @@ pub const WHITE: Scalar = Scalar::new(255.0, 255.0, 255.0, 0.0);
 /// outside its edges with a thinner line, so the line does not cover the target.
 const SMALL_TARGET_LINES: f64 = 4.0;
 
+/// The velocity arrow points where the target will be this long ahead, s.
+const ARROW_HORIZON_S: f64 = 0.5;
+
+/// Brightness kept under the legend and the status panel (their background is dimmed to it).
+const PANEL_DIMMING: f64 = 0.45;
+
 /// Fractional bits for sub-pixel drawing.
 const SHIFT: i32 = 4;
 const ONE: f64 = (1 << SHIFT) as f64;
@@ -104,7 +110,7 @@ impl Overlay {
         if let Some(e) = &r.estimate {
             // velocity arrow: where the target will be in 0.5 s (image px/s ≈ scene px/s for a pan)
             let v = image_from_scene.m * e.velocity_scene;
-            let tip = e.centre_in_image + v * 0.5;
+            let tip = e.centre_in_image + v * ARROW_HORIZON_S;
             if (tip - e.centre_in_image).norm() > 2.0 {
                 imgproc::arrowed_line(img, fp(e.centre_in_image), fp(tip), WHITE, thin, imgproc::LINE_AA, SHIFT, 0.25)
                     .cv("overlay: arrow")?;
@@ -175,7 +181,7 @@ impl Overlay {
         }
         {
             let mut roi = Mat::roi_mut(img, Rect::new(0, y0, total, h)).cv("overlay: legend")?;
-            roi.convert_to(&mut self.blend, -1, 0.45, 0.0).cv("overlay: legend")?;
+            roi.convert_to(&mut self.blend, -1, PANEL_DIMMING, 0.0).cv("overlay: legend")?;
             self.blend.copy_to(&mut roi).cv("overlay: legend")?;
         }
         let mut x = gap;
@@ -236,7 +242,7 @@ impl Overlay {
         // translucent dark panel
         {
             let mut roi = Mat::roi_mut(img, rect).cv("overlay: panel")?;
-            roi.convert_to(&mut self.blend, -1, 0.45, 0.0).cv("overlay: panel")?;
+            roi.convert_to(&mut self.blend, -1, PANEL_DIMMING, 0.0).cv("overlay: panel")?;
             self.blend.copy_to(&mut roi).cv("overlay: panel")?;
         }
         for (i, l) in lines.iter().enumerate() {

@@ -8,6 +8,9 @@ use crate::geometry::BBox;
 use opencv::core::{self, Mat, Point, Scalar, Size};
 use opencv::imgproc;
 
+/// Side of the elliptic closing that fills a coloured vehicle's gaps (windows, shadows), px.
+const CLOSE_KERNEL_PX: i32 = 5;
+
 pub struct ColorBlobs {
     cfg: DetectorConfig,
     hsv: Mat,
@@ -18,8 +21,12 @@ pub struct ColorBlobs {
 
 impl ColorBlobs {
     pub fn new(cfg: DetectorConfig) -> Result<Self> {
-        let kernel = imgproc::get_structuring_element(imgproc::MORPH_ELLIPSE, Size::new(5, 5), Point::new(-1, -1))
-            .cv("color: kernel")?;
+        let kernel = imgproc::get_structuring_element(
+            imgproc::MORPH_ELLIPSE,
+            Size::new(CLOSE_KERNEL_PX, CLOSE_KERNEL_PX),
+            Point::new(-1, -1),
+        )
+        .cv("color: kernel")?;
         Ok(Self { cfg, hsv: Mat::default(), mask: Mat::default(), tmp: Mat::default(), kernel })
     }
 }

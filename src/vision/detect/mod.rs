@@ -1,12 +1,15 @@
-//! Detectors behind one trait (DESIGN.md §5). A detector proposes candidate boxes in image px;
-//! the tracker gates them with the filter's predicted set and picks one.
+//! Detectors behind one trait (DESIGN.md §5), built by name from [`REGISTRY`]. A detector
+//! proposes candidate boxes in image px with a confidence score; the tracker gates them with the
+//! filter's predicted set and picks one.
 //!
-//! - [`dcf`]: a correlation filter on gradient-orientation features searched in the gated window
-//!   (the default appearance model);
-//! - [`appearance`]: normalised cross-correlation template search inside the gated window,
-//!   with a scale search and a slow, score-gated template update;
-//! - [`motion`]: moving blobs in ego-motion-compensated frame differences (acquisition);
-//! - [`color`]: blobs in an HSV range.
+//! - [`dcf`] (`"dcf"`): a correlation filter on gradient-orientation features searched in the
+//!   gated window (the default appearance model); its score is the response's peak-to-sidelobe
+//!   ratio (PSR);
+//! - [`appearance`] (`"ncc"`): normalised cross-correlation template search inside the gated
+//!   window, with a scale search and a slow, score-gated template update; its score is the NCC;
+//! - [`motion`] (`"motion"`): moving blobs in ego-motion-compensated frame differences (also the
+//!   acquirer for the appearance detectors); its score is the blob's fill;
+//! - [`color`] (`"color"`): blobs in an HSV range.
 
 pub mod appearance;
 pub mod color;

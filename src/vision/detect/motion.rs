@@ -12,6 +12,11 @@ use opencv::core::{self, Mat, Point, Rect, Scalar, Size, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
+/// Side of the square opening that removes isolated changed pixels (sensor noise), px.
+const OPEN_KERNEL_PX: i32 = 3;
+/// Side of the elliptic closing that joins a moving vehicle's pieces into one blob, px.
+const CLOSE_KERNEL_PX: i32 = 9;
+
 pub struct MotionBlobs {
     cfg: DetectorConfig,
     prev: Mat,
@@ -25,11 +30,18 @@ pub struct MotionBlobs {
 
 impl MotionBlobs {
     pub fn new(cfg: DetectorConfig) -> Result<Self> {
-        let open_kernel = imgproc::get_structuring_element(imgproc::MORPH_RECT, Size::new(3, 3), Point::new(-1, -1))
-            .cv("motion: kernel")?;
-        let close_kernel =
-            imgproc::get_structuring_element(imgproc::MORPH_ELLIPSE, Size::new(9, 9), Point::new(-1, -1))
-                .cv("motion: kernel")?;
+        let open_kernel = imgproc::get_structuring_element(
+            imgproc::MORPH_RECT,
+            Size::new(OPEN_KERNEL_PX, OPEN_KERNEL_PX),
+            Point::new(-1, -1),
+        )
+        .cv("motion: kernel")?;
+        let close_kernel = imgproc::get_structuring_element(
+            imgproc::MORPH_ELLIPSE,
+            Size::new(CLOSE_KERNEL_PX, CLOSE_KERNEL_PX),
+            Point::new(-1, -1),
+        )
+        .cv("motion: kernel")?;
         Ok(Self {
             cfg,
             prev: Mat::default(),
