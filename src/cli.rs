@@ -42,6 +42,10 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Print or check configuration.
     Config(ConfigArgs),
+    /// Track many clips (a CSV manifest or a folder), resumable, in parallel or as cluster shards.
+    Batch(crate::batch_cli::BatchArgs),
+    /// Merge the summaries of a batch's clips into report.csv, report.json and report.png.
+    BatchReport(crate::batch_cli::BatchReportArgs),
 }
 
 #[derive(Debug, Args)]
@@ -239,6 +243,8 @@ pub fn run(cli: Cli, interrupt: &AtomicBool) -> Result<()> {
         Command::Filter(a) => filter(a),
         Command::Simulate(a) => simulate(a),
         Command::Config(a) => config(a),
+        Command::Batch(a) => crate::batch_cli::batch(a, interrupt),
+        Command::BatchReport(a) => crate::batch_cli::batch_report(a),
     }
 }
 

@@ -38,6 +38,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod batch;
+pub mod batch_cli;
 pub mod cli;
 pub mod config;
 pub mod detect;
