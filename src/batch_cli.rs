@@ -121,8 +121,8 @@ pub fn batch(a: BatchArgs, interrupt: &AtomicBool) -> Result<()> {
         }
     }
     let shard = choose_shard(a.shard, a.shards, |v| std::env::var(v).ok())?;
-    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create the output folder", a.out.display()))?;
     let all = read_manifest(&a.manifest, Some(&a.out))?;
+    std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create the output folder", a.out.display()))?;
     let total = all.len();
     let clips = select_shard(all, shard);
     let jobs = match a.jobs {

@@ -1,6 +1,7 @@
 //! Integration tests, one binary (`autotests = false`): modules listed here.
 
 mod bad_input;
+mod batch;
 mod cli;
 mod detectors;
 mod egomotion;
