@@ -9,4 +9,5 @@ mod otb;
 mod paths;
 mod pipeline;
 mod properties;
+mod slurm;
 mod util;
