@@ -195,7 +195,8 @@ fn plot(path: &Path, r: &Report) -> Result<()> {
         Panel::new(&format!("{} clips", r.clips.len()), "clip (row of report.csv)", "share of frames / score");
     panel.y_range = Some((0.0, 1.05));
     panel.legend_lower = true;
-    let series: [(&str, RGBColor, &dyn Fn(&Row) -> Option<f64>); 4] = [
+    type Score = dyn Fn(&Row) -> Option<f64>;
+    let series: [(&str, RGBColor, &Score); 4] = [
         ("vouching frames", RGBColor(0, 150, 200), &|row| Some(row.vouching)),
         ("success AUC", RGBColor(220, 60, 40), &|row| metric(row, "success_auc")),
         ("precision @20 px", RGBColor(90, 160, 60), &|row| metric(row, "precision_20px")),
