@@ -160,17 +160,21 @@ fn a_bad_clip_fails_alone_with_its_reason_and_the_exit_code_says_so() {
     small_clip(&dir.path().join("s3"), 20, 3);
     std::fs::write(dir.path().join("fake.avi"), "not a video\n").unwrap();
     let manifest = dir.path().join("m.csv");
-    std::fs::write(&manifest, "input,name\ns1/clip.avi,good1\nmissing.avi,gone\nfake.avi,fake\ns3/clip.avi,good3\n")
-        .unwrap();
+    std::fs::write(
+        &manifest,
+        "input,init_box,gt,name\ns1/clip.avi,,,good1\nmissing.avi,,,gone\nfake.avi,,,fake\ns3/clip.avi,,,good3\ns3/clip.avi,gt,no-gt.txt,nogt\n",
+    )
+    .unwrap();
     let out = dir.path().join("out");
     let a = ellitrack().arg("batch").arg(&manifest).arg("--out").arg(&out).arg("--no-progress").assert().failure();
     assert_eq!(a.get_output().status.code(), Some(1));
     let e = stderr(&a);
-    assert!(e.contains("4 clips: 2 done, 0 skipped, 2 failed"), "{e}");
+    assert!(e.contains("5 clips: 2 done, 0 skipped, 3 failed"), "{e}");
     let line = |name: &str| e.lines().find(|l| l.starts_with(&format!("failed {name}: "))).unwrap_or("").to_string();
     assert!(line("gone").contains("missing.avi: no such file"), "{e}");
     assert!(line("fake").contains("fake.avi") && line("fake").contains("not a video"), "{e}");
-    assert!(e.contains("error: 2 of 4 clips failed"), "{e}");
+    assert!(line("nogt").contains("no-gt.txt"), "{e}");
+    assert!(e.contains("error: 3 of 5 clips failed"), "{e}");
     assert!(!e.contains("panicked"), "{e}");
     assert!(out.join("good1/.done").is_file() && out.join("good3/.done").is_file());
     assert!(!out.join("fake/.done").exists() && out.join("fake/.failed").is_file());
@@ -182,7 +186,7 @@ fn a_bad_clip_fails_alone_with_its_reason_and_the_exit_code_says_so() {
     assert_eq!(names, ["good1", "good3", "(mean)"]);
     let json: serde_json::Value = serde_json::from_slice(&read(&out.join("report.json"))).unwrap();
     let failed: Vec<&str> = json["failed"].as_array().unwrap().iter().map(|f| f["name"].as_str().unwrap()).collect();
-    assert_eq!(failed, ["fake", "gone"]);
+    assert_eq!(failed, ["fake", "gone", "nogt"]);
     assert!(out.join("report.png").is_file());
 }
 

@@ -257,8 +257,11 @@ pub fn run_batch(clips: &[Clip], opts: &BatchOptions, interrupt: &AtomicBool) ->
                     Outcome::Skipped => say(format!("skipped {}: up to date", clip.name)),
                     Outcome::Failed(why) => {
                         failed.fetch_add(1, Ordering::SeqCst);
+                        // Kept for `batch-report` (which may run elsewhere, after other shards);
+                        // a record of an earlier success no longer holds.
                         let dir = opts.out.join(&clip.name);
-                        if dir.is_dir() {
+                        if std::fs::create_dir_all(&dir).is_ok() {
+                            let _ = std::fs::remove_file(dir.join(DONE_FILE));
                             let _ = crate::output::write_text(&dir.join(FAILED_FILE), &format!("{why}\n"));
                         }
                         say(format!("failed {}: {why}", clip.name));
