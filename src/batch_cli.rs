@@ -143,9 +143,10 @@ pub fn batch(a: BatchArgs, interrupt: &AtomicBool) -> Result<()> {
         progress: !a.no_progress && !a.quiet,
         verbose: a.verbose,
     };
+    let plural = |n: usize| if n == 1 { "" } else { "s" };
     let of = match shard {
-        Some(s) => format!("shard {s}: {} of {total} clips", clips.len()),
-        None => format!("{total} clips"),
+        Some(s) => format!("shard {s}: {} of {total} clip{}", clips.len(), plural(total)),
+        None => format!("{total} clip{}", plural(total)),
     };
     if a.verbose {
         eprintln!("batch: {of}, {jobs} at a time, into {}", a.out.display());
@@ -173,8 +174,9 @@ pub fn batch(a: BatchArgs, interrupt: &AtomicBool) -> Result<()> {
     }
     if failed > 0 {
         bail!(
-            "{failed} of {} clips failed (the others are done; re-run the same command to retry only those)",
-            clips.len()
+            "{failed} of {} clip{} failed (re-running the same command retries them and skips the finished ones)",
+            clips.len(),
+            plural(clips.len())
         );
     }
     Ok(())
