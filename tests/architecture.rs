@@ -40,6 +40,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("offline", &["error", "filter", "geometry", "io"]),
     ("simulate", &["error", "filter", "geometry", "io", "plot"]),
     ("synth", &["error", "geometry", "io"]),
+    ("batch", &["config", "error", "eval", "geometry", "io", "plot", "run"]),
 ];
 
 /// Words that must not appear in library code (outside comments): the command line is the

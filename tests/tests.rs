@@ -2,6 +2,7 @@
 
 mod architecture;
 mod bad_input;
+mod batch;
 mod cli;
 mod detectors;
 mod egomotion;
@@ -10,4 +11,5 @@ mod paths;
 mod pipeline;
 mod properties;
 mod run_loop;
+mod slurm;
 mod util;

@@ -14,6 +14,8 @@ macro_rules! choice {
             .map(|s| <$t>::ALL.iter().copied().find(|v| v.name() == s).expect("clap passes only the listed names"))
     };
 }
+
+mod batch;
 use ellitrack::config::{Config, DetectorKind};
 use ellitrack::filter::FilterKind;
 use ellitrack::geometry::BBox;
@@ -53,6 +55,10 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Print or check configuration.
     Config(ConfigArgs),
+    /// Track many clips (a CSV manifest or a folder), resumable, in parallel or as cluster shards.
+    Batch(batch::BatchArgs),
+    /// Merge the summaries of a batch's clips into report.csv, report.json and report.png.
+    BatchReport(batch::BatchReportArgs),
 }
 
 #[derive(Debug, Args)]
@@ -250,6 +256,8 @@ pub fn run(cli: Cli, interrupt: &AtomicBool) -> Result<()> {
         Command::Filter(a) => filter(a),
         Command::Simulate(a) => simulate(a),
         Command::Config(a) => config(a),
+        Command::Batch(a) => batch::batch(a, interrupt),
+        Command::BatchReport(a) => batch::batch_report(a),
     }
 }
 
