@@ -18,6 +18,7 @@ pub struct Config {
     pub egomotion: EgoMotionConfig,
     pub tracking: TrackingConfig,
     pub overlay: OverlayConfig,
+    pub output: OutputConfig,
 }
 
 /// Motion model of the target in scene coordinates.
@@ -300,6 +301,97 @@ impl Default for OverlayConfig {
     }
 }
 
+/// Who encodes an H.264 clip (`.mp4`, `.m4v`, `.mov`, `.mkv`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ClipEncoder {
+    /// `ffmpeg` when it is on the PATH with libx264, else OpenCV's writer (said once).
+    #[default]
+    Auto,
+    /// The `ffmpeg` program, fed raw frames over a pipe, at `h264_preset` and `h264_crf`; a
+    /// run fails when it is missing.
+    Ffmpeg,
+    /// OpenCV's own writer: x264 at its fixed settings (preset medium, CRF 23).
+    Opencv,
+}
+
+/// x264's speed/size presets, fastest first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum H264Preset {
+    Ultrafast,
+    #[default]
+    Superfast,
+    Veryfast,
+    Faster,
+    Fast,
+    Medium,
+    Slow,
+    Slower,
+    Veryslow,
+}
+
+impl H264Preset {
+    pub const ALL: [H264Preset; 9] = [
+        H264Preset::Ultrafast,
+        H264Preset::Superfast,
+        H264Preset::Veryfast,
+        H264Preset::Faster,
+        H264Preset::Fast,
+        H264Preset::Medium,
+        H264Preset::Slow,
+        H264Preset::Slower,
+        H264Preset::Veryslow,
+    ];
+
+    /// The name x264 and ffmpeg use.
+    pub fn name(self) -> &'static str {
+        match self {
+            H264Preset::Ultrafast => "ultrafast",
+            H264Preset::Superfast => "superfast",
+            H264Preset::Veryfast => "veryfast",
+            H264Preset::Faster => "faster",
+            H264Preset::Fast => "fast",
+            H264Preset::Medium => "medium",
+            H264Preset::Slow => "slow",
+            H264Preset::Slower => "slower",
+            H264Preset::Veryslow => "veryslow",
+        }
+    }
+}
+
+impl std::str::FromStr for H264Preset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|p| p.name() == s).ok_or_else(|| format!("unknown x264 preset {s:?}"))
+    }
+}
+
+/// How the annotated clip is encoded. `.avi` is always MJPG through OpenCV's writer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// auto, ffmpeg or opencv (see [`ClipEncoder`]).
+    pub encoder: ClipEncoder,
+    /// x264 preset of the ffmpeg encoder: the speed/size choice.
+    pub h264_preset: H264Preset,
+    /// x264 constant rate factor of the ffmpeg encoder, 0–51: lower is better and larger.
+    pub h264_crf: u32,
+    /// The ffmpeg program: a name looked up on the PATH, or a path.
+    pub ffmpeg_program: String,
+}
+
+impl Default for OutputConfig {
+    fn default() -> Self {
+        Self {
+            encoder: ClipEncoder::Auto,
+            h264_preset: H264Preset::Superfast,
+            h264_crf: 23,
+            ffmpeg_program: "ffmpeg".into(),
+        }
+    }
+}
+
 /// A configuration problem, naming the file or the key.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -473,6 +565,13 @@ impl Config {
         if t.uncertain_after_misses == 0 {
             return Err(bad("tracking.uncertain_after_misses", "must be at least 1".into()));
         }
+        let o = &self.output;
+        if o.h264_crf > 51 {
+            return Err(bad("output.h264_crf", format!("must be in 0…51, got {}", o.h264_crf)));
+        }
+        if o.ffmpeg_program.trim().is_empty() {
+            return Err(bad("output.ffmpeg_program", "must name a program".into()));
+        }
         Ok(())
     }
 }
@@ -503,5 +602,11 @@ mod tests {
         let cfg = Config::from_toml("[filter]\nsigma_px = 2.5\n", "x.toml").unwrap();
         assert_eq!(cfg.filter.sigma_px, 2.5);
         assert_eq!(cfg.detector, DetectorConfig::default());
+        let cfg = Config::from_toml("[output]\nencoder = \"opencv\"\nh264_preset = \"veryfast\"\n", "x.toml").unwrap();
+        assert_eq!((cfg.output.encoder, cfg.output.h264_preset), (ClipEncoder::Opencv, H264Preset::Veryfast));
+        let e = Config::from_toml("[output]\nh264_crf = 60\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("output.h264_crf"), "{e}");
+        let e = Config::from_toml("[output]\nh264_preset = \"quick\"\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("unknown variant"), "{e}");
     }
 }

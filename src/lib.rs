@@ -42,6 +42,7 @@ pub mod cli;
 pub mod config;
 pub mod detect;
 pub mod egomotion;
+pub mod encode;
 pub mod error;
 pub mod eval;
 pub mod filter;

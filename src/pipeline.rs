@@ -886,7 +886,7 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
         opts.mot.as_deref().map(AtomicFile::create).transpose().map_err(|e| out_err(opts.mot.as_deref(), e))?;
     let pngs = opts.frames_dir.as_deref().map(PngDirSink::create).transpose()?;
     if let Some(p) = &opts.output_clip {
-        crate::video::codecs_for(p)?;
+        crate::video::check_clip_target(p, &cfg.output)?;
         if let Some(parent) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             if !parent.is_dir() {
                 return Err(Error::output(p.display(), "the output folder does not exist"));
@@ -934,7 +934,8 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
         let writer = draw.then(|| {
             let recycle = recycle_tx.clone();
             let clip_path = opts.output_clip.clone();
-            scope.spawn(move || write_frames(out_rx, recycle, clip_path, pngs, fps))
+            let clip_cfg = cfg.output.clone();
+            scope.spawn(move || write_frames(out_rx, recycle, clip_path, clip_cfg, pngs, fps))
         });
         let mut writer_gone = false;
         for item in frame_rx.iter() {
@@ -1069,6 +1070,7 @@ fn write_frames(
     rx: mpsc::Receiver<ToWriter>,
     recycle: mpsc::Sender<Mat>,
     clip_path: Option<PathBuf>,
+    clip_cfg: crate::config::OutputConfig,
     mut pngs: Option<PngDirSink>,
     fps: f64,
 ) -> Result<Option<String>> {
@@ -1077,7 +1079,7 @@ fn write_frames(
         match msg {
             ToWriter::Frame(m) => {
                 if let (None, Some(p)) = (&clip, &clip_path) {
-                    clip = Some(VideoSink::create(p, fps, m.size().cv("frame size")?)?);
+                    clip = Some(VideoSink::create_with(p, fps, m.size().cv("frame size")?, &clip_cfg)?);
                 }
                 if let Some(c) = clip.as_mut() {
                     c.write(&m)?;

@@ -1,6 +1,7 @@
 //! Frame sources (video file, image folder, printf pattern, camera) and sinks (annotated clip,
 //! PNG folder). Sources need not know their length. Everything OpenCV-video-facing is here.
 
+use crate::config::{ClipEncoder, OutputConfig};
 use crate::error::{CvContext, Error, Result};
 use crate::output::{claim_partial, partial_path};
 use opencv::core::{Mat, Size};
@@ -348,7 +349,8 @@ const MIN_FREE_BYTES: u64 = 64 * 1024;
 
 /// An annotated clip written to a temporary name and renamed into place on `finish`.
 pub struct VideoSink {
-    writer: videoio::VideoWriter,
+    /// `None` once closed.
+    writer: Option<Writer>,
     target: PathBuf,
     tmp: PathBuf,
     size: Size,
@@ -358,8 +360,38 @@ pub struct VideoSink {
     written: usize,
 }
 
+/// Who encodes: OpenCV's writer, or an `ffmpeg` child for H.264 (`src/encode.rs`).
+enum Writer {
+    OpenCv(videoio::VideoWriter),
+    Ffmpeg(crate::encode::FfmpegWriter),
+}
+
+/// Checks, before any work, that a clip can be written to `target` with `cfg`: a known
+/// extension, and ffmpeg present when `encoder = "ffmpeg"` asks for it.
+pub fn check_clip_target(target: &Path, cfg: &OutputConfig) -> Result<()> {
+    codecs_for(target)?;
+    if cfg.encoder == ClipEncoder::Ffmpeg && crate::encode::h264_container(target).is_some() {
+        crate::encode::ffmpeg_usable(&cfg.ffmpeg_program).map_err(|why| ffmpeg_required(target, &why))?;
+    }
+    Ok(())
+}
+
+fn ffmpeg_required(target: &Path, why: &str) -> Error {
+    Error::output(
+        target.display(),
+        format!("[output] encoder = \"ffmpeg\", but {why}; install it (Debian: apt-get install ffmpeg) or set encoder = \"auto\""),
+    )
+}
+
 impl VideoSink {
+    /// A clip with the default `[output]` settings.
     pub fn create(target: &Path, fps: f64, size: Size) -> Result<Self> {
+        Self::create_with(target, fps, size, &OutputConfig::default())
+    }
+
+    /// A clip encoded as `cfg` says: H.264 extensions through ffmpeg when `cfg.encoder` allows
+    /// it and ffmpeg is there (else OpenCV's writer, said once per run), the rest through OpenCV.
+    pub fn create_with(target: &Path, fps: f64, size: Size, cfg: &OutputConfig) -> Result<Self> {
         let codecs = codecs_for(target)?;
         let tmp = claim_partial(target);
         let tmp_s = tmp.display().to_string();
@@ -369,21 +401,32 @@ impl VideoSink {
                 return Err(Error::output(&name, "the output folder does not exist"));
             }
         }
+        let sink = |writer, fourcc: &str| Self {
+            writer: Some(writer),
+            target: target.to_path_buf(),
+            tmp: tmp.clone(),
+            size,
+            fourcc: fourcc.to_string(),
+            finished: false,
+            written: 0,
+        };
+        if crate::encode::h264_container(target).is_some() && cfg.encoder != ClipEncoder::Opencv {
+            match crate::encode::ffmpeg_usable(&cfg.ffmpeg_program) {
+                Ok(()) => {
+                    let w = crate::encode::FfmpegWriter::spawn(&tmp, target, fps, size, cfg)?;
+                    return Ok(sink(Writer::Ffmpeg(w), "avc1"));
+                }
+                Err(why) if cfg.encoder == ClipEncoder::Ffmpeg => return Err(ffmpeg_required(target, &why)),
+                Err(why) => warn_opencv_h264(&why),
+            }
+        }
         for code in codecs {
             let c: Vec<char> = code.chars().collect();
             let fourcc = videoio::VideoWriter::fourcc(c[0], c[1], c[2], c[3]).cv(&name)?;
             let writer = quietly(|| videoio::VideoWriter::new(&tmp_s, fourcc, fps, size, true)).cv(&name);
             if let Ok(w) = writer {
                 if w.is_opened().unwrap_or(false) {
-                    return Ok(Self {
-                        writer: w,
-                        target: target.to_path_buf(),
-                        tmp,
-                        size,
-                        fourcc: code.to_string(),
-                        finished: false,
-                        written: 0,
-                    });
+                    return Ok(sink(Writer::OpenCv(w), code));
                 }
             }
             let _ = std::fs::remove_file(&tmp);
@@ -407,6 +450,32 @@ impl VideoSink {
     /// The codec that opened.
     pub fn fourcc(&self) -> &str {
         &self.fourcc
+    }
+
+    /// The ffmpeg child's process id, when ffmpeg encodes (for diagnostics and tests).
+    pub fn encoder_pid(&self) -> Option<u32> {
+        match &self.writer {
+            Some(Writer::Ffmpeg(w)) => Some(w.pid()),
+            _ => None,
+        }
+    }
+
+    /// Which encoder writes the clip: `ffmpeg` or `opencv`.
+    pub fn encoder(&self) -> &'static str {
+        match self.writer {
+            Some(Writer::Ffmpeg(_)) => "ffmpeg",
+            _ => "opencv",
+        }
+    }
+}
+
+/// Says once per process that H.264 falls back to OpenCV's (slower) writer, and why.
+fn warn_opencv_h264(why: &str) {
+    static SAID: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    if !SAID.swap(true, std::sync::atomic::Ordering::Relaxed) {
+        eprintln!(
+            "warning: {why}, so H.264 clips are written by OpenCV's slower encoder (apt-get install ffmpeg, or set [output] encoder = \"opencv\" to silence this)"
+        );
     }
 }
 
@@ -434,13 +503,21 @@ impl FrameSink for VideoSink {
                 format!("frame size changed from {}x{} to {}x{}", self.size.width, self.size.height, s.width, s.height),
             ));
         }
-        self.writer.write(image).cv(&self.target.display().to_string())?;
+        match &mut self.writer {
+            Some(Writer::OpenCv(w)) => w.write(image).cv(&self.target.display().to_string())?,
+            Some(Writer::Ffmpeg(w)) => w.write(image)?,
+            None => return Err(Error::output(self.target.display(), "the clip is closed")),
+        }
         self.written += 1;
         Ok(())
     }
 
     fn finish(mut self: Box<Self>) -> Result<()> {
-        self.writer.release().cv(&self.target.display().to_string())?;
+        match self.writer.take() {
+            Some(Writer::OpenCv(mut w)) => w.release().cv(&self.target.display().to_string())?,
+            Some(Writer::Ffmpeg(w)) => w.finish()?,
+            None => {}
+        }
         // OpenCV's writer swallows write errors (a full disk gives a clip without its index):
         // the finished file must open and hold every frame before it takes the target's name.
         let readable = readable_frames(&self.tmp);
@@ -484,7 +561,14 @@ fn readable_frames(path: &Path) -> usize {
 impl Drop for VideoSink {
     fn drop(&mut self) {
         if !self.finished {
-            let _ = self.writer.release();
+            match self.writer.take() {
+                Some(Writer::OpenCv(mut w)) => {
+                    let _ = w.release();
+                }
+                // Dropping it kills and reaps the child before its file is removed.
+                Some(Writer::Ffmpeg(w)) => drop(w),
+                None => {}
+            }
             let _ = std::fs::remove_file(&self.tmp);
         }
     }
