@@ -4,6 +4,7 @@ mod bad_input;
 mod cli;
 mod detectors;
 mod egomotion;
+mod encode;
 mod otb;
 mod paths;
 mod pipeline;
