@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Installs the system packages ellitrack builds against (OpenCV 4.6 headers and libs, and the
-# clang that the opencv crate's binding generator needs). Idempotent: does nothing when they are
+# clang that the opencv crate's binding generator needs), and the ffmpeg program, which writes the
+# H.264 clips several times faster than OpenCV's writer (README, "Measuring"). Idempotent: does nothing when they are
 # present. Debian/Ubuntu only; uses sudo when not root.
 set -euo pipefail
 
-pkgs=(libopencv-dev clang libclang-dev pkg-config)
+pkgs=(libopencv-dev clang libclang-dev pkg-config ffmpeg)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
