@@ -198,6 +198,123 @@ impl Drop for FfmpegWriter {
     }
 }
 
+/// Largest `moov` box [`faststart`] moves (it is read into memory).
+const MAX_MOOV_BYTES: u64 = 64 << 20;
+
+/// Writes `out`: the ISO BMFF file `input` with its index (`moov`) moved before the media data
+/// (`mdat`), its chunk offsets (`stco`, `co64`) shifted to match — what ffmpeg's `+faststart`
+/// does, for the clips OpenCV's writer makes (index last), so a browser starts playing before
+/// the whole file has loaded. `Ok(false)`, and no `out`, when there is nothing to move (or a
+/// 32-bit offset would overflow).
+pub fn faststart(input: &Path, out: &Path) -> std::io::Result<bool> {
+    use std::io::{Seek, SeekFrom};
+    let mut f = std::fs::File::open(input)?;
+    let len = f.metadata()?.len();
+    let (mut pos, mut mdat, mut moov) = (0u64, None, None);
+    while pos + 8 <= len {
+        f.seek(SeekFrom::Start(pos))?;
+        let mut h = [0u8; 16];
+        f.read_exact(&mut h[..8])?;
+        let mut size = u32::from_be_bytes(h[..4].try_into().expect("4 bytes")) as u64;
+        let header = if size == 1 {
+            f.read_exact(&mut h[8..])?;
+            size = u64::from_be_bytes(h[8..].try_into().expect("8 bytes"));
+            16
+        } else {
+            if size == 0 {
+                size = len - pos;
+            }
+            8
+        };
+        if size < header || pos + size > len {
+            return Ok(false);
+        }
+        match &h[4..8] {
+            b"mdat" if mdat.is_none() => mdat = Some(pos),
+            b"moov" => moov = Some((pos, size)),
+            _ => {}
+        }
+        pos += size;
+    }
+    let (Some(mdat), Some((moov_at, moov_len))) = (mdat, moov) else { return Ok(false) };
+    if moov_at < mdat || moov_len > MAX_MOOV_BYTES {
+        return Ok(false);
+    }
+    let mut index = vec![0u8; moov_len as usize];
+    f.seek(SeekFrom::Start(moov_at))?;
+    f.read_exact(&mut index)?;
+    // Everything from the first mdat up to the old index moves down by the index's length.
+    let shift = |o: u64| if (mdat..moov_at).contains(&o) { o + moov_len } else { o };
+    if !shift_chunk_offsets(&mut index[8..], &shift) {
+        return Ok(false);
+    }
+    let mut w = std::io::BufWriter::new(std::fs::File::create(out)?);
+    let copy = |f: &mut std::fs::File, from: u64, to: u64, w: &mut std::io::BufWriter<std::fs::File>| {
+        f.seek(SeekFrom::Start(from))?;
+        std::io::copy(&mut Read::by_ref(f).take(to - from), w).map(|_| ())
+    };
+    let written = (|| {
+        copy(&mut f, 0, mdat, &mut w)?;
+        w.write_all(&index)?;
+        copy(&mut f, mdat, moov_at, &mut w)?;
+        copy(&mut f, moov_at + moov_len, len, &mut w)?;
+        w.into_inner().map_err(|e| e.into_error())?.sync_all()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(out);
+        return Err(e);
+    }
+    Ok(true)
+}
+
+/// Rewrites every `stco`/`co64` entry in the boxes of `body` (a container's contents) through
+/// `shift`; false when an entry no longer fits its 32 bits or a box is malformed.
+fn shift_chunk_offsets(body: &mut [u8], shift: &dyn Fn(u64) -> u64) -> bool {
+    let mut i = 0usize;
+    while i + 8 <= body.len() {
+        let size = u32::from_be_bytes(body[i..i + 4].try_into().expect("4 bytes")) as usize;
+        if size < 8 || i + size > body.len() {
+            return false;
+        }
+        let kind: [u8; 4] = body[i + 4..i + 8].try_into().expect("4 bytes");
+        let inner = &mut body[i + 8..i + size];
+        let ok = match &kind {
+            b"trak" | b"mdia" | b"minf" | b"stbl" => shift_chunk_offsets(inner, shift),
+            b"stco" | b"co64" => {
+                let wide = &kind == b"co64";
+                let width = if wide { 8 } else { 4 };
+                let n = inner.get(4..8).map(|c| u32::from_be_bytes(c.try_into().expect("4 bytes")) as usize);
+                match n.filter(|n| 8 + n * width <= inner.len()) {
+                    None => false,
+                    Some(n) => (0..n).all(|k| {
+                        let e = &mut inner[8 + k * width..8 + (k + 1) * width];
+                        let old = if wide {
+                            u64::from_be_bytes(e.try_into().expect("8 bytes"))
+                        } else {
+                            u32::from_be_bytes(e.try_into().expect("4 bytes")) as u64
+                        };
+                        let v = shift(old);
+                        if wide {
+                            e.copy_from_slice(&v.to_be_bytes());
+                        } else if let Ok(v) = u32::try_from(v) {
+                            e.copy_from_slice(&v.to_be_bytes());
+                        } else {
+                            return false;
+                        }
+                        true
+                    }),
+                }
+            }
+            _ => true,
+        };
+        if !ok {
+            return false;
+        }
+        i += size;
+    }
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

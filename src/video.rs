@@ -514,7 +514,10 @@ impl FrameSink for VideoSink {
 
     fn finish(mut self: Box<Self>) -> Result<()> {
         match self.writer.take() {
-            Some(Writer::OpenCv(mut w)) => w.release().cv(&self.target.display().to_string())?,
+            Some(Writer::OpenCv(mut w)) => {
+                w.release().cv(&self.target.display().to_string())?;
+                self.move_index_first()?;
+            }
             Some(Writer::Ffmpeg(w)) => w.finish()?,
             None => {}
         }
@@ -533,6 +536,30 @@ impl FrameSink for VideoSink {
         std::fs::rename(&self.tmp, &self.target)
             .map_err(|e| Error::output(self.target.display(), format!("cannot move the clip into place: {e}")))?;
         self.finished = true;
+        Ok(())
+    }
+}
+
+impl VideoSink {
+    /// OpenCV writes an mp4/mov index last; move it first, as ffmpeg's `+faststart` does.
+    fn move_index_first(&self) -> Result<()> {
+        let ext = self.target.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+        if !matches!(ext.as_str(), "mp4" | "m4v" | "mov") {
+            return Ok(());
+        }
+        // `.NAME.moov.partial-PID.EXT`: a stale one is removed like the clip's own.
+        let name = self.tmp.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let moved = self.tmp.with_file_name(name.replacen(".partial-", ".moov.partial-", 1));
+        let done = crate::encode::faststart(&self.tmp, &moved).map_err(|e| {
+            let _ = std::fs::remove_file(&moved);
+            Error::output(self.target.display(), format!("cannot move the clip's index first: {e}"))
+        })?;
+        if done {
+            std::fs::rename(&moved, &self.tmp).map_err(|e| {
+                let _ = std::fs::remove_file(&moved);
+                Error::output(self.target.display(), format!("cannot move the clip's index first: {e}"))
+            })?;
+        }
         Ok(())
     }
 }

@@ -182,8 +182,16 @@ fn without_ffmpeg_auto_falls_back_to_opencv() {
     Box::new(sink).finish().unwrap();
     let (decoded, _) = decode(&path);
     assert_eq!(decoded.len(), src.len());
-    let (p, q) = (psnr(&src[10], &decoded[10]), psnr(&swapped(&src[10]), &decoded[10]));
-    assert!(p > 28.0 && p > q + 6.0, "PSNR {p:.1} dB, {q:.1} dB against the swapped source");
+    for (k, (a, b)) in src.iter().zip(&decoded).enumerate() {
+        let (p, q) = (psnr(a, b), psnr(&swapped(a), b));
+        assert!(p > 28.0 && p > q + 6.0, "frame {k}: PSNR {p:.1} dB, {q:.1} dB against the swapped source");
+    }
+    // OpenCV writes the index last; it was moved first (and the offsets with it: every frame
+    // above decoded right).
+    let bytes = std::fs::read(&path).unwrap();
+    let order: Vec<String> = boxes(&bytes).into_iter().map(|(k, _)| k).collect();
+    let at = |k: &str| order.iter().position(|o| o == k).unwrap();
+    assert!(at("moov") < at("mdat"), "{order:?}");
     // `encoder = "ffmpeg"` asks for it: no fallback, an error naming the clip and the way out
     let cfg = OutputConfig { encoder: ClipEncoder::Ffmpeg, ..cfg };
     let e = VideoSink::create_with(&dir.path().join("x.mp4"), 30.0, Size::new(W, H), &cfg).err().unwrap().to_string();
