@@ -34,8 +34,8 @@ ROWS=(
   "track, no clip||$BIN ${TRACK[*]}"
   "track -o .avi (MJPG)|$TMP/t.avi|$BIN ${TRACK[*]} -o $TMP/t.avi"
   "track -o .mp4, encoder=opencv|$TMP/tcv.mp4|$BIN ${TRACK[*]} --config $TMP/opencv.toml -o $TMP/tcv.mp4"
-  "track -o .mp4, ffmpeg ultrafast|$TMP/tuf.mp4|$BIN ${TRACK[*]} --config $TMP/uf.toml -o $TMP/tuf.mp4"
-  "track -o .mp4, ffmpeg superfast (default)|$TMP/tsf.mp4|$BIN ${TRACK[*]} --config $TMP/sf.toml -o $TMP/tsf.mp4"
+  "track -o .mp4, ffmpeg ultrafast (default)|$TMP/tuf.mp4|$BIN ${TRACK[*]} --config $TMP/uf.toml -o $TMP/tuf.mp4"
+  "track -o .mp4, ffmpeg superfast|$TMP/tsf.mp4|$BIN ${TRACK[*]} --config $TMP/sf.toml -o $TMP/tsf.mp4"
   "track -o .mp4, ffmpeg veryfast|$TMP/tvf.mp4|$BIN ${TRACK[*]} --config $TMP/vf.toml -o $TMP/tvf.mp4"
 )
 secs() { local t0 t1; t0=$(date +%s.%N); $1 >/dev/null 2>"$TMP/err" || { echo "failed: $1: $(tail -1 "$TMP/err")" >&2; exit 1; }; t1=$(date +%s.%N); calc "$t1 - $t0"; }
@@ -56,11 +56,14 @@ for i in "${!ROWS[@]}"; do
   printf '| %-50s | %8.1f | %10.2f | %8s |\n' "$name" "$(calc "$FRAMES / ${M[i]}")" "$(calc "${M[1]} / ${M[i]}")" \
     "$([ "$size" = "-" ] && echo - || printf '%.2f' "$size")"
 done
+i_def=12; i_cv=11
+printf 'track -o .mp4 (default) / decode + MJPG .avi = %.2f (goal >= 0.6); / track with OpenCV'"'"'s H.264 writer = %.2f\n' \
+  "$(calc "${M[1]} / ${M[i_def]}")" "$(calc "${M[i_cv]} / ${M[i_def]}")"
 # The default output must be what a browser plays: H.264, yuv420p, the index (moov) before the data.
 if command -v ffprobe >/dev/null; then
-  printf 'default .mp4: %s; ' "$(ffprobe -v error -select_streams v:0 -show_entries stream=codec_name,profile,pix_fmt -of csv=p=0 "$TMP/tsf.mp4")"
+  printf 'default .mp4: %s; ' "$(ffprobe -v error -select_streams v:0 -show_entries stream=codec_name,profile,pix_fmt -of csv=p=0 "$TMP/tuf.mp4")"
 fi
-python3 - "$TMP/tsf.mp4" <<'PY'
+python3 - "$TMP/tuf.mp4" <<'PY'
 import struct, sys
 d = open(sys.argv[1], 'rb').read(); i = 0; order = []
 while i + 8 <= len(d):

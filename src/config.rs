@@ -319,8 +319,8 @@ pub enum ClipEncoder {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum H264Preset {
-    Ultrafast,
     #[default]
+    Ultrafast,
     Superfast,
     Veryfast,
     Faster,
@@ -385,7 +385,7 @@ impl Default for OutputConfig {
     fn default() -> Self {
         Self {
             encoder: ClipEncoder::Auto,
-            h264_preset: H264Preset::Superfast,
+            h264_preset: H264Preset::Ultrafast,
             h264_crf: 23,
             ffmpeg_program: "ffmpeg".into(),
         }
