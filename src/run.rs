@@ -108,14 +108,16 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
     }
     let mut frames: Vec<OpenFrameSink> = Vec::new();
     if let Some(p) = &opts.output_clip {
-        crate::io::video::codecs_for(p)?;
+        crate::io::video::check_clip_target(p, &cfg.output)?;
         if let Some(parent) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
             if !parent.is_dir() {
                 return Err(Error::output(p.display(), "the output folder does not exist"));
             }
         }
-        let (p, fps) = (p.clone(), source.fps());
-        frames.push(Box::new(move |size| Ok(Box::new(VideoSink::create(&p, fps, size)?) as Box<dyn FrameSink>)));
+        let (p, fps, clip_cfg) = (p.clone(), source.fps(), cfg.output.clone());
+        frames.push(Box::new(move |size| {
+            Ok(Box::new(VideoSink::create_with(&p, fps, size, &clip_cfg)?) as Box<dyn FrameSink>)
+        }));
     }
     if let Some(d) = &opts.frames_dir {
         let sink = PngDirSink::create(d)?;

@@ -6,6 +6,7 @@ mod batch;
 mod cli;
 mod detectors;
 mod egomotion;
+mod encode;
 mod otb;
 mod paths;
 mod pipeline;
