@@ -15,8 +15,9 @@ use opencv::prelude::*;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
+use std::sync::Arc;
 
 /// What `track` reads and writes.
 #[derive(Debug, Clone, Default)]
@@ -38,6 +39,8 @@ pub struct RunOptions {
     pub csv_extra: bool,
     /// The config file read (an input no output may replace).
     pub config: Option<PathBuf>,
+    /// Counts every frame tracked, as it is (a caller's live progress, e.g. `batch`'s bar).
+    pub frames_done: Option<Arc<AtomicUsize>>,
 }
 
 /// What a run did (the JSON summary).
@@ -78,6 +81,8 @@ pub struct Job {
     pub frames: Vec<OpenFrameSink>,
     /// Show a progress bar (only when stderr is a terminal).
     pub progress: bool,
+    /// Counts every frame tracked, as it is.
+    pub frames_done: Option<Arc<AtomicUsize>>,
 }
 
 /// One output a `track` command may name: its flag, where `RunOptions` holds it, how it opens.
@@ -131,6 +136,7 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
         results,
         frames,
         progress: opts.progress,
+        frames_done: opts.frames_done.clone(),
     };
     run(cfg, source, job, interrupt)
 }
@@ -139,7 +145,7 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
 /// finished only when every frame was processed (or the run was interrupted between frames), so
 /// a failed run leaves none of their outputs under a final name.
 pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &AtomicBool) -> Result<RunSummary> {
-    let Job { input, init_box, compare, gt, results, frames, progress } = job;
+    let Job { input, init_box, compare, gt, results, frames, progress, frames_done } = job;
     let fps = source.fps();
     let len_hint = source.len_hint();
     let mut stage = TrackStage {
@@ -153,6 +159,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         statuses: BTreeMap::new(),
         size: None,
         frames: 0,
+        frames_done,
     };
     let bar = progress_bar(len_hint, progress);
     let start = std::time::Instant::now();
@@ -206,6 +213,7 @@ struct TrackStage {
     /// The first frame's size.
     size: Option<(i32, i32)>,
     frames: usize,
+    frames_done: Option<Arc<AtomicUsize>>,
 }
 
 impl TrackStage {
@@ -224,6 +232,9 @@ impl TrackStage {
             self.overlay.draw(&mut frame.image, &r)?;
         }
         self.frames += 1;
+        if let Some(c) = &self.frames_done {
+            c.fetch_add(1, Ordering::Relaxed);
+        }
         Ok(())
     }
 

@@ -113,6 +113,7 @@ fn job(sc: &Scenario, rec: &Arc<Mutex<Recorded>>, draw: bool) -> Job {
         results: vec![Box::new(MemorySink(rec.clone()))],
         frames,
         progress: false,
+        frames_done: None,
     }
 }
 
@@ -125,12 +126,14 @@ fn every_frame_once_in_order_then_the_sinks_finish_once_with_the_summary() {
     let sc = scenario(40);
     let (w, h) = (sc.opts.width, sc.opts.height);
     let rec = Arc::new(Mutex::new(Recorded::default()));
-    let j = job(&sc, &rec, true);
+    let counted = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let j = Job { frames_done: Some(counted.clone()), ..job(&sc, &rec, true) };
     let truth = sc.truth().to_vec();
     let source = SynthSource { sc, next: 0, fail_at: None, interrupt_at: None };
     let s = run(Config::default(), Box::new(source), j, &AtomicBool::new(false)).unwrap();
     let rec = rec.lock().unwrap();
     assert_eq!(s.frames, 40);
+    assert_eq!(counted.load(Ordering::SeqCst), 40, "the live frame counter");
     assert!(!s.interrupted);
     let idx: Vec<usize> = rec.results.iter().map(|r| r.index).collect();
     assert_eq!(idx, (0..40).collect::<Vec<_>>());

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 /// Threads one clip keeps busy: decoding, tracking with drawing, encoding (`run_track`).
 pub const THREADS_PER_CLIP: usize = 3;
@@ -162,7 +162,13 @@ fn clear_clip(dir: &Path, opts: &BatchOptions) -> std::io::Result<()> {
 }
 
 /// Runs one clip (or skips it). `Err` is its failure, one line.
-fn run_clip(clip: &Clip, opts: &BatchOptions, interrupt: &AtomicBool, say: &dyn Fn(String)) -> Result<Outcome> {
+fn run_clip(
+    clip: &Clip,
+    opts: &BatchOptions,
+    interrupt: &AtomicBool,
+    say: &dyn Fn(String),
+    frames_done: &Arc<AtomicUsize>,
+) -> Result<Outcome> {
     let dir = opts.out.join(&clip.name);
     let (key, init_box) = key_of(opts, clip)?;
     let had_files = std::fs::read_dir(&dir).map(|mut d| d.next().is_some()).unwrap_or(false);
@@ -191,6 +197,7 @@ fn run_clip(clip: &Clip, opts: &BatchOptions, interrupt: &AtomicBool, say: &dyn 
         gt: clip.gt.clone(),
         csv_extra: opts.csv_extra,
         config: opts.config_path.clone(),
+        frames_done: Some(frames_done.clone()),
     };
     let summary = run_track(opts.config.clone(), &run, interrupt)?;
     if summary.interrupted {
@@ -235,58 +242,65 @@ pub fn run_batch(
         }
     };
     let next = AtomicUsize::new(0);
-    let frames = AtomicUsize::new(0);
+    let frames = Arc::new(AtomicUsize::new(0));
+    let finished = AtomicBool::new(false);
     let failed = AtomicUsize::new(0);
     let results: Mutex<Vec<Option<ClipResult>>> = Mutex::new(vec![None; clips.len()]);
     std::thread::scope(|scope| {
-        for _ in 0..opts.jobs.clamp(1, clips.len().max(1)) {
-            scope.spawn(|| loop {
-                if interrupt.load(Ordering::SeqCst) {
-                    break;
-                }
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                let Some(clip) = clips.get(i) else { break };
-                let start = std::time::Instant::now();
-                let run =
-                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_clip(clip, opts, interrupt, &say)));
-                let outcome = match run {
-                    Ok(Ok(o)) => o,
-                    Ok(Err(e)) => Outcome::Failed(one_line(&e)),
-                    Err(_) => Outcome::Failed("internal error (a panic; please report it)".into()),
-                };
-                match &outcome {
-                    Outcome::Done { frames: n } => {
-                        frames.fetch_add(*n, Ordering::SeqCst);
-                        say(format!("done {}: {n} frames in {:.1} s", clip.name, start.elapsed().as_secs_f64()));
+        // Frames move the bar's message as they are tracked, not only when a clip ends.
+        scope.spawn(|| {
+            while !finished.load(Ordering::SeqCst) {
+                bar.set_message(frames_message(&frames, &failed));
+                std::thread::sleep(std::time::Duration::from_millis(200));
+            }
+        });
+        let workers: Vec<_> = (0..opts.jobs.clamp(1, clips.len().max(1)))
+            .map(|_| {
+                scope.spawn(|| loop {
+                    if interrupt.load(Ordering::SeqCst) {
+                        break;
                     }
-                    Outcome::Skipped => say(format!("skipped {}: up to date", clip.name)),
-                    Outcome::Failed(why) => {
-                        failed.fetch_add(1, Ordering::SeqCst);
-                        // Kept for `batch-report` (which may run elsewhere, after other shards);
-                        // a record of an earlier success no longer holds.
-                        let dir = opts.out.join(&clip.name);
-                        if std::fs::create_dir_all(&dir).is_ok() {
-                            let _ = std::fs::remove_file(dir.join(DONE_FILE));
-                            let _ = crate::io::output::write_text(&dir.join(FAILED_FILE), &format!("{why}\n"));
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(clip) = clips.get(i) else { break };
+                    let start = std::time::Instant::now();
+                    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                        run_clip(clip, opts, interrupt, &say, &frames)
+                    }));
+                    let outcome = match run {
+                        Ok(Ok(o)) => o,
+                        Ok(Err(e)) => Outcome::Failed(one_line(&e)),
+                        Err(_) => Outcome::Failed("internal error (a panic; please report it)".into()),
+                    };
+                    match &outcome {
+                        Outcome::Done { frames: n } => {
+                            say(format!("done {}: {n} frames in {:.1} s", clip.name, start.elapsed().as_secs_f64()));
                         }
-                        say(format!("failed {}: {why}", clip.name));
+                        Outcome::Skipped => say(format!("skipped {}: up to date", clip.name)),
+                        Outcome::Failed(why) => {
+                            failed.fetch_add(1, Ordering::SeqCst);
+                            // Kept for `batch-report` (which may run elsewhere, after other shards);
+                            // a record of an earlier success no longer holds.
+                            let dir = opts.out.join(&clip.name);
+                            if std::fs::create_dir_all(&dir).is_ok() {
+                                let _ = std::fs::remove_file(dir.join(DONE_FILE));
+                                let _ = crate::io::output::write_text(&dir.join(FAILED_FILE), &format!("{why}\n"));
+                            }
+                            say(format!("failed {}: {why}", clip.name));
+                        }
+                        Outcome::Interrupted => say(format!("interrupted {}: will be redone", clip.name)),
                     }
-                    Outcome::Interrupted => say(format!("interrupted {}: will be redone", clip.name)),
-                }
-                bar.inc(1);
-                bar.set_message(format!(
-                    "{} frames tracked{}",
-                    frames.load(Ordering::SeqCst),
-                    match failed.load(Ordering::SeqCst) {
-                        0 => String::new(),
-                        n => format!(", {n} failed"),
+                    bar.inc(1);
+                    bar.set_message(frames_message(&frames, &failed));
+                    if let Ok(mut r) = results.lock() {
+                        r[i] = Some(ClipResult { name: clip.name.clone(), outcome });
                     }
-                ));
-                if let Ok(mut r) = results.lock() {
-                    r[i] = Some(ClipResult { name: clip.name.clone(), outcome });
-                }
-            });
+                })
+            })
+            .collect();
+        for w in workers {
+            let _ = w.join();
         }
+        finished.store(true, Ordering::SeqCst);
     });
     bar.finish_and_clear();
     let results = results.into_inner().unwrap_or_default();
@@ -295,6 +309,14 @@ pub fn run_batch(
         .zip(results)
         .map(|(c, r)| r.unwrap_or_else(|| ClipResult { name: c.name.clone(), outcome: Outcome::Interrupted }))
         .collect()
+}
+
+/// The bar's message: frames tracked so far, and failures.
+fn frames_message(frames: &AtomicUsize, failed: &AtomicUsize) -> String {
+    match failed.load(Ordering::SeqCst) {
+        0 => format!("{} frames tracked", frames.load(Ordering::SeqCst)),
+        n => format!("{} frames tracked, {n} failed", frames.load(Ordering::SeqCst)),
+    }
 }
 
 /// The batch's bar: clips done of all, and frames tracked so far.

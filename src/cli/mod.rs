@@ -304,6 +304,7 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
         gt: a.gt.clone(),
         csv_extra: a.csv_extra,
         config: a.config.clone(),
+        frames_done: None,
     };
     let s = run_track(cfg, &opts, interrupt)?;
     if s.interrupted {
