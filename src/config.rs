@@ -366,140 +366,165 @@ impl Config {
         DEFAULT_TOML
     }
 
+    /// Checks every section's values; the first bad one is the error, naming its key.
     pub fn validate(&self, origin: &str) -> Result<(), ConfigError> {
-        let bad = |key: &'static str, message: String| ConfigError::Invalid { path: origin.to_string(), key, message };
-        let positive = |key: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(key, format!("must be a positive number, got {v}")))
-            }
-        };
-        let non_negative = |key: &'static str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(bad(key, format!("must be zero or positive, got {v}")))
-            }
-        };
-        let f = &self.filter;
-        positive("filter.accel_bound_px_s2", f.accel_bound_px_s2)?;
-        positive("filter.jerk_bound_px_s3", f.jerk_bound_px_s3)?;
-        positive("filter.sigma_px", f.sigma_px)?;
-        if !(f.sigma_rel.is_finite() && (0.0..=1.0).contains(&f.sigma_rel)) {
-            return Err(bad("filter.sigma_rel", format!("must be in 0…1, got {}", f.sigma_rel)));
+        let c = Check { origin };
+        self.filter.check(&c)?;
+        self.detector.check(&c)?;
+        self.egomotion.check(&c)?;
+        self.tracking.check(&c)
+    }
+}
+
+/// Value checks that name `origin` and the key in their errors.
+struct Check<'a> {
+    origin: &'a str,
+}
+
+impl Check<'_> {
+    /// The error for a bad value of `key`.
+    fn bad(&self, key: &'static str, message: String) -> ConfigError {
+        ConfigError::Invalid { path: self.origin.to_string(), key, message }
+    }
+
+    /// `v` must be finite and above zero.
+    fn positive(&self, key: &'static str, v: f64) -> Result<(), ConfigError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(self.bad(key, format!("must be a positive number, got {v}")))
         }
-        non_negative("filter.ego_bound_px", f.ego_bound_px)?;
-        positive("filter.init_speed_bound_px_s", f.init_speed_bound_px_s)?;
-        positive("filter.init_accel_bound_px_s2", f.init_accel_bound_px_s2)?;
-        let d = &self.detector;
-        for (key, v) in [
-            ("detector.min_score", d.min_score),
-            ("detector.template_update_min_score", d.template_update_min_score),
-            ("detector.reacquire_min_score", d.reacquire_min_score),
-        ] {
-            if !(v.is_finite() && (-1.0..=1.0).contains(&v)) {
-                return Err(bad(key, format!("must be in -1…1, got {v}")));
-            }
+    }
+
+    /// `v` must be finite and zero or above.
+    fn non_negative(&self, key: &'static str, v: f64) -> Result<(), ConfigError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(())
+        } else {
+            Err(self.bad(key, format!("must be zero or positive, got {v}")))
         }
-        non_negative("detector.search_margin_px", d.search_margin_px)?;
-        positive("detector.wide_gate_area_ratio", d.wide_gate_area_ratio)?;
-        if d.scales.is_empty() || d.scales.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
-            return Err(bad("detector.scales", "must be a non-empty list of positive numbers".into()));
+    }
+
+    /// `v` must be finite and in `lo..=hi`; `range` is how the message shows the interval.
+    fn within(&self, key: &'static str, v: f64, lo: f64, hi: f64, range: &str) -> Result<(), ConfigError> {
+        if v.is_finite() && (lo..=hi).contains(&v) {
+            Ok(())
+        } else {
+            Err(self.bad(key, format!("must be in {range}, got {v}")))
         }
-        for (key, v) in
-            [("detector.template_update_rate", d.template_update_rate), ("detector.scale_smoothing", d.scale_smoothing)]
-        {
-            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
-                return Err(bad(key, format!("must be in 0…1, got {v}")));
-            }
+    }
+
+    /// A count or period that must not be zero.
+    fn at_least_one(&self, key: &'static str, n: u32) -> Result<(), ConfigError> {
+        if n == 0 {
+            Err(self.bad(key, "must be at least 1".into()))
+        } else {
+            Ok(())
         }
-        positive("detector.motion_threshold", d.motion_threshold)?;
-        positive("detector.motion_min_area_px", d.motion_min_area_px)?;
-        if d.scale_search_every == 0 {
-            return Err(bad("detector.scale_search_every", "must be at least 1".into()));
+    }
+}
+
+impl FilterConfig {
+    /// The noise bounds are positive (the ego-motion bound may be zero), `sigma_rel` a share.
+    fn check(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        c.positive("filter.accel_bound_px_s2", self.accel_bound_px_s2)?;
+        c.positive("filter.jerk_bound_px_s3", self.jerk_bound_px_s3)?;
+        c.positive("filter.sigma_px", self.sigma_px)?;
+        c.within("filter.sigma_rel", self.sigma_rel, 0.0, 1.0, "0…1")?;
+        c.non_negative("filter.ego_bound_px", self.ego_bound_px)?;
+        c.positive("filter.init_speed_bound_px_s", self.init_speed_bound_px_s)?;
+        c.positive("filter.init_accel_bound_px_s2", self.init_accel_bound_px_s2)
+    }
+}
+
+impl DetectorConfig {
+    /// Scores in −1…1, rates in 0…1, the correlation filter's grid and scales within reach.
+    fn check(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        c.within("detector.min_score", self.min_score, -1.0, 1.0, "-1…1")?;
+        c.within("detector.template_update_min_score", self.template_update_min_score, -1.0, 1.0, "-1…1")?;
+        c.within("detector.reacquire_min_score", self.reacquire_min_score, -1.0, 1.0, "-1…1")?;
+        c.non_negative("detector.search_margin_px", self.search_margin_px)?;
+        c.positive("detector.wide_gate_area_ratio", self.wide_gate_area_ratio)?;
+        if self.scales.is_empty() || self.scales.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(c.bad("detector.scales", "must be a non-empty list of positive numbers".into()));
         }
-        positive("detector.dcf_padding", d.dcf_padding)?;
-        if !(16..=512).contains(&d.dcf_window_px) {
-            return Err(bad("detector.dcf_window_px", format!("must be in 16…512, got {}", d.dcf_window_px)));
+        c.within("detector.template_update_rate", self.template_update_rate, 0.0, 1.0, "0…1")?;
+        c.within("detector.scale_smoothing", self.scale_smoothing, 0.0, 1.0, "0…1")?;
+        c.positive("detector.motion_threshold", self.motion_threshold)?;
+        c.positive("detector.motion_min_area_px", self.motion_min_area_px)?;
+        c.at_least_one("detector.scale_search_every", self.scale_search_every)?;
+        self.check_dcf(c)?;
+        c.at_least_one("detector.acquire_frames", self.acquire_frames)
+    }
+
+    /// The correlation filter's padding, grid, channels, rates and scale samples.
+    fn check_dcf(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        c.positive("detector.dcf_padding", self.dcf_padding)?;
+        if !(16..=512).contains(&self.dcf_window_px) {
+            return Err(c.bad("detector.dcf_window_px", format!("must be in 16…512, got {}", self.dcf_window_px)));
         }
-        if !(16..=512).contains(&d.dcf_window_max_px) || d.dcf_window_max_px < d.dcf_window_px {
-            return Err(bad(
+        if !(16..=512).contains(&self.dcf_window_max_px) || self.dcf_window_max_px < self.dcf_window_px {
+            return Err(c.bad(
                 "detector.dcf_window_max_px",
-                format!("must be in dcf_window_px…512, got {}", d.dcf_window_max_px),
+                format!("must be in dcf_window_px…512, got {}", self.dcf_window_max_px),
             ));
         }
-        if d.dcf_orientations > 18 {
-            return Err(bad("detector.dcf_orientations", format!("must be at most 18, got {}", d.dcf_orientations)));
+        if self.dcf_orientations > 18 {
+            return Err(
+                c.bad("detector.dcf_orientations", format!("must be at most 18, got {}", self.dcf_orientations))
+            );
         }
-        if !(d.dcf_learning_rate.is_finite() && (0.0..=1.0).contains(&d.dcf_learning_rate)) {
-            return Err(bad("detector.dcf_learning_rate", format!("must be in 0…1, got {}", d.dcf_learning_rate)));
+        c.within("detector.dcf_learning_rate", self.dcf_learning_rate, 0.0, 1.0, "0…1")?;
+        c.non_negative("detector.dcf_min_psr", self.dcf_min_psr)?;
+        c.non_negative("detector.dcf_update_min_psr", self.dcf_update_min_psr)?;
+        if self.dcf_scales == 0 || self.dcf_scales > 65 {
+            return Err(c.bad("detector.dcf_scales", format!("must be in 1…65, got {}", self.dcf_scales)));
         }
-        non_negative("detector.dcf_min_psr", d.dcf_min_psr)?;
-        non_negative("detector.dcf_update_min_psr", d.dcf_update_min_psr)?;
-        if d.dcf_scales == 0 || d.dcf_scales > 65 {
-            return Err(bad("detector.dcf_scales", format!("must be in 1…65, got {}", d.dcf_scales)));
-        }
-        if !(d.dcf_scale_step.is_finite() && (1.0..=1.5).contains(&d.dcf_scale_step)) {
-            return Err(bad("detector.dcf_scale_step", format!("must be in 1…1.5, got {}", d.dcf_scale_step)));
-        }
-        if d.dcf_scale_every == 0 {
-            return Err(bad("detector.dcf_scale_every", "must be at least 1".into()));
-        }
-        if d.acquire_frames == 0 {
-            return Err(bad("detector.acquire_frames", "must be at least 1".into()));
-        }
-        positive("egomotion.min_response", self.egomotion.min_response.max(1e-300))?;
-        non_negative("egomotion.target_margin_px", self.egomotion.target_margin_px)?;
-        positive("egomotion.refine_radius_px", self.egomotion.refine_radius_px)?;
-        if !(-1.0..=1.0).contains(&self.egomotion.min_patch_score) {
-            return Err(bad(
-                "egomotion.min_patch_score",
-                format!("must be in -1…1, got {}", self.egomotion.min_patch_score),
-            ));
-        }
-        if self.egomotion.max_width_px < 32 {
-            return Err(bad("egomotion.max_width_px", "must be at least 32".into()));
-        }
-        let t = &self.tracking;
-        if t.reset_after_outliers == 0 {
-            return Err(bad("tracking.reset_after_outliers", "must be at least 1".into()));
-        }
-        if t.lost_after_misses == 0 {
-            return Err(bad("tracking.lost_after_misses", "must be at least 1".into()));
-        }
-        positive("tracking.lost_area_ratio", t.lost_area_ratio)?;
-        if !(t.min_visible_fraction.is_finite() && (0.0..=1.0).contains(&t.min_visible_fraction)) {
-            return Err(bad(
-                "tracking.min_visible_fraction",
-                format!("must be in 0…1, got {}", t.min_visible_fraction),
-            ));
-        }
-        if t.reacquire_every == 0 {
-            return Err(bad("tracking.reacquire_every", "must be at least 1".into()));
-        }
-        if !(t.verify_min_score.is_finite() && (-1.0..=1.0).contains(&t.verify_min_score)) {
-            return Err(bad("tracking.verify_min_score", format!("must be in -1…1, got {}", t.verify_min_score)));
-        }
-        positive("tracking.verify_agree_sigmas", t.verify_agree_sigmas)?;
-        non_negative("tracking.verify_margin", t.verify_margin)?;
-        positive("tracking.verify_search_sigmas", t.verify_search_sigmas)?;
-        if !(t.unverified_sigma_factor.is_finite() && t.unverified_sigma_factor >= 1.0) {
-            return Err(bad(
-                "tracking.unverified_sigma_factor",
-                format!("must be at least 1, got {}", t.unverified_sigma_factor),
-            ));
-        }
-        if t.verify_search_sigmas < t.verify_agree_sigmas {
-            return Err(bad(
-                "tracking.verify_search_sigmas",
-                format!("must be at least verify_agree_sigmas ({})", t.verify_agree_sigmas),
-            ));
-        }
-        if t.uncertain_after_misses == 0 {
-            return Err(bad("tracking.uncertain_after_misses", "must be at least 1".into()));
+        c.within("detector.dcf_scale_step", self.dcf_scale_step, 1.0, 1.5, "1…1.5")?;
+        c.at_least_one("detector.dcf_scale_every", self.dcf_scale_every)
+    }
+}
+
+impl EgoMotionConfig {
+    /// Thresholds and radii in range, a working width the phase correlation can use.
+    fn check(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        c.positive("egomotion.min_response", self.min_response.max(1e-300))?;
+        c.non_negative("egomotion.target_margin_px", self.target_margin_px)?;
+        c.positive("egomotion.refine_radius_px", self.refine_radius_px)?;
+        c.within("egomotion.min_patch_score", self.min_patch_score, -1.0, 1.0, "-1…1")?;
+        if self.max_width_px < 32 {
+            return Err(c.bad("egomotion.max_width_px", "must be at least 32".into()));
         }
         Ok(())
+    }
+}
+
+impl TrackingConfig {
+    /// Counts at least 1, ratios and shares in range, the premise monitor's search no narrower
+    /// than its agreement radius.
+    fn check(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        c.at_least_one("tracking.reset_after_outliers", self.reset_after_outliers)?;
+        c.at_least_one("tracking.lost_after_misses", self.lost_after_misses)?;
+        c.positive("tracking.lost_area_ratio", self.lost_area_ratio)?;
+        c.within("tracking.min_visible_fraction", self.min_visible_fraction, 0.0, 1.0, "0…1")?;
+        c.at_least_one("tracking.reacquire_every", self.reacquire_every)?;
+        c.within("tracking.verify_min_score", self.verify_min_score, -1.0, 1.0, "-1…1")?;
+        c.positive("tracking.verify_agree_sigmas", self.verify_agree_sigmas)?;
+        c.non_negative("tracking.verify_margin", self.verify_margin)?;
+        c.positive("tracking.verify_search_sigmas", self.verify_search_sigmas)?;
+        if !(self.unverified_sigma_factor.is_finite() && self.unverified_sigma_factor >= 1.0) {
+            return Err(c.bad(
+                "tracking.unverified_sigma_factor",
+                format!("must be at least 1, got {}", self.unverified_sigma_factor),
+            ));
+        }
+        if self.verify_search_sigmas < self.verify_agree_sigmas {
+            return Err(c.bad(
+                "tracking.verify_search_sigmas",
+                format!("must be at least verify_agree_sigmas ({})", self.verify_agree_sigmas),
+            ));
+        }
+        c.at_least_one("tracking.uncertain_after_misses", self.uncertain_after_misses)
     }
 }
 
