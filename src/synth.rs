@@ -12,7 +12,9 @@ use crate::error::{CvContext, Error, Result};
 /// Refuses an option with a one-line reason (a usage error).
 macro_rules! ensure {
     ($cond:expr, $($msg:tt)+) => {
-        if !$cond {
+        // NaN fails every comparison, so it is refused too.
+        let holds: bool = $cond;
+        if !holds {
             return Err(Error::Usage(format!($($msg)+)));
         }
     };
@@ -163,199 +165,39 @@ pub struct Scenario {
     scratch: Mat,
 }
 
+/// Integration sub-steps per frame of the vehicle's and the turntable's motion.
 const SUBSTEPS: usize = 20;
 
-impl Scenario {
-    pub fn new(opts: SynthOptions) -> Result<Self> {
-        ensure!(opts.frames > 0, "synth: --frames must be at least 1");
-        ensure!(
-            opts.width <= 4096 && opts.height <= 4096,
-            "synth: the frame must be at most 4096x4096, got {}x{}",
-            opts.width,
-            opts.height
-        );
-        ensure!(
-            opts.width >= 64 && opts.height >= 48,
-            "synth: the frame must be at least 64x48, got {}x{}",
-            opts.width,
-            opts.height
-        );
-        ensure!(opts.fps > 0.0 && opts.fps.is_finite(), "synth: --fps must be positive");
-        ensure!(
-            opts.vehicle_w >= 8
-                && opts.vehicle_h >= 6
-                && opts.vehicle_w < opts.width / 2
-                && opts.vehicle_h < opts.height / 2,
-            "synth: the vehicle ({}x{}) must be at least 8x6 and under half the frame",
-            opts.vehicle_w,
-            opts.vehicle_h
-        );
-        for (name, v) in [
-            ("--pan-lag", opts.pan_lag_s),
-            ("--pan-jitter", opts.pan_jitter_px),
-            ("--speed", opts.speed_px_s),
-            ("--accel", opts.accel_px_s2),
-            ("--noise", opts.noise),
-            ("--exposure-drift", opts.exposure_drift),
-            ("--parallax", opts.parallax),
-            ("--post-width", opts.post_width),
-            ("--scale-rate", opts.scale_rate),
-        ] {
-            ensure!(v.is_finite(), "synth: {name} must be a finite number, got {v}");
-        }
-        for (name, v) in [
-            ("--pan-jitter", opts.pan_jitter_px),
-            ("--noise", opts.noise),
-            ("--exposure-drift", opts.exposure_drift),
-            ("--accel", opts.accel_px_s2),
-        ] {
-            ensure!(v >= 0.0, "synth: {name} must not be negative, got {v}");
-        }
-        ensure!(opts.pan_lag_s > 0.0, "synth: --pan-lag must be positive");
-        ensure!(opts.parallax > 0.0 && opts.post_width > 0.0, "synth: --parallax and --post-width must be positive");
-        ensure!(opts.exposure_drift < 1.0, "synth: --exposure-drift must be below 1 (a share of the exposure)");
-        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
-        let (w, h) = (opts.width as f64, opts.height as f64);
-        let dt = 1.0 / opts.fps;
-        let road_y = (h * 0.62).round();
+/// Damping ratio of the overshooting pan servo.
+const OVERSHOOT_DAMPING: f64 = 0.35;
 
-        // Vehicle: smooth acceleration profile bounded by accel (two sines, weights summing to 1).
-        let (ph1, ph2, ph3): (f64, f64, f64) =
-            (rng.gen_range(0.0..6.3), rng.gen_range(0.0..6.3), rng.gen_range(0.0..6.3));
-        let (p1, p2, p3) = (rng.gen_range(2.5..4.5), rng.gen_range(1.0..2.0), rng.gen_range(2.0..4.0));
-        let amax = opts.accel_px_s2;
-        let accel = |t: f64| -> (f64, f64) {
-            let two_pi = std::f64::consts::TAU;
-            (
-                amax * (0.6 * (two_pi * t / p1 + ph1).sin() + 0.4 * (two_pi * t / p2 + ph2).sin()),
-                0.25 * amax * (two_pi * t / p3 + ph3).sin(),
-            )
-        };
-        let mut sx = 0.0;
-        let mut sy = road_y;
-        let mut svx = opts.speed_px_s;
-        let mut svy = 0.0;
-        let mut pan = sx - w / 2.0;
-        let mut pan_v = opts.speed_px_s;
-        let jitter = Normal::new(0.0, opts.pan_jitter_px.max(1e-12)).expect("finite jitter");
-        let mut raw = Vec::with_capacity(opts.frames);
-        let tau = opts.pan_lag_s.max(1e-3);
-        let omega = std::f64::consts::TAU / (4.0 * tau);
-        let zeta = 0.35;
-        for k in 0..opts.frames {
-            let jit = if opts.pan_jitter_px > 0.0 { jitter.sample(&mut rng) } else { 0.0 };
-            let jit_y = if opts.pan_jitter_px > 0.0 { 0.5 * jitter.sample(&mut rng) } else { 0.0 };
-            let pan_x = match opts.pan {
-                PanBehaviour::Static => 0.0,
-                _ => pan + jit,
-            };
-            let pan_rate = match opts.pan {
-                PanBehaviour::Static => 0.0,
-                PanBehaviour::Exact => svx,
-                _ => pan_v,
-            };
-            raw.push((k, sx, sy, svx, svy, pan_x, pan_rate, jit_y));
-            // integrate one frame with sub-steps
-            let h_ = dt / SUBSTEPS as f64;
-            for s in 0..SUBSTEPS {
-                let t = k as f64 * dt + s as f64 * h_;
-                let (ax, ay) = accel(t);
-                sx += svx * h_ + 0.5 * ax * h_ * h_;
-                sy += svy * h_ + 0.5 * ay * h_ * h_;
-                svx += ax * h_;
-                svy += ay * h_;
-                let target = sx - w / 2.0;
-                match opts.pan {
-                    PanBehaviour::Exact => {
-                        pan = target;
-                        pan_v = svx;
-                    }
-                    PanBehaviour::Lag => {
-                        pan_v = (target - pan) / tau;
-                        pan += pan_v * h_;
-                    }
-                    PanBehaviour::Overshoot => {
-                        let acc = omega * omega * (target - pan) - 2.0 * zeta * omega * (pan_v - svx);
-                        pan_v += acc * h_;
-                        pan += pan_v * h_;
-                    }
-                    PanBehaviour::Static => {}
-                }
-            }
-        }
+/// Scene px left around the views when the panorama is sized.
+const PANORAMA_MARGIN_PX: f64 = 64.0;
+
+impl Scenario {
+    /// Checks the options, integrates the trajectories, renders the panorama and the vehicle
+    /// sprite and places the lamp posts. The random draws happen in a fixed order (trajectory,
+    /// panorama, vehicle, posts), so the same options and seed give the same clip.
+    pub fn new(opts: SynthOptions) -> Result<Self> {
+        check_options(&opts)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(opts.seed);
+        let w = opts.width as f64;
+        let road_y = (opts.height as f64 * 0.62).round();
+        let mut raw = trajectory(&opts, &mut rng, road_y);
         if opts.pan == PanBehaviour::Static {
-            // A still camera looks at the middle of the vehicle's path.
-            let xs: Vec<f64> = raw.iter().map(|r| r.1).collect();
-            let mid = 0.5
-                * (xs.iter().cloned().fold(f64::INFINITY, f64::min)
-                    + xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
-            for r in &mut raw {
-                r.5 = mid - w / 2.0;
-            }
+            centre_still_camera(&mut raw, w);
         }
-        // Panorama extent: every view window plus margins, posts included.
-        let min_pan = raw.iter().map(|r| r.5).fold(f64::INFINITY, f64::min);
-        let max_pan = raw.iter().map(|r| r.5).fold(f64::NEG_INFINITY, f64::max);
-        let margin = 64.0;
-        let origin = margin - min_pan; // scene x of the panorama's x = 0 is -origin
-        let span = max_pan - min_pan + w + 2.0 * margin;
-        // OpenCV's remap addresses at most SHRT_MAX px, and the panorama is held in memory.
-        ensure!(
-            span.is_finite() && span <= MAX_PANORAMA_PX,
-            "synth: the camera would pan over {span:.0} px of scene, more than {MAX_PANORAMA_PX:.0}: lower --speed or --frames (now {} px/s for {} frames)",
-            opts.speed_px_s,
-            opts.frames
-        );
-        let pano_w = span.ceil() as i32;
+        let (origin, pano_w) = panorama_extent(&opts, &raw)?;
         let pano_h = opts.height + 16;
         let panorama =
             render_panorama(&mut rng, pano_w, pano_h, road_y + 8.0, opts.vehicle_h as f64).cv("synth: panorama")?;
         let (sprite, sprite_alpha) = render_vehicle(&mut rng, opts.vehicle_w, opts.vehicle_h).cv("synth: vehicle")?;
-
-        // Lamp posts: spread along the part of the road the vehicle passes.
-        let x_start = raw.first().map(|r| r.1).unwrap_or(0.0);
-        let x_end = raw.last().map(|r| r.1).unwrap_or(0.0);
-        let mut posts_scene_x: Vec<f64> = (0..opts.occluders)
-            .map(|i| {
-                let f = (i as f64 + 0.5 + rng.gen_range(-0.3..0.3)) / opts.occluders.max(1) as f64;
-                x_start + (x_end - x_start) * f
-            })
-            .collect();
-        posts_scene_x.sort_by(|a, b| a.total_cmp(b));
-
-        let (vw, vh) = (opts.vehicle_w as f64, opts.vehicle_h as f64);
+        let mut posts_scene_x = place_posts(&mut rng, opts.occluders, &raw);
+        let vh = opts.vehicle_h as f64;
         let post_top = road_y - 3.5 * vh;
         let post_bottom = road_y + 1.2 * vh;
-        let mut truth = Vec::with_capacity(raw.len());
-        let mut pan_y = Vec::with_capacity(raw.len());
-        for &(k, sx, sy, svx, svy, pan_x, pan_rate, jit_y) in &raw {
-            let sc = (opts.scale_rate * k as f64 * dt).exp();
-            let cx = sx - pan_x;
-            let cy = sy + jit_y;
-            let mut s = Scenario::occlusion_share(&posts_scene_x, pan_x, opts.parallax, opts.post_width, w, cx, vw);
-            if cy - vh / 2.0 > post_bottom || cy + vh / 2.0 < post_top {
-                s = 0.0;
-            }
-            truth.push(TruthRow {
-                frame: k + 1,
-                time_s: k as f64 * dt,
-                cx,
-                cy,
-                vx: svx - pan_rate,
-                vy: svy,
-                scene_x: sx + origin,
-                scene_y: sy,
-                scene_vx: svx,
-                scene_vy: svy,
-                pan_px: pan_x + origin,
-                occluded: s,
-                box_x: cx - sc * vw / 2.0,
-                box_y: cy - sc * vh / 2.0,
-                box_w: sc * vw,
-                box_h: sc * vh,
-            });
-            pan_y.push(jit_y);
-        }
+        let truth = truth_rows(&opts, &raw, &posts_scene_x, (post_top, post_bottom), origin);
+        let pan_y = raw.iter().map(|r| r.jit_y).collect();
         // Panorama pixel coordinates of everything: add `origin` to scene x.
         for x in &mut posts_scene_x {
             *x += origin;
@@ -427,10 +269,19 @@ impl Scenario {
         self.render_cv(k, out).cv(&format!("synth: rendering frame {}", k + 1))
     }
 
+    /// Draws frame `k`: the background, the vehicle, the lamp posts in front of it, then the
+    /// exposure drift and the sensor noise.
     fn render_cv(&mut self, k: usize, out: &mut Mat) -> opencv::Result<()> {
         let t = self.truth[k];
+        self.draw_background(k, &t, out)?;
+        self.draw_vehicle(&t, out)?;
+        self.draw_posts(k, &t, out)?;
+        self.expose(&t, out)
+    }
+
+    /// Background: the panorama window at the pan offset (sub-pixel, bilinear).
+    fn draw_background(&self, k: usize, t: &TruthRow, out: &mut Mat) -> opencv::Result<()> {
         let (w, h) = (self.opts.width, self.opts.height);
-        // Background: the panorama window at the pan offset (sub-pixel, bilinear).
         let m = Mat::from_slice_2d(&[[1.0f64, 0.0, -t.pan_px], [0.0, 1.0, -(8.0 - self.pan_y[k])]])?;
         imgproc::warp_affine(
             &self.panorama,
@@ -440,22 +291,24 @@ impl Scenario {
             imgproc::INTER_LINEAR,
             core::BORDER_REFLECT,
             Scalar::default(),
-        )?;
-        // Vehicle: the sprite shifted to its sub-pixel position and alpha-blended.
+        )
+    }
+
+    /// Vehicle: the sprite shifted and scaled to its sub-pixel box, then alpha-blended.
+    fn draw_vehicle(&mut self, t: &TruthRow, out: &mut Mat) -> opencv::Result<()> {
         let (vw, vh) = (self.opts.vehicle_w, self.opts.vehicle_h);
         let sc = t.box_w / vw as f64;
         let x0 = (t.box_x).floor();
         let y0 = (t.box_y).floor();
         let (fx, fy) = (t.box_x - x0, t.box_y - y0);
-        let patch_w = t.box_w.ceil() as i32 + 2;
-        let patch_h = t.box_h.ceil() as i32 + 2;
+        let patch = Size::new(t.box_w.ceil() as i32 + 2, t.box_h.ceil() as i32 + 2);
         // Sprite pixel edges [0, vw] map onto [box_x, box_x + box_w] (pixel-centre convention).
         let shift = Mat::from_slice_2d(&[[sc, 0.0, fx + 1.0 + 0.5 * sc - 0.5], [0.0, sc, fy + 1.0 + 0.5 * sc - 0.5]])?;
         imgproc::warp_affine(
             &self.sprite,
             &mut self.scratch,
             &shift,
-            Size::new(patch_w, patch_h),
+            patch,
             imgproc::INTER_LINEAR,
             core::BORDER_CONSTANT,
             Scalar::default(),
@@ -466,33 +319,17 @@ impl Scenario {
             &alpha,
             &mut alpha_shifted,
             &shift,
-            Size::new(patch_w, patch_h),
+            patch,
             imgproc::INTER_LINEAR,
             core::BORDER_CONSTANT,
             Scalar::default(),
         )?;
-        for r in 0..patch_h {
-            let yy = y0 as i32 - 1 + r;
-            if yy < 0 || yy >= h {
-                continue;
-            }
-            for c in 0..patch_w {
-                let xx = x0 as i32 - 1 + c;
-                if xx < 0 || xx >= w {
-                    continue;
-                }
-                let a = *alpha_shifted.at_2d::<f32>(r, c)?;
-                if a <= 0.0 {
-                    continue;
-                }
-                let s = *self.scratch.at_2d::<Vec3b>(r, c)?;
-                let d = out.at_2d_mut::<Vec3b>(yy, xx)?;
-                for ch in 0..3 {
-                    d[ch] = (d[ch] as f32 * (1.0 - a) + s[ch] as f32 * a).round().clamp(0.0, 255.0) as u8;
-                }
-            }
-        }
-        // Lamp posts in front of the road.
+        blend(out, &self.scratch, &alpha_shifted, x0 as i32 - 1, y0 as i32 - 1)
+    }
+
+    /// Lamp posts (pole, head and lamp) in front of the road, shifted by the parallax.
+    fn draw_posts(&self, k: usize, t: &TruthRow, out: &mut Mat) -> opencv::Result<()> {
+        let w = self.opts.width;
         let pw = self.post_width();
         let top = self.post_top - (8.0 - self.pan_y[k]) + 8.0;
         for &p in &self.posts_scene_x {
@@ -519,7 +356,11 @@ impl Scenario {
                 Scalar::new(180.0, 230.0, 240.0, 0.0),
             )?;
         }
-        // Exposure drift and sensor noise.
+        Ok(())
+    }
+
+    /// Exposure drift (gain and bias, slow sines of time) and Gaussian sensor noise.
+    fn expose(&mut self, t: &TruthRow, out: &mut Mat) -> opencv::Result<()> {
         let time = t.time_s;
         let gain = 1.0 + self.opts.exposure_drift * (std::f64::consts::TAU * time / 7.0).sin();
         let bias = 8.0 * self.opts.exposure_drift * (std::f64::consts::TAU * time / 3.1).cos();
@@ -590,6 +431,298 @@ impl Scenario {
     }
 }
 
+/// Refuses options that cannot make a clip, with a one-line reason naming the option.
+fn check_options(opts: &SynthOptions) -> Result<()> {
+    ensure!(opts.frames > 0, "synth: --frames must be at least 1");
+    ensure!(
+        opts.width <= 4096 && opts.height <= 4096,
+        "synth: the frame must be at most 4096x4096, got {}x{}",
+        opts.width,
+        opts.height
+    );
+    ensure!(
+        opts.width >= 64 && opts.height >= 48,
+        "synth: the frame must be at least 64x48, got {}x{}",
+        opts.width,
+        opts.height
+    );
+    ensure!(opts.fps > 0.0 && opts.fps.is_finite(), "synth: --fps must be positive");
+    ensure!(
+        opts.vehicle_w >= 8
+            && opts.vehicle_h >= 6
+            && opts.vehicle_w < opts.width / 2
+            && opts.vehicle_h < opts.height / 2,
+        "synth: the vehicle ({}x{}) must be at least 8x6 and under half the frame",
+        opts.vehicle_w,
+        opts.vehicle_h
+    );
+    for (name, v) in [
+        ("--pan-lag", opts.pan_lag_s),
+        ("--pan-jitter", opts.pan_jitter_px),
+        ("--speed", opts.speed_px_s),
+        ("--accel", opts.accel_px_s2),
+        ("--noise", opts.noise),
+        ("--exposure-drift", opts.exposure_drift),
+        ("--parallax", opts.parallax),
+        ("--post-width", opts.post_width),
+        ("--scale-rate", opts.scale_rate),
+    ] {
+        ensure!(v.is_finite(), "synth: {name} must be a finite number, got {v}");
+    }
+    for (name, v) in [
+        ("--pan-jitter", opts.pan_jitter_px),
+        ("--noise", opts.noise),
+        ("--exposure-drift", opts.exposure_drift),
+        ("--accel", opts.accel_px_s2),
+    ] {
+        ensure!(v >= 0.0, "synth: {name} must not be negative, got {v}");
+    }
+    ensure!(opts.pan_lag_s > 0.0, "synth: --pan-lag must be positive");
+    ensure!(opts.parallax > 0.0 && opts.post_width > 0.0, "synth: --parallax and --post-width must be positive");
+    ensure!(opts.exposure_drift < 1.0, "synth: --exposure-drift must be below 1 (a share of the exposure)");
+    Ok(())
+}
+
+/// The state of one frame as integrated, before the panorama's origin is known: scene
+/// position and velocity of the vehicle, pan offset and rate, vertical jitter of the view.
+#[derive(Debug, Clone, Copy)]
+struct RawFrame {
+    k: usize,
+    sx: f64,
+    sy: f64,
+    svx: f64,
+    svy: f64,
+    pan_x: f64,
+    pan_rate: f64,
+    jit_y: f64,
+}
+
+/// The vehicle's smooth acceleration, bounded by `amax`: two sines along the road (weights
+/// summing to 1) and a smaller one across it, with random periods and phases.
+struct AccelProfile {
+    amax: f64,
+    phases: (f64, f64, f64),
+    periods: (f64, f64, f64),
+}
+
+impl AccelProfile {
+    /// Draws the phases, then the periods.
+    fn draw(rng: &mut ChaCha8Rng, amax: f64) -> Self {
+        let phases: (f64, f64, f64) = (rng.gen_range(0.0..6.3), rng.gen_range(0.0..6.3), rng.gen_range(0.0..6.3));
+        let periods = (rng.gen_range(2.5..4.5), rng.gen_range(1.0..2.0), rng.gen_range(2.0..4.0));
+        Self { amax, phases, periods }
+    }
+
+    /// Acceleration (along, across the road) at time `t`, px/s².
+    fn at(&self, t: f64) -> (f64, f64) {
+        let (ph1, ph2, ph3) = self.phases;
+        let (p1, p2, p3) = self.periods;
+        let amax = self.amax;
+        let two_pi = std::f64::consts::TAU;
+        (
+            amax * (0.6 * (two_pi * t / p1 + ph1).sin() + 0.4 * (two_pi * t / p2 + ph2).sin()),
+            0.25 * amax * (two_pi * t / p3 + ph3).sin(),
+        )
+    }
+}
+
+/// The vehicle's scene state and the turntable's pan while they are integrated.
+struct Kinematics {
+    sx: f64,
+    sy: f64,
+    svx: f64,
+    svy: f64,
+    pan: f64,
+    pan_v: f64,
+}
+
+/// How the turntable follows the vehicle: behaviour, half the view's width (the pan that
+/// centres the vehicle is its x minus this), lag time constant and servo frequency.
+struct PanServo {
+    behaviour: PanBehaviour,
+    half_width: f64,
+    tau: f64,
+    omega: f64,
+}
+
+impl Kinematics {
+    /// One sub-step of `h_` s under acceleration (ax, ay); the pan follows as `servo` says.
+    fn step(&mut self, (ax, ay): (f64, f64), h_: f64, servo: &PanServo) {
+        self.sx += self.svx * h_ + 0.5 * ax * h_ * h_;
+        self.sy += self.svy * h_ + 0.5 * ay * h_ * h_;
+        self.svx += ax * h_;
+        self.svy += ay * h_;
+        let target = self.sx - servo.half_width;
+        match servo.behaviour {
+            PanBehaviour::Exact => {
+                self.pan = target;
+                self.pan_v = self.svx;
+            }
+            PanBehaviour::Lag => {
+                self.pan_v = (target - self.pan) / servo.tau;
+                self.pan += self.pan_v * h_;
+            }
+            PanBehaviour::Overshoot => {
+                let (omega, zeta) = (servo.omega, OVERSHOOT_DAMPING);
+                let acc = omega * omega * (target - self.pan) - 2.0 * zeta * omega * (self.pan_v - self.svx);
+                self.pan_v += acc * h_;
+                self.pan += self.pan_v * h_;
+            }
+            PanBehaviour::Static => {}
+        }
+    }
+}
+
+/// Integrates the vehicle and the turntable frame by frame (random: the acceleration profile,
+/// then per frame the pan jitter in x and in y).
+fn trajectory(opts: &SynthOptions, rng: &mut ChaCha8Rng, road_y: f64) -> Vec<RawFrame> {
+    let w = opts.width as f64;
+    let dt = 1.0 / opts.fps;
+    let accel = AccelProfile::draw(rng, opts.accel_px_s2);
+    let sx = 0.0;
+    let mut m =
+        Kinematics { sx, sy: road_y, svx: opts.speed_px_s, svy: 0.0, pan: sx - w / 2.0, pan_v: opts.speed_px_s };
+    let jitter = Normal::new(0.0, opts.pan_jitter_px.max(1e-12)).expect("finite jitter");
+    let tau = opts.pan_lag_s.max(1e-3);
+    let servo = PanServo { behaviour: opts.pan, half_width: w / 2.0, tau, omega: std::f64::consts::TAU / (4.0 * tau) };
+    let mut raw = Vec::with_capacity(opts.frames);
+    for k in 0..opts.frames {
+        let jit = if opts.pan_jitter_px > 0.0 { jitter.sample(rng) } else { 0.0 };
+        let jit_y = if opts.pan_jitter_px > 0.0 { 0.5 * jitter.sample(rng) } else { 0.0 };
+        let pan_x = match opts.pan {
+            PanBehaviour::Static => 0.0,
+            _ => m.pan + jit,
+        };
+        let pan_rate = match opts.pan {
+            PanBehaviour::Static => 0.0,
+            PanBehaviour::Exact => m.svx,
+            _ => m.pan_v,
+        };
+        raw.push(RawFrame { k, sx: m.sx, sy: m.sy, svx: m.svx, svy: m.svy, pan_x, pan_rate, jit_y });
+        // integrate one frame with sub-steps
+        let h_ = dt / SUBSTEPS as f64;
+        for s in 0..SUBSTEPS {
+            let t = k as f64 * dt + s as f64 * h_;
+            m.step(accel.at(t), h_, &servo);
+        }
+    }
+    raw
+}
+
+/// A still camera looks at the middle of the vehicle's path.
+fn centre_still_camera(raw: &mut [RawFrame], w: f64) {
+    let xs: Vec<f64> = raw.iter().map(|r| r.sx).collect();
+    let mid =
+        0.5 * (xs.iter().cloned().fold(f64::INFINITY, f64::min) + xs.iter().cloned().fold(f64::NEG_INFINITY, f64::max));
+    for r in raw {
+        r.pan_x = mid - w / 2.0;
+    }
+}
+
+/// Panorama extent: every view window plus margins, posts included. Returns the scene x of the
+/// panorama's x = 0, negated (`origin`), and the panorama's width.
+fn panorama_extent(opts: &SynthOptions, raw: &[RawFrame]) -> Result<(f64, i32)> {
+    let w = opts.width as f64;
+    let min_pan = raw.iter().map(|r| r.pan_x).fold(f64::INFINITY, f64::min);
+    let max_pan = raw.iter().map(|r| r.pan_x).fold(f64::NEG_INFINITY, f64::max);
+    let margin = PANORAMA_MARGIN_PX;
+    let origin = margin - min_pan; // scene x of the panorama's x = 0 is -origin
+    let span = max_pan - min_pan + w + 2.0 * margin;
+    // OpenCV's remap addresses at most SHRT_MAX px, and the panorama is held in memory.
+    ensure!(
+        span.is_finite() && span <= MAX_PANORAMA_PX,
+        "synth: the camera would pan over {span:.0} px of scene, more than {MAX_PANORAMA_PX:.0}: lower --speed or --frames (now {} px/s for {} frames)",
+        opts.speed_px_s,
+        opts.frames
+    );
+    Ok((origin, span.ceil() as i32))
+}
+
+/// Lamp posts: `n` spread along the part of the road the vehicle passes (scene x, sorted).
+fn place_posts(rng: &mut ChaCha8Rng, n: usize, raw: &[RawFrame]) -> Vec<f64> {
+    let x_start = raw.first().map(|r| r.sx).unwrap_or(0.0);
+    let x_end = raw.last().map(|r| r.sx).unwrap_or(0.0);
+    let mut posts: Vec<f64> = (0..n)
+        .map(|i| {
+            let f = (i as f64 + 0.5 + rng.gen_range(-0.3..0.3)) / n.max(1) as f64;
+            x_start + (x_end - x_start) * f
+        })
+        .collect();
+    posts.sort_by(|a, b| a.total_cmp(b));
+    posts
+}
+
+/// The exact state of every frame in image px, the box grown by `scale_rate` and the share of
+/// the vehicle hidden by the posts (at scene x `posts`, spanning `post_span` = (top, bottom)).
+fn truth_rows(
+    opts: &SynthOptions,
+    raw: &[RawFrame],
+    posts: &[f64],
+    (post_top, post_bottom): (f64, f64),
+    origin: f64,
+) -> Vec<TruthRow> {
+    let w = opts.width as f64;
+    let dt = 1.0 / opts.fps;
+    let (vw, vh) = (opts.vehicle_w as f64, opts.vehicle_h as f64);
+    let mut truth = Vec::with_capacity(raw.len());
+    for &RawFrame { k, sx, sy, svx, svy, pan_x, pan_rate, jit_y } in raw {
+        let sc = (opts.scale_rate * k as f64 * dt).exp();
+        let cx = sx - pan_x;
+        let cy = sy + jit_y;
+        let mut s = Scenario::occlusion_share(posts, pan_x, opts.parallax, opts.post_width, w, cx, vw);
+        if cy - vh / 2.0 > post_bottom || cy + vh / 2.0 < post_top {
+            s = 0.0;
+        }
+        truth.push(TruthRow {
+            frame: k + 1,
+            time_s: k as f64 * dt,
+            cx,
+            cy,
+            vx: svx - pan_rate,
+            vy: svy,
+            scene_x: sx + origin,
+            scene_y: sy,
+            scene_vx: svx,
+            scene_vy: svy,
+            pan_px: pan_x + origin,
+            occluded: s,
+            box_x: cx - sc * vw / 2.0,
+            box_y: cy - sc * vh / 2.0,
+            box_w: sc * vw,
+            box_h: sc * vh,
+        });
+    }
+    truth
+}
+
+/// Alpha-blends the BGR `patch` (float `alpha`, 0…1) onto `out` with the patch's top-left at
+/// (`x0`, `y0`), clipped to the frame.
+fn blend(out: &mut Mat, patch: &Mat, alpha: &Mat, x0: i32, y0: i32) -> opencv::Result<()> {
+    let (w, h) = (out.cols(), out.rows());
+    for r in 0..patch.rows() {
+        let yy = y0 + r;
+        if yy < 0 || yy >= h {
+            continue;
+        }
+        for c in 0..patch.cols() {
+            let xx = x0 + c;
+            if xx < 0 || xx >= w {
+                continue;
+            }
+            let a = *alpha.at_2d::<f32>(r, c)?;
+            if a <= 0.0 {
+                continue;
+            }
+            let s = *patch.at_2d::<Vec3b>(r, c)?;
+            let d = out.at_2d_mut::<Vec3b>(yy, xx)?;
+            for ch in 0..3 {
+                d[ch] = (d[ch] as f32 * (1.0 - a) + s[ch] as f32 * a).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Fills an axis-aligned rectangle with sub-pixel edges (OpenCV's fractional `shift` bits).
 fn fill_rect_subpixel(img: &mut Mat, x: f64, y: f64, w: f64, h: f64, color: Scalar) -> opencv::Result<()> {
     const SHIFT: i32 = 4;
@@ -608,22 +741,38 @@ fn fill_rect_subpixel(img: &mut Mat, x: f64, y: f64, w: f64, h: f64, color: Scal
 const MAX_PANORAMA_PX: f64 = 32_000.0;
 
 /// A wide textured scene: sky with clouds, a skyline of buildings and trees, a road, grass.
+/// Random draws in this order: clouds, skyline, verge details, texture.
 fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h: f64) -> opencv::Result<Mat> {
     let mut pano = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::new(225.0, 190.0, 150.0, 0.0))?;
     let horizon = (road_y - 2.2 * vehicle_h).max(h as f64 * 0.3) as i32;
-    // sky gradient
+    draw_sky(&mut pano, w, horizon)?;
+    draw_clouds(rng, &mut pano, w, horizon)?;
+    draw_skyline(rng, &mut pano, w, horizon)?;
+    let road_top = (road_y - 1.1 * vehicle_h) as i32;
+    let road_bottom = (road_y + 0.9 * vehicle_h) as i32;
+    draw_ground(&mut pano, w, h, horizon, road_top, road_bottom)?;
+    draw_bushes(rng, &mut pano, w, h, horizon, road_top, road_bottom)?;
+    add_texture(rng, pano)
+}
+
+/// Sky gradient down to the horizon, one row at a time.
+fn draw_sky(pano: &mut Mat, w: i32, horizon: i32) -> opencv::Result<()> {
     for r in 0..horizon {
         let f = r as f64 / horizon.max(1) as f64;
         let c = Scalar::new(230.0 - 40.0 * f, 200.0 - 20.0 * f, 160.0 + 40.0 * f, 0.0);
-        imgproc::line(&mut pano, Point::new(0, r), Point::new(w - 1, r), c, 1, imgproc::LINE_8, 0)?;
+        imgproc::line(pano, Point::new(0, r), Point::new(w - 1, r), c, 1, imgproc::LINE_8, 0)?;
     }
-    // clouds
+    Ok(())
+}
+
+/// Pale grey ellipses above the horizon, one per 60 px of width.
+fn draw_clouds(rng: &mut ChaCha8Rng, pano: &mut Mat, w: i32, horizon: i32) -> opencv::Result<()> {
     for _ in 0..(w / 60) {
         let cx = rng.gen_range(0..w);
         let cy = rng.gen_range(0..horizon.max(1));
         let g = rng.gen_range(225.0..250.0);
         imgproc::ellipse(
-            &mut pano,
+            pano,
             Point::new(cx, cy),
             Size::new(rng.gen_range(15..50), rng.gen_range(5..14)),
             0.0,
@@ -635,72 +784,68 @@ fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h:
             0,
         )?;
     }
-    // skyline
+    Ok(())
+}
+
+/// Buildings side by side along the horizon, left to right, each with windows and sometimes a
+/// tree at its right edge.
+fn draw_skyline(rng: &mut ChaCha8Rng, pano: &mut Mat, w: i32, horizon: i32) -> opencv::Result<()> {
     let mut x = 0;
     while x < w {
-        let bw = rng.gen_range(20..70);
-        let bh = rng.gen_range(20..(horizon.max(30) as f64 * 0.9) as i32);
-        let base = Scalar::new(rng.gen_range(60.0..200.0), rng.gen_range(60.0..200.0), rng.gen_range(60.0..200.0), 0.0);
-        imgproc::rectangle(&mut pano, Rect::new(x, horizon - bh, bw, bh), base, -1, imgproc::LINE_8, 0)?;
-        let mut wy = horizon - bh + 4;
-        while wy < horizon - 6 {
-            let mut wx = x + 3;
-            while wx < x + bw - 5 {
-                if rng.gen_bool(0.7) {
-                    let lit = rng.gen_range(0.0..1.0) < 0.3;
-                    let c =
-                        if lit { Scalar::new(120.0, 220.0, 240.0, 0.0) } else { Scalar::new(50.0, 45.0, 40.0, 0.0) };
-                    imgproc::rectangle(&mut pano, Rect::new(wx, wy, 3, 4), c, -1, imgproc::LINE_8, 0)?;
-                }
-                wx += 6;
-            }
-            wy += 8;
-        }
-        if rng.gen_bool(0.4) {
-            let tr = rng.gen_range(6..16);
-            imgproc::circle(
-                &mut pano,
-                Point::new(x + bw, horizon - tr),
-                tr,
-                Scalar::new(40.0, rng.gen_range(90.0..140.0), 40.0, 0.0),
-                -1,
-                imgproc::LINE_AA,
-                0,
-            )?;
-        }
+        let bw = draw_building(rng, pano, x, horizon)?;
         x += bw + rng.gen_range(0..12);
     }
-    // verge, road and grass
-    let road_top = (road_y - 1.1 * vehicle_h) as i32;
-    let road_bottom = (road_y + 0.9 * vehicle_h) as i32;
-    imgproc::rectangle(
-        &mut pano,
-        Rect::new(0, horizon, w, road_top - horizon),
-        Scalar::new(70.0, 130.0, 95.0, 0.0),
-        -1,
-        imgproc::LINE_8,
-        0,
-    )?;
-    imgproc::rectangle(
-        &mut pano,
-        Rect::new(0, road_top, w, road_bottom - road_top),
-        Scalar::new(95.0, 95.0, 98.0, 0.0),
-        -1,
-        imgproc::LINE_8,
-        0,
-    )?;
-    imgproc::rectangle(
-        &mut pano,
-        Rect::new(0, road_bottom, w, h - road_bottom),
-        Scalar::new(60.0, 140.0, 90.0, 0.0),
-        -1,
-        imgproc::LINE_8,
-        0,
-    )?;
+    Ok(())
+}
+
+/// One building at `x` standing on the horizon, its windows (some lit) and maybe a tree;
+/// returns its width.
+fn draw_building(rng: &mut ChaCha8Rng, pano: &mut Mat, x: i32, horizon: i32) -> opencv::Result<i32> {
+    let bw = rng.gen_range(20..70);
+    let bh = rng.gen_range(20..(horizon.max(30) as f64 * 0.9) as i32);
+    let base = Scalar::new(rng.gen_range(60.0..200.0), rng.gen_range(60.0..200.0), rng.gen_range(60.0..200.0), 0.0);
+    imgproc::rectangle(pano, Rect::new(x, horizon - bh, bw, bh), base, -1, imgproc::LINE_8, 0)?;
+    let mut wy = horizon - bh + 4;
+    while wy < horizon - 6 {
+        let mut wx = x + 3;
+        while wx < x + bw - 5 {
+            if rng.gen_bool(0.7) {
+                let lit = rng.gen_range(0.0..1.0) < 0.3;
+                let c = if lit { Scalar::new(120.0, 220.0, 240.0, 0.0) } else { Scalar::new(50.0, 45.0, 40.0, 0.0) };
+                imgproc::rectangle(pano, Rect::new(wx, wy, 3, 4), c, -1, imgproc::LINE_8, 0)?;
+            }
+            wx += 6;
+        }
+        wy += 8;
+    }
+    if rng.gen_bool(0.4) {
+        let tr = rng.gen_range(6..16);
+        imgproc::circle(
+            pano,
+            Point::new(x + bw, horizon - tr),
+            tr,
+            Scalar::new(40.0, rng.gen_range(90.0..140.0), 40.0, 0.0),
+            -1,
+            imgproc::LINE_AA,
+            0,
+        )?;
+    }
+    Ok(bw)
+}
+
+/// Verge, road and grass bands below the horizon, and the road's dashed edge line.
+fn draw_ground(pano: &mut Mat, w: i32, h: i32, horizon: i32, road_top: i32, road_bottom: i32) -> opencv::Result<()> {
+    for (y0, y1, colour) in [
+        (horizon, road_top, Scalar::new(70.0, 130.0, 95.0, 0.0)),
+        (road_top, road_bottom, Scalar::new(95.0, 95.0, 98.0, 0.0)),
+        (road_bottom, h, Scalar::new(60.0, 140.0, 90.0, 0.0)),
+    ] {
+        imgproc::rectangle(pano, Rect::new(0, y0, w, y1 - y0), colour, -1, imgproc::LINE_8, 0)?;
+    }
     let mut dx = 0;
     while dx < w {
         imgproc::rectangle(
-            &mut pano,
+            pano,
             Rect::new(dx, road_bottom - 3, 18, 2),
             Scalar::new(230.0, 230.0, 230.0, 0.0),
             -1,
@@ -709,7 +854,19 @@ fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h:
         )?;
         dx += 40;
     }
-    // bushes and stones along the verge and grass
+    Ok(())
+}
+
+/// Bushes and stones scattered over the verge and the grass, one per 8 px of width.
+fn draw_bushes(
+    rng: &mut ChaCha8Rng,
+    pano: &mut Mat,
+    w: i32,
+    h: i32,
+    horizon: i32,
+    road_top: i32,
+    road_bottom: i32,
+) -> opencv::Result<()> {
     for _ in 0..(w / 8) {
         let cx = rng.gen_range(0..w);
         let in_grass = rng.gen_bool(0.5);
@@ -717,9 +874,14 @@ fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h:
             if in_grass { rng.gen_range(road_bottom..h) } else { rng.gen_range(horizon..road_top.max(horizon + 1)) };
         let r = rng.gen_range(2..7);
         let c = Scalar::new(rng.gen_range(30.0..120.0), rng.gen_range(80.0..170.0), rng.gen_range(30.0..120.0), 0.0);
-        imgproc::circle(&mut pano, Point::new(cx, cy), r, c, -1, imgproc::LINE_AA, 0)?;
+        imgproc::circle(pano, Point::new(cx, cy), r, c, -1, imgproc::LINE_AA, 0)?;
     }
-    // fine fixed texture everywhere so that every part of the scene has structure
+    Ok(())
+}
+
+/// Fine fixed texture everywhere, so that every part of the scene has structure: Gaussian
+/// noise on every byte, then a light blur.
+fn add_texture(rng: &mut ChaCha8Rng, mut pano: Mat) -> opencv::Result<Mat> {
     let normal = Normal::new(0.0f32, 10.0).expect("finite");
     for v in pano.data_bytes_mut()? {
         *v = (*v as f32 + normal.sample(rng)).round().clamp(0.0, 255.0) as u8;
@@ -730,83 +892,82 @@ fn render_panorama(rng: &mut ChaCha8Rng, w: i32, h: i32, road_y: f64, vehicle_h:
 }
 
 /// A car seen from the side, yellow like the paper's target: BGR sprite and alpha (0…1).
+/// The body colour is the only random draw.
 fn render_vehicle(rng: &mut ChaCha8Rng, w: i32, h: i32) -> opencv::Result<(Mat, Vec<f32>)> {
     let mut img = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::new(0.0, 0.0, 0.0, 0.0))?;
     let mut mask = Mat::new_rows_cols_with_default(h, w, CV_8UC1, Scalar::all(0.0))?;
-    let (wf, hf) = (w as f64, h as f64);
     let body = Scalar::new(rng.gen_range(20.0..50.0), rng.gen_range(190.0..220.0), rng.gen_range(225.0..250.0), 0.0);
-    let white = Scalar::all(255.0);
-    let wheel_r = (hf * 0.22).max(2.0) as i32;
-    let body_top = (hf * 0.38) as i32;
-    let body_bottom = h - wheel_r;
+    let wheel_r = (h as f64 * 0.22).max(2.0) as i32;
+    let body_top = (h as f64 * 0.38) as i32;
+    draw_car_body(&mut img, &mut mask, body, body_top, h - wheel_r)?;
+    draw_car_windows(&mut img, body_top)?;
+    draw_car_trim(&mut img, body_top)?;
+    draw_car_wheels(&mut img, &mut mask, wheel_r)?;
+    let alpha: Vec<f32> = mask.data_bytes()?.iter().map(|&v| v as f32 / 255.0).collect();
+    Ok((img, alpha))
+}
+
+/// The body (a box from `body_top` to `body_bottom`) and the cabin above it, in `body` colour
+/// on the sprite and opaque on the mask.
+fn draw_car_body(img: &mut Mat, mask: &mut Mat, body: Scalar, body_top: i32, body_bottom: i32) -> opencv::Result<()> {
+    let (w, wf) = (img.cols(), img.cols() as f64);
     let cabin = [
         Point::new((wf * 0.22) as i32, body_top),
         Point::new((wf * 0.34) as i32, 0),
         Point::new((wf * 0.70) as i32, 0),
         Point::new((wf * 0.84) as i32, body_top),
     ];
-    for (m, colour) in [(&mut img, body), (&mut mask, white)] {
+    for (m, colour) in [(img, body), (mask, Scalar::all(255.0))] {
         imgproc::rectangle(m, Rect::new(0, body_top, w, body_bottom - body_top), colour, -1, imgproc::LINE_8, 0)?;
         imgproc::fill_convex_poly(m, &core::Vector::<Point>::from_slice(&cabin), colour, imgproc::LINE_8, 0)?;
     }
-    // windows
+    Ok(())
+}
+
+/// The front and rear side windows in the cabin (sprite only: the mask stays opaque).
+fn draw_car_windows(img: &mut Mat, body_top: i32) -> opencv::Result<()> {
+    let (wf, hf) = (img.cols() as f64, img.rows() as f64);
     let win = Scalar::new(90.0, 60.0, 40.0, 0.0);
     let wy0 = (hf * 0.08) as i32;
-    imgproc::fill_convex_poly(
-        &mut img,
-        &core::Vector::<Point>::from_slice(&[
-            Point::new((wf * 0.28) as i32, body_top - 1),
-            Point::new((wf * 0.37) as i32, wy0),
-            Point::new((wf * 0.51) as i32, wy0),
-            Point::new((wf * 0.51) as i32, body_top - 1),
-        ]),
-        win,
-        imgproc::LINE_8,
-        0,
-    )?;
-    imgproc::fill_convex_poly(
-        &mut img,
-        &core::Vector::<Point>::from_slice(&[
-            Point::new((wf * 0.55) as i32, body_top - 1),
-            Point::new((wf * 0.55) as i32, wy0),
-            Point::new((wf * 0.68) as i32, wy0),
-            Point::new((wf * 0.78) as i32, body_top - 1),
-        ]),
-        win,
-        imgproc::LINE_8,
-        0,
-    )?;
-    // stripe, lights, wheels
-    imgproc::rectangle(
-        &mut img,
-        Rect::new(2, (hf * 0.55) as i32, w - 4, (hf * 0.08).max(1.0) as i32),
-        Scalar::new(30.0, 30.0, 160.0, 0.0),
-        -1,
-        imgproc::LINE_8,
-        0,
-    )?;
-    imgproc::rectangle(
-        &mut img,
-        Rect::new(w - 3, body_top + 1, 3, 3),
-        Scalar::new(200.0, 255.0, 255.0, 0.0),
-        -1,
-        imgproc::LINE_8,
-        0,
-    )?;
-    imgproc::rectangle(
-        &mut img,
-        Rect::new(0, body_top + 1, 2, 3),
-        Scalar::new(20.0, 20.0, 200.0, 0.0),
-        -1,
-        imgproc::LINE_8,
-        0,
-    )?;
+    for (a, b, c, d) in [(0.28, 0.37, 0.51, 0.51), (0.55, 0.55, 0.68, 0.78)] {
+        imgproc::fill_convex_poly(
+            img,
+            &core::Vector::<Point>::from_slice(&[
+                Point::new((wf * a) as i32, body_top - 1),
+                Point::new((wf * b) as i32, wy0),
+                Point::new((wf * c) as i32, wy0),
+                Point::new((wf * d) as i32, body_top - 1),
+            ]),
+            win,
+            imgproc::LINE_8,
+            0,
+        )?;
+    }
+    Ok(())
+}
+
+/// The side stripe, the headlight at the front and the tail light at the back.
+fn draw_car_trim(img: &mut Mat, body_top: i32) -> opencv::Result<()> {
+    let (w, hf) = (img.cols(), img.rows() as f64);
+    for (rect, colour) in [
+        (Rect::new(2, (hf * 0.55) as i32, w - 4, (hf * 0.08).max(1.0) as i32), Scalar::new(30.0, 30.0, 160.0, 0.0)),
+        (Rect::new(w - 3, body_top + 1, 3, 3), Scalar::new(200.0, 255.0, 255.0, 0.0)),
+        (Rect::new(0, body_top + 1, 2, 3), Scalar::new(20.0, 20.0, 200.0, 0.0)),
+    ] {
+        imgproc::rectangle(img, rect, colour, -1, imgproc::LINE_8, 0)?;
+    }
+    Ok(())
+}
+
+/// Two wheels of radius `wheel_r` (tyre on the sprite and the mask, grey hub on the sprite).
+fn draw_car_wheels(img: &mut Mat, mask: &mut Mat, wheel_r: i32) -> opencv::Result<()> {
+    let (wf, h) = (img.cols() as f64, img.rows());
     for cx in [(wf * 0.2) as i32, (wf * 0.8) as i32] {
-        for (m, colour) in [(&mut img, Scalar::new(25.0, 25.0, 25.0, 0.0)), (&mut mask, white)] {
+        for (m, colour) in [(&mut *img, Scalar::new(25.0, 25.0, 25.0, 0.0)), (&mut *mask, Scalar::all(255.0))] {
             imgproc::circle(m, Point::new(cx, h - wheel_r - 1), wheel_r, colour, -1, imgproc::LINE_AA, 0)?;
         }
         imgproc::circle(
-            &mut img,
+            img,
             Point::new(cx, h - wheel_r - 1),
             (wheel_r / 2).max(1),
             Scalar::new(170.0, 170.0, 170.0, 0.0),
@@ -815,6 +976,5 @@ fn render_vehicle(rng: &mut ChaCha8Rng, w: i32, h: i32) -> opencv::Result<(Mat, 
             0,
         )?;
     }
-    let alpha: Vec<f32> = mask.data_bytes()?.iter().map(|&v| v as f32 / 255.0).collect();
-    Ok((img, alpha))
+    Ok(())
 }
