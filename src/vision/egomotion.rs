@@ -72,75 +72,18 @@ impl EgoMotion {
         if !self.cfg.enabled {
             return Ok(CameraMotion { image_from_prev: Affine2::identity(), scene_from_image: Affine2::identity() });
         }
-        let (w, h) = (grey.cols(), grey.rows());
-        let mut scale = 1.0;
-        while (w as f64 * scale) > self.cfg.max_width_px as f64 {
-            scale *= 0.5;
-        }
-        // Even sizes keep the FFT fast; phaseCorrelate needs float input.
-        let sw = ((w as f64 * scale) as i32).max(16) & !1;
-        let sh = ((h as f64 * scale) as i32).max(16) & !1;
-        if scale != 1.0 || sw != w || sh != h {
-            imgproc::resize(grey, &mut self.small, Size::new(sw, sh), 0.0, 0.0, imgproc::INTER_AREA)
-                .cv("ego-motion: resizing")?;
-            self.small.convert_to(&mut self.cur, CV_32F, 1.0, 0.0).cv("ego-motion: converting")?;
-        } else {
-            grey.convert_to(&mut self.cur, CV_32F, 1.0, 0.0).cv("ego-motion: converting")?;
-        }
+        let small = self.shrink(grey)?;
         let first = self.prev.empty() || self.prev.size().cv("size")? != self.cur.size().cv("size")?;
-        if first || scale != self.scale {
-            self.scale = scale;
-            imgproc::create_hanning_window(&mut self.hann, Size::new(sw, sh), CV_32F).cv("ego-motion: window")?;
+        if first || small.scale != self.scale {
+            self.scale = small.scale;
+            imgproc::create_hanning_window(&mut self.hann, small.size, CV_32F).cv("ego-motion: window")?;
         }
         if first {
             std::mem::swap(&mut self.prev, &mut self.cur);
             grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
             return Ok(CameraMotion { image_from_prev: Affine2::identity(), scene_from_image: self.scene_from_image });
         }
-        // Correlation window: Hann × (1 − smooth hole over the target).
-        let sx = sw as f64 / w as f64;
-        let sy = sh as f64 / h as f64;
-        let window: &Mat = match exclude {
-            Some(b) => {
-                let m = self.cfg.target_margin_px;
-                let x0 = ((b.x - m) * sx).floor().max(0.0) as i32;
-                let y0 = ((b.y - m) * sy).floor().max(0.0) as i32;
-                let x1 = ((b.x + b.w + m) * sx).ceil().min(sw as f64) as i32;
-                let y1 = ((b.y + b.h + m) * sy).ceil().min(sh as f64) as i32;
-                if x1 > x0 && y1 > y0 {
-                    // reuse the mask buffer: refill it rather than allocate one per frame
-                    if self.hole.rows() != sh || self.hole.cols() != sw {
-                        self.hole =
-                            Mat::new_rows_cols_with_default(sh, sw, CV_32F, Scalar::all(1.0)).cv("ego-motion: mask")?;
-                    } else {
-                        self.hole.set_to(&Scalar::all(1.0), &core::no_array()).cv("ego-motion: mask")?;
-                    }
-                    Mat::roi_mut(&mut self.hole, Rect::new(x0, y0, x1 - x0, y1 - y0))
-                        .cv("ego-motion: hole")?
-                        .set_to(&Scalar::all(0.0), &core::no_array())
-                        .cv("ego-motion: hole")?;
-                    imgproc::blur(
-                        &self.hole,
-                        &mut self.hole_blurred,
-                        Size::new(9, 9),
-                        core::Point::new(-1, -1),
-                        core::BORDER_REPLICATE,
-                    )
-                    .cv("ego-motion: hole")?;
-                    core::multiply(&self.hann, &self.hole_blurred, &mut self.window, 1.0, -1)
-                        .cv("ego-motion: window")?;
-                    &self.window
-                } else {
-                    &self.hann
-                }
-            }
-            None => &self.hann,
-        };
-        let mut response = 0.0;
-        let shift = imgproc::phase_correlate(&self.prev, &self.cur, window, Some(&mut response))
-            .cv("ego-motion: phase correlation")?;
-        let coarse_ok = response.is_finite() && response >= self.cfg.min_response;
-        let coarse = if coarse_ok { (shift.x / sx, shift.y / sy) } else { self.last_shift };
+        let coarse = self.coarse_shift(&small, exclude)?;
         // A coarse estimate off by more than the fine stage's reach (a repetitive texture, a
         // blurred frame) gets a second, wider search before the coarse value is used alone.
         let r = self.cfg.refine_radius_px;
@@ -158,6 +101,76 @@ impl EgoMotion {
         Ok(CameraMotion { image_from_prev, scene_from_image: self.scene_from_image })
     }
 
+    /// Shrinks `grey` by powers of two to at most `max_width_px` (even sizes keep the FFT fast)
+    /// into `cur`, as float (phaseCorrelate needs float input).
+    fn shrink(&mut self, grey: &Mat) -> Result<Shrunk> {
+        let (w, h) = (grey.cols(), grey.rows());
+        let mut scale = 1.0;
+        while (w as f64 * scale) > self.cfg.max_width_px as f64 {
+            scale *= 0.5;
+        }
+        let sw = ((w as f64 * scale) as i32).max(16) & !1;
+        let sh = ((h as f64 * scale) as i32).max(16) & !1;
+        if scale != 1.0 || sw != w || sh != h {
+            imgproc::resize(grey, &mut self.small, Size::new(sw, sh), 0.0, 0.0, imgproc::INTER_AREA)
+                .cv("ego-motion: resizing")?;
+            self.small.convert_to(&mut self.cur, CV_32F, 1.0, 0.0).cv("ego-motion: converting")?;
+        } else {
+            grey.convert_to(&mut self.cur, CV_32F, 1.0, 0.0).cv("ego-motion: converting")?;
+        }
+        Ok(Shrunk { scale, size: Size::new(sw, sh), sx: sw as f64 / w as f64, sy: sh as f64 / h as f64 })
+    }
+
+    /// Coarse stage: phase correlation of the shrunk frames, in full-resolution px; the
+    /// previous shift when the peak is too weak to trust.
+    fn coarse_shift(&mut self, small: &Shrunk, exclude: Option<&BBox>) -> Result<(f64, f64)> {
+        let holed = match exclude {
+            Some(b) => self.punch_hole(b, small)?,
+            None => false,
+        };
+        let window = if holed { &self.window } else { &self.hann };
+        let mut response = 0.0;
+        let shift = imgproc::phase_correlate(&self.prev, &self.cur, window, Some(&mut response))
+            .cv("ego-motion: phase correlation")?;
+        let coarse_ok = response.is_finite() && response >= self.cfg.min_response;
+        Ok(if coarse_ok { (shift.x / small.sx, shift.y / small.sy) } else { self.last_shift })
+    }
+
+    /// Correlation window: Hann × (1 − smooth hole over the target `b` and its margin), into
+    /// `window`. False (use the plain Hann window) when the hole would be empty.
+    fn punch_hole(&mut self, b: &BBox, small: &Shrunk) -> Result<bool> {
+        let (sw, sh) = (small.size.width, small.size.height);
+        let (sx, sy) = (small.sx, small.sy);
+        let m = self.cfg.target_margin_px;
+        let x0 = ((b.x - m) * sx).floor().max(0.0) as i32;
+        let y0 = ((b.y - m) * sy).floor().max(0.0) as i32;
+        let x1 = ((b.x + b.w + m) * sx).ceil().min(sw as f64) as i32;
+        let y1 = ((b.y + b.h + m) * sy).ceil().min(sh as f64) as i32;
+        if !(x1 > x0 && y1 > y0) {
+            return Ok(false);
+        }
+        // reuse the mask buffer: refill it rather than allocate one per frame
+        if self.hole.rows() != sh || self.hole.cols() != sw {
+            self.hole = Mat::new_rows_cols_with_default(sh, sw, CV_32F, Scalar::all(1.0)).cv("ego-motion: mask")?;
+        } else {
+            self.hole.set_to(&Scalar::all(1.0), &core::no_array()).cv("ego-motion: mask")?;
+        }
+        Mat::roi_mut(&mut self.hole, Rect::new(x0, y0, x1 - x0, y1 - y0))
+            .cv("ego-motion: hole")?
+            .set_to(&Scalar::all(0.0), &core::no_array())
+            .cv("ego-motion: hole")?;
+        imgproc::blur(
+            &self.hole,
+            &mut self.hole_blurred,
+            Size::new(9, 9),
+            core::Point::new(-1, -1),
+            core::BORDER_REPLICATE,
+        )
+        .cv("ego-motion: hole")?;
+        core::multiply(&self.hann, &self.hole_blurred, &mut self.window, 1.0, -1).cv("ego-motion: window")?;
+        Ok(true)
+    }
+
     /// Fine stage: median shift of the most textured background patches, found again by NCC
     /// within `refine_radius_px` of `coarse`. `None` when fewer than three patches agree.
     fn refine(
@@ -173,11 +186,38 @@ impl EgoMotion {
         }
         let (w, h) = (grey.cols(), grey.rows());
         // small patches keep the NCC direct (no FFT) and cheap; a dozen of them is plenty
-        let p = ((w.min(h) as f64 / 16.0).round() as i32).clamp(12, 32);
-        let r = radius.ceil() as i32;
-        let (cx, cy) = (coarse.0.round() as i32, coarse.1.round() as i32);
+        let grid = PatchGrid {
+            p: ((w.min(h) as f64 / 16.0).round() as i32).clamp(12, 32),
+            r: radius.ceil() as i32,
+            c: (coarse.0.round() as i32, coarse.1.round() as i32),
+        };
+        let mut cands = self.patch_candidates(&grid, (w, h), coarse, exclude)?;
+        rank_candidates(&mut cands, exclude);
+        let mut shifts_x = Vec::with_capacity(n_patches);
+        let mut shifts_y = Vec::with_capacity(n_patches);
+        for (_, rect) in cands.into_iter().take(n_patches) {
+            if let Some((dx, dy)) = self.patch_shift(grey, rect, &grid)? {
+                shifts_x.push(dx);
+                shifts_y.push(dy);
+            }
+        }
+        if shifts_x.len() < 3 {
+            return Ok(None);
+        }
+        Ok(Some((median(&mut shifts_x), median(&mut shifts_y))))
+    }
+
+    /// Candidate patches of the previous frame on a grid, inside the frame in both images at
+    /// the coarse shift and off the target, each with its grey-level standard deviation.
+    fn patch_candidates(
+        &self,
+        g: &PatchGrid,
+        (w, h): (i32, i32),
+        coarse: (f64, f64),
+        exclude: Option<&BBox>,
+    ) -> Result<Vec<(f64, Rect)>> {
+        let (p, r, (cx, cy)) = (g.p, g.r, g.c);
         let margin = self.cfg.target_margin_px;
-        // Candidate patches on a grid, inside the frame in both images, off the target.
         let mut cands: Vec<(f64, Rect)> = Vec::new();
         let step = p + p / 2;
         let mut y = r + cy.abs() + 1;
@@ -185,16 +225,7 @@ impl EgoMotion {
             let mut x = r + cx.abs() + 1;
             while x + p + r + cx.abs() + 1 < w {
                 let rect = Rect::new(x, y, p, p);
-                let off_target = exclude.is_none_or(|b| {
-                    let (x0, y0, x1, y1) = (b.x - margin, b.y - margin, b.x + b.w + margin, b.y + b.h + margin);
-                    let (px0, py0, px1, py1) = (x as f64, y as f64, (x + p) as f64, (y + p) as f64);
-                    // the patch must avoid the target where it was and where it is now
-                    px1 < x0 - coarse.0.abs()
-                        || px0 > x1 + coarse.0.abs()
-                        || py1 < y0 - coarse.1.abs()
-                        || py0 > y1 + coarse.1.abs()
-                });
-                if off_target {
+                if exclude.is_none_or(|b| off_target(b, margin, &rect, coarse)) {
                     let roi = Mat::roi(&self.prev_full, rect).cv("ego-motion: patch")?;
                     let mut mean = core::Scalar::default();
                     let mut sd = core::Scalar::default();
@@ -205,54 +236,81 @@ impl EgoMotion {
             }
             y += step;
         }
-        // Textured patches only; with a target, the nearest ones, since what the filter needs is
-        // the camera's motion where the target is (under a perspective pan the image motion
-        // varies across the frame); without one, the most textured.
-        cands.retain(|c| c.0 >= MIN_PATCH_STDDEV);
-        match exclude {
-            Some(b) => {
-                let (tx, ty) = b.centre();
-                let d = |r: &Rect| {
-                    let (px, py) = (r.x as f64 + r.width as f64 / 2.0, r.y as f64 + r.height as f64 / 2.0);
-                    (px - tx).powi(2) + (py - ty).powi(2)
-                };
-                cands.sort_by(|a, b| d(&a.1).total_cmp(&d(&b.1)));
-            }
-            None => cands.sort_by(|a, b| b.0.total_cmp(&a.0)),
-        }
-        let mut shifts_x = Vec::with_capacity(n_patches);
-        let mut shifts_y = Vec::with_capacity(n_patches);
-        for (_, rect) in cands.into_iter().take(n_patches) {
-            let search = Rect::new(rect.x + cx - r, rect.y + cy - r, p + 2 * r, p + 2 * r);
-            Mat::roi(&self.prev_full, rect)
-                .cv("ego-motion: patch")?
-                .convert_to(&mut self.patch_f, CV_32F, 1.0, 0.0)
-                .cv("ego-motion: patch")?;
-            Mat::roi(grey, search)
-                .cv("ego-motion: search")?
-                .convert_to(&mut self.search_f, CV_32F, 1.0, 0.0)
-                .cv("ego-motion: search")?;
-            imgproc::match_template(
-                &self.search_f,
-                &self.patch_f,
-                &mut self.ncc,
-                imgproc::TM_CCOEFF_NORMED,
-                &core::no_array(),
-            )
-            .cv("ego-motion: matching")?;
-            let Some((loc, best, fx, fy)) = crate::vision::ncc::ncc_peak(&self.ncc)? else { continue };
-            let (rw, rh) = (self.ncc.cols(), self.ncc.rows());
-            // a peak on the search window's edge may be cut off: not trusted
-            if best < self.cfg.min_patch_score || loc.x <= 0 || loc.y <= 0 || loc.x >= rw - 1 || loc.y >= rh - 1 {
-                continue;
-            }
-            shifts_x.push((cx - r + loc.x) as f64 + fx);
-            shifts_y.push((cy - r + loc.y) as f64 + fy);
-        }
-        if shifts_x.len() < 3 {
+        Ok(cands)
+    }
+
+    /// Where the previous frame's patch `rect` is in `grey`, searched within the grid's radius
+    /// of the coarse shift: its shift with a sub-pixel peak, `None` when the match is weak or
+    /// on the search window's edge.
+    fn patch_shift(&mut self, grey: &Mat, rect: Rect, g: &PatchGrid) -> Result<Option<(f64, f64)>> {
+        let (p, r, (cx, cy)) = (g.p, g.r, g.c);
+        let search = Rect::new(rect.x + cx - r, rect.y + cy - r, p + 2 * r, p + 2 * r);
+        Mat::roi(&self.prev_full, rect)
+            .cv("ego-motion: patch")?
+            .convert_to(&mut self.patch_f, CV_32F, 1.0, 0.0)
+            .cv("ego-motion: patch")?;
+        Mat::roi(grey, search)
+            .cv("ego-motion: search")?
+            .convert_to(&mut self.search_f, CV_32F, 1.0, 0.0)
+            .cv("ego-motion: search")?;
+        imgproc::match_template(
+            &self.search_f,
+            &self.patch_f,
+            &mut self.ncc,
+            imgproc::TM_CCOEFF_NORMED,
+            &core::no_array(),
+        )
+        .cv("ego-motion: matching")?;
+        let Some((loc, best, fx, fy)) = crate::vision::ncc::ncc_peak(&self.ncc)? else { return Ok(None) };
+        let (rw, rh) = (self.ncc.cols(), self.ncc.rows());
+        // a peak on the search window's edge may be cut off: not trusted
+        if best < self.cfg.min_patch_score || loc.x <= 0 || loc.y <= 0 || loc.x >= rw - 1 || loc.y >= rh - 1 {
             return Ok(None);
         }
-        Ok(Some((median(&mut shifts_x), median(&mut shifts_y))))
+        Ok(Some(((cx - r + loc.x) as f64 + fx, (cy - r + loc.y) as f64 + fy)))
+    }
+}
+
+/// The shrunk frame of the coarse stage: its scale, size, and the actual ratios of its sides to
+/// the full frame's.
+struct Shrunk {
+    scale: f64,
+    size: Size,
+    sx: f64,
+    sy: f64,
+}
+
+/// The fine stage's layout: patch side `p`, search radius `r` and the coarse shift rounded, `c`.
+struct PatchGrid {
+    p: i32,
+    r: i32,
+    c: (i32, i32),
+}
+
+/// Whether the patch avoids the target `b` (grown by `margin`) where it was and where it is
+/// now, i.e. also shifted by the coarse motion.
+fn off_target(b: &BBox, margin: f64, rect: &Rect, coarse: (f64, f64)) -> bool {
+    let (x0, y0, x1, y1) = (b.x - margin, b.y - margin, b.x + b.w + margin, b.y + b.h + margin);
+    let (px0, py0, px1, py1) =
+        (rect.x as f64, rect.y as f64, (rect.x + rect.width) as f64, (rect.y + rect.height) as f64);
+    px1 < x0 - coarse.0.abs() || px0 > x1 + coarse.0.abs() || py1 < y0 - coarse.1.abs() || py0 > y1 + coarse.1.abs()
+}
+
+/// Textured patches only; with a target, the nearest ones first, since what the filter needs
+/// is the camera's motion where the target is (under a perspective pan the image motion varies
+/// across the frame); without one, the most textured first.
+fn rank_candidates(cands: &mut Vec<(f64, Rect)>, exclude: Option<&BBox>) {
+    cands.retain(|c| c.0 >= MIN_PATCH_STDDEV);
+    match exclude {
+        Some(b) => {
+            let (tx, ty) = b.centre();
+            let d = |r: &Rect| {
+                let (px, py) = (r.x as f64 + r.width as f64 / 2.0, r.y as f64 + r.height as f64 / 2.0);
+                (px - tx).powi(2) + (py - ty).powi(2)
+            };
+            cands.sort_by(|a, b| d(&a.1).total_cmp(&d(&b.1)));
+        }
+        None => cands.sort_by(|a, b| b.0.total_cmp(&a.0)),
     }
 }
 
