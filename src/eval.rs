@@ -5,8 +5,10 @@
 
 use crate::error::{Error, Result};
 use crate::geometry::{BBox, Ellipse2};
+use crate::plot::{Band, Line, Panel, Span};
 use crate::track::result::TrackStatus;
 use nalgebra::{Matrix2, Vector2};
+use plotters::style::RGBColor;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -518,16 +520,27 @@ pub fn per_frame(gt: &[Option<BBox>], est: &[EstRow]) -> Vec<FrameEval> {
 /// OTB precision and success curves, centre error against the ellipse's bound, and ellipse area
 /// with status bands — one PNG; several estimate files share the curves.
 pub fn plot(path: &Path, gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) -> Result<()> {
-    use crate::plot::{Band, Line, Panel, Span};
-    use plotters::style::RGBColor;
-    const COLOURS: [RGBColor; 6] = [
-        RGBColor(0, 120, 200),
-        RGBColor(230, 110, 0),
-        RGBColor(40, 160, 60),
-        RGBColor(200, 30, 60),
-        RGBColor(120, 60, 180),
-        RGBColor(90, 90, 90),
-    ];
+    let (precision, success) = curve_panels(gt, runs);
+    let (name0, est0) = &runs[0];
+    let pf = per_frame(gt, est0);
+    let error = error_panel(name0, &pf);
+    let area = area_panel(name0, &pf);
+    crate::plot::draw(path, 1400, 1000, 2, &[precision, success, error, area])
+}
+
+/// Colours of the runs on the precision and success curves, in turn.
+const RUN_COLOURS: [RGBColor; 6] = [
+    RGBColor(0, 120, 200),
+    RGBColor(230, 110, 0),
+    RGBColor(40, 160, 60),
+    RGBColor(200, 30, 60),
+    RGBColor(120, 60, 180),
+    RGBColor(90, 90, 90),
+];
+
+/// The OTB precision (share of frames within each error threshold, 0…50 px) and success
+/// (share above each IoU threshold, 0…1) curves, one line per run.
+fn curve_panels(gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) -> (Panel, Panel) {
     let mut precision = Panel::new("Precision (OTB one-pass)", "location error threshold (px)", "share of frames");
     let mut success = Panel::new("Success (OTB one-pass)", "overlap (IoU) threshold", "share of frames");
     precision.y_range = Some((0.0, 1.02));
@@ -536,7 +549,7 @@ pub fn plot(path: &Path, gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) ->
     success.legend_lower = false;
     let n_gt = gt.iter().filter(|g| g.is_some()).count().max(1) as f64;
     for (i, (name, est)) in runs.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
+        let c = RUN_COLOURS[i % RUN_COLOURS.len()];
         let m = evaluate(gt, est);
         let pf = per_frame(gt, est);
         let errs: Vec<f64> = pf.iter().filter_map(|f| f.centre_error).collect();
@@ -559,8 +572,11 @@ pub fn plot(path: &Path, gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) ->
             width: 2,
         });
     }
-    let (name0, est0) = &runs[0];
-    let pf = per_frame(gt, est0);
+    (precision, success)
+}
+
+/// The first run's centre error per frame against the ellipse's half-width along it.
+fn error_panel(name0: &str, pf: &[FrameEval]) -> Panel {
     let mut error = Panel::new(&format!("{name0}: centre error and the ellipse's bound along it"), "frame", "px");
     error.bands.push(Band {
         label: "ellipse half-width along the error".into(),
@@ -573,12 +589,18 @@ pub fn plot(path: &Path, gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) ->
         points: pf.iter().filter_map(|f| f.centre_error.map(|e| (f.frame as f64, e))).collect(),
         width: 1,
     });
-    // Scales that keep the usual range readable; a long coast's growth is clipped.
-    let max_box = pf.iter().filter_map(|f| f.box_area).fold(0.0, f64::max);
+    // A scale that keeps the usual range readable; a long coast's growth is clipped.
     let mut bounds: Vec<f64> = pf.iter().filter_map(|f| f.bound_along_error).collect();
     bounds.sort_by(|a, b| a.total_cmp(b));
     let median_bound = bounds.get(bounds.len() / 2).copied().unwrap_or(10.0);
     error.y_range = Some((0.0, (4.0 * median_bound).max(25.0)));
+    error
+}
+
+/// The first run's ellipse area against the true box's, clipped at 2.5 box areas, with a span
+/// over every frame whose status is not a plain update.
+fn area_panel(name0: &str, pf: &[FrameEval]) -> Panel {
+    let max_box = pf.iter().filter_map(|f| f.box_area).fold(0.0, f64::max);
     let mut area = Panel::new(&format!("{name0}: ellipse area and status (clipped at 2.5 box areas)"), "frame", "px²");
     area.y_range = Some((0.0, 2.5 * max_box.max(1.0)));
     area.lines.push(Line {
@@ -593,16 +615,21 @@ pub fn plot(path: &Path, gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) ->
         points: pf.iter().filter_map(|f| f.box_area.map(|a| (f.frame as f64, a))).collect(),
         width: 1,
     });
-    for f in &pf {
-        let (label, colour) = match f.status {
-            Some(TrackStatus::Coast) => ("coast", RGBColor(240, 200, 0)),
-            Some(TrackStatus::Outlier) => ("outlier", RGBColor(255, 120, 0)),
-            Some(TrackStatus::Reset) => ("reset", RGBColor(160, 60, 200)),
-            Some(TrackStatus::Uncertain) => ("uncertain", RGBColor(255, 80, 255)),
-            Some(TrackStatus::Lost) => ("lost", RGBColor(220, 0, 0)),
-            _ => continue,
-        };
+    for f in pf {
+        let Some((label, colour)) = status_band(f.status) else { continue };
         area.spans.push(Span { x0: f.frame as f64 - 0.5, x1: f.frame as f64 + 0.5, colour, label: label.into() });
     }
-    crate::plot::draw(path, 1400, 1000, 2, &[precision, success, error, area])
+    area
+}
+
+/// The label and colour of a status's span on the area panel; `None` for statuses not shown.
+fn status_band(status: Option<TrackStatus>) -> Option<(&'static str, RGBColor)> {
+    match status {
+        Some(TrackStatus::Coast) => Some(("coast", RGBColor(240, 200, 0))),
+        Some(TrackStatus::Outlier) => Some(("outlier", RGBColor(255, 120, 0))),
+        Some(TrackStatus::Reset) => Some(("reset", RGBColor(160, 60, 200))),
+        Some(TrackStatus::Uncertain) => Some(("uncertain", RGBColor(255, 80, 255))),
+        Some(TrackStatus::Lost) => Some(("lost", RGBColor(220, 0, 0))),
+        _ => None,
+    }
 }
