@@ -146,7 +146,7 @@ mod tests {
         let cfg = TrackingConfig::default();
         let (dt, sigma_px) = (0.1, 2.0);
         let sigma = Vector2::new(sigma_px, sigma_px);
-        let mut f = AnyFilter::new(FilterKind::SetMembership, model::constant_velocity_2d(dt, 400.0, 0.0, sigma_px));
+        let f = AnyFilter::new(FilterKind::SetMembership, model::constant_velocity_2d(dt, 400.0, 0.0, sigma_px));
         let truth = |k: usize| Vector2::new(100.0 + 30.0 * dt * k as f64, 50.0);
         let drift_per_frame = 0.15; // px: each step far inside σ
         let mut est = f.initial(&Ellipsoid::from_box(
