@@ -461,6 +461,14 @@ mod tests {
         assert_eq!((d.x_p95_px, d.y_p95_px), (2.0, 3.0));
         assert_eq!((d.x_max_rel, d.y_max_rel), (0.2, 0.15));
     }
+
+    #[test]
+    fn plotting_no_run_is_an_error_not_a_panic() {
+        let dir = std::env::temp_dir().join(format!("ellitrack-plot-empty-{}", std::process::id()));
+        let e = plot(&dir.join("p.png"), &[], &[]).unwrap_err().to_string();
+        assert!(e.contains("nothing to plot"), "{e}");
+        assert!(!dir.join("p.png").exists());
+    }
 }
 
 /// Per-frame quantities for plots.
@@ -520,8 +528,10 @@ pub fn per_frame(gt: &[Option<BBox>], est: &[EstRow]) -> Vec<FrameEval> {
 /// OTB precision and success curves, centre error against the ellipse's bound, and ellipse area
 /// with status bands — one PNG; several estimate files share the curves.
 pub fn plot(path: &Path, gt: &[Option<BBox>], runs: &[(String, Vec<EstRow>)]) -> Result<()> {
+    let Some((name0, est0)) = runs.first() else {
+        return Err(Error::output(path.display(), "nothing to plot: no estimate file given"));
+    };
     let (precision, success) = curve_panels(gt, runs);
-    let (name0, est0) = &runs[0];
     let pf = per_frame(gt, est0);
     let error = error_panel(name0, &pf);
     let area = area_panel(name0, &pf);
