@@ -6,7 +6,8 @@
 #
 #   bash bench/same_outputs.sh OLD_BINARY NEW_BINARY
 #
-# For a refactor that must not change behaviour: build the old commit into another worktree
+# The NCC configuration is the old binary's default with appearance_model = "ncc" (a newer
+# binary reads an older configuration). For a refactor that must not change behaviour: build the old commit into another worktree
 # (git worktree add /tmp/old OLD && cargo build --release there), then run this.
 set -euo pipefail
 [ $# -eq 2 ] || { echo "usage: $0 OLD_BINARY NEW_BINARY" >&2; exit 2; }
@@ -16,7 +17,7 @@ CAR1="$HERE/../shared/data/otb-car1"
 "$2" synth "$WORK/synth" --frames 120 --scale-rate 0.1 >/dev/null 2>&1
 printf 'a = [[1.0, 0.1], [0.0, 1.0]]\nc = [[1.0, 0.0]]\nprocess_shape = [[0.0004, 0.0], [0.0, 0.04]]\nsigma = [0.3]\ninit_centre = [0.0, 0.0]\ninit_shape = [[9.0, 0.0], [0.0, 9.0]]\n' >"$WORK/model.toml"
 awk 'BEGIN { srand(1); x = 0; v = 0.3; print "k,y0"; for (k = 0; k < 200; k++) { x += 0.1 * v; v += rand() * 0.4 - 0.2; if (k % 7) printf "%d,%.4f\n", k, x + rand() * 0.6 - 0.3; else printf "%d,\n", k } }' >"$WORK/meas.csv"
-"$2" config --print-default | sed 's/^appearance_model = .*/appearance_model = "ncc"/' >"$WORK/ncc.toml"
+"$1" config --print-default | sed 's/^appearance_model = .*/appearance_model = "ncc"/' >"$WORK/ncc.toml"
 S="$WORK/synth"; INIT=$(head -1 "$S/groundtruth_rect.txt")
 
 outputs() { # BIN OUT
