@@ -26,6 +26,17 @@ const WIDE_REFINE_FACTOR: f64 = 3.0;
 /// Grey-level standard deviation below which a patch is too flat to locate.
 const MIN_PATCH_STDDEV: f64 = 3.0;
 
+/// Side of the box blur that softens the edge of the hole over the target, px (shrunk frame).
+const HOLE_BLUR_PX: i32 = 9;
+
+/// Fine-stage patches are a 1/`PATCH_FRACTION` of the frame's short side, within
+/// `PATCH_PX_RANGE` px: small enough for a direct (FFT-free) NCC, large enough to locate.
+const PATCH_FRACTION: f64 = 16.0;
+const PATCH_PX_RANGE: (i32, i32) = (12, 32);
+
+/// Fewest patches whose median shift is trusted.
+const MIN_AGREEING_PATCHES: usize = 3;
+
 /// Estimates and accumulates the camera motion.
 pub struct EgoMotion {
     cfg: EgoMotionConfig,
@@ -162,7 +173,7 @@ impl EgoMotion {
         imgproc::blur(
             &self.hole,
             &mut self.hole_blurred,
-            Size::new(9, 9),
+            Size::new(HOLE_BLUR_PX, HOLE_BLUR_PX),
             core::Point::new(-1, -1),
             core::BORDER_REPLICATE,
         )
@@ -187,7 +198,7 @@ impl EgoMotion {
         let (w, h) = (grey.cols(), grey.rows());
         // small patches keep the NCC direct (no FFT) and cheap; a dozen of them is plenty
         let grid = PatchGrid {
-            p: ((w.min(h) as f64 / 16.0).round() as i32).clamp(12, 32),
+            p: ((w.min(h) as f64 / PATCH_FRACTION).round() as i32).clamp(PATCH_PX_RANGE.0, PATCH_PX_RANGE.1),
             r: radius.ceil() as i32,
             c: (coarse.0.round() as i32, coarse.1.round() as i32),
         };
@@ -201,7 +212,7 @@ impl EgoMotion {
                 shifts_y.push(dy);
             }
         }
-        if shifts_x.len() < 3 {
+        if shifts_x.len() < MIN_AGREEING_PATCHES {
             return Ok(None);
         }
         Ok(Some((median(&mut shifts_x), median(&mut shifts_y))))
