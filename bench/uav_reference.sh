@@ -6,7 +6,8 @@
 # is no larger than the true box), statuses. With --opencv, OpenCV's contrib trackers run on the
 # same frames too (bench/otb_reference.sh per sequence; slow: CSRT runs at ~0.05 of decode speed).
 #   bash bench/uav_reference.sh [--opencv] [OUTDIR] [-- track options...]
-# Default OUTDIR: target/uav-reference.
+# Default OUTDIR: target/uav-reference. ELLITRACK_BIN runs that binary instead of building one
+# (to measure a saved build while the tree changes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OPENCV=0
@@ -19,7 +20,11 @@ if [ ! -d "$DATA/uav" ]; then
   echo "uav_reference: $DATA/uav is absent; nothing to measure" >&2
   exit 1
 fi
-cargo build --release --quiet --bin ellitrack
+BIN=${ELLITRACK_BIN:-}
+if [ -z "$BIN" ]; then
+  cargo build --release --quiet --bin ellitrack
+  BIN=target/release/ellitrack
+fi
 mkdir -p "$OUT"
 seqs=()
 for d in "$DATA"/uav/*/; do seqs+=("$(basename "$d")"); done
@@ -28,8 +33,8 @@ printf '%-10s %6s %6s %6s %7s  %s\n' sequence AUC honest useful vouch statuses
 for s in "${seqs[@]}"; do
   if [ "$s" = car1 ]; then clip=$DATA/otb-car1/car1.mp4; gt=$DATA/otb-car1/groundtruth_rect.txt
   else clip=$DATA/uav/$s/$s.mp4; gt=$DATA/uav/$s/groundtruth_rect.txt; fi
-  target/release/ellitrack track "$clip" --init-box "$(head -1 "$gt")" --csv "$OUT/$s.csv" -q --no-progress "$@"
-  target/release/ellitrack eval --gt "$gt" --est "$OUT/$s.csv" --json > "$OUT/$s.json"
+  "$BIN" track "$clip" --init-box "$(head -1 "$gt")" --csv "$OUT/$s.csv" -q --no-progress "$@"
+  "$BIN" eval --gt "$gt" --est "$OUT/$s.csv" --json > "$OUT/$s.json"
   python3 - "$OUT/$s.json" "$s" <<'PY'
 import json, sys
 m = json.load(open(sys.argv[1]))
