@@ -288,6 +288,10 @@ pub struct TrackingConfig {
     /// Consecutive frames without a verified detection after which the set is no longer vouched
     /// for (status `uncertain`) and the track re-acquires on the next verified detection.
     pub uncertain_after_misses: u32,
+    /// The colour check (a failure mode of its own: the first frame's hue × saturation
+    /// histogram, which never learns): a detection box, or a whole-frame re-acquisition, whose
+    /// Bhattacharyya distance (0…1) from it exceeds this is not verified (1: no check).
+    pub verify_max_colour_distance: f64,
 }
 
 impl Default for TrackingConfig {
@@ -304,6 +308,7 @@ impl Default for TrackingConfig {
             verify_search_sigmas: 3.0,
             unverified_sigma_factor: 1.0,
             uncertain_after_misses: 10,
+            verify_max_colour_distance: 0.5,
         }
     }
 }
@@ -586,6 +591,12 @@ impl Config {
             return Err(bad(
                 "tracking.verify_search_sigmas",
                 format!("must be at least verify_agree_sigmas ({})", t.verify_agree_sigmas),
+            ));
+        }
+        if !(t.verify_max_colour_distance.is_finite() && (0.0..=1.0).contains(&t.verify_max_colour_distance)) {
+            return Err(bad(
+                "tracking.verify_max_colour_distance",
+                format!("must be in 0…1, got {}", t.verify_max_colour_distance),
             ));
         }
         if t.uncertain_after_misses == 0 {

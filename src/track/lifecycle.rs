@@ -515,7 +515,12 @@ mod tests {
 
     impl FrontEnd for Script {
         fn evidence(&mut self, _d: &Detection, _sigma: Vector2<f64>) -> Result<Option<Evidence>> {
-            Ok(self.verify.then_some(Evidence { score: 0.9, score_at_detection: 0.9, offset: Vector2::zeros() }))
+            Ok(self.verify.then_some(Evidence {
+                score: 0.9,
+                score_at_detection: 0.9,
+                offset: Vector2::zeros(),
+                colour_distance: None,
+            }))
         }
         fn start(&mut self, b: &BBox, status: TrackStatus, _box_size: (f64, f64)) -> Result<()> {
             self.starts.push((*b, status));

@@ -189,8 +189,14 @@ impl Tracker {
             if !self.life.reacquire_due() {
                 return Ok(None);
             }
+            // The target must also have its first frame's colours (the premise's colour check).
             let found = self.memory.search_frame(self.detector.as_mut(), input)?;
-            return Ok(found.into_iter().find(|d| d.score >= self.cfg.detector.reacquire_min_score && inside(d)));
+            for d in found.into_iter().filter(|d| d.score >= self.cfg.detector.reacquire_min_score && inside(d)) {
+                if premise::colour_agrees(&self.cfg.tracking, self.memory.colour_distance(input, &d.bbox)?) {
+                    return Ok(Some(d));
+                }
+            }
+            return Ok(None);
         }
         let mut found = match self.acquirer.as_mut() {
             Some(a) => a.detect(input, None)?,

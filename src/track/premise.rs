@@ -25,19 +25,33 @@ pub struct Evidence {
     pub score_at_detection: f64,
     /// Where the memory's peak lies relative to the detection's centre (image px).
     pub offset: Vector2<f64>,
+    /// The Bhattacharyya distance (0…1) between the first frame's colours and the detection
+    /// box's; None when unknown (no colour model, or the box outside the frame).
+    pub colour_distance: Option<f64>,
 }
 
 /// True when `evidence` supports a detection whose centre error bound is `sigma` (per axis):
 /// the memory matches the detection well enough, and finds nothing clearly better nearby — its
 /// peak lies within `verify_agree_sigmas`·σ, or scores at most `verify_margin` above the
-/// detection (an NCC surface flat to that degree does not tell the two apart).
+/// detection (an NCC surface flat to that degree does not tell the two apart) — and the
+/// detection box's colours agree with the first frame's ([`colour_agrees`]).
 pub fn supports(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector2<f64>) -> bool {
     let Some(e) = evidence else { return false };
     if !(e.score.is_finite() && e.score_at_detection.is_finite()) || e.score_at_detection < cfg.verify_min_score {
         return false;
     }
+    if !colour_agrees(cfg, e.colour_distance) {
+        return false;
+    }
     let agrees = (0..2).all(|i| e.offset[i].abs() <= cfg.verify_agree_sigmas * sigma[i]);
     agrees || e.score - e.score_at_detection <= cfg.verify_margin
+}
+
+/// True when a box's colour distance from the first frame's target is at most
+/// `verify_max_colour_distance`, or unknown (no colour model, a box outside the frame: no
+/// veto). NaN never agrees.
+pub fn colour_agrees(cfg: &TrackingConfig, distance: Option<f64>) -> bool {
+    distance.is_none_or(|c| c <= cfg.verify_max_colour_distance)
 }
 
 /// How one frame's chosen detection is to be used.
@@ -96,7 +110,7 @@ mod tests {
     use super::*;
 
     fn ev(score: f64, at: f64, dx: f64, dy: f64) -> Evidence {
-        Evidence { score, score_at_detection: at, offset: Vector2::new(dx, dy) }
+        Evidence { score, score_at_detection: at, offset: Vector2::new(dx, dy), colour_distance: None }
     }
 
     #[test]
@@ -115,6 +129,30 @@ mod tests {
         assert!(supports(&cfg, Some(&ev(0.9, 0.85, 8.0, 0.0)), s), "a flat surface tells nothing apart");
         assert!(!supports(&cfg, Some(&ev(f64::NAN, 0.9, 0.0, 0.0)), s));
         assert!(!supports(&cfg, None, s), "no memory, no support");
+    }
+
+    /// Hand-computed against a bar of 0.5: NCC evidence that alone verifies (score 0.9 at the
+    /// detection, peak on it) is vetoed by colours 0.51 from the first frame's, not by 0.5;
+    /// an unknown distance never vetoes, a NaN one always does.
+    #[test]
+    fn colours_far_from_the_first_frame_veto_a_detection() {
+        let cfg = TrackingConfig { verify_max_colour_distance: 0.5, ..Default::default() };
+        let s = Vector2::new(2.0, 2.0);
+        let with = |c: Option<f64>| Evidence { colour_distance: c, ..ev(0.9, 0.9, 0.0, 0.0) };
+        assert!(supports(&cfg, Some(&with(Some(0.5))), s));
+        assert!(!supports(&cfg, Some(&with(Some(0.51))), s), "colours too far from the first frame's");
+        assert!(supports(&cfg, Some(&with(None)), s), "no colour, no veto");
+        assert!(!supports(&cfg, Some(&with(Some(f64::NAN))), s));
+        let p = Premise::default();
+        let u = p.judge(&cfg, Some(&with(Some(0.7))), s);
+        assert!(!u.verified && u.bound == s * cfg.unverified_sigma_factor);
+        assert!(!supports(
+            &TrackingConfig { verify_max_colour_distance: 0.0, ..cfg.clone() },
+            Some(&with(Some(0.01))),
+            s
+        ));
+        let off = TrackingConfig { verify_max_colour_distance: 1.0, ..cfg.clone() };
+        assert!(colour_agrees(&off, Some(1.0)), "a bar of 1 vetoes nothing");
     }
 
     #[test]
@@ -161,7 +199,8 @@ mod tests {
             let err = drift_per_frame * k as f64;
             let det = t + Vector2::new(err, 0.0);
             // The memory's peak is at the truth; its score falls as the detection leaves it.
-            let e = Evidence { score: 0.9, score_at_detection: 0.9 - 0.05 * err, offset: t - det };
+            let e =
+                Evidence { score: 0.9, score_at_detection: 0.9 - 0.05 * err, offset: t - det, colour_distance: None };
             let u = p.judge(&cfg, Some(&e), sigma);
             if u.verified {
                 assert!(err <= (1.0 + cfg.verify_agree_sigmas) * sigma_px, "frame {k}: error {err} verified");

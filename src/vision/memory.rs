@@ -9,12 +9,15 @@ use crate::error::Result;
 use crate::geometry::BBox;
 use crate::track::premise::Evidence;
 use crate::track::result::{Detection, Gate, TrackStatus};
+use crate::vision::colour::ColourModel;
 use crate::vision::detect::{Appearance, DetectInput, Detector};
 use nalgebra::Vector2;
 
 pub struct Memory {
     own: Appearance,
     anchor: Appearance,
+    /// The first frame's colours (never learns).
+    colour: ColourModel,
     search_sigmas: f64,
     reacquire_min_score: f64,
 }
@@ -24,6 +27,7 @@ impl Memory {
         Self {
             own: Appearance::new(cfg.clone()),
             anchor: Appearance::new(DetectorConfig { template_update_rate: 0.0, ..cfg.clone() }),
+            colour: ColourModel::default(),
             search_sigmas,
             reacquire_min_score: cfg.reacquire_min_score,
         }
@@ -55,6 +59,9 @@ impl Memory {
         if detector.template().is_none() {
             self.own.seed(input, b)?;
         }
+        if status == TrackStatus::Init || !self.colour.is_seeded() {
+            self.colour.seed(input.bgr, b)?;
+        }
         if status == TrackStatus::Init || !self.anchor.is_seeded() {
             self.anchor.seed(input, b)
         } else {
@@ -64,7 +71,8 @@ impl Memory {
     }
 
     /// What the memory sees around a detection: the best of the anchor and (unless it is the
-    /// detector itself) the learning template, searched `search_sigmas`·σ around its centre.
+    /// detector itself) the learning template, searched `search_sigmas`·σ around its centre,
+    /// and the first frame's colours against the detection's box.
     pub fn evidence(
         &mut self,
         detector: &mut dyn Detector,
@@ -75,7 +83,12 @@ impl Memory {
         let gate = Gate { centre: d.centre, half: sigma * self.search_sigmas };
         let look = |m: &mut Appearance| -> Result<Option<Evidence>> {
             Ok(m.locate(input.grey, &gate)?.and_then(|(c, score)| {
-                m.score_at(d.centre).map(|at| Evidence { score, score_at_detection: at, offset: c - d.centre })
+                m.score_at(d.centre).map(|at| Evidence {
+                    score,
+                    score_at_detection: at,
+                    offset: c - d.centre,
+                    colour_distance: None,
+                })
             }))
         };
         let mut best = look(&mut self.anchor)?;
@@ -86,7 +99,8 @@ impl Memory {
                 }
             }
         }
-        Ok(best)
+        let colour = self.colour.distance(input.bgr, &d.bbox)?;
+        Ok(best.map(|e| Evidence { colour_distance: colour, ..e }))
     }
 
     /// The learning template's own strong match in the gate, as a candidate beside the
@@ -107,6 +121,11 @@ impl Memory {
         }
         let (w, h) = box_size;
         Ok(Some(Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score }))
+    }
+
+    /// The Bhattacharyya distance between the first frame's colours and `b`'s.
+    pub fn colour_distance(&mut self, input: &DetectInput<'_>, b: &BBox) -> Result<Option<f64>> {
+        self.colour.distance(input.bgr, b)
     }
 
     /// A whole-frame search with the learning template (re-acquisition after a loss).
