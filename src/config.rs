@@ -292,6 +292,12 @@ pub struct TrackingConfig {
     /// histogram, which never learns): a detection box, or a whole-frame re-acquisition, whose
     /// Bhattacharyya distance (0…1) from it exceeds this is not verified (1: no check).
     pub verify_max_colour_distance: f64,
+    /// A detection the colour check vetoes (known colours farther than
+    /// `verify_max_colour_distance`) is a miss: no update (the set coasts and stays guaranteed),
+    /// the detector does not learn from it, and it counts towards `uncertain`.
+    pub colour_veto_coasts: bool,
+    /// When `colour_veto_coasts` is off, a vetoed detection updates the set with σ × this (≥ 1).
+    pub colour_veto_sigma_factor: f64,
 }
 
 impl Default for TrackingConfig {
@@ -309,6 +315,8 @@ impl Default for TrackingConfig {
             unverified_sigma_factor: 1.0,
             uncertain_after_misses: 10,
             verify_max_colour_distance: 0.5,
+            colour_veto_coasts: false,
+            colour_veto_sigma_factor: 1.0,
         }
     }
 }
@@ -636,6 +644,12 @@ impl TrackingConfig {
             ));
         }
         c.within("tracking.verify_max_colour_distance", self.verify_max_colour_distance, 0.0, 1.0, "0…1")?;
+        if !(self.colour_veto_sigma_factor.is_finite() && self.colour_veto_sigma_factor >= 1.0) {
+            return Err(c.bad(
+                "tracking.colour_veto_sigma_factor",
+                format!("must be at least 1, got {}", self.colour_veto_sigma_factor),
+            ));
+        }
         c.at_least_one("tracking.uncertain_after_misses", self.uncertain_after_misses)
     }
 }

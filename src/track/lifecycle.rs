@@ -346,7 +346,12 @@ impl Lifecycle {
             Some(d) => {
                 let e = fe.evidence(&d, sigma)?;
                 let u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
-                self.measured(fe, view, d, u)?
+                if u.coast {
+                    // Vetoed by the colour check: a miss, as if the detector had found nothing.
+                    self.unmeasured(false, sigma)?
+                } else {
+                    self.measured(fe, view, d, u)?
+                }
             }
             None => self.unmeasured(!candidates.is_empty(), sigma)?,
         };
@@ -508,6 +513,8 @@ mod tests {
     struct Script {
         /// Evidence for every detection: `true` → the memory agrees at the detection.
         verify: bool,
+        /// The colour distance the evidence reports (None: unknown).
+        colour: Option<f64>,
         starts: Vec<(BBox, TrackStatus)>,
         accepted: usize,
         unverified: usize,
@@ -519,7 +526,7 @@ mod tests {
                 score: 0.9,
                 score_at_detection: 0.9,
                 offset: Vector2::zeros(),
-                colour_distance: None,
+                colour_distance: self.colour,
             }))
         }
         fn start(&mut self, b: &BBox, status: TrackStatus, _box_size: (f64, f64)) -> Result<()> {
@@ -699,6 +706,49 @@ mod tests {
         assert_eq!(s.status, Reset);
         assert_eq!(fe.starts.last().map(|s| s.1), Some(Reset));
         assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, Update);
+    }
+
+    /// A detection the colour check vetoes is a miss under `colour_veto_coasts`: the set is the
+    /// prediction (coast, still vouched for), nothing learns, and it counts towards `uncertain`;
+    /// a verified one updates. Without the key the vetoed one updates as unverified.
+    #[test]
+    fn a_colour_vetoed_detection_coasts_and_a_verified_one_updates() {
+        for coasts in [true, false] {
+            let mut cfg = Config::default();
+            cfg.tracking.colour_veto_coasts = coasts;
+            cfg.tracking.uncertain_after_misses = 3;
+            cfg.tracking.lost_area_ratio = 1e12;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+            let v = view(640.0);
+            assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Update);
+            let before = lc.estimates(TrackStatus::Update, &v).0.unwrap();
+            // Off the vehicle by its colours (0.9 > the 0.5 bar), 3 px to the right.
+            fe.colour = Some(0.9);
+            let (pred, _) = lc.predict(&v).unwrap();
+            let s = lc.step(&mut fe, &v, vec![det(104.0, 200.0)]).unwrap();
+            let after = lc.estimates(s.status, &v).0.unwrap();
+            if coasts {
+                assert_eq!((s.status, s.accepted), (TrackStatus::Coast, None));
+                assert!((after.ellipse_in_image.centre - pred.centre).norm() < 1e-9, "the set is the prediction");
+                assert!((after.ellipse_in_image.area() - pred.area()).abs() < 1e-9 * pred.area());
+                assert!(after.ellipse_in_image.area() > before.ellipse_in_image.area());
+                assert_eq!((fe.accepted, fe.unverified), (1, 0), "only the verified update taught");
+                // Vetoed twice more: uncertain (3 frames without a verified detection).
+                for want in [TrackStatus::Coast, TrackStatus::Uncertain] {
+                    assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(104.0, 200.0)]).status, want);
+                }
+            } else {
+                assert_eq!(s.status, TrackStatus::Update);
+                assert!(after.ellipse_in_image.area() < pred.area(), "the detection cut the set");
+                assert_eq!((fe.accepted, fe.unverified), (1, 1));
+            }
+            // Colours back: verified, and (after uncertain) a restart on it, else an update.
+            fe.colour = Some(0.2);
+            let s = frame(&mut lc, &mut fe, &v, vec![det(102.0, 200.0)]);
+            assert_eq!(s.status, if coasts { TrackStatus::Reset } else { TrackStatus::Update });
+            assert_eq!(s.accepted, Some(det(102.0, 200.0)));
+        }
     }
 
     #[test]

@@ -54,16 +54,28 @@ pub fn colour_agrees(cfg: &TrackingConfig, distance: Option<f64>) -> bool {
     distance.is_none_or(|c| c <= cfg.verify_max_colour_distance)
 }
 
+/// True when the colour check positively vetoes the detection: its box's colours are known and
+/// farther than `verify_max_colour_distance` from the first frame's (not merely "the memory is
+/// unsure": evidence of being off the vehicle).
+pub fn vetoed_by_colour(cfg: &TrackingConfig, evidence: Option<&Evidence>) -> bool {
+    evidence.is_some_and(|e| e.colour_distance.is_some() && !colour_agrees(cfg, e.colour_distance))
+}
+
 /// How one frame's chosen detection is to be used.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Use {
     /// The memory vouched for it: the detector and the memory may learn from it.
     pub verified: bool,
     /// The strip half-widths to update the set with: σ when verified, σ ×
-    /// `unverified_sigma_factor` otherwise.
+    /// `unverified_sigma_factor` otherwise (σ × `colour_veto_sigma_factor` when the colour check
+    /// vetoed it).
     pub bound: Vector2<f64>,
     /// The set was no longer vouched for and evidence is back: start the track again on it.
     pub restart: bool,
+    /// The colour check vetoed the detection (evidence of being off the vehicle) and
+    /// `colour_veto_coasts` is set: the frame is a miss — the set is predicted only (and stays
+    /// guaranteed), nothing learns from the detection, and it counts towards `uncertain`.
+    pub coast: bool,
 }
 
 /// How long the track has gone without verified evidence.
@@ -77,10 +89,17 @@ impl Premise {
     /// How to use a detection with bound `sigma`, given what the memory saw around it.
     pub fn judge(&self, cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector2<f64>) -> Use {
         let verified = supports(cfg, evidence, sigma);
+        let vetoed = !verified && vetoed_by_colour(cfg, evidence);
+        let factor = match (verified, vetoed) {
+            (true, _) => 1.0,
+            (false, true) => cfg.colour_veto_sigma_factor,
+            (false, false) => cfg.unverified_sigma_factor,
+        };
         Use {
             verified,
-            bound: if verified { sigma } else { sigma * cfg.unverified_sigma_factor },
+            bound: sigma * factor,
             restart: verified && self.uncertain(cfg),
+            coast: vetoed && cfg.colour_veto_coasts,
         }
     }
 
@@ -145,7 +164,15 @@ mod tests {
         assert!(!supports(&cfg, Some(&with(Some(f64::NAN))), s));
         let p = Premise::default();
         let u = p.judge(&cfg, Some(&with(Some(0.7))), s);
-        assert!(!u.verified && u.bound == s * cfg.unverified_sigma_factor);
+        assert!(!u.verified && u.coast == cfg.colour_veto_coasts);
+        assert!(vetoed_by_colour(&cfg, Some(&with(Some(0.7)))));
+        assert!(!vetoed_by_colour(&cfg, Some(&with(None))), "unknown colours veto nothing");
+        assert!(!vetoed_by_colour(&cfg, Some(&ev(0.9, 0.3, 5.0, 0.0))), "an unsure memory is no veto");
+        let keep = TrackingConfig { colour_veto_coasts: false, colour_veto_sigma_factor: 3.0, ..cfg.clone() };
+        let u = p.judge(&keep, Some(&with(Some(0.7))), s);
+        assert!(!u.verified && !u.coast && u.bound == s * 3.0, "vetoed, not coasting: the wider bound");
+        let u = p.judge(&keep, Some(&ev(0.9, 0.3, 5.0, 0.0)), s);
+        assert!(!u.coast && u.bound == s * keep.unverified_sigma_factor, "merely unverified");
         assert!(!supports(
             &TrackingConfig { verify_max_colour_distance: 0.0, ..cfg.clone() },
             Some(&with(Some(0.01))),
