@@ -7,7 +7,7 @@ use clap::Args;
 use ellitrack::batch::report::{REPORT_CSV, REPORT_JSON, REPORT_PNG};
 use ellitrack::batch::run::{auto_jobs, run_batch, BatchOptions, Outcome};
 use ellitrack::batch::{choose_shard, read_manifest, select_shard, Shard};
-use ellitrack::config::{Config, DetectorKind};
+use ellitrack::config::DetectorKind;
 use ellitrack::filter::FilterKind;
 use ellitrack::geometry::BBox;
 use std::path::PathBuf;
@@ -106,21 +106,7 @@ pub struct BatchReportArgs {
 
 /// Runs `ellitrack batch`.
 pub fn batch(a: BatchArgs, interrupt: &AtomicBool) -> Result<()> {
-    let mut cfg = match &a.config {
-        Some(p) => Config::load(p)?,
-        None => Config::default(),
-    };
-    if let Some(d) = a.detector {
-        cfg.detector.kind = d;
-    }
-    if let Some(f) = a.filter {
-        cfg.filter.kind = f;
-    }
-    if let Some(f) = a.fps {
-        if !(f.is_finite() && f > 0.0) {
-            bail!("--fps must be a positive number, got {f}");
-        }
-    }
+    let cfg = super::effective_config(a.config.as_deref(), a.detector, a.filter, a.fps)?;
     let shard = choose_shard(a.shard, a.shards, |v| std::env::var(v).ok())?;
     let all = read_manifest(&a.manifest, Some(&a.out))?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("{}: cannot create the output folder", a.out.display()))?;

@@ -261,26 +261,34 @@ pub fn run(cli: Cli, interrupt: &AtomicBool) -> Result<()> {
     }
 }
 
-fn load_config(path: Option<&Path>) -> Result<Config> {
-    Ok(match path {
+/// The configuration `track` and `batch` run with: the file (or the defaults) with the
+/// `--detector` and `--filter` overrides; `--fps`, when given, must be a positive number.
+fn effective_config(
+    path: Option<&Path>,
+    detector: Option<DetectorKind>,
+    filter: Option<FilterKind>,
+    fps: Option<f64>,
+) -> Result<Config> {
+    let mut cfg = match path {
         Some(p) => Config::load(p)?,
         None => Config::default(),
-    })
-}
-
-fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
-    let mut cfg = load_config(a.config.as_deref())?;
-    if let Some(d) = a.detector {
+    };
+    if let Some(d) = detector {
         cfg.detector.kind = d;
     }
-    if let Some(f) = a.filter {
+    if let Some(f) = filter {
         cfg.filter.kind = f;
     }
-    if let Some(f) = a.fps {
+    if let Some(f) = fps {
         if !(f.is_finite() && f > 0.0) {
             bail!("--fps must be a positive number, got {f}");
         }
     }
+    Ok(cfg)
+}
+
+fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
+    let cfg = effective_config(a.config.as_deref(), a.detector, a.filter, a.fps)?;
     if a.output.is_none()
         && a.csv.is_none()
         && a.frames_dir.is_none()

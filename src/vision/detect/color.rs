@@ -58,12 +58,7 @@ impl Detector for ColorBlobs {
         )
         .cv("color: morphology")?;
         let mut found = blobs(&self.tmp, self.cfg.motion_min_area_px, Point::new(0, 0))?;
-        if let Some(g) = gate {
-            found.retain(|d| {
-                (d.centre.x - g.centre.x).abs() <= g.half.x + self.cfg.search_margin_px
-                    && (d.centre.y - g.centre.y).abs() <= g.half.y + self.cfg.search_margin_px
-            });
-        }
+        super::retain_in_gate(&mut found, gate, self.cfg.search_margin_px);
         Ok(found)
     }
 

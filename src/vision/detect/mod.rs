@@ -77,6 +77,15 @@ pub trait Detector: Send {
     }
 }
 
+/// Keeps the blobs whose centres lie in `gate` widened by `margin` px (all of them without a gate).
+pub fn retain_in_gate(found: &mut Vec<Detection>, gate: Option<&Gate>, margin: f64) {
+    if let Some(g) = gate {
+        found.retain(|d| {
+            (d.centre.x - g.centre.x).abs() <= g.half.x + margin && (d.centre.y - g.centre.y).abs() <= g.half.y + margin
+        });
+    }
+}
+
 type Factory = fn(&DetectorConfig) -> Result<Box<dyn Detector>>;
 
 /// Every detector, by the name [`detector_name`] gives a configuration. To add one: a file in

@@ -163,12 +163,7 @@ impl Detector for MotionBlobs {
         .cv("motion: morphology")?;
         let roi = Mat::roi(&self.mask, inner).cv("motion: roi")?;
         let mut found = merge_nearby(blobs(&roi, self.cfg.motion_min_area_px, Point::new(inner.x, inner.y))?);
-        if let Some(g) = gate {
-            found.retain(|d| {
-                (d.centre.x - g.centre.x).abs() <= g.half.x + self.cfg.search_margin_px
-                    && (d.centre.y - g.centre.y).abs() <= g.half.y + self.cfg.search_margin_px
-            });
-        }
+        super::retain_in_gate(&mut found, gate, self.cfg.search_margin_px);
         Ok(found)
     }
 
