@@ -298,6 +298,10 @@ pub struct TrackingConfig {
     pub colour_veto_coasts: bool,
     /// When `colour_veto_coasts` is off, a vetoed detection updates the set with σ × this (≥ 1).
     pub colour_veto_sigma_factor: f64,
+    /// The colour extent (vision::extent): when the target's colours clearly fill a box around
+    /// the detection, the update uses the smallest strip holding both the detection ± σ and the
+    /// extent's centre ± σ of its sides (premise::hull).
+    pub extent_check: bool,
 }
 
 impl Default for TrackingConfig {
@@ -317,6 +321,7 @@ impl Default for TrackingConfig {
             verify_max_colour_distance: 0.5,
             colour_veto_coasts: false,
             colour_veto_sigma_factor: 1.0,
+            extent_check: true,
         }
     }
 }

@@ -173,7 +173,7 @@ impl AnyTrack {
 pub trait FrontEnd {
     /// Evidence, independent of the detector's own learning, that `d` lies on the target within
     /// `sigma` (the long-term memory located around it); `None` when there is none.
-    fn evidence(&mut self, d: &Detection, sigma: Vector2<f64>) -> Result<Option<Evidence>>;
+    fn evidence(&mut self, d: &Detection, sigma: Vector2<f64>, box_size: (f64, f64)) -> Result<Option<Evidence>>;
     /// The track (re)starts on `b` (`status` is `Init` or `Reset`) with this box size.
     fn start(&mut self, b: &BBox, status: TrackStatus, box_size: (f64, f64)) -> Result<()>;
     /// A verified detection was applied: learn from it; returns the tracked box size.
@@ -269,8 +269,13 @@ impl Lifecycle {
 
     /// The measurement bound per axis for the current box: `sigma_px + sigma_rel × side`.
     pub fn sigma(&self) -> Vector2<f64> {
+        self.sigma_for(self.box_size.0, self.box_size.1)
+    }
+
+    /// The measurement bound per axis for a `w × h` box.
+    pub fn sigma_for(&self, w: f64, h: f64) -> Vector2<f64> {
         let f = &self.cfg.filter;
-        Vector2::new(f.sigma_px + f.sigma_rel * self.box_size.0, f.sigma_px + f.sigma_rel * self.box_size.1)
+        Vector2::new(f.sigma_px + f.sigma_rel * w, f.sigma_px + f.sigma_rel * h)
     }
 
     /// Keeps the model's time step at the frames' own spacing (variable frame rate): a step that
@@ -344,8 +349,11 @@ impl Lifecycle {
         candidates.retain(|d| d.bbox.visible_fraction(view.width, view.height) >= min_visible);
         let mut step = match self.choose(view, &pred_scene, &candidates, sigma) {
             Some(d) => {
-                let e = fe.evidence(&d, sigma)?;
-                let u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
+                let e = fe.evidence(&d, sigma, self.box_size)?;
+                let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
+                if let Some(x) = e.and_then(|e| e.extent) {
+                    (u.shift, u.bound) = premise::hull(u.bound, x.offset, self.sigma_for(x.size.x, x.size.y));
+                }
                 if u.coast {
                     // Vetoed by the colour check: a miss, as if the detector had found nothing.
                     self.unmeasured(false, sigma)?
@@ -410,7 +418,7 @@ impl Lifecycle {
             self.box_size = fe.accepted(&d, self.box_size)?;
             return Ok(Step { status: TrackStatus::Reset, accepted: Some(d) });
         }
-        let z = view.scene_from_image.apply(&d.centre);
+        let z = view.scene_from_image.apply(&(d.centre + u.shift));
         let st = self.track.apply(Some(z), u.bound)?;
         if let Some(c) = self.compare.as_mut() {
             c.apply(Some(z), u.bound)?;
@@ -465,7 +473,7 @@ impl Lifecycle {
         else {
             return Ok(None);
         };
-        let e = fe.evidence(&d, sigma)?;
+        let e = fe.evidence(&d, sigma, self.box_size)?;
         if !premise::supports(&self.cfg.tracking, e.as_ref(), sigma) {
             return Ok(None);
         }
@@ -507,6 +515,7 @@ impl Lifecycle {
 mod tests {
     //! The lifecycle alone, on scripted detections and a scripted memory.
     use super::*;
+    use crate::track::premise::ExtentEvidence;
 
     /// A front end whose memory says what the script says, and which records what it was told.
     #[derive(Default)]
@@ -515,18 +524,21 @@ mod tests {
         verify: bool,
         /// The colour distance the evidence reports (None: unknown).
         colour: Option<f64>,
+        /// The target's colour extent the evidence reports (None: not clear).
+        extent: Option<ExtentEvidence>,
         starts: Vec<(BBox, TrackStatus)>,
         accepted: usize,
         unverified: usize,
     }
 
     impl FrontEnd for Script {
-        fn evidence(&mut self, _d: &Detection, _sigma: Vector2<f64>) -> Result<Option<Evidence>> {
+        fn evidence(&mut self, _d: &Detection, _sigma: Vector2<f64>, _size: (f64, f64)) -> Result<Option<Evidence>> {
             Ok(self.verify.then_some(Evidence {
                 score: 0.9,
                 score_at_detection: 0.9,
                 offset: Vector2::zeros(),
                 colour_distance: self.colour,
+                extent: self.extent,
             }))
         }
         fn start(&mut self, b: &BBox, status: TrackStatus, _box_size: (f64, f64)) -> Result<()> {
@@ -589,6 +601,35 @@ mod tests {
             );
         }
         assert_eq!((fe.accepted, fe.unverified), (30, 0));
+    }
+
+    /// A car that turns side-on grows from 20 to 50 px long while the detector's 20 px box stays
+    /// on its rear end, verified all along: its centre error ramps to 15 px, past σ = 3.4. With
+    /// the colour extent reporting the whole car, the set holds the true centre on every frame;
+    /// without it the truth leaves the set (the test can fail).
+    #[test]
+    fn a_detector_stuck_on_one_end_stays_bounded_by_the_colour_extent() {
+        let run = |with_extent: bool| -> Vec<bool> {
+            let cfg = Config::default();
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            let v = view(640.0);
+            (1..=30)
+                .map(|k| {
+                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+                    let len = 20.0 + k as f64;
+                    let d = det(truth.x - (len - W) / 2.0, truth.y);
+                    fe.extent =
+                        with_extent.then_some(ExtentEvidence { offset: truth - d.centre, size: Vector2::new(len, H) });
+                    let s = frame(&mut lc, &mut fe, &v, vec![d]);
+                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                    let e = lc.estimates(s.status, &v).0.unwrap();
+                    e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
+                })
+                .collect()
+        };
+        assert!(run(true).iter().all(|&inside| inside), "{:?}", run(true));
+        assert!(run(false).iter().any(|&inside| !inside), "without the extent the drift must show");
     }
 
     #[test]

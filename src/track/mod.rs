@@ -71,7 +71,7 @@ impl Tracker {
         Ok(Self {
             life: Lifecycle::new(&cfg, opts.compare, opts.fps)?,
             ego: EgoMotion::new(cfg.egomotion.clone()),
-            memory: Memory::new(&cfg.detector, cfg.tracking.verify_search_sigmas),
+            memory: Memory::new(&cfg.detector, cfg.tracking.verify_search_sigmas, cfg.tracking.extent_check),
             detector,
             acquirer,
             cfg,
@@ -258,8 +258,8 @@ impl<'a, 'f> Eyes<'a, 'f> {
 }
 
 impl FrontEnd for Eyes<'_, '_> {
-    fn evidence(&mut self, d: &Detection, sigma: Vector2<f64>) -> Result<Option<Evidence>> {
-        self.memory.evidence(self.detector, self.input, d, sigma)
+    fn evidence(&mut self, d: &Detection, sigma: Vector2<f64>, box_size: (f64, f64)) -> Result<Option<Evidence>> {
+        self.memory.evidence(self.detector, self.input, d, sigma, box_size)
     }
 
     fn start(&mut self, b: &BBox, status: TrackStatus, box_size: (f64, f64)) -> Result<()> {

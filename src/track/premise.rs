@@ -28,6 +28,33 @@ pub struct Evidence {
     /// The Bhattacharyya distance (0…1) between the first frame's colours and the detection
     /// box's; None when unknown (no colour model, or the box outside the frame).
     pub colour_distance: Option<f64>,
+    /// Where the target's colours say its box is (vision::extent), when they are clear.
+    pub extent: Option<ExtentEvidence>,
+}
+
+/// The box the target's colours fill around a detection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ExtentEvidence {
+    /// Its centre relative to the detection's (image px).
+    pub offset: Vector2<f64>,
+    /// Its sides (px).
+    pub size: Vector2<f64>,
+}
+
+/// The measurement a detection supports once the target's colours have placed its box: per axis
+/// the smallest interval holding both hypotheses — the detection's centre within `bound`, or the
+/// extent's centre (at `offset` from it) within `extent_sigma` (σ for the extent's own sides).
+/// Returns the interval's centre relative to the detection's, and its half-width.
+///
+/// A correlation filter keeps its box's aspect and may keep its size: on a turning or
+/// approaching car it sits on one end, its centre off by up to half the difference of the sides,
+/// and scores well. The colour extent sees the whole car, but has failure modes of its own (a
+/// shadow, cones of the car's colour). A strip holding both stays a bound as long as either
+/// premise holds, at the price of the disagreement's width.
+pub fn hull(bound: Vector2<f64>, offset: Vector2<f64>, extent_sigma: Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
+    let lo = (-bound).zip_map(&(offset - extent_sigma), f64::min);
+    let hi = bound.zip_map(&(offset + extent_sigma), f64::max);
+    ((lo + hi) / 2.0, (hi - lo) / 2.0)
 }
 
 /// True when `evidence` supports a detection whose centre error bound is `sigma` (per axis):
@@ -72,6 +99,9 @@ pub struct Use {
     pub bound: Vector2<f64>,
     /// The set was no longer vouched for and evidence is back: start the track again on it.
     pub restart: bool,
+    /// Where the measured centre lies relative to the detection's (image px): zero, or the
+    /// middle of [`hull`] when the target's colours placed its box.
+    pub shift: Vector2<f64>,
     /// The colour check vetoed the detection (evidence of being off the vehicle) and
     /// `colour_veto_coasts` is set: the frame is a miss — the set is predicted only (and stays
     /// guaranteed), nothing learns from the detection, and it counts towards `uncertain`.
@@ -98,6 +128,7 @@ impl Premise {
         Use {
             verified,
             bound: sigma * factor,
+            shift: Vector2::zeros(),
             restart: verified && self.uncertain(cfg),
             coast: vetoed && cfg.colour_veto_coasts,
         }
@@ -129,7 +160,7 @@ mod tests {
     use super::*;
 
     fn ev(score: f64, at: f64, dx: f64, dy: f64) -> Evidence {
-        Evidence { score, score_at_detection: at, offset: Vector2::new(dx, dy), colour_distance: None }
+        Evidence { score, score_at_detection: at, offset: Vector2::new(dx, dy), colour_distance: None, extent: None }
     }
 
     #[test]
@@ -182,6 +213,19 @@ mod tests {
         assert!(colour_agrees(&off, Some(1.0)), "a bar of 1 vetoes nothing");
     }
 
+    /// Hand-computed: detection ±3 on x holds [−3, 3]; the extent 10 px right ±5 holds [5, 15];
+    /// the hull [−3, 15] is centred 6 px right, 9 wide each side. On y the extent (±1 at 0)
+    /// lies inside the detection's ±2: nothing moves, the bound stays.
+    #[test]
+    fn the_hull_holds_both_the_detection_and_the_extent() {
+        let (shift, half) = hull(Vector2::new(3.0, 2.0), Vector2::new(10.0, 0.0), Vector2::new(5.0, 1.0));
+        assert_eq!(shift, Vector2::new(6.0, 0.0));
+        assert_eq!(half, Vector2::new(9.0, 2.0));
+        let (shift, half) = hull(Vector2::new(3.0, 3.0), Vector2::new(-1.0, 0.5), Vector2::new(3.0, 3.0));
+        assert_eq!(shift, Vector2::new(-0.5, 0.25));
+        assert_eq!(half, Vector2::new(3.5, 3.25));
+    }
+
     #[test]
     fn uncertain_after_the_configured_misses_until_verified() {
         let cfg = TrackingConfig { uncertain_after_misses: 3, ..Default::default() };
@@ -226,8 +270,13 @@ mod tests {
             let err = drift_per_frame * k as f64;
             let det = t + Vector2::new(err, 0.0);
             // The memory's peak is at the truth; its score falls as the detection leaves it.
-            let e =
-                Evidence { score: 0.9, score_at_detection: 0.9 - 0.05 * err, offset: t - det, colour_distance: None };
+            let e = Evidence {
+                score: 0.9,
+                score_at_detection: 0.9 - 0.05 * err,
+                offset: t - det,
+                colour_distance: None,
+                extent: None,
+            };
             let u = p.judge(&cfg, Some(&e), sigma);
             if u.verified {
                 assert!(err <= (1.0 + cfg.verify_agree_sigmas) * sigma_px, "frame {k}: error {err} verified");

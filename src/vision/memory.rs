@@ -7,27 +7,46 @@
 use crate::config::DetectorConfig;
 use crate::error::Result;
 use crate::geometry::BBox;
-use crate::track::premise::Evidence;
+use crate::track::premise::{Evidence, ExtentEvidence};
 use crate::track::result::{Detection, Gate, TrackStatus};
 use crate::vision::colour::ColourModel;
 use crate::vision::detect::{Appearance, DetectInput, Detector};
+use crate::vision::extent::ExtentModel;
 use nalgebra::Vector2;
+
+/// The extent counts only when the target's colours fill at least this margin of
+/// it on average and the ring just outside holds at most this share of that.
+const EXTENT_MIN_FILL: f64 = 0.3;
+const EXTENT_MAX_LEAK: f64 = 0.5;
+/// Its sides may differ from the extent located the frame before by this factor (from the
+/// tracked box's, the first time): an extent that jumps in size is not one thing seen twice.
+const EXTENT_STEP: f64 = 1.25;
+const EXTENT_FIRST: f64 = 1.5;
 
 pub struct Memory {
     own: Appearance,
     anchor: Appearance,
     /// The first frame's colours (never learns).
     colour: ColourModel,
+    /// The first frame's object colours against the surround's: the target's extent.
+    extent: ExtentModel,
+    /// Whether the extent is looked at (`tracking.extent_check`).
+    use_extent: bool,
+    /// The extent located at the previous evidence (clear or not); none after a (re)start.
+    last_extent: Option<BBox>,
     search_sigmas: f64,
     reacquire_min_score: f64,
 }
 
 impl Memory {
-    pub fn new(cfg: &DetectorConfig, search_sigmas: f64) -> Self {
+    pub fn new(cfg: &DetectorConfig, search_sigmas: f64, use_extent: bool) -> Self {
         Self {
             own: Appearance::new(cfg.clone()),
             anchor: Appearance::new(DetectorConfig { template_update_rate: 0.0, ..cfg.clone() }),
             colour: ColourModel::default(),
+            extent: ExtentModel::default(),
+            use_extent,
+            last_extent: None,
             search_sigmas,
             reacquire_min_score: cfg.reacquire_min_score,
         }
@@ -61,7 +80,9 @@ impl Memory {
         }
         if status == TrackStatus::Init || !self.colour.is_seeded() {
             self.colour.seed(input.bgr, b)?;
+            self.extent.seed(input.bgr, b)?;
         }
+        self.last_extent = None;
         if status == TrackStatus::Init || !self.anchor.is_seeded() {
             self.anchor.seed(input, b)
         } else {
@@ -79,6 +100,7 @@ impl Memory {
         input: &DetectInput<'_>,
         d: &Detection,
         sigma: Vector2<f64>,
+        box_size: (f64, f64),
     ) -> Result<Option<Evidence>> {
         let gate = Gate { centre: d.centre, half: sigma * self.search_sigmas };
         let look = |m: &mut Appearance| -> Result<Option<Evidence>> {
@@ -88,6 +110,7 @@ impl Memory {
                     score_at_detection: at,
                     offset: c - d.centre,
                     colour_distance: None,
+                    extent: None,
                 })
             }))
         };
@@ -100,7 +123,8 @@ impl Memory {
             }
         }
         let colour = self.colour.distance(input.bgr, &d.bbox)?;
-        Ok(best.map(|e| Evidence { colour_distance: colour, ..e }))
+        let extent = if self.use_extent { self.extent(input, d, box_size)? } else { None };
+        Ok(best.map(|e| Evidence { colour_distance: colour, extent, ..e }))
     }
 
     /// The learning template's own strong match in the gate, as a candidate beside the
@@ -121,6 +145,32 @@ impl Memory {
         }
         let (w, h) = box_size;
         Ok(Some(Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score }))
+    }
+
+    /// Where the target's colours say its box is around `d`, when they are clear about it
+    /// (the margins fill the box, little leaks into the ring outside it), the box holds `d`'s
+    /// centre, and its sides are close to the previous frame's extent's (or the tracked size's).
+    fn extent(
+        &mut self,
+        input: &DetectInput<'_>,
+        d: &Detection,
+        box_size: (f64, f64),
+    ) -> Result<Option<ExtentEvidence>> {
+        let Some(e) = self.extent.locate(input.bgr, &d.bbox)? else { return Ok(None) };
+        let (cx, cy) = e.bbox.centre();
+        let offset = Vector2::new(cx, cy) - d.centre;
+        let contains = offset.x.abs() <= e.bbox.w / 2.0 && offset.y.abs() <= e.bbox.h / 2.0;
+        let ((pw, ph), limit) = match self.last_extent {
+            Some(b) => ((b.w, b.h), EXTENT_STEP),
+            None => (box_size, EXTENT_FIRST),
+        };
+        let near = |a: f64, b: f64| a <= b * limit && b <= a * limit;
+        let clear = e.fill >= EXTENT_MIN_FILL && e.leak <= EXTENT_MAX_LEAK * e.fill;
+        self.last_extent = Some(e.bbox);
+        if !(clear && contains && near(e.bbox.w, pw) && near(e.bbox.h, ph)) {
+            return Ok(None);
+        }
+        Ok(Some(ExtentEvidence { offset, size: Vector2::new(e.bbox.w, e.bbox.h) }))
     }
 
     /// The Bhattacharyya distance between the first frame's colours and `b`'s.
@@ -145,6 +195,7 @@ impl Memory {
         if detector.learned_appearance() {
             self.own.follow(input, d.centre, box_size)?;
         }
+        self.extent.follow(input.bgr, &BBox::from_centre(d.centre.x, d.centre.y, box_size.0, box_size.1))?;
         self.anchor.follow(input, d.centre, box_size)
     }
 

@@ -4,6 +4,7 @@
 pub mod colour;
 pub mod detect;
 pub mod egomotion;
+pub mod extent;
 pub mod memory;
 pub mod ncc;
 pub mod overlay;
