@@ -56,10 +56,12 @@ fn car1_one_pass_beats_csrt_with_a_tight_guaranteed_ellipse() {
 
 /// Aerial clips on which the premise monitor keeps the guarantee honest (the bar:
 /// honest ≥ 0.95): a rotating night camera (S1301), a spinning car (DriftCar1), a truck growing
-/// from 11 to 63 px (truck4_2). The monitor must not reach it by vouching for nothing.
+/// from 11 to 63 px (truck4_2), a car turning side-on under a correlation filter that keeps its
+/// box's aspect (vot13_car, car16_2: the colour extent's hull). The monitor must not reach it by
+/// vouching for nothing.
 #[test]
 fn aerial_clips_vouch_only_for_sets_that_hold() {
-    for name in ["S1301", "DriftCar1", "truck4_2"] {
+    for name in ["S1301", "DriftCar1", "truck4_2", "vot13_car", "car16_2"] {
         let Some(m) = one_pass(&shared_data().join("uav").join(name), &format!("{name}.mp4")) else { continue };
         assert!(m.honest >= 0.95, "{name}: honest {:.3} of {} vouching frames", m.honest, m.vouching);
         assert!(m.vouching >= m.frames / 20, "{name}: vouches on {} of {} frames", m.vouching, m.frames);
