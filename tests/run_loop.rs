@@ -23,6 +23,10 @@ struct SynthSource {
     next: usize,
     fail_at: Option<usize>,
     interrupt_at: Option<(usize, Arc<AtomicBool>)>,
+    /// Frames in this range repeat the image of its first frame (a frozen camera feed), their
+    /// times going on.
+    freeze: std::ops::Range<usize>,
+    frozen: Mat,
 }
 
 impl FrameSource for SynthSource {
@@ -33,7 +37,14 @@ impl FrameSource for SynthSource {
         if self.fail_at == Some(self.next) {
             return Err(ellitrack::Error::input("memory", format!("frame {} is damaged", self.next + 1)));
         }
-        self.sc.render(self.next, &mut frame.image)?;
+        if self.freeze.contains(&self.next) && self.next > self.freeze.start {
+            self.frozen.copy_to(&mut frame.image).unwrap();
+        } else {
+            self.sc.render(self.next, &mut frame.image)?;
+            if self.next == self.freeze.start {
+                frame.image.copy_to(&mut self.frozen).unwrap();
+            }
+        }
         frame.index = self.next;
         frame.time_s = self.next as f64 / self.sc.opts.fps;
         self.next += 1;
@@ -129,7 +140,7 @@ fn every_frame_once_in_order_then_the_sinks_finish_once_with_the_summary() {
     let counted = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let j = Job { frames_done: Some(counted.clone()), ..job(&sc, &rec, true) };
     let truth = sc.truth().to_vec();
-    let source = SynthSource { sc, next: 0, fail_at: None, interrupt_at: None };
+    let source = SynthSource { sc, next: 0, fail_at: None, interrupt_at: None, freeze: 0..0, frozen: Mat::default() };
     let s = run(Config::default(), Box::new(source), j, &AtomicBool::new(false)).unwrap();
     let rec = rec.lock().unwrap();
     assert_eq!(s.frames, 40);
@@ -158,7 +169,8 @@ fn a_source_failing_mid_run_fails_the_run_and_finishes_no_sink() {
     let sc = scenario(30);
     let rec = Arc::new(Mutex::new(Recorded::default()));
     let j = job(&sc, &rec, true);
-    let source = SynthSource { sc, next: 0, fail_at: Some(12), interrupt_at: None };
+    let source =
+        SynthSource { sc, next: 0, fail_at: Some(12), interrupt_at: None, freeze: 0..0, frozen: Mat::default() };
     let e = run(Config::default(), Box::new(source), j, &AtomicBool::new(false)).unwrap_err().to_string();
     assert!(e.contains("frame 13 is damaged"), "{e}");
     let rec = rec.lock().unwrap();
@@ -173,7 +185,14 @@ fn an_interrupt_stops_between_frames_and_completes_the_outputs_for_the_frames_do
     let flag = Arc::new(AtomicBool::new(false));
     let j = job(&sc, &rec, false);
     // The flag is set once frame 20 has been read; frames already queued may still be processed.
-    let source = SynthSource { sc, next: 0, fail_at: None, interrupt_at: Some((20, flag.clone())) };
+    let source = SynthSource {
+        sc,
+        next: 0,
+        fail_at: None,
+        interrupt_at: Some((20, flag.clone())),
+        freeze: 0..0,
+        frozen: Mat::default(),
+    };
     let s = run(Config::default(), Box::new(source), j, &flag).unwrap();
     let rec = rec.lock().unwrap();
     assert!(s.interrupted);
@@ -181,4 +200,33 @@ fn an_interrupt_stops_between_frames_and_completes_the_outputs_for_the_frames_do
     assert_eq!(rec.results.len(), s.frames);
     assert_eq!(rec.finished, 1);
     assert_eq!(rec.frames_drawn, 0, "nothing drawn without a frame sink");
+}
+
+/// A frozen feed: frames 16–21 repeat frame 16's image while time goes on. The tracker must not
+/// update on them (a detection there would pin the target where it was) — they coast, the set
+/// growing by the process bound — and the true centre, moving on all the while, stays in every
+/// frame's set, through the block and after it; the first fresh frame updates again.
+#[test]
+fn a_frozen_block_coasts_and_the_truth_stays_in_the_set() {
+    let sc = scenario(45);
+    let rec = Arc::new(Mutex::new(Recorded::default()));
+    let j = job(&sc, &rec, false);
+    let truth = sc.truth().to_vec();
+    let source = SynthSource { sc, next: 0, fail_at: None, interrupt_at: None, freeze: 15..21, frozen: Mat::default() };
+    run(Config::default(), Box::new(source), j, &AtomicBool::new(false)).unwrap();
+    let rec = rec.lock().unwrap();
+    assert_eq!(rec.results.len(), 45);
+    for (r, t) in rec.results.iter().zip(&truth) {
+        let e = r.estimate.expect("tracked throughout");
+        let c = nalgebra::Vector2::new(t.cx, t.cy);
+        assert!(e.ellipse_in_image.mahalanobis2(&c) <= 1.0 + 1e-6, "frame {}: truth outside", r.index + 1);
+        if (16..21).contains(&r.index) {
+            assert_eq!(r.status.as_str(), "coast", "frame {}: a repeated image", r.index + 1);
+            assert!(r.detection.is_none());
+        }
+    }
+    let area = |k: usize| rec.results[k].estimate.unwrap().ellipse_in_image.area();
+    assert!((16..21).all(|k| area(k) > area(k - 1)), "the set grows through the block");
+    assert_eq!(rec.results[14].status.as_str(), "update");
+    assert_eq!(rec.results[21].status.as_str(), "update", "the first fresh frame updates");
 }

@@ -340,6 +340,31 @@ impl Lifecycle {
         Ok((pred_img, gate))
     }
 
+    /// After [`predict`](Self::predict), on a frame that repeats the previous one (a frozen or
+    /// duplicated frame: no new information): the prediction stands — the set grows by the
+    /// process bound and stays guaranteed — and nothing else changes. A detection on a stale
+    /// image would tell the filter the target stood still while time went on (a false lock), and
+    /// missing evidence that no image could have given is no sign of drift: the miss, outlier
+    /// and premise counts stay as they were. Lost only when the set has grown too large.
+    pub fn step_frozen(&mut self, view: &View) -> Result<Step> {
+        self.predicted_scene.take().expect("step follows predict");
+        let sigma = self.sigma();
+        self.track.apply(None, sigma)?;
+        if let Some(c) = self.compare.as_mut() {
+            c.apply(None, sigma)?;
+        }
+        let mut status =
+            if self.premise.uncertain(&self.cfg.tracking) { TrackStatus::Uncertain } else { TrackStatus::Coast };
+        if self.lost(view) {
+            self.track.clear();
+            if let Some(c) = self.compare.as_mut() {
+                c.clear();
+            }
+            status = TrackStatus::Lost;
+        }
+        Ok(Step { status, accepted: None })
+    }
+
     /// After [`predict`](Self::predict): picks among `candidates` (image px), checks the premise,
     /// and updates, coasts, resets, or declares the track uncertain or lost.
     pub fn step(&mut self, fe: &mut dyn FrontEnd, view: &View, mut candidates: Vec<Detection>) -> Result<Step> {
@@ -630,6 +655,41 @@ mod tests {
         };
         assert!(run(true).iter().all(|&inside| inside), "{:?}", run(true));
         assert!(run(false).iter().any(|&inside| !inside), "without the extent the drift must show");
+    }
+
+    /// A block of 40 frozen frames (more than uncertain_after_misses and lost_after_misses
+    /// allow for missing detections; the area limit lifted): every frame coasts, the set grows each frame and keeps
+    /// the truth (the vehicle moving on at 2 px/frame), no premise count moves, and the first
+    /// real frame after it updates as usual.
+    #[test]
+    fn a_frozen_block_coasts_without_counting_as_missing_evidence() {
+        let mut cfg = Config::default();
+        cfg.tracking.lost_after_misses = 20;
+        cfg.tracking.uncertain_after_misses = 10;
+        cfg.tracking.lost_area_ratio = 1e9;
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+        let v = view(640.0);
+        let truth = |k: usize| Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+        for k in 1..=5 {
+            assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(truth(k).x, 100.0)]).status, TrackStatus::Update);
+        }
+        let mut last_area = 0.0;
+        for k in 6..46 {
+            lc.predict(&v).unwrap();
+            let s = lc.step_frozen(&v).unwrap();
+            assert_eq!((s.status, s.accepted), (TrackStatus::Coast, None), "frozen frame {k}");
+            let e = lc.estimates(s.status, &v).0.unwrap();
+            assert!(e.ellipse_in_image.area() > last_area, "frame {k}: the set must grow");
+            last_area = e.ellipse_in_image.area();
+            assert!(e.ellipse_in_image.mahalanobis2(&truth(k)) <= 1.0 + 1e-9, "frame {k}: truth outside");
+        }
+        assert_eq!((lc.misses, lc.premise.unverified_frames()), (0, 0));
+        let s = frame(&mut lc, &mut fe, &v, vec![det(truth(46).x, 100.0)]);
+        assert_eq!(s.status, TrackStatus::Update);
+        let e = lc.estimates(s.status, &v).0.unwrap();
+        assert!(e.ellipse_in_image.mahalanobis2(&truth(46)) <= 1.0 + 1e-9);
+        assert!(e.ellipse_in_image.area() < last_area, "the detection shrinks the set again");
     }
 
     #[test]

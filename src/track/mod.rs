@@ -50,6 +50,9 @@ pub struct Tracker {
     acquirer: Option<Box<dyn Detector>>,
     memory: Memory,
     grey: Mat,
+    /// The previous frame's grey image (a frame that repeats it brings no new information).
+    prev_grey: Mat,
+    diff: Mat,
     /// The last estimated box, kept out of the camera-motion estimate.
     last_box: Option<BBox>,
     acquire_history: Vec<Detection>,
@@ -59,6 +62,10 @@ pub struct Tracker {
 /// A blob must stay within this share of its short side (at least 4 px) between frames to
 /// count as the same candidate during acquisition.
 const ACQUIRE_PERSISTENCE: f64 = 0.5;
+
+/// A frame none of whose grey levels differs from the previous frame's by more than this repeats
+/// it (a frozen or duplicated frame; re-encoding leaves a level or two of noise).
+const FROZEN_MAX_DIFF: f64 = 3.0;
 
 impl Tracker {
     pub fn new(cfg: Config, opts: TrackerOptions) -> Result<Self> {
@@ -77,6 +84,8 @@ impl Tracker {
             cfg,
             opts,
             grey: Mat::default(),
+            prev_grey: Mat::default(),
+            diff: Mat::default(),
             last_box: None,
             acquire_history: Vec::new(),
             frames_seen: 0,
@@ -108,9 +117,18 @@ impl Tracker {
         self.frames_seen += 1;
         self.life.follow_time_step(frame.time_s);
 
+        let frozen = !first_frame && self.repeats_previous(&grey)?;
         let (step, predicted_in_image) = if self.life.active() {
-            let (step, predicted) = self.track_frame(&input, &view)?;
+            let (step, predicted) = if frozen {
+                let (predicted, _) = self.life.predict(&view)?;
+                (self.life.step_frozen(&view)?, predicted)
+            } else {
+                self.track_frame(&input, &view)?
+            };
             (step, Some(predicted))
+        } else if frozen {
+            // Nothing to acquire on a repeated image: a blob "persisting" over it is no evidence.
+            (Step { status: TrackStatus::Lost, accepted: None }, None)
         } else {
             (self.start_or_acquire(&input, &view, first_frame)?, None)
         };
@@ -121,7 +139,10 @@ impl Tracker {
         if let Some(e) = &estimate {
             self.last_box = Some(e.bbox);
         }
-        self.end_frame(&input)?;
+        if !frozen {
+            self.end_frame(&input)?;
+        }
+        grey.copy_to(&mut self.prev_grey).cv("keeping the previous frame")?;
         self.grey = grey;
         Ok(FrameResult {
             index: frame.index,
@@ -136,6 +157,21 @@ impl Tracker {
             frame_width: fw,
             frame_height: fh,
         })
+    }
+
+    /// True when `grey` repeats the previous frame: no pixel differs by more than
+    /// FROZEN_MAX_DIFF grey levels (a frozen or duplicated frame, re-encoded). A moving target
+    /// or camera changes some pixels by far more; a scene in which truly nothing moves gives no
+    /// information about the target either.
+    fn repeats_previous(&mut self, grey: &Mat) -> Result<bool> {
+        if self.prev_grey.empty() || self.prev_grey.size().cv("frame size")? != grey.size().cv("frame size")? {
+            return Ok(false);
+        }
+        opencv::core::absdiff(grey, &self.prev_grey, &mut self.diff).cv("comparing with the previous frame")?;
+        let mut max = 0.0;
+        opencv::core::min_max_loc(&self.diff, None, Some(&mut max), None, None, &opencv::core::no_array())
+            .cv("comparing with the previous frame")?;
+        Ok(max <= FROZEN_MAX_DIFF)
     }
 
     /// No track yet or lost: start on the seed box (first frame), or acquire one.
