@@ -35,6 +35,10 @@ const MIN_SHRINK: f64 = 0.5;
 /// box, and bridges gaps up to this share of the box's side.
 const RUN_SHARE: f64 = 0.4;
 const RUN_GAP: f64 = 0.15;
+/// The grid the extent is searched on: a box's short side spans at least this many cells, every
+/// k-th pixel (k ≤ MAX_STRIDE); histograms sample the same way.
+const GRID_SIDE: f64 = 20.0;
+const MAX_STRIDE: usize = 8;
 /// A box with fewer pixels than this has no histogram.
 const MIN_PIXELS: usize = 16;
 
@@ -64,8 +68,9 @@ impl ExtentModel {
 
     /// Takes `b`'s colours as the target's for good, and its surroundings as the background.
     pub fn seed(&mut self, bgr: &Mat, b: &BBox) -> Result<()> {
-        let object = histogram(bgr, b, None)?;
-        let surround = histogram(bgr, &scaled(b, SURROUND_OUTER), Some(&scaled(b, SEED_SURROUND_INNER)))?;
+        let k = stride(b);
+        let object = histogram(bgr, b, None, k)?;
+        let surround = histogram(bgr, &scaled(b, SURROUND_OUTER), Some(&scaled(b, SEED_SURROUND_INNER)), k)?;
         if let (Some(o), Some(s)) = (object, surround) {
             self.object = o;
             self.surround = s;
@@ -79,7 +84,7 @@ impl ExtentModel {
         if !self.is_seeded() {
             return Ok(());
         }
-        if let Some(s) = histogram(bgr, &scaled(b, SURROUND_OUTER), Some(&scaled(b, SURROUND_INNER)))? {
+        if let Some(s) = histogram(bgr, &scaled(b, SURROUND_OUTER), Some(&scaled(b, SURROUND_INNER)), stride(b))? {
             for (m, v) in self.surround.iter_mut().zip(s) {
                 *m = *m * (1.0 - SURROUND_RATE) + v * SURROUND_RATE;
             }
@@ -104,7 +109,13 @@ impl ExtentModel {
         }
         let area = clip(&scaled(d, MAX_GROWTH * LOOK), bgr.cols(), bgr.rows());
         let Some(area) = area else { return Ok(None) };
-        let map = self.margins(bgr, area)?;
+        // The search runs on a grid of every k-th pixel, k such that the box's short side spans
+        // at least GRID_SIDE cells: the cost no longer grows with the target's size.
+        let k = stride(d);
+        let map = self.margins(bgr, area, k)?;
+        let (ox, oy, kf) = (area.x as f64, area.y as f64, k as f64);
+        let to_grid = |b: &BBox| BBox::new((b.x - ox) / kf, (b.y - oy) / kf, b.w / kf, b.h / kf);
+        let d = &to_grid(d);
         let mut b = *d;
         for _ in 0..ITERATIONS {
             let Some(next) = map.runs(&b) else { return Ok(None) };
@@ -122,19 +133,26 @@ impl ExtentModel {
         }
         let fill = map.mean(&b, None);
         let leak = map.mean(&scaled(&b, LOOK), Some(&b));
-        Ok(Some(Extent { bbox: b, fill, leak }))
+        let bbox = BBox::new(ox + b.x * kf, oy + b.y * kf, b.w * kf, b.h * kf);
+        Ok(Some(Extent { bbox, fill, leak }))
     }
 
-    /// The target-likelihood margin max(P − ½, 0) × 2 of each pixel of `area`.
-    fn margins(&self, bgr: &Mat, area: Rect) -> Result<Margins> {
-        let roi = Mat::roi(bgr, area).cv("extent: window")?;
-        let mut values = Vec::with_capacity((area.width * area.height) as usize);
-        for y in 0..area.height {
-            let row = roi.at_row::<Vec3b>(y).cv("extent: row")?;
-            values.extend(row.iter().map(|p| (self.likelihood[bin(p)] - 0.5).max(0.0) * 2.0));
+    /// The target-likelihood margin max(P − ½, 0) × 2 of every `k`-th pixel of `area`, on a grid
+    /// whose cell (i, j) is the frame's pixel (area.x + k·i, area.y + k·j).
+    fn margins(&self, bgr: &Mat, area: Rect, k: usize) -> Result<Margins> {
+        let (gw, gh) = ((area.width as usize).div_ceil(k), (area.height as usize).div_ceil(k));
+        let mut values = Vec::with_capacity(gw * gh);
+        for y in (area.y..area.y + area.height).step_by(k) {
+            let row = &bgr.at_row::<Vec3b>(y).cv("extent: row")?[area.x as usize..(area.x + area.width) as usize];
+            values.extend(row.iter().step_by(k).map(|p| (self.likelihood[bin(p)] - 0.5).max(0.0) * 2.0));
         }
-        Ok(Margins { area, values })
+        Ok(Margins { area: Rect::new(0, 0, gw as i32, gh as i32), values })
     }
+}
+
+/// The sampling stride for a box: its short side spans at least GRID_SIDE cells.
+fn stride(b: &BBox) -> usize {
+    ((b.w.min(b.h) / GRID_SIDE).floor() as usize).clamp(1, MAX_STRIDE)
 }
 
 fn bin(p: &Vec3b) -> usize {
@@ -157,15 +175,16 @@ fn clip(b: &BBox, w: i32, h: i32) -> Option<Rect> {
     (x1 > x0 && y1 > y0).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
 }
 
-/// The normalised colour histogram of the pixels of `outer` (clipped) not in `hole`.
-fn histogram(bgr: &Mat, outer: &BBox, hole: Option<&BBox>) -> Result<Option<Vec<f64>>> {
+/// The normalised colour histogram of every `k`-th pixel (both axes) of `outer` (clipped) not
+/// in `hole`.
+fn histogram(bgr: &Mat, outer: &BBox, hole: Option<&BBox>, k: usize) -> Result<Option<Vec<f64>>> {
     let Some(r) = clip(outer, bgr.cols(), bgr.rows()) else { return Ok(None) };
     let hole = hole.and_then(|h| clip(h, bgr.cols(), bgr.rows()));
     let mut hist = vec![0.0; BINS];
     let mut n = 0usize;
-    for y in r.y..r.y + r.height {
+    for y in (r.y..r.y + r.height).step_by(k) {
         let row = bgr.at_row::<Vec3b>(y).cv("extent: histogram row")?;
-        for x in r.x..r.x + r.width {
+        for x in (r.x..r.x + r.width).step_by(k) {
             if hole.is_some_and(|h| h.contains(opencv::core::Point::new(x, y))) {
                 continue;
             }
