@@ -7,7 +7,7 @@
 
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
-use opencv::core::{self, Mat, Rect, Vector};
+use opencv::core::{self, Mat, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -56,14 +56,11 @@ fn histogram(bgr: &Mat, b: &BBox, hsv: &mut Mat, hist: &mut Mat) -> Result<bool>
     if !b.is_valid() {
         return Ok(false);
     }
-    let x0 = (b.x.floor() as i32).max(0);
-    let y0 = (b.y.floor() as i32).max(0);
-    let x1 = ((b.x + b.w).ceil() as i32).min(bgr.cols());
-    let y1 = ((b.y + b.h).ceil() as i32).min(bgr.rows());
-    if x1 - x0 < MIN_SIDE_PX || y1 - y0 < MIN_SIDE_PX {
+    let Some(r) = crate::vision::pixel_rect(b, bgr.cols(), bgr.rows()) else { return Ok(false) };
+    if r.width < MIN_SIDE_PX || r.height < MIN_SIDE_PX {
         return Ok(false);
     }
-    let roi = Mat::roi(bgr, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("colour: box")?;
+    let roi = Mat::roi(bgr, r).cv("colour: box")?;
     imgproc::cvt_color(&roi, hsv, imgproc::COLOR_BGR2HSV, 0).cv("colour: HSV")?;
     let images: Vector<Mat> = Vector::from_iter([hsv.clone()]);
     imgproc::calc_hist(
@@ -82,6 +79,7 @@ fn histogram(bgr: &Mat, b: &BBox, hsv: &mut Mat, hist: &mut Mat) -> Result<bool>
 #[cfg(test)]
 mod tests {
     use super::*;
+    use opencv::core::Rect;
     use opencv::core::{Scalar, CV_8UC3};
 
     /// A 60×40 frame: a red 20×20 square on a blue background (BGR).

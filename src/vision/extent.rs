@@ -12,6 +12,7 @@
 
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
+use crate::vision::pixel_rect as clip;
 use opencv::core::{Mat, Rect, Vec3b};
 use opencv::prelude::*;
 
@@ -164,15 +165,6 @@ fn bin(p: &Vec3b) -> usize {
 fn scaled(b: &BBox, k: f64) -> BBox {
     let (cx, cy) = b.centre();
     BBox::from_centre(cx, cy, b.w * k, b.h * k)
-}
-
-/// `b` as whole pixels clipped to a `w × h` frame; None when nothing is left.
-fn clip(b: &BBox, w: i32, h: i32) -> Option<Rect> {
-    let x0 = (b.x.floor() as i32).max(0);
-    let y0 = (b.y.floor() as i32).max(0);
-    let x1 = ((b.x + b.w).ceil() as i32).min(w);
-    let y1 = ((b.y + b.h).ceil() as i32).min(h);
-    (x1 > x0 && y1 > y0).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
 }
 
 /// The normalised colour histogram of every `k`-th pixel (both axes) of `outer` (clipped) not

@@ -8,3 +8,15 @@ pub mod extent;
 pub mod memory;
 pub mod ncc;
 pub mod overlay;
+
+use crate::geometry::BBox;
+use opencv::core::Rect;
+
+/// The whole pixels `b` covers, clipped to a `w × h` frame; None when nothing is left.
+pub fn pixel_rect(b: &BBox, w: i32, h: i32) -> Option<Rect> {
+    let x0 = (b.x.floor() as i32).max(0);
+    let y0 = (b.y.floor() as i32).max(0);
+    let x1 = ((b.x + b.w).ceil() as i32).min(w);
+    let y1 = ((b.y + b.h).ceil() as i32).min(h);
+    (x1 > x0 && y1 > y0).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
+}
