@@ -342,9 +342,8 @@ impl Lifecycle {
         let sigma = self.sigma();
         let min_visible = self.cfg.tracking.min_visible_fraction;
         candidates.retain(|d| d.bbox.visible_fraction(view.width, view.height) >= min_visible);
-        let mut step = match self.choose(view, &pred_scene, &candidates, sigma) {
-            Some(d) => {
-                let e = fe.evidence(&d, sigma)?;
+        let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma)? {
+            Some((d, e)) => {
                 let u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
                 if u.coast {
                     // Vetoed by the colour check: a miss, as if the detector had found nothing.
@@ -377,27 +376,38 @@ impl Lifecycle {
         Ok(step)
     }
 
-    /// Among the candidates the set allows (any, once the set is no longer vouched for), the one
-    /// nearest the predicted centre.
+    /// Among the candidates the set allows, the one nearest the predicted centre, with the
+    /// memory's evidence for it. Once the set is no longer vouched for, any candidate is allowed
+    /// and the nearest one the memory vouches for is chosen (the set no longer tells the target
+    /// from a detector that drifted; the memory does), else the nearest.
     fn choose(
         &self,
+        fe: &mut dyn FrontEnd,
         view: &View,
         pred_scene: &Ellipse2,
         candidates: &[Detection],
         sigma: Vector2<f64>,
-    ) -> Option<Detection> {
+    ) -> Result<Option<(Detection, Option<Evidence>)>> {
         let uncertain = self.premise.uncertain(&self.cfg.tracking);
-        let mut best: Option<(f64, Detection)> = None;
-        for d in candidates {
-            let z = view.scene_from_image.apply(&d.centre);
-            if uncertain || self.track.consistent(z, sigma) {
-                let m = pred_scene.mahalanobis2(&z);
-                if best.as_ref().map(|b| m < b.0).unwrap_or(true) {
-                    best = Some((m, *d));
+        let mut allowed: Vec<(f64, Detection)> = candidates
+            .iter()
+            .filter_map(|d| {
+                let z = view.scene_from_image.apply(&d.centre);
+                (uncertain || self.track.consistent(z, sigma)).then(|| (pred_scene.mahalanobis2(&z), *d))
+            })
+            .collect();
+        allowed.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let Some(&(_, nearest)) = allowed.first() else { return Ok(None) };
+        let first = fe.evidence(&nearest, sigma)?;
+        if uncertain && !premise::supports(&self.cfg.tracking, first.as_ref(), sigma) {
+            for &(_, d) in &allowed[1..] {
+                let e = fe.evidence(&d, sigma)?;
+                if premise::supports(&self.cfg.tracking, e.as_ref(), sigma) {
+                    return Ok(Some((d, e)));
                 }
             }
         }
-        best.map(|(_, d)| d)
+        Ok(Some((nearest, first)))
     }
 
     /// Uses the chosen detection as the premise check said: a restart when evidence is back
@@ -515,14 +525,17 @@ mod tests {
         verify: bool,
         /// The colour distance the evidence reports (None: unknown).
         colour: Option<f64>,
+        /// When set, the memory agrees only at a detection centred here (overrides `verify`).
+        verify_at: Option<Vector2<f64>>,
         starts: Vec<(BBox, TrackStatus)>,
         accepted: usize,
         unverified: usize,
     }
 
     impl FrontEnd for Script {
-        fn evidence(&mut self, _d: &Detection, _sigma: Vector2<f64>) -> Result<Option<Evidence>> {
-            Ok(self.verify.then_some(Evidence {
+        fn evidence(&mut self, d: &Detection, _sigma: Vector2<f64>) -> Result<Option<Evidence>> {
+            let verify = self.verify_at.map(|c| (d.centre - c).norm() < 1e-9).unwrap_or(self.verify);
+            Ok(verify.then_some(Evidence {
                 score: 0.9,
                 score_at_detection: 0.9,
                 offset: Vector2::zeros(),
@@ -749,6 +762,38 @@ mod tests {
             assert_eq!(s.status, if coasts { TrackStatus::Reset } else { TrackStatus::Update });
             assert_eq!(s.accepted, Some(det(102.0, 200.0)));
         }
+    }
+
+    /// Once uncertain, the set no longer tells the target from a detector that drifted: the
+    /// nearest candidate the memory vouches for restarts the track, though another lies nearer
+    /// the prediction; with none vouched for, the nearest is used. While the set is vouched for,
+    /// a vouched-for candidate outside it is not used at all.
+    #[test]
+    fn once_uncertain_the_nearest_verified_candidate_restarts_the_track() {
+        let mut cfg = Config::default();
+        cfg.tracking.uncertain_after_misses = 3;
+        let at = Vector2::new(130.0, 200.0);
+        let mut fe = Script { verify_at: Some(at), ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        let v = view(640.0);
+        let both = || vec![det(100.0, 200.0), det(at.x, at.y)];
+        use TrackStatus::*;
+        // 30 px off is outside the set (σ ≈ 3.4 px): the unverified near one is used.
+        for want in [Update, Update, Uncertain] {
+            let s = frame(&mut lc, &mut fe, &v, both());
+            assert_eq!((s.status, s.accepted), (want, Some(det(100.0, 200.0))));
+        }
+        assert_eq!(fe.starts.len(), 1);
+        fe.verify_at = Some(Vector2::new(-1.0, -1.0));
+        let s = frame(&mut lc, &mut fe, &v, both());
+        assert_eq!((s.status, s.accepted), (Uncertain, Some(det(100.0, 200.0))), "none vouched for: the nearest");
+        fe.verify_at = Some(at);
+        let s = frame(&mut lc, &mut fe, &v, both());
+        assert_eq!((s.status, s.accepted), (Reset, Some(det(at.x, at.y))));
+        assert_eq!(fe.starts.last(), Some(&(det(at.x, at.y).bbox, Reset)));
+        let e = lc.estimates(Reset, &v).0.unwrap();
+        assert!((e.centre_in_image - at).norm() < 1e-9);
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(at.x, at.y)]).status, Update);
     }
 
     #[test]
