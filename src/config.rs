@@ -298,6 +298,18 @@ pub struct TrackingConfig {
     pub colour_veto_coasts: bool,
     /// When `colour_veto_coasts` is off, a vetoed detection updates the set with σ × this (≥ 1).
     pub colour_veto_sigma_factor: f64,
+    /// The anchor (the first frame's template) turns in the image plane in steps of this many
+    /// degrees (0: never; else a divisor of 360 from 5 on): it follows a target that turns, or a
+    /// camera that rolls, as it follows the tracked size, without learning appearance.
+    pub anchor_turn_step_deg: f64,
+    /// Every this many verified frames, the anchor turns to a neighbouring pose that matches the
+    /// detection clearly better.
+    pub anchor_turn_every: u32,
+    /// While uncertain, every `reacquire_every` frames the anchor in every pose at these
+    /// multiples of the tracked size is searched around the set (the gate widened by the box);
+    /// a match of at least `detector.reacquire_min_score` with the first frame's colours is a
+    /// candidate, which the turned anchor then vouches for (empty: no search).
+    pub uncertain_search_scales: Vec<f64>,
 }
 
 impl Default for TrackingConfig {
@@ -317,6 +329,9 @@ impl Default for TrackingConfig {
             verify_max_colour_distance: 0.5,
             colour_veto_coasts: false,
             colour_veto_sigma_factor: 1.0,
+            anchor_turn_step_deg: 15.0,
+            anchor_turn_every: 3,
+            uncertain_search_scales: vec![0.8, 1.0, 1.25],
         }
     }
 }
@@ -650,6 +665,17 @@ impl TrackingConfig {
                 format!("must be at least 1, got {}", self.colour_veto_sigma_factor),
             ));
         }
+        let step = self.anchor_turn_step_deg;
+        let divides = (5.0..=180.0).contains(&step) && ((360.0 / step).round() * step - 360.0).abs() < 1e-6;
+        if !(step == 0.0 || divides) {
+            return Err(
+                c.bad("tracking.anchor_turn_step_deg", format!("must be 0 or a divisor of 360 in 5…180, got {step}"))
+            );
+        }
+        c.at_least_one("tracking.anchor_turn_every", self.anchor_turn_every)?;
+        if let Some(bad) = self.uncertain_search_scales.iter().find(|s| !(s.is_finite() && **s > 0.0 && **s <= 10.0)) {
+            return Err(c.bad("tracking.uncertain_search_scales", format!("must be in (0, 10], got {bad}")));
+        }
         c.at_least_one("tracking.uncertain_after_misses", self.uncertain_after_misses)
     }
 }
@@ -684,6 +710,14 @@ mod tests {
         assert_eq!((cfg.output.encoder, cfg.output.h264_preset), (ClipEncoder::Opencv, H264Preset::Veryfast));
         let e = Config::from_toml("[output]\nh264_crf = 60\n", "x.toml").unwrap_err();
         assert!(e.to_string().contains("output.h264_crf"), "{e}");
+        for bad in ["anchor_turn_step_deg = 7.0", "anchor_turn_step_deg = 2.0", "uncertain_search_scales = [1.0, 0.0]"]
+        {
+            let e = Config::from_toml(&format!("[tracking]\n{bad}\n"), "x.toml").unwrap_err();
+            assert!(e.to_string().contains(bad.split(' ').next().unwrap()), "{bad}: {e}");
+        }
+        for good in ["anchor_turn_step_deg = 0.0", "anchor_turn_step_deg = 22.5", "uncertain_search_scales = []"] {
+            Config::from_toml(&format!("[tracking]\n{good}\n"), "x.toml").unwrap();
+        }
         let e = Config::from_toml("[output]\nh264_preset = \"quick\"\n", "x.toml").unwrap_err();
         assert!(e.to_string().contains("unknown variant"), "{e}");
     }

@@ -216,6 +216,8 @@ pub struct Lifecycle {
     box_size: (f64, f64),
     /// Frames spent lost since the last track (for `reacquire_every`).
     lost_frames: u64,
+    /// Frames spent uncertain in a row (for `reacquire_every`).
+    uncertain_frames: u64,
     /// The previous frame's time and the time step the model is built for, s.
     last_time_s: Option<f64>,
     dt: f64,
@@ -241,6 +243,7 @@ impl Lifecycle {
             outliers: 0,
             box_size: (0.0, 0.0),
             lost_frames: 0,
+            uncertain_frames: 0,
             last_time_s: None,
             dt: 1.0 / fps,
             predicted_scene: None,
@@ -297,6 +300,23 @@ impl Lifecycle {
     pub fn reacquire_due(&mut self) -> bool {
         self.lost_frames += 1;
         (self.lost_frames - 1).is_multiple_of(self.cfg.tracking.reacquire_every as u64)
+    }
+
+    /// True while the set is no longer vouched for (`uncertain`): the memory may look for the
+    /// target around it.
+    pub fn uncertain(&self) -> bool {
+        self.active() && self.premise.uncertain(&self.cfg.tracking)
+    }
+
+    /// While uncertain: true on the frames the memory's wider search is due (the first
+    /// uncertain frame, then every `reacquire_every`-th); false otherwise.
+    pub fn uncertain_search_due(&mut self) -> bool {
+        if !self.uncertain() {
+            self.uncertain_frames = 0;
+            return false;
+        }
+        self.uncertain_frames += 1;
+        (self.uncertain_frames - 1).is_multiple_of(self.cfg.tracking.reacquire_every as u64)
     }
 
     /// Starts (or restarts) the track on `b`, bounded by σ for its size.
@@ -820,6 +840,28 @@ mod tests {
         lc.start(&mut fe, &view(640.0), &BBox::from_centre(100.0, 100.0, W, H), TrackStatus::Init).unwrap();
         assert!(lc.reacquire_due());
         assert!(!lc.reacquire_due());
+    }
+
+    /// The memory's wider search while uncertain: due on the first uncertain frame, then every
+    /// `reacquire_every`-th, never while the set is vouched for; a restart ends it.
+    #[test]
+    fn uncertain_searches_run_every_reacquire_every_uncertain_frames_from_the_first() {
+        let mut cfg = Config::default();
+        cfg.tracking.reacquire_every = 2;
+        cfg.tracking.uncertain_after_misses = 2;
+        let mut fe = Script::default();
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        let v = view(640.0);
+        let mut due = Vec::new();
+        for _ in 0..6 {
+            due.push(lc.uncertain_search_due());
+            frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+        }
+        // Two unverified frames make it uncertain: the search is due on the 3rd, 5th, …
+        assert_eq!(due, [false, false, true, false, true, false]);
+        fe.verify = true;
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status, TrackStatus::Reset);
+        assert!(!lc.uncertain_search_due());
     }
 
     #[test]

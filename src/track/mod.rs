@@ -71,7 +71,11 @@ impl Tracker {
         Ok(Self {
             life: Lifecycle::new(&cfg, opts.compare, opts.fps)?,
             ego: EgoMotion::new(cfg.egomotion.clone()),
-            memory: Memory::new(&cfg.detector, cfg.tracking.verify_search_sigmas),
+            memory: Memory::new(&cfg.detector, cfg.tracking.verify_search_sigmas).with_poses(
+                &cfg.detector,
+                cfg.tracking.anchor_turn_step_deg,
+                cfg.tracking.anchor_turn_every,
+            ),
             detector,
             acquirer,
             cfg,
@@ -172,8 +176,37 @@ impl Tracker {
                 candidates.push(d);
             }
         }
+        if self.life.uncertain_search_due() {
+            if let Some(d) = self.search_around(input, &gate)? {
+                candidates.push(d);
+            }
+        }
         let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
         Ok((self.life.step(&mut eyes, view, candidates)?, pred_img))
+    }
+
+    /// No longer vouched for: the anchor in every pose, at `uncertain_search_scales` × the
+    /// tracked size, in the gate widened by the box on each side (the detector may have drifted
+    /// off the target, or the target turned away from the anchor's pose). A match of at least
+    /// `reacquire_min_score`, wholly in the frame and with the first frame's colours, turns the
+    /// anchor to it and is a candidate.
+    fn search_around(&mut self, input: &DetectInput<'_>, gate: &Gate) -> Result<Option<Detection>> {
+        let scales = &self.cfg.tracking.uncertain_search_scales;
+        if scales.is_empty() {
+            return Ok(None);
+        }
+        let size = self.life.box_size();
+        let window = Gate { centre: gate.centre, half: gate.half + Vector2::new(size.0, size.1) };
+        let Some(found) = self.memory.search_poses(input, &window, size, scales)? else { return Ok(None) };
+        let b = BBox::from_centre(found.centre.x, found.centre.y, found.size.0, found.size.1);
+        let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
+        if found.score < self.cfg.detector.reacquire_min_score || !b.inside(w, h) {
+            return Ok(None);
+        }
+        if !premise::colour_agrees(&self.cfg.tracking, self.memory.colour_distance(input, &b)?) {
+            return Ok(None);
+        }
+        Ok(Some(self.memory.adopt(&found)))
     }
 
     /// Finds a target to start on. With a template (after a loss) only the appearance detector

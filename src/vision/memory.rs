@@ -11,6 +11,7 @@ use crate::track::premise::Evidence;
 use crate::track::result::{Detection, Gate, TrackStatus};
 use crate::vision::colour::ColourModel;
 use crate::vision::detect::{Appearance, DetectInput, Detector};
+use crate::vision::pose::{AnchorPoses, Found};
 use nalgebra::Vector2;
 
 pub struct Memory {
@@ -18,6 +19,8 @@ pub struct Memory {
     anchor: Appearance,
     /// The first frame's colours (never learns).
     colour: ColourModel,
+    /// The anchor turned in the image plane (its pose follows a turning target).
+    poses: AnchorPoses,
     search_sigmas: f64,
     reacquire_min_score: f64,
 }
@@ -28,9 +31,17 @@ impl Memory {
             own: Appearance::new(cfg.clone()),
             anchor: Appearance::new(DetectorConfig { template_update_rate: 0.0, ..cfg.clone() }),
             colour: ColourModel::default(),
+            poses: AnchorPoses::new(cfg, 0.0, 0),
             search_sigmas,
             reacquire_min_score: cfg.reacquire_min_score,
         }
+    }
+
+    /// Lets the anchor turn: poses every `step_deg` degrees, the neighbouring ones looked at
+    /// every `every` verified frames (see [`AnchorPoses`]).
+    pub fn with_poses(mut self, cfg: &DetectorConfig, step_deg: f64, every: u32) -> Self {
+        self.poses = AnchorPoses::new(cfg, step_deg, every);
+        self
     }
 
     /// The learning template: the detector's own when it is a template matcher.
@@ -63,7 +74,8 @@ impl Memory {
             self.colour.seed(input.bgr, b)?;
         }
         if status == TrackStatus::Init || !self.anchor.is_seeded() {
-            self.anchor.seed(input, b)
+            self.anchor.seed(input, b)?;
+            self.poses.seed(input.grey, b, &self.anchor)
         } else {
             let (cx, cy) = b.centre();
             self.anchor.follow(input, Vector2::new(cx, cy), box_size)
@@ -145,7 +157,37 @@ impl Memory {
         if detector.learned_appearance() {
             self.own.follow(input, d.centre, box_size)?;
         }
-        self.anchor.follow(input, d.centre, box_size)
+        self.anchor.follow(input, d.centre, box_size)?;
+        self.poses.follow(&mut self.anchor, input.grey, d.centre, box_size)
+    }
+
+    /// The anchor in every pose at `scales` × `box_size` in `window` (no track vouched for):
+    /// its best match, for [`Self::adopt`] once it is found good enough.
+    pub fn search_poses(
+        &mut self,
+        input: &DetectInput<'_>,
+        window: &Gate,
+        box_size: (f64, f64),
+        scales: &[f64],
+    ) -> Result<Option<Found>> {
+        if !self.anchor.is_seeded() {
+            return Ok(None);
+        }
+        self.poses.search(input.grey, window, box_size, scales)
+    }
+
+    /// Turns the anchor to what [`Self::search_poses`] found (pose and size), so it vouches
+    /// for it; returns it as a detection.
+    pub fn adopt(&mut self, found: &Found) -> Detection {
+        self.poses.turn(&mut self.anchor, found.pose);
+        self.anchor.follow_size(found.size);
+        let b = BBox::from_centre(found.centre.x, found.centre.y, found.size.0, found.size.1);
+        Detection { bbox: b, centre: found.centre, score: found.score }
+    }
+
+    /// The anchor's pose, degrees.
+    pub fn anchor_angle_deg(&self) -> f64 {
+        self.poses.angle_deg()
     }
 
     /// An unverified detection taught the detector: the memory only follows the size.

@@ -7,3 +7,4 @@ pub mod egomotion;
 pub mod memory;
 pub mod ncc;
 pub mod overlay;
+pub mod pose;

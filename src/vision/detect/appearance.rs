@@ -19,7 +19,7 @@ use opencv::prelude::*;
 /// Smallest template side in px.
 const MIN_TEMPLATE_PX: i32 = 4;
 /// Longest template side matched by [`Appearance::locate`]; larger targets are matched shrunk.
-const LOCATE_MAX_SIDE_PX: f64 = 96.0;
+pub const LOCATE_MAX_SIDE_PX: f64 = 96.0;
 
 pub struct Appearance {
     cfg: DetectorConfig,
@@ -138,11 +138,17 @@ impl Appearance {
     /// window shrunk so the template's long side is `LOCATE_MAX_SIDE_PX` (the cost of NCC grows
     /// with the template's area; the peak is refined to sub-pixel and mapped back).
     pub fn locate(&mut self, grey: &Mat, gate: &Gate) -> Result<Option<(Vector2<f64>, f64)>> {
+        self.locate_shrunk(grey, gate, LOCATE_MAX_SIDE_PX)
+    }
+
+    /// [`Self::locate`] with the template's long side shrunk to at most `max_side` px (a coarse,
+    /// cheaper look: the peak's precision is about the shrink factor's inverse in image px).
+    pub fn locate_shrunk(&mut self, grey: &Mat, gate: &Gate, max_side: f64) -> Result<Option<(Vector2<f64>, f64)>> {
         if !self.is_seeded() {
             return Ok(None);
         }
         let long = (self.base_w.max(self.base_h) * self.scale).max(1.0);
-        let f = (LOCATE_MAX_SIDE_PX / long).min(1.0);
+        let f = (max_side / long).min(1.0);
         if f >= 1.0 {
             self.locate_scale = 1.0;
             return self.match_at(grey, gate, self.scale);
@@ -201,6 +207,19 @@ impl Appearance {
         self.scale = (size.0 * size.1 / (self.base_w * self.base_h)).sqrt();
         self.last_scale = self.scale;
         self.blend(input.grey, centre)
+    }
+
+    /// Replaces the template by `t` (f32 grey, e.g. the first frame's target turned), keeping
+    /// the scale: the box becomes `t`'s size times the current scale.
+    pub fn set_template(&mut self, t: Mat) {
+        self.base_w = t.cols() as f64;
+        self.base_h = t.rows() as f64;
+        self.template = t;
+    }
+
+    /// The template (f32 grey, at the base size; empty until seeded).
+    pub fn template_mat(&self) -> &Mat {
+        &self.template
     }
 
     /// Follows the tracked size only (the template does not learn).
