@@ -216,6 +216,8 @@ pub struct Lifecycle {
     box_size: (f64, f64),
     /// Frames spent lost since the last track (for `reacquire_every`).
     lost_frames: u64,
+    /// Frames spent uncertain in a row (for `reacquire_every`).
+    uncertain_frames: u64,
     /// The previous frame's time and the time step the model is built for, s.
     last_time_s: Option<f64>,
     dt: f64,
@@ -241,6 +243,7 @@ impl Lifecycle {
             outliers: 0,
             box_size: (0.0, 0.0),
             lost_frames: 0,
+            uncertain_frames: 0,
             last_time_s: None,
             dt: 1.0 / fps,
             predicted_scene: None,
@@ -302,6 +305,23 @@ impl Lifecycle {
     pub fn reacquire_due(&mut self) -> bool {
         self.lost_frames += 1;
         (self.lost_frames - 1).is_multiple_of(self.cfg.tracking.reacquire_every as u64)
+    }
+
+    /// True while the set is no longer vouched for (`uncertain`): the memory may look for the
+    /// target around it.
+    pub fn uncertain(&self) -> bool {
+        self.active() && self.premise.uncertain(&self.cfg.tracking)
+    }
+
+    /// While uncertain: true on the frames the memory's wider search is due (the first
+    /// uncertain frame, then every `reacquire_every`-th); false otherwise.
+    pub fn uncertain_search_due(&mut self) -> bool {
+        if !self.uncertain() {
+            self.uncertain_frames = 0;
+            return false;
+        }
+        self.uncertain_frames += 1;
+        (self.uncertain_frames - 1).is_multiple_of(self.cfg.tracking.reacquire_every as u64)
     }
 
     /// Starts (or restarts) the track on `b`, bounded by σ for its size.
@@ -372,9 +392,8 @@ impl Lifecycle {
         let sigma = self.sigma();
         let min_visible = self.cfg.tracking.min_visible_fraction;
         candidates.retain(|d| d.bbox.visible_fraction(view.width, view.height) >= min_visible);
-        let mut step = match self.choose(view, &pred_scene, &candidates, sigma) {
-            Some(d) => {
-                let e = fe.evidence(&d, sigma, self.box_size)?;
+        let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma)? {
+            Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
                 if let Some(x) = e.and_then(|e| e.extent) {
                     (u.shift, u.bound) = premise::hull(u.bound, x.offset, self.sigma_for(x.size.x, x.size.y));
@@ -410,27 +429,38 @@ impl Lifecycle {
         Ok(step)
     }
 
-    /// Among the candidates the set allows (any, once the set is no longer vouched for), the one
-    /// nearest the predicted centre.
+    /// Among the candidates the set allows, the one nearest the predicted centre, with the
+    /// memory's evidence for it. Once the set is no longer vouched for, any candidate is allowed
+    /// and the nearest one the memory vouches for is chosen (the set no longer tells the target
+    /// from a detector that drifted; the memory does), else the nearest.
     fn choose(
         &self,
+        fe: &mut dyn FrontEnd,
         view: &View,
         pred_scene: &Ellipse2,
         candidates: &[Detection],
         sigma: Vector2<f64>,
-    ) -> Option<Detection> {
+    ) -> Result<Option<(Detection, Option<Evidence>)>> {
         let uncertain = self.premise.uncertain(&self.cfg.tracking);
-        let mut best: Option<(f64, Detection)> = None;
-        for d in candidates {
-            let z = view.scene_from_image.apply(&d.centre);
-            if uncertain || self.track.consistent(z, sigma) {
-                let m = pred_scene.mahalanobis2(&z);
-                if best.as_ref().map(|b| m < b.0).unwrap_or(true) {
-                    best = Some((m, *d));
+        let mut allowed: Vec<(f64, Detection)> = candidates
+            .iter()
+            .filter_map(|d| {
+                let z = view.scene_from_image.apply(&d.centre);
+                (uncertain || self.track.consistent(z, sigma)).then(|| (pred_scene.mahalanobis2(&z), *d))
+            })
+            .collect();
+        allowed.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let Some(&(_, nearest)) = allowed.first() else { return Ok(None) };
+        let first = fe.evidence(&nearest, sigma, self.box_size)?;
+        if uncertain && !premise::supports(&self.cfg.tracking, first.as_ref(), sigma) {
+            for &(_, d) in &allowed[1..] {
+                let e = fe.evidence(&d, sigma, self.box_size)?;
+                if premise::supports(&self.cfg.tracking, e.as_ref(), sigma) {
+                    return Ok(Some((d, e)));
                 }
             }
         }
-        best.map(|(_, d)| d)
+        Ok(Some((nearest, first)))
     }
 
     /// Uses the chosen detection as the premise check said: a restart when evidence is back
@@ -551,14 +581,17 @@ mod tests {
         colour: Option<f64>,
         /// The target's colour extent the evidence reports (None: not clear).
         extent: Option<ExtentEvidence>,
+        /// When set, the memory agrees only at a detection centred here (overrides `verify`).
+        verify_at: Option<Vector2<f64>>,
         starts: Vec<(BBox, TrackStatus)>,
         accepted: usize,
         unverified: usize,
     }
 
     impl FrontEnd for Script {
-        fn evidence(&mut self, _d: &Detection, _sigma: Vector2<f64>, _size: (f64, f64)) -> Result<Option<Evidence>> {
-            Ok(self.verify.then_some(Evidence {
+        fn evidence(&mut self, d: &Detection, _sigma: Vector2<f64>, _size: (f64, f64)) -> Result<Option<Evidence>> {
+            let verify = self.verify_at.map(|c| (d.centre - c).norm() < 1e-9).unwrap_or(self.verify);
+            Ok(verify.then_some(Evidence {
                 score: 0.9,
                 score_at_detection: 0.9,
                 offset: Vector2::zeros(),
@@ -852,6 +885,38 @@ mod tests {
         }
     }
 
+    /// Once uncertain, the set no longer tells the target from a detector that drifted: the
+    /// nearest candidate the memory vouches for restarts the track, though another lies nearer
+    /// the prediction; with none vouched for, the nearest is used. While the set is vouched for,
+    /// a vouched-for candidate outside it is not used at all.
+    #[test]
+    fn once_uncertain_the_nearest_verified_candidate_restarts_the_track() {
+        let mut cfg = Config::default();
+        cfg.tracking.uncertain_after_misses = 3;
+        let at = Vector2::new(130.0, 200.0);
+        let mut fe = Script { verify_at: Some(at), ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        let v = view(640.0);
+        let both = || vec![det(100.0, 200.0), det(at.x, at.y)];
+        use TrackStatus::*;
+        // 30 px off is outside the set (σ ≈ 3.4 px): the unverified near one is used.
+        for want in [Update, Update, Uncertain] {
+            let s = frame(&mut lc, &mut fe, &v, both());
+            assert_eq!((s.status, s.accepted), (want, Some(det(100.0, 200.0))));
+        }
+        assert_eq!(fe.starts.len(), 1);
+        fe.verify_at = Some(Vector2::new(-1.0, -1.0));
+        let s = frame(&mut lc, &mut fe, &v, both());
+        assert_eq!((s.status, s.accepted), (Uncertain, Some(det(100.0, 200.0))), "none vouched for: the nearest");
+        fe.verify_at = Some(at);
+        let s = frame(&mut lc, &mut fe, &v, both());
+        assert_eq!((s.status, s.accepted), (Reset, Some(det(at.x, at.y))));
+        assert_eq!(fe.starts.last(), Some(&(det(at.x, at.y).bbox, Reset)));
+        let e = lc.estimates(Reset, &v).0.unwrap();
+        assert!((e.centre_in_image - at).norm() < 1e-9);
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(at.x, at.y)]).status, Update);
+    }
+
     #[test]
     fn candidates_mostly_outside_the_frame_are_not_used() {
         let cfg = Config::default();
@@ -876,6 +941,28 @@ mod tests {
         lc.start(&mut fe, &view(640.0), &BBox::from_centre(100.0, 100.0, W, H), TrackStatus::Init).unwrap();
         assert!(lc.reacquire_due());
         assert!(!lc.reacquire_due());
+    }
+
+    /// The memory's wider search while uncertain: due on the first uncertain frame, then every
+    /// `reacquire_every`-th, never while the set is vouched for; a restart ends it.
+    #[test]
+    fn uncertain_searches_run_every_reacquire_every_uncertain_frames_from_the_first() {
+        let mut cfg = Config::default();
+        cfg.tracking.reacquire_every = 2;
+        cfg.tracking.uncertain_after_misses = 2;
+        let mut fe = Script::default();
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        let v = view(640.0);
+        let mut due = Vec::new();
+        for _ in 0..6 {
+            due.push(lc.uncertain_search_due());
+            frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+        }
+        // Two unverified frames make it uncertain: the search is due on the 3rd, 5th, …
+        assert_eq!(due, [false, false, true, false, true, false]);
+        fe.verify = true;
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status, TrackStatus::Reset);
+        assert!(!lc.uncertain_search_due());
     }
 
     #[test]

@@ -12,6 +12,7 @@ use crate::track::result::{Detection, Gate, TrackStatus};
 use crate::vision::colour::ColourModel;
 use crate::vision::detect::{Appearance, DetectInput, Detector};
 use crate::vision::extent::ExtentModel;
+use crate::vision::pose::{AnchorPoses, Found};
 use nalgebra::Vector2;
 
 /// The extent counts only when the target's colours fill at least this margin of
@@ -34,6 +35,8 @@ pub struct Memory {
     use_extent: bool,
     /// The extent located at the previous evidence (clear or not); none after a (re)start.
     last_extent: Option<BBox>,
+    /// The anchor turned in the image plane (its pose follows a turning target).
+    poses: AnchorPoses,
     search_sigmas: f64,
     reacquire_min_score: f64,
 }
@@ -47,9 +50,17 @@ impl Memory {
             extent: ExtentModel::default(),
             use_extent,
             last_extent: None,
+            poses: AnchorPoses::new(cfg, 0.0, 0),
             search_sigmas,
             reacquire_min_score: cfg.reacquire_min_score,
         }
+    }
+
+    /// Lets the anchor turn: poses every `step_deg` degrees, the neighbouring ones looked at
+    /// every `every` verified frames (see [`AnchorPoses`]).
+    pub fn with_poses(mut self, cfg: &DetectorConfig, step_deg: f64, every: u32) -> Self {
+        self.poses = AnchorPoses::new(cfg, step_deg, every);
+        self
     }
 
     /// The learning template: the detector's own when it is a template matcher.
@@ -84,7 +95,8 @@ impl Memory {
         }
         self.last_extent = None;
         if status == TrackStatus::Init || !self.anchor.is_seeded() {
-            self.anchor.seed(input, b)
+            self.anchor.seed(input, b)?;
+            self.poses.seed(input.grey, b, &self.anchor)
         } else {
             let (cx, cy) = b.centre();
             self.anchor.follow(input, Vector2::new(cx, cy), box_size)
@@ -196,7 +208,37 @@ impl Memory {
             self.own.follow(input, d.centre, box_size)?;
         }
         self.extent.follow(input.bgr, &BBox::from_centre(d.centre.x, d.centre.y, box_size.0, box_size.1))?;
-        self.anchor.follow(input, d.centre, box_size)
+        self.anchor.follow(input, d.centre, box_size)?;
+        self.poses.follow(&mut self.anchor, input.grey, d.centre, box_size)
+    }
+
+    /// The anchor in every pose at `scales` × `box_size` in `window` (no track vouched for):
+    /// its best match, for [`Self::adopt`] once it is found good enough.
+    pub fn search_poses(
+        &mut self,
+        input: &DetectInput<'_>,
+        window: &Gate,
+        box_size: (f64, f64),
+        scales: &[f64],
+    ) -> Result<Option<Found>> {
+        if !self.anchor.is_seeded() {
+            return Ok(None);
+        }
+        self.poses.search(input.grey, window, box_size, scales)
+    }
+
+    /// Turns the anchor to what [`Self::search_poses`] found (pose and size), so it vouches
+    /// for it; returns it as a detection.
+    pub fn adopt(&mut self, found: &Found) -> Detection {
+        self.poses.turn(&mut self.anchor, found.pose);
+        self.anchor.follow_size(found.size);
+        let b = BBox::from_centre(found.centre.x, found.centre.y, found.size.0, found.size.1);
+        Detection { bbox: b, centre: found.centre, score: found.score }
+    }
+
+    /// The anchor's pose, degrees.
+    pub fn anchor_angle_deg(&self) -> f64 {
+        self.poses.angle_deg()
     }
 
     /// An unverified detection taught the detector: the memory only follows the size.

@@ -8,6 +8,7 @@ pub mod extent;
 pub mod memory;
 pub mod ncc;
 pub mod overlay;
+pub mod pose;
 
 use crate::geometry::BBox;
 use opencv::core::Rect;
