@@ -184,7 +184,8 @@ fn an_interrupt_stops_between_frames_and_completes_the_outputs_for_the_frames_do
     let rec = Arc::new(Mutex::new(Recorded::default()));
     let flag = Arc::new(AtomicBool::new(false));
     let j = job(&sc, &rec, false);
-    // The flag is set once frame 20 has been read; frames already queued may still be processed.
+    // The flag is set once frame 20 has been read; by then the tracker may be as far back as
+    // frame 16: three frames queued (run.rs's FRAMES_IN_FLIGHT) and the one the reader holds.
     let source = SynthSource {
         sc,
         next: 0,
@@ -196,7 +197,7 @@ fn an_interrupt_stops_between_frames_and_completes_the_outputs_for_the_frames_do
     let s = run(Config::default(), Box::new(source), j, &flag).unwrap();
     let rec = rec.lock().unwrap();
     assert!(s.interrupted);
-    assert!(s.frames < 60 && s.frames >= 17, "stopped after {} frames", s.frames);
+    assert!(s.frames < 60 && s.frames >= 16, "stopped after {} frames", s.frames);
     assert_eq!(rec.results.len(), s.frames);
     assert_eq!(rec.finished, 1);
     assert_eq!(rec.frames_drawn, 0, "nothing drawn without a frame sink");
