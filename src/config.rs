@@ -179,6 +179,12 @@ pub struct DetectorConfig {
     pub dcf_scale_step: f64,
     /// The scale filter runs every this many frames (1 = every frame).
     pub dcf_scale_every: u32,
+    /// A target whose geometric-mean side √(w·h) is below this many px gets the small-target
+    /// model: a window covering at least `dcf_small_window_px` image px, a filter constrained to
+    /// the target's box, grey and colour channels weighted up (0 = never).
+    pub dcf_small_target_px: f64,
+    /// Geometric-mean side of the small-target model's window, image px.
+    pub dcf_small_window_px: f64,
 }
 
 /// The appearance detector's model.
@@ -221,6 +227,8 @@ impl Default for DetectorConfig {
             dcf_scales: 17,
             dcf_scale_step: 1.02,
             dcf_scale_every: 1,
+            dcf_small_target_px: 15.0,
+            dcf_small_window_px: 64.0,
         }
     }
 }
@@ -587,6 +595,8 @@ impl DetectorConfig {
             return Err(c.bad("detector.dcf_scales", format!("must be in 1…65, got {}", self.dcf_scales)));
         }
         c.within("detector.dcf_scale_step", self.dcf_scale_step, 1.0, 1.5, "1…1.5")?;
+        c.non_negative("detector.dcf_small_target_px", self.dcf_small_target_px)?;
+        c.within("detector.dcf_small_window_px", self.dcf_small_window_px, 16.0, 512.0, "16…512")?;
         c.at_least_one("detector.dcf_scale_every", self.dcf_scale_every)
     }
 }

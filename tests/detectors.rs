@@ -111,3 +111,70 @@ fn motion_blob_finds_the_vehicle_while_the_camera_pans() {
     let (asked, good, _, _) = contract(&mut d, panning_clip(34), false, Pick::Largest, 4.0);
     assert!(good as f64 >= 0.9 * asked as f64, "largest blob within 4 px on {good}/{asked} frames");
 }
+
+/// A 10×7 px reddish vehicle driving 2 px right and 1 px down per frame over a static, textured
+/// grey background (a high drone over a road with the camera's motion removed): frames rendered
+/// directly, the vehicle's true centre known.
+fn tiny_vehicle_frame(k: usize, background: &Mat) -> (Mat, Mat, Vector2<f64>) {
+    use opencv::core::{Rect, Scalar};
+    let (x, y) = (150 + 2 * k as i32, 110 + k as i32);
+    let mut img = background.clone();
+    imgproc::rectangle(&mut img, Rect::new(x, y, 10, 7), Scalar::new(60.0, 90.0, 200.0, 0.0), -1, imgproc::LINE_8, 0)
+        .unwrap();
+    let mut grey = Mat::default();
+    imgproc::cvt_color(&img, &mut grey, imgproc::COLOR_BGR2GRAY, 0).unwrap();
+    (img, grey, Vector2::new(x as f64 + 5.0, y as f64 + 3.5))
+}
+
+/// Closed loop (each gate centred on the detector's own previous answer, as the tracker's
+/// prediction would be for a still camera; kept where it was on a frame without one): how far
+/// the last answer is from the truth after `frames` frames, and how many frames had none.
+fn follow_tiny_vehicle(cfg: DetectorConfig, frames: usize) -> (f64, usize) {
+    use opencv::prelude::*;
+    use rand::{Rng, SeedableRng};
+    // Texture: uniform noise blurred to blobs of a few px, ±40 grey levels around 120, grey.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let noise: Vec<u8> = (0..320 * 240).map(|_| rng.gen_range(0..=255u8)).collect();
+    let noise = Mat::new_rows_cols_with_data(240, 320, &noise).unwrap().clone_pointee();
+    let mut blurred = Mat::default();
+    imgproc::gaussian_blur(&noise, &mut blurred, opencv::core::Size::new(0, 0), 2.0, 0.0, opencv::core::BORDER_REFLECT)
+        .unwrap();
+    let mut stretched = Mat::default();
+    // The blurred noise has a spread of about ±10 around 128: ×4 spreads it to about ±40.
+    blurred.convert_to(&mut stretched, opencv::core::CV_8U, 4.0, 120.0 - 4.0 * 128.0).unwrap();
+    let mut background = Mat::default();
+    imgproc::cvt_color(&stretched, &mut background, imgproc::COLOR_GRAY2BGR, 0).unwrap();
+
+    let mut d = Dcf::new(cfg);
+    let still = ellitrack::geometry::Affine2::identity();
+    let (img, grey, c0) = tiny_vehicle_frame(0, &background);
+    d.seed(&DetectInput { bgr: &img, grey: &grey, image_from_prev: still }, &BBox::from_centre(c0.x, c0.y, 10.0, 7.0))
+        .unwrap();
+    let (mut at, mut truth, mut misses) = (c0, c0, 0);
+    for k in 1..frames {
+        let (img, grey, c) = tiny_vehicle_frame(k, &background);
+        truth = c;
+        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still };
+        let gate = Gate { centre: at, half: Vector2::repeat(GATE_HALF_PX) };
+        match d.detect(&input, Some(&gate)).unwrap().first() {
+            Some(det) => {
+                at = det.centre;
+                d.accepted(&input, det).unwrap();
+            }
+            None => misses += 1,
+        }
+    }
+    ((at - truth).norm(), misses)
+}
+
+#[test]
+fn correlation_filter_follows_a_ten_pixel_vehicle_not_the_road() {
+    // After 12 frames the vehicle is 24 px right and 12 px down of where it started (27 px).
+    let (err, misses) = follow_tiny_vehicle(DetectorConfig::default(), 13);
+    assert!(err < 1.5 && misses == 0, "small-target model: {err:.2} px off after 12 frames, {misses} missed");
+    // The same filter without the small-target model sees mostly road in its window (the
+    // vehicle is a ninth of it) and does not follow the vehicle.
+    let plain = DetectorConfig { dcf_small_target_px: 0.0, ..DetectorConfig::default() };
+    let (err, _) = follow_tiny_vehicle(plain, 13);
+    assert!(err > 5.0, "without it: {err:.2} px off (expected to be left behind with the road)");
+}

@@ -15,6 +15,16 @@
 //! - **Confidence.** The peak-to-sidelobe ratio (PSR). Below `dcf_min_psr` there is no detection
 //!   (the tracker coasts); the filter learns only at `dcf_update_min_psr` or more, so an occluder
 //!   or a drift is not learned.
+//! - **Small targets.** A target whose geometric-mean side is below `dcf_small_target_px` (a
+//!   truck of 11×8 px seen from a high drone) fills little of a window padded in target sizes,
+//!   so the filter above learns the road around it and follows the road. For such a target the
+//!   window instead covers at least `dcf_small_window_px` image px (context in px, so the clutter
+//!   the filter must tell apart is in view; at the default grid that is about one model px per
+//!   image px, no upsampling blur), the filter is constrained to the target's box (its spatial
+//!   support, solved by ADMM as in CSR-DCF, Lukežič et al. 2017: the background is in the
+//!   training window as negatives only), and grey plus two opponent-colour channels are weighted
+//!   up to the gradient channels' typical energy: a few px of object carry more in their colour
+//!   and brightness than in their edges' directions.
 //! - **Scale.** A separate one-dimensional filter over `dcf_scales` samples of the target at
 //!   scales `dcf_scale_step^i` around the current one (DSST's scale filter), taken every
 //!   `dcf_scale_every` frames at the new position; its peak is the size change, used as it is.
@@ -45,6 +55,21 @@ const LABEL_SIGMA: f64 = 0.1;
 const PSR_EXCLUDE: i64 = 5;
 /// Gradient energy below which orientation channels are damped (grey units of 1/255 per px).
 const NORM_EPS: f32 = 0.02;
+/// Weights of the grey channel and of the two opponent-colour channels in the small-target
+/// model: they bring each cue's mean energy in a Hann-windowed patch to about that of the six
+/// orientation channels together (measured on the first frames of the UAV123 clips and their
+/// downscaled copies: orientations ≈ 0.025, grey ≈ 0.0015, colour ≈ 0.0003 per px; √(0.025 /
+/// 0.0015) ≈ 4, √(0.025 / 0.0003) ≈ 9). Fixed, not per clip: a grey scene's colour channels stay
+/// weak instead of amplifying chroma noise.
+const SMALL_GREY_WEIGHT: f32 = 4.0;
+const SMALL_COLOUR_WEIGHT: f32 = 9.0;
+/// ADMM of the box-constrained filter (as in CSR-DCF): iterations, and the penalty's start,
+/// growth per iteration and cap, in units of the mean of the filter's denominator (CSR-DCF uses
+/// 5, ×3, 20 on features whose mean spectral energy is about 5).
+const ADMM_ITERATIONS: usize = 4;
+const ADMM_MU: f64 = 1.0;
+const ADMM_BETA: f64 = 3.0;
+const ADMM_MU_MAX: f64 = 4.0;
 
 /// Two-dimensional FFT on a row-major `w × h` buffer (rows, then columns through a transpose).
 struct Fft2 {
@@ -356,6 +381,108 @@ impl ScaleFilter {
     }
 }
 
+/// The filter constrained to a spatial support (the target's box): its spectra, solved from the
+/// learnt statistics after each update, and the ADMM's buffers.
+struct Constraint {
+    /// Support of the filter in its own (correlation-kernel) coordinates, 0…1 per model px.
+    mask: Vec<f32>,
+    /// Per channel, the constrained filter's spectrum (used in place of num / (den + λ)).
+    filt: Vec<Complex32>,
+    h: Vec<Complex32>,
+    g: Vec<Complex32>,
+    l: Vec<Complex32>,
+}
+
+impl Constraint {
+    fn new(mask: Vec<f32>, channels: usize) -> Self {
+        let n = mask.len();
+        Self {
+            mask,
+            filt: vec![Complex32::default(); channels * n],
+            h: vec![Complex32::default(); n],
+            g: vec![Complex32::default(); n],
+            l: vec![Complex32::default(); n],
+        }
+    }
+
+    /// The filter supported on the mask that best fits per-channel numerators `num` over the
+    /// shared denominator `den` (the unconstrained filter is num / den): ADMM on
+    /// min Σ den·|G|² − 2 Re(conj(G)·num) subject to G = F(mask ⊙ h), started from the
+    /// unconstrained filter cut to the mask.
+    fn solve(&mut self, fft: &mut Fft2, num: &[Complex32], den: &[f32]) {
+        let n = self.mask.len();
+        let mean_den = den.iter().map(|&d| d as f64).sum::<f64>() / n as f64;
+        let (mu0, mu_max) = ((ADMM_MU * mean_den) as f32, (ADMM_MU_MAX * mean_den) as f32);
+        let lambda = mu0 / 100.0;
+        for (c, num) in num.chunks_exact(n).enumerate() {
+            let (h, g, l, mask) = (&mut self.h, &mut self.g, &mut self.l, &self.mask);
+            for i in 0..n {
+                h[i] = num[i] / (den[i] + LAMBDA);
+            }
+            project(fft, h, mask, 1.0);
+            l.fill(Complex32::default());
+            let mut mu = mu0;
+            for _ in 0..ADMM_ITERATIONS {
+                for i in 0..n {
+                    g[i] = (num[i] + h[i] * mu - l[i]) / (den[i] + mu);
+                    h[i] = g[i] * mu + l[i];
+                }
+                project(fft, h, mask, 1.0 / (lambda + mu));
+                for i in 0..n {
+                    l[i] += (g[i] - h[i]) * mu;
+                }
+                mu = (mu * ADMM_BETA as f32).min(mu_max);
+            }
+            self.filt[c * n..(c + 1) * n].copy_from_slice(h);
+        }
+    }
+}
+
+/// Replaces the spectrum `h` by that of its real spatial part times `mask` times `k`.
+fn project(fft: &mut Fft2, h: &mut [Complex32], mask: &[f32], k: f32) {
+    fft.run(h, true);
+    for (v, m) in h.iter_mut().zip(mask) {
+        *v = Complex32::new(v.re * m * k, 0.0);
+    }
+    fft.run(h, false);
+}
+
+/// The support of a filter for a target `box_w × box_h` model px centred in an `mw × mh` window,
+/// in the filter's coordinates: each model px's share covered by the box (the box's centre is
+/// the window's, continuous coordinate mw/2, mh/2 with px j spanning [j, j+1]), flipped (the
+/// response is the correlation Σ_t w(t)·z(t+s) with the template w, whose spectrum the filter
+/// is the conjugate of: kernel(t) = w(−t)).
+fn support_mask(mw: usize, mh: usize, box_w: f64, box_h: f64) -> Vec<f32> {
+    let cover = |j: usize, len: usize, side: f64| {
+        let (lo, hi) = (len as f64 / 2.0 - side / 2.0, len as f64 / 2.0 + side / 2.0);
+        ((j as f64 + 1.0).min(hi) - (j as f64).max(lo)).clamp(0.0, 1.0)
+    };
+    let mut mask = vec![0.0f32; mw * mh];
+    for y in 0..mh {
+        for x in 0..mw {
+            let (fx, fy) = ((mw - x) % mw, (mh - y) % mh);
+            mask[fy * mw + fx] = (cover(x, mw, box_w) * cover(y, mh, box_h)) as f32;
+        }
+    }
+    mask
+}
+
+/// Two zero-mean opponent-colour channels of a BGR window (0–255) into `out` (2·n values):
+/// (R − G)/√2 and (R + G − 2B)/√6, /255, times `weight`.
+fn opponent_colour(bgr: &[opencv::core::Vec3f], weight: f32, out: &mut [f32]) {
+    let n = bgr.len();
+    let (o1, o2) = out.split_at_mut(n);
+    for (i, p) in bgr.iter().enumerate() {
+        let (b, g, r) = (p[0], p[1], p[2]);
+        o1[i] = (r - g) / (std::f32::consts::SQRT_2 * 255.0);
+        o2[i] = (r + g - 2.0 * b) / (6f32.sqrt() * 255.0);
+    }
+    for ch in [o1, o2] {
+        let mean = ch.iter().sum::<f32>() / n as f32;
+        ch.iter_mut().for_each(|v| *v = (*v - mean) * weight);
+    }
+}
+
 /// One response map's best peak.
 #[derive(Debug, Clone, Copy)]
 struct Peak {
@@ -377,6 +504,9 @@ pub struct Dcf {
     /// Current size relative to the seed.
     scale: f64,
     channels: usize,
+    /// Small-target model (see the module's docs): set at seeding.
+    small: bool,
+    constraint: Option<Constraint>,
     num: Vec<Complex32>,
     den: Vec<f32>,
     label_hat: Vec<Complex32>,
@@ -384,8 +514,11 @@ pub struct Dcf {
     fft: Option<Fft2>,
     scale_filter: Option<ScaleFilter>,
     pyr: Pyramid,
+    /// The colour frame's pyramid (small-target model).
+    pyr_bgr: Pyramid,
     // Buffers reused every frame.
     patch_m: Mat,
+    patch_bgr: Mat,
     feat: Vec<f32>,
     spec: Vec<Complex32>,
     resp: Vec<Complex32>,
@@ -410,6 +543,8 @@ impl Dcf {
             native_per_model: 1.0,
             scale: 1.0,
             channels,
+            small: false,
+            constraint: None,
             num: Vec::new(),
             den: Vec::new(),
             label_hat: Vec::new(),
@@ -417,7 +552,9 @@ impl Dcf {
             fft: None,
             scale_filter: None,
             pyr: Pyramid::default(),
+            pyr_bgr: Pyramid::default(),
             patch_m: Mat::default(),
+            patch_bgr: Mat::default(),
             feat: Vec::new(),
             spec: Vec::new(),
             resp: Vec::new(),
@@ -445,14 +582,23 @@ impl Dcf {
 
     /// Features of the window centred on `centre` (image px) at relative scale `s`, into
     /// `self.spec` (their 2-D spectra, channel after channel).
-    fn extract(&mut self, grey: &Mat, centre: Vector2<f64>, s: f64) -> Result<()> {
+    fn extract(&mut self, input: &DetectInput<'_>, centre: Vector2<f64>, s: f64) -> Result<()> {
         let (mw, mh) = (self.mw, self.mh);
         let k = self.native_per_model * s;
         let level = Pyramid::level_for(k);
-        self.pyr.sample(grey, centre, (mw as f64 * k, mh as f64 * k), (mw, mh), level, &mut self.patch_m)?;
+        let native = (mw as f64 * k, mh as f64 * k);
+        self.pyr.sample(input.grey, centre, native, (mw, mh), level, &mut self.patch_m)?;
         let px = self.patch_m.data_typed::<f32>().cv("dcf: window data")?;
         features(px, mw, mh, self.cfg.dcf_orientations as usize, &mut self.feat, &mut self.work);
         let n = mw * mh;
+        if self.small {
+            self.feat[..n].iter_mut().for_each(|v| *v *= SMALL_GREY_WEIGHT);
+            self.pyr_bgr.sample(input.bgr, centre, native, (mw, mh), level, &mut self.patch_bgr)?;
+            let bgr = self.patch_bgr.data_typed::<opencv::core::Vec3f>().cv("dcf: colour window")?;
+            let base = self.feat.len();
+            self.feat.resize(base + 2 * n, 0.0);
+            opponent_colour(bgr, SMALL_COLOUR_WEIGHT, &mut self.feat[base..]);
+        }
         self.spec.resize(self.channels * n, Complex32::default());
         let fft = self.fft.as_mut().expect("seeded");
         for c in 0..self.channels {
@@ -480,22 +626,34 @@ impl Dcf {
             }
             self.den[i] = self.den[i] * (1.0 - rate) + d * rate;
         }
+        if let Some(c) = self.constraint.as_mut() {
+            c.solve(self.fft.as_mut().expect("seeded"), &self.num, &self.den);
+        }
     }
 
     /// The response to the window at `centre`, scale `s`, and its best peak among displacements
     /// that put the centre inside `gate` (plus the search margin).
-    fn respond(&mut self, grey: &Mat, centre: Vector2<f64>, s: f64, gate: &Gate) -> Result<Option<Peak>> {
-        self.extract(grey, centre, s)?;
+    fn respond(&mut self, input: &DetectInput<'_>, centre: Vector2<f64>, s: f64, gate: &Gate) -> Result<Option<Peak>> {
+        self.extract(input, centre, s)?;
         let (mw, mh) = (self.mw, self.mh);
         let n = mw * mh;
         self.resp.clear();
         self.resp.resize(n, Complex32::default());
-        for i in 0..n {
-            let mut acc = Complex32::default();
-            for c in 0..self.channels {
-                acc += self.num[c * n + i] * self.spec[c * n + i];
+        match &self.constraint {
+            Some(con) => {
+                for i in 0..n {
+                    self.resp[i] = (0..self.channels).map(|c| con.filt[c * n + i] * self.spec[c * n + i]).sum();
+                }
             }
-            self.resp[i] = acc / (self.den[i] + LAMBDA);
+            None => {
+                for i in 0..n {
+                    let mut acc = Complex32::default();
+                    for c in 0..self.channels {
+                        acc += self.num[c * n + i] * self.spec[c * n + i];
+                    }
+                    self.resp[i] = acc / (self.den[i] + LAMBDA);
+                }
+            }
         }
         self.fft.as_mut().expect("seeded").run(&mut self.resp, true);
         let (kx, ky) = (self.native_per_model * s, self.native_per_model * s);
@@ -670,7 +828,8 @@ impl Detector for Dcf {
             return Ok(Vec::new());
         }
         self.pyr.new_frame();
-        let Some(best) = self.respond(input.grey, gate.centre, self.scale, gate)? else {
+        self.pyr_bgr.new_frame();
+        let Some(best) = self.respond(input, gate.centre, self.scale, gate)? else {
             return Ok(Vec::new());
         };
         self.last_psr = best.psr;
@@ -697,7 +856,13 @@ impl Detector for Dcf {
     fn seed(&mut self, input: &DetectInput<'_>, bbox: &BBox) -> Result<()> {
         self.frames = 0;
         self.pyr.new_frame();
-        let pad = 1.0 + 2.0 * self.cfg.dcf_padding;
+        self.pyr_bgr.new_frame();
+        let side = (bbox.w.max(1.0) * bbox.h.max(1.0)).sqrt();
+        self.small = side < self.cfg.dcf_small_target_px;
+        let mut pad = 1.0 + 2.0 * self.cfg.dcf_padding;
+        if self.small {
+            pad = pad.max(self.cfg.dcf_small_window_px / side);
+        }
         let (ww, wh) = (bbox.w.max(1.0) * pad, bbox.h.max(1.0) * pad);
         // Long side of the model grid: at most MAX_NATIVE_PER_MODEL native px per model px while
         // the grid stays within [dcf_window_px, dcf_window_max_px].
@@ -725,10 +890,15 @@ impl Detector for Dcf {
         fft.run(&mut label, false);
         self.label_hat = label;
         self.fft = Some(fft);
+        self.channels = 1 + self.cfg.dcf_orientations as usize + if self.small { 2 } else { 0 };
         self.num = vec![Complex32::default(); self.channels * n];
         self.den = vec![0.0; n];
+        self.constraint = self.small.then(|| {
+            let (bw, bh) = (bbox.w.max(1.0) / self.native_per_model, bbox.h.max(1.0) / self.native_per_model);
+            Constraint::new(support_mask(mw, mh, bw, bh), self.channels)
+        });
         let (cx, cy) = bbox.centre();
-        self.extract(input.grey, Vector2::new(cx, cy), 1.0)?;
+        self.extract(input, Vector2::new(cx, cy), 1.0)?;
         self.learn(1.0);
         let bins = self.cfg.dcf_orientations as usize;
         self.scale_filter = if self.cfg.dcf_scales > 1 && self.cfg.dcf_scale_step > 1.0 {
@@ -750,7 +920,7 @@ impl Detector for Dcf {
             return Ok(());
         }
         let rate = self.cfg.dcf_learning_rate as f32;
-        self.extract(input.grey, det.centre, self.scale)?;
+        self.extract(input, det.centre, self.scale)?;
         self.learn(rate);
         let size = self.box_size();
         let bins = self.cfg.dcf_orientations as usize;
@@ -827,6 +997,82 @@ mod tests {
         f.run(&mut v, true);
         for (a, b) in v.iter().zip(&orig) {
             assert!((a - b).norm() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn support_mask_of_a_box_by_hand() {
+        // A 3 × 2 model px box centred at (4, 3) of an 8 × 6 window covers x in [2.5, 5.5]
+        // (px 2 and 5 half, 3 and 4 whole) and y in [2, 4] (px 2 and 3). In the filter's
+        // coordinates px x goes to (8 − x) mod 8 and y to (6 − y) mod 6: x 2, 3, 4, 5 → 6, 5, 4, 3
+        // and y 2, 3 → 4, 3.
+        let m = support_mask(8, 6, 3.0, 2.0);
+        let mut want = [0.0f32; 48];
+        for (x, v) in [(3, 0.5), (4, 1.0), (5, 1.0), (6, 0.5)] {
+            for y in [3, 4] {
+                want[y * 8 + x] = v;
+            }
+        }
+        assert_eq!(m, want);
+    }
+
+    #[test]
+    fn constrained_filter_lives_on_its_mask_and_peaks_at_no_shift() {
+        // One sample: a bright 3 × 3 blob in the middle of an 16 × 12 window over a ramp. Learnt
+        // with a 5 × 5 support, the filter's kernel is zero off the support, and its response to
+        // its own training sample is largest at zero displacement (where the label peaks).
+        let (w, h) = (16, 12);
+        let n = w * h;
+        let mut fft = Fft2::new(w, h);
+        let mut x: Vec<Complex32> = (0..n)
+            .map(|i| {
+                let (px, py) = (i % w, i / w);
+                let blob = if (7..10).contains(&px) && (5..8).contains(&py) { 1.0 } else { 0.0 };
+                Complex32::new(blob + 0.02 * px as f32, 0.0)
+            })
+            .collect();
+        fft.run(&mut x, false);
+        let circ = |i: usize, len: usize| i.min(len - i) as f64;
+        let mut label: Vec<Complex32> = (0..n)
+            .map(|i| {
+                let (dx, dy) = (circ(i % w, w), circ(i / w, h));
+                Complex32::new((-(dx * dx + dy * dy) / 2.0).exp() as f32, 0.0)
+            })
+            .collect();
+        fft.run(&mut label, false);
+        let num: Vec<Complex32> = (0..n).map(|i| label[i] * x[i].conj()).collect();
+        let den: Vec<f32> = x.iter().map(|v| v.norm_sqr()).collect();
+        let mut c = Constraint::new(support_mask(w, h, 5.0, 5.0), 1);
+        c.solve(&mut fft, &num, &den);
+        let mut kernel = c.filt.clone();
+        fft.run(&mut kernel, true);
+        let mut inside = 0.0f32;
+        for (k, m) in kernel.iter().zip(&c.mask) {
+            if *m == 0.0 {
+                assert!(k.norm() < 1e-4, "kernel off its support: {k}");
+            } else {
+                inside += k.norm();
+            }
+        }
+        assert!(inside > 1e-3, "the kernel is not zero on its support");
+        let mut r: Vec<Complex32> = (0..n).map(|i| c.filt[i] * x[i]).collect();
+        fft.run(&mut r, true);
+        let best = (0..n).max_by(|&a, &b| r[a].re.total_cmp(&r[b].re)).unwrap();
+        assert_eq!(best, 0, "response peak at ({}, {})", best % w, best / w);
+    }
+
+    #[test]
+    fn opponent_colour_by_hand() {
+        use opencv::core::Vec3f;
+        // Two px, pure red and pure blue (BGR order). Red: (R − G)/√2 = 255/√2, (R + G − 2B)/√6
+        // = 255/√6; blue: 0 and −510/√6. Per channel minus the mean, /255, × 2.
+        let px = [Vec3f::from([0.0, 0.0, 255.0]), Vec3f::from([255.0, 0.0, 0.0])];
+        let mut out = [0.0f32; 4];
+        opponent_colour(&px, 2.0, &mut out);
+        let (r2, r6) = (std::f32::consts::SQRT_2, 6f32.sqrt());
+        let want = [1.0 / r2, -1.0 / r2, 3.0 / r6, -3.0 / r6];
+        for (g, w) in out.iter().zip(want) {
+            assert!((g - w).abs() < 1e-5, "{out:?} vs {want:?}");
         }
     }
 
