@@ -78,8 +78,7 @@ impl Tracker {
         Ok(Self {
             life: Lifecycle::new(&cfg, opts.compare, opts.fps)?,
             ego: EgoMotion::new(cfg.egomotion.clone()),
-            memory: Memory::new(&cfg.detector, cfg.tracking.verify_search_sigmas, cfg.tracking.extent_check)
-                .with_poses(&cfg.detector, cfg.tracking.anchor_turn_step_deg, cfg.tracking.anchor_turn_every),
+            memory: Memory::new(&cfg),
             detector,
             acquirer,
             cfg,
@@ -143,8 +142,8 @@ impl Tracker {
         if !frozen {
             self.end_frame(&input)?;
         }
-        grey.copy_to(&mut self.prev_grey).cv("keeping the previous frame")?;
-        self.grey = grey;
+        // This frame's grey becomes the previous one; the old previous buffer is reused next frame.
+        self.grey = std::mem::replace(&mut self.prev_grey, grey);
         Ok(FrameResult {
             index: frame.index,
             time_s: frame.time_s,

@@ -4,7 +4,7 @@
 //! matcher (`appearance_model = "ncc"`), its template is the learning one, and only the anchor
 //! gives a second opinion.
 
-use crate::config::DetectorConfig;
+use crate::config::{Config, DetectorConfig};
 use crate::error::Result;
 use crate::geometry::BBox;
 use crate::track::premise::{Evidence, ExtentEvidence};
@@ -42,25 +42,20 @@ pub struct Memory {
 }
 
 impl Memory {
-    pub fn new(cfg: &DetectorConfig, search_sigmas: f64, use_extent: bool) -> Self {
+    /// The memory for `cfg`'s detector, with the premise's settings from `cfg.tracking`.
+    pub fn new(cfg: &Config) -> Self {
+        let (d, t) = (&cfg.detector, &cfg.tracking);
         Self {
-            own: Appearance::new(cfg.clone()),
-            anchor: Appearance::new(DetectorConfig { template_update_rate: 0.0, ..cfg.clone() }),
+            own: Appearance::new(d.clone()),
+            anchor: Appearance::new(DetectorConfig { template_update_rate: 0.0, ..d.clone() }),
             colour: ColourModel::default(),
             extent: ExtentModel::default(),
-            use_extent,
+            use_extent: t.extent_check,
             last_extent: None,
-            poses: AnchorPoses::new(cfg, 0.0, 0),
-            search_sigmas,
-            reacquire_min_score: cfg.reacquire_min_score,
+            poses: AnchorPoses::new(d, t.anchor_turn_step_deg, t.anchor_turn_every),
+            search_sigmas: t.verify_search_sigmas,
+            reacquire_min_score: d.reacquire_min_score,
         }
-    }
-
-    /// Lets the anchor turn: poses every `step_deg` degrees, the neighbouring ones looked at
-    /// every `every` verified frames (see [`AnchorPoses`]).
-    pub fn with_poses(mut self, cfg: &DetectorConfig, step_deg: f64, every: u32) -> Self {
-        self.poses = AnchorPoses::new(cfg, step_deg, every);
-        self
     }
 
     /// The learning template: the detector's own when it is a template matcher.

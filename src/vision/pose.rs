@@ -17,7 +17,7 @@ use crate::track::result::Gate;
 use crate::vision::detect::appearance::LOCATE_MAX_SIDE_PX;
 use crate::vision::detect::Appearance;
 use nalgebra::Vector2;
-use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size, CV_32F};
+use opencv::core::{self, Mat, Point2f, Scalar, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -122,14 +122,14 @@ impl AnchorPoses {
         poses: &[usize],
     ) -> Result<Option<(f64, usize, Vector2<f64>)>> {
         let f = (SEARCH_SIDE_PX / s.0.max(s.1).max(1.0)).min(1.0);
-        let x0 = ((window.centre.x - window.half.x - s.0 / 2.0).floor() as i32).max(0);
-        let y0 = ((window.centre.y - window.half.y - s.1 / 2.0).floor() as i32).max(0);
-        let x1 = ((window.centre.x + window.half.x + s.0 / 2.0).ceil() as i32).min(grey.cols());
-        let y1 = ((window.centre.y + window.half.y + s.1 / 2.0).ceil() as i32).min(grey.rows());
+        let reach =
+            BBox::from_centre(window.centre.x, window.centre.y, 2.0 * window.half.x + s.0, 2.0 * window.half.y + s.1);
+        let Some(r) = crate::vision::pixel_rect(&reach, grey.cols(), grey.rows()) else { return Ok(None) };
+        let (x0, y0, x1, y1) = (r.x, r.y, r.x + r.width, r.y + r.height);
         if x1 - x0 < s.0 as i32 || y1 - y0 < s.1 as i32 {
             return Ok(None);
         }
-        let roi = Mat::roi(grey, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("poses: search window")?;
+        let roi = Mat::roi(grey, r).cv("poses: search window")?;
         let shrunk = Size::new((((x1 - x0) as f64) * f).round() as i32, (((y1 - y0) as f64) * f).round() as i32);
         imgproc::resize(&roi, &mut self.small, shrunk, 0.0, 0.0, imgproc::INTER_AREA).cv("poses: shrinking")?;
         self.small.convert_to(&mut self.small_f, CV_32F, 1.0, 0.0).cv("poses: search window")?;
@@ -348,6 +348,7 @@ mod tests {
     use super::*;
     use crate::geometry::Affine2;
     use crate::vision::detect::{DetectInput, Detector};
+    use opencv::core::Rect;
     use opencv::core::CV_8UC1;
 
     /// A 200×160 grey frame with a car-like 20×36 box centred at (60, 70): a bright body, a dark
