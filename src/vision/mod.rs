@@ -1,6 +1,7 @@
 //! The vision front end (OpenCV): camera motion, the detectors behind one trait, the long-term
 //! appearance memory, and the overlay drawn on annotated frames.
 
+pub mod area;
 pub mod colour;
 pub mod detect;
 pub mod egomotion;

@@ -14,10 +14,11 @@ use crate::config::DetectorConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
 use crate::track::result::Gate;
+use crate::vision::area::AreaResizer;
 use crate::vision::detect::appearance::LOCATE_MAX_SIDE_PX;
 use crate::vision::detect::Appearance;
 use nalgebra::Vector2;
-use opencv::core::{self, Mat, Point2f, Scalar, Size, CV_32F};
+use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -47,9 +48,12 @@ pub struct AnchorPoses {
     frames: u64,
     /// The coarse search's buffers (reused).
     small: Mat,
-    small_f: Mat,
+    /// The shrunk search windows of the current [`AnchorPoses::search`] (f32), by window and
+    /// shrunk size: its look at the best pose's neighbours reuses the best scale's window.
+    windows: Vec<(Rect, Size, Mat)>,
     scaled: Mat,
     result: Mat,
+    area: AreaResizer,
 }
 
 /// The best pose the search found: centre and box in image px, its NCC, the pose.
@@ -72,9 +76,10 @@ impl AnchorPoses {
             every,
             frames: 0,
             small: Mat::default(),
-            small_f: Mat::default(),
+            windows: Vec::new(),
             scaled: Mat::default(),
             result: Mat::default(),
+            area: AreaResizer::default(),
         }
     }
 
@@ -129,10 +134,20 @@ impl AnchorPoses {
         if x1 - x0 < s.0 as i32 || y1 - y0 < s.1 as i32 {
             return Ok(None);
         }
-        let roi = Mat::roi(grey, r).cv("poses: search window")?;
         let shrunk = Size::new((((x1 - x0) as f64) * f).round() as i32, (((y1 - y0) as f64) * f).round() as i32);
-        imgproc::resize(&roi, &mut self.small, shrunk, 0.0, 0.0, imgproc::INTER_AREA).cv("poses: shrinking")?;
-        self.small.convert_to(&mut self.small_f, CV_32F, 1.0, 0.0).cv("poses: search window")?;
+        let i = match self.windows.iter().position(|(wr, ws, _)| *wr == r && *ws == shrunk) {
+            Some(i) => i,
+            None => {
+                let roi = Mat::roi(grey, r).cv("poses: search window")?;
+                // As imgproc::resize(…, INTER_AREA), bit for bit.
+                self.area.resize(&roi, &mut self.small, shrunk)?;
+                let mut small_f = Mat::default();
+                self.small.convert_to(&mut small_f, CV_32F, 1.0, 0.0).cv("poses: search window")?;
+                self.windows.push((r, shrunk, small_f));
+                self.windows.len() - 1
+            }
+        };
+        let small_f = &self.windows[i].2;
         let mut best: Option<(f64, usize, Vector2<f64>)> = None;
         for &k in poses {
             let t = self.poses.template(k);
@@ -145,7 +160,7 @@ impl AnchorPoses {
             imgproc::resize(t, &mut self.scaled, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_AREA)
                 .cv("poses: scaling")?;
             imgproc::match_template(
-                &self.small_f,
+                small_f,
                 &self.scaled,
                 &mut self.result,
                 imgproc::TM_CCOEFF_NORMED,
@@ -208,6 +223,7 @@ impl AnchorPoses {
         let n = self.poses.len();
         let turns = size.0.min(size.1) >= MIN_TURN_SIDE_PX && n > 1;
         let first: Vec<usize> = if turns { (0..n).step_by(2).collect() } else { vec![self.current] };
+        self.windows.clear();
         let mut best: Option<(f64, usize, f64, Vector2<f64>)> = None;
         for &rel in scales {
             if let Some((score, k, c)) = self.coarse(grey, window, (size.0 * rel, size.1 * rel), &first)? {
@@ -348,7 +364,7 @@ mod tests {
     use super::*;
     use crate::geometry::Affine2;
     use crate::vision::detect::{DetectInput, Detector};
-    use opencv::core::Rect;
+
     use opencv::core::CV_8UC1;
 
     /// A 200×160 grey frame with a car-like 20×36 box centred at (60, 70): a bright body, a dark

@@ -11,6 +11,7 @@ use super::{DetectInput, Detection, Detector, Gate};
 use crate::config::DetectorConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
+use crate::vision::area::AreaResizer;
 use nalgebra::Vector2;
 use opencv::core::{self, Mat, Point2f, Rect, Size, CV_32F};
 use opencv::imgproc;
@@ -45,6 +46,7 @@ pub struct Appearance {
     locate_origin: (i32, i32),
     /// The shrunk search window (reused).
     small: Mat,
+    area: AreaResizer,
     /// Frames matched since seeding (for `scale_search_every`).
     frames: u64,
 }
@@ -68,6 +70,7 @@ impl Appearance {
             locate_scale: 1.0,
             locate_origin: (0, 0),
             small: Mat::default(),
+            area: AreaResizer::default(),
             frames: 0,
         }
     }
@@ -165,7 +168,8 @@ impl Appearance {
         }
         let roi = Mat::roi(grey, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("appearance: search window")?;
         let size = Size::new((((x1 - x0) as f64) * f).round() as i32, (((y1 - y0) as f64) * f).round() as i32);
-        imgproc::resize(&roi, &mut self.small, size, 0.0, 0.0, imgproc::INTER_AREA).cv("appearance: shrinking")?;
+        // As imgproc::resize(…, INTER_AREA), bit for bit.
+        self.area.resize(&roi, &mut self.small, size)?;
         // Match in the shrunk window's own pixels: a gate centred on it, the margin folded in.
         let half = Vector2::new(size.width as f64 / 2.0, size.height as f64 / 2.0);
         let shrunk_gate = Gate { centre: half, half: (half - Vector2::new(tw, th) * f / 2.0).map(|v| v.max(0.0)) };
