@@ -21,6 +21,7 @@ use nalgebra::Vector2;
 use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
+use std::collections::hash_map::{Entry, HashMap};
 
 /// A neighbouring pose replaces the anchor's when its NCC at a verified detection is higher by
 /// more than this (the poses' scores are noisy to about this degree).
@@ -33,6 +34,8 @@ const MIN_TURN_SIDE_PX: f64 = 16.0;
 const MIN_SEARCH_TEMPLATE_PX: i32 = 4;
 /// How far around a verified detection the poses are compared, in box sides.
 const TURN_SEARCH: f64 = 0.25;
+/// The most shrunk templates kept for the coarse search (a few sizes of every pose).
+const MAX_SCALED_TEMPLATES: usize = 512;
 /// The long side of the template in the coarse look of [`AnchorPoses::search`], px.
 const SEARCH_SIDE_PX: f64 = 16.0;
 
@@ -51,7 +54,9 @@ pub struct AnchorPoses {
     /// The shrunk search windows of the current [`AnchorPoses::search`] (f32), by window and
     /// shrunk size: its look at the best pose's neighbours reuses the best scale's window.
     windows: Vec<(Rect, Size, Mat)>,
-    scaled: Mat,
+    /// Each pose's template shrunk to the coarse search's sizes, by pose and size (the poses
+    /// never change once seeded; the tracked size, and so these sizes, change slowly).
+    scaled: HashMap<(usize, i32, i32), Mat>,
     result: Mat,
     area: AreaResizer,
 }
@@ -77,7 +82,7 @@ impl AnchorPoses {
             frames: 0,
             small: Mat::default(),
             windows: Vec::new(),
-            scaled: Mat::default(),
+            scaled: HashMap::new(),
             result: Mat::default(),
             area: AreaResizer::default(),
         }
@@ -87,6 +92,7 @@ impl AnchorPoses {
     pub fn seed(&mut self, grey: &Mat, b: &BBox, anchor: &Appearance) -> Result<()> {
         self.current = 0;
         self.frames = 0;
+        self.scaled.clear();
         self.poses.seed(grey, b, anchor.template_mat())
     }
 
@@ -157,16 +163,20 @@ impl AnchorPoses {
             if tw > shrunk.width || th > shrunk.height {
                 continue;
             }
-            imgproc::resize(t, &mut self.scaled, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_AREA)
-                .cv("poses: scaling")?;
-            imgproc::match_template(
-                small_f,
-                &self.scaled,
-                &mut self.result,
-                imgproc::TM_CCOEFF_NORMED,
-                &core::no_array(),
-            )
-            .cv("poses: matching")?;
+            if self.scaled.len() >= MAX_SCALED_TEMPLATES {
+                self.scaled.clear();
+            }
+            let scaled = match self.scaled.entry((k, tw, th)) {
+                Entry::Occupied(e) => e.into_mut(),
+                Entry::Vacant(e) => {
+                    let mut m = Mat::default();
+                    imgproc::resize(t, &mut m, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_AREA)
+                        .cv("poses: scaling")?;
+                    e.insert(m)
+                }
+            };
+            imgproc::match_template(small_f, &*scaled, &mut self.result, imgproc::TM_CCOEFF_NORMED, &core::no_array())
+                .cv("poses: matching")?;
             let mut score = 0.0;
             let mut loc = opencv::core::Point::default();
             core::min_max_loc(&self.result, None, Some(&mut score), None, Some(&mut loc), &core::no_array())
