@@ -16,6 +16,7 @@
 use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::{Affine2, BBox, CameraMotion};
+use crate::vision::area::AreaResizer;
 use opencv::core::{self, Mat, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
@@ -48,6 +49,7 @@ pub struct EgoMotion {
     prev: Mat,
     cur: Mat,
     small: Mat,
+    area: AreaResizer,
     hann: Mat,
     window: Mat,
     hole: Mat,
@@ -68,6 +70,7 @@ impl EgoMotion {
             prev: Mat::default(),
             cur: Mat::default(),
             small: Mat::default(),
+            area: AreaResizer::default(),
             hann: Mat::default(),
             window: Mat::default(),
             hole: Mat::default(),
@@ -123,8 +126,9 @@ impl EgoMotion {
         let sw = ((w as f64 * scale) as i32).max(16) & !1;
         let sh = ((h as f64 * scale) as i32).max(16) & !1;
         if scale != 1.0 || sw != w || sh != h {
-            imgproc::resize(grey, &mut self.small, Size::new(sw, sh), 0.0, 0.0, imgproc::INTER_AREA)
-                .cv("ego-motion: resizing")?;
+            // As imgproc::resize(…, INTER_AREA), bit for bit (a non-integer factor, e.g. 540 rows
+            // onto 66, takes OpenCV's slow generic path).
+            self.area.resize(grey, &mut self.small, Size::new(sw, sh))?;
             self.small.convert_to(&mut self.cur, CV_32F, 1.0, 0.0).cv("ego-motion: converting")?;
         } else {
             grey.convert_to(&mut self.cur, CV_32F, 1.0, 0.0).cv("ego-motion: converting")?;
