@@ -709,35 +709,61 @@ impl Dcf {
 /// Dense features of a `w × h` grey window (0–255) into `out` (`1 + bins` channels, each
 /// `w·h`, channel-major): zero-mean grey /255, then gradient magnitude soft-binned by unsigned
 /// orientation, pooled 3×3 and divided by the local (5×5) mean magnitude plus [`NORM_EPS`].
+///
+/// The gradients are formed a row at a time (central differences, one-sided at the edges) so
+/// they vectorise; every value is computed with the same operations in the same order as the
+/// plain per-pixel loop (kept in the tests as the reference), so the result is bit for bit
+/// the same.
 fn features(px: &[f32], w: usize, h: usize, bins: usize, out: &mut Vec<f32>, work: &mut Vec<f32>) {
     let n = w * h;
     out.clear();
     out.resize((1 + bins) * n, 0.0);
     let mean = px.iter().sum::<f32>() / n as f32;
-    for i in 0..n {
-        out[i] = (px[i] - mean) / 255.0;
+    for (o, p) in out[..n].iter_mut().zip(px) {
+        *o = (p - mean) / 255.0;
     }
     work.clear();
-    work.resize(2 * n, 0.0);
-    let (mag, tmp) = work.split_at_mut(n);
-    let idx = |x: usize, y: usize| y * w + x;
+    work.resize(4 * n, 0.0);
+    let (mag, rest) = work.split_at_mut(n);
+    let (tmp, rest) = rest.split_at_mut(n);
+    let (gxs, gys) = rest.split_at_mut(n);
     for y in 0..h {
         let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        for x in 0..w {
+        let row = &px[y * w..(y + 1) * w];
+        let gx = &mut gxs[y * w..(y + 1) * w];
+        if w >= 3 {
+            for ((g, a), b) in gx[1..w - 1].iter_mut().zip(&row[2..]).zip(&row[..w - 2]) {
+                *g = (a - b) / 510.0;
+            }
+        }
+        for x in [0, w - 1] {
             let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
-            let gx = (px[idx(xp, y)] - px[idx(xm, y)]) / 510.0;
-            let gy = (px[idx(x, yp)] - px[idx(x, ym)]) / 510.0;
-            let m = (gx * gx + gy * gy).sqrt();
-            mag[idx(x, y)] = m;
-            if bins == 0 || m == 0.0 {
+            gx[x] = (row[xp] - row[xm]) / 510.0;
+        }
+        let (up, down) = (&px[yp * w..(yp + 1) * w], &px[ym * w..(ym + 1) * w]);
+        for ((g, a), b) in gys[y * w..(y + 1) * w].iter_mut().zip(up).zip(down) {
+            *g = (a - b) / 510.0;
+        }
+    }
+    for ((m, gx), gy) in mag.iter_mut().zip(gxs.iter()).zip(gys.iter()) {
+        *m = (gx * gx + gy * gy).sqrt();
+    }
+    if bins > 0 {
+        let k = bins as f32;
+        for i in 0..n {
+            let m = mag[i];
+            if m == 0.0 {
                 continue;
             }
-            let theta = unsigned_orientation(gx, gy);
-            let pos = theta / std::f32::consts::PI * bins as f32;
-            let b0 = (pos.floor() as usize) % bins;
-            let f = pos - pos.floor();
-            out[(1 + b0) * n + idx(x, y)] += m * (1.0 - f);
-            out[(1 + (b0 + 1) % bins) * n + idx(x, y)] += m * f;
+            let theta = unsigned_orientation(gxs[i], gys[i]);
+            let pos = theta / std::f32::consts::PI * k;
+            // pos ≥ 0 (or −0): truncation is its floor (no libm call), and a −0 floor only
+            // changes the sign of a zero weight, which adds nothing.
+            let fl = (pos as u32) as f32;
+            let b0 = (pos as usize) % bins;
+            let f = pos - fl;
+            out[(1 + b0) * n + i] += m * (1.0 - f);
+            out[(1 + (b0 + 1) % bins) * n + i] += m * f;
         }
     }
     for b in 0..bins {
@@ -747,8 +773,8 @@ fn features(px: &[f32], w: usize, h: usize, bins: usize, out: &mut Vec<f32>, wor
     box_blur(mag, tmp, w, h, 2);
     for b in 0..bins {
         let ch = &mut out[(1 + b) * n..(2 + b) * n];
-        for i in 0..n {
-            ch[i] /= mag[i] + NORM_EPS;
+        for (c, m) in ch.iter_mut().zip(mag.iter()) {
+            *c /= m + NORM_EPS;
         }
     }
 }
@@ -757,8 +783,21 @@ fn features(px: &[f32], w: usize, h: usize, bins: usize, out: &mut Vec<f32>, wor
 fn box_blur(v: &mut [f32], tmp: &mut [f32], w: usize, h: usize, r: usize) {
     let k = 1.0 / (2 * r + 1) as f32;
     let clamp = |i: isize, len: usize| i.clamp(0, len as isize - 1) as usize;
-    // Rows: a running sum.
-    for (row, out) in v.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
+    // Rows: a running sum each, four rows side by side (independent chains of additions).
+    let mut y = 0;
+    while y + 4 <= h {
+        let rows: [&[f32]; 4] = std::array::from_fn(|j| &v[(y + j) * w..(y + j + 1) * w]);
+        let mut s: [f32; 4] = std::array::from_fn(|j| (-(r as isize)..=r as isize).map(|d| rows[j][clamp(d, w)]).sum());
+        for x in 0..w {
+            let (add, sub) = (clamp(x as isize + r as isize + 1, w), clamp(x as isize - r as isize, w));
+            for j in 0..4 {
+                tmp[(y + j) * w + x] = s[j] * k;
+                s[j] += rows[j][add] - rows[j][sub];
+            }
+        }
+        y += 4;
+    }
+    for (row, out) in v[y * w..].chunks_exact(w).zip(tmp[y * w..].chunks_exact_mut(w)) {
         let mut s: f32 = (-(r as isize)..=r as isize).map(|d| row[clamp(d, w)]).sum();
         for x in 0..w {
             out[x] = s * k;
@@ -937,6 +976,122 @@ impl Detector for Dcf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The plain per-pixel features (the reference [`features`] must equal bit for bit): dense features of a `w × h` grey window (0–255) into `out` (`1 + bins` channels, each
+    /// `w·h`, channel-major): zero-mean grey /255, then gradient magnitude soft-binned by unsigned
+    /// orientation, pooled 3×3 and divided by the local (5×5) mean magnitude plus [`NORM_EPS`].
+    fn features_reference(px: &[f32], w: usize, h: usize, bins: usize, out: &mut Vec<f32>, work: &mut Vec<f32>) {
+        let n = w * h;
+        out.clear();
+        out.resize((1 + bins) * n, 0.0);
+        let mean = px.iter().sum::<f32>() / n as f32;
+        for i in 0..n {
+            out[i] = (px[i] - mean) / 255.0;
+        }
+        work.clear();
+        work.resize(2 * n, 0.0);
+        let (mag, tmp) = work.split_at_mut(n);
+        let idx = |x: usize, y: usize| y * w + x;
+        for y in 0..h {
+            let (ym, yp) = (y.saturating_sub(1), (y + 1).min(h - 1));
+            for x in 0..w {
+                let (xm, xp) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                let gx = (px[idx(xp, y)] - px[idx(xm, y)]) / 510.0;
+                let gy = (px[idx(x, yp)] - px[idx(x, ym)]) / 510.0;
+                let m = (gx * gx + gy * gy).sqrt();
+                mag[idx(x, y)] = m;
+                if bins == 0 || m == 0.0 {
+                    continue;
+                }
+                let theta = unsigned_orientation(gx, gy);
+                let pos = theta / std::f32::consts::PI * bins as f32;
+                let b0 = (pos.floor() as usize) % bins;
+                let f = pos - pos.floor();
+                out[(1 + b0) * n + idx(x, y)] += m * (1.0 - f);
+                out[(1 + (b0 + 1) % bins) * n + idx(x, y)] += m * f;
+            }
+        }
+        for b in 0..bins {
+            let ch = &mut out[(1 + b) * n..(2 + b) * n];
+            box_blur_reference(ch, tmp, w, h, 1);
+        }
+        box_blur_reference(mag, tmp, w, h, 2);
+        for b in 0..bins {
+            let ch = &mut out[(1 + b) * n..(2 + b) * n];
+            for i in 0..n {
+                ch[i] /= mag[i] + NORM_EPS;
+            }
+        }
+    }
+
+    /// In-place mean over a (2r+1)² square, edges clamped; `tmp` holds `w·h` values.
+    fn box_blur_reference(v: &mut [f32], tmp: &mut [f32], w: usize, h: usize, r: usize) {
+        let k = 1.0 / (2 * r + 1) as f32;
+        let clamp = |i: isize, len: usize| i.clamp(0, len as isize - 1) as usize;
+        // Rows: a running sum.
+        for (row, out) in v.chunks_exact(w).zip(tmp.chunks_exact_mut(w)) {
+            let mut s: f32 = (-(r as isize)..=r as isize).map(|d| row[clamp(d, w)]).sum();
+            for x in 0..w {
+                out[x] = s * k;
+                s += row[clamp(x as isize + r as isize + 1, w)] - row[clamp(x as isize - r as isize, w)];
+            }
+        }
+        // Columns: whole rows added at once (vectorised).
+        for y in 0..h {
+            let out = &mut v[y * w..(y + 1) * w];
+            out.fill(0.0);
+            for d in -(r as isize)..=r as isize {
+                let src = &tmp[clamp(y as isize + d, h) * w..][..w];
+                for (o, s) in out.iter_mut().zip(src) {
+                    *o += s * k;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn features_equal_the_plain_loop_bit_for_bit() {
+        let mut s: u64 = 88172645463325252;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s % 256) as f32
+        };
+        for &(w, h) in &[(28usize, 18usize), (8, 8), (45, 30), (1, 5), (5, 1), (2, 2), (3, 7), (64, 40)] {
+            // Flat runs (zero gradients), ramps and noise.
+            let px: Vec<f32> = (0..w * h)
+                .map(|i| {
+                    if i % 11 < 3 {
+                        100.0
+                    } else if i % 7 == 0 {
+                        (i % w) as f32
+                    } else {
+                        rnd()
+                    }
+                })
+                .collect();
+            for bins in [0usize, 1, 2, 6, 9] {
+                let (mut a, mut b, mut wa, mut wb) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                features(&px, w, h, bins, &mut a, &mut wa);
+                features_reference(&px, w, h, bins, &mut b, &mut wb);
+                assert_eq!(a.len(), b.len());
+                for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                    assert!(
+                        x.to_bits() == y.to_bits() || (*x == 0.0 && *y == 0.0),
+                        "{w}×{h}, {bins} bins, value {i}: {x} vs {y}"
+                    );
+                }
+            }
+            for r in 1..=3 {
+                let (mut a, mut b) = (px.clone(), px.clone());
+                let mut tmp = vec![0.0; w * h];
+                box_blur(&mut a, &mut tmp, w, h, r);
+                box_blur_reference(&mut b, &mut tmp, w, h, r);
+                assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{w}×{h} box blur r {r}");
+            }
+        }
+    }
 
     #[test]
     fn fast_orientation_agrees_with_atan2() {
