@@ -59,6 +59,8 @@ pub struct AreaResizer {
     /// Horizontal sums, one row of `dst_w` per source row.
     rows: Vec<f32>,
     sums: Vec<f32>,
+    /// ROWS source rows, interleaved by column, as float.
+    lanes: Vec<[f32; ROWS]>,
 }
 
 impl AreaResizer {
@@ -82,40 +84,33 @@ impl AreaResizer {
         let (sw, sh, dw, dh) = (sw as usize, sh as usize, dw as usize, dh as usize);
         self.rows.clear();
         self.rows.resize(sh * dw, 0.0);
-        // Horizontal: every source row's cell sums, ROWS rows at a time.
+        // Horizontal: every source row's cell sums, ROWS rows at a time: the rows' pixels
+        // interleaved (`lanes[sx]` holds column sx of the ROWS rows), so each weight is one
+        // ROWS-wide multiply-add, lane r being row r's own chain of additions.
+        self.lanes.clear();
+        self.lanes.resize(sw, [0.0; ROWS]);
         let mut y = 0;
         while y < sh {
             let n = ROWS.min(sh - y);
-            let mut src_rows: [&[u8]; ROWS] = [&[]; ROWS];
-            for (r, slot) in src_rows.iter_mut().enumerate().take(n) {
+            for r in 0..n {
                 let p = src.ptr((y + r) as i32).cv("area resize: source row")?;
                 // SAFETY: a CV_8UC1 Mat's row holds `cols` bytes from its row pointer; `src` is
-                // borrowed (not written) for the slice's whole life.
-                *slot = unsafe { std::slice::from_raw_parts(p, sw) };
+                // borrowed (not written) while the slice is read.
+                let row = unsafe { std::slice::from_raw_parts(p, sw) };
+                for (lane, &v) in self.lanes.iter_mut().zip(row) {
+                    lane[r] = v as f32;
+                }
             }
             let out = &mut self.rows[y * dw..(y + n) * dw];
-            if n == ROWS {
-                for (dx, cell) in xtab.iter().enumerate() {
-                    let mut acc = [0f32; ROWS];
-                    for (i, &a) in cell.weights.iter().enumerate() {
-                        let sx = cell.first + i;
-                        for r in 0..ROWS {
-                            acc[r] += src_rows[r][sx] as f32 * a;
-                        }
-                    }
+            for (dx, cell) in xtab.iter().enumerate() {
+                let mut acc = [0f32; ROWS];
+                for (lane, &a) in self.lanes[cell.first..cell.first + cell.weights.len()].iter().zip(&cell.weights) {
                     for r in 0..ROWS {
-                        out[r * dw + dx] = acc[r];
+                        acc[r] += lane[r] * a;
                     }
                 }
-            } else {
                 for r in 0..n {
-                    for (dx, cell) in xtab.iter().enumerate() {
-                        let mut acc = 0f32;
-                        for (i, &a) in cell.weights.iter().enumerate() {
-                            acc += src_rows[r][cell.first + i] as f32 * a;
-                        }
-                        out[r * dw + dx] = acc;
-                    }
+                    out[r * dw + dx] = acc[r];
                 }
             }
             y += n;
