@@ -293,6 +293,14 @@ pub struct TrackingConfig {
     /// A detection the memory does not vouch for updates the set with its bound widened by this
     /// factor (the correlation filter still adapts to it; the memory does not learn).
     pub unverified_sigma_factor: f64,
+    /// The σ a detection supports (DESIGN.md §4): σ as it is when the memory's NCC score at the
+    /// detection is at least `verify_full_score`, widened linearly with a lower score to
+    /// `weak_sigma_factor` × σ at `verify_min_score` (and below, for an unverified detection).
+    /// A weak match is a part of the target, or the target half turned: its centre error runs
+    /// past σ far more often (measured on the aerial clips: 1% of detections scoring 0.9 or
+    /// more, 8% at 0.8–0.9, 21% at 0.7–0.8, 52% at 0.5–0.6). 1 turns the widening off.
+    pub verify_full_score: f64,
+    pub weak_sigma_factor: f64,
     /// Consecutive frames without a verified detection after which the set is no longer vouched
     /// for (status `uncertain`) and the track re-acquires on the next verified detection.
     pub uncertain_after_misses: u32,
@@ -337,6 +345,8 @@ impl Default for TrackingConfig {
             verify_margin: 0.1,
             verify_search_sigmas: 3.0,
             unverified_sigma_factor: 1.0,
+            verify_full_score: 0.85,
+            weak_sigma_factor: 3.0,
             uncertain_after_misses: 10,
             verify_max_colour_distance: 0.5,
             colour_veto_coasts: false,
@@ -666,6 +676,23 @@ impl TrackingConfig {
                 "tracking.unverified_sigma_factor",
                 format!("must be at least 1, got {}", self.unverified_sigma_factor),
             ));
+        }
+        if !(self.verify_full_score.is_finite()
+            && self.verify_full_score > self.verify_min_score
+            && self.verify_full_score <= 1.0)
+        {
+            return Err(c.bad(
+                "tracking.verify_full_score",
+                format!(
+                    "must be above verify_min_score ({}) and at most 1, got {}",
+                    self.verify_min_score, self.verify_full_score
+                ),
+            ));
+        }
+        if !(self.weak_sigma_factor.is_finite() && self.weak_sigma_factor >= 1.0) {
+            return Err(
+                c.bad("tracking.weak_sigma_factor", format!("must be at least 1, got {}", self.weak_sigma_factor))
+            );
         }
         if self.verify_search_sigmas < self.verify_agree_sigmas {
             return Err(c.bad(

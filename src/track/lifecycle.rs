@@ -336,6 +336,9 @@ impl Lifecycle {
         }
         fe.start(b, status, self.box_size)?;
         self.premise.verified();
+        if status == TrackStatus::Init {
+            self.premise.forget_reference();
+        }
         self.misses = 0;
         self.outliers = 0;
         self.lost_frames = 0;
@@ -395,6 +398,9 @@ impl Lifecycle {
         let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma)? {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
+                if u.verified && !u.coast {
+                    self.premise.observe(e.as_ref());
+                }
                 if let Some(x) = e.and_then(|e| e.extent) {
                     (u.shift, u.bound) = premise::hull(u.bound, x.offset, self.sigma_for(x.size.x, x.size.y));
                 }
@@ -583,6 +589,8 @@ mod tests {
         extent: Option<ExtentEvidence>,
         /// When set, the memory agrees only at a detection centred here (overrides `verify`).
         verify_at: Option<Vector2<f64>>,
+        /// The memory's score at the detection (None: 0.9).
+        score: Option<f64>,
         starts: Vec<(BBox, TrackStatus)>,
         accepted: usize,
         unverified: usize,
@@ -591,9 +599,10 @@ mod tests {
     impl FrontEnd for Script {
         fn evidence(&mut self, d: &Detection, _sigma: Vector2<f64>, _size: (f64, f64)) -> Result<Option<Evidence>> {
             let verify = self.verify_at.map(|c| (d.centre - c).norm() < 1e-9).unwrap_or(self.verify);
+            let at = self.score.unwrap_or(0.9);
             Ok(verify.then_some(Evidence {
-                score: 0.9,
-                score_at_detection: 0.9,
+                score: at,
+                score_at_detection: at,
                 offset: Vector2::zeros(),
                 colour_distance: self.colour,
                 extent: self.extent,
@@ -688,6 +697,36 @@ mod tests {
         };
         assert!(run(true).iter().all(|&inside| inside), "{:?}", run(true));
         assert!(run(false).iter().any(|&inside| !inside), "without the extent the drift must show");
+    }
+
+    /// The same car growing from 20 to 40 px with the detector's box on its rear end, the extent
+    /// unclear, and the first frame's template matching the part ever more weakly: its score at
+    /// the detection falls from 0.93 to 0.5 (verify_min_score) as the centre error ramps to
+    /// 10 px, three times σ = 3.4. With σ widened by the evidence (to 3σ at 0.5) the set holds
+    /// the true centre on every frame; with weak_sigma_factor = 1 the truth leaves it.
+    #[test]
+    fn a_weakening_match_widens_the_bound_it_supports() {
+        let run = |factor: f64| -> Vec<bool> {
+            let mut cfg = Config::default();
+            cfg.tracking.weak_sigma_factor = factor;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            let v = view(640.0);
+            (1..=20)
+                .map(|k| {
+                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+                    let len = W + k as f64;
+                    fe.score = Some(0.95 - 0.0225 * k as f64);
+                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x - (len - W) / 2.0, truth.y)]);
+                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                    let e = lc.estimates(s.status, &v).0.unwrap();
+                    e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
+                })
+                .collect()
+        };
+        let widened = run(Config::default().tracking.weak_sigma_factor);
+        assert!(widened.iter().all(|&inside| inside), "{widened:?}");
+        assert!(run(1.0).iter().any(|&inside| !inside), "without the widening the drift must show");
     }
 
     /// A block of 40 frozen frames (more than uncertain_after_misses and lost_after_misses

@@ -74,6 +74,21 @@ pub fn supports(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector
     agrees || e.score - e.score_at_detection <= cfg.verify_margin
 }
 
+/// The factor on σ that `evidence` supports: 1 when the memory's score at the detection is at
+/// least `full`, rising linearly to `weak_sigma_factor` at `verify_min_score` (and
+/// staying there below it); 1 without evidence (nothing to judge by: the other factors apply).
+/// A correlation filter on a part of the target (one end of a car that turned side-on or came
+/// closer) still scores high in its own response; the first frame's template matches it only
+/// weakly, and the centre error is then up to half the difference of the sides.
+/// `full` is the score that keeps σ as it is: `verify_full_score`, or lower for a target the
+/// first frame's template never matches that well ([`Premise::full_score`]).
+pub fn weak_factor(cfg: &TrackingConfig, full: f64, evidence: Option<&Evidence>) -> f64 {
+    let Some(at) = evidence.map(|e| e.score_at_detection).filter(|s| s.is_finite()) else { return 1.0 };
+    let span = full - cfg.verify_min_score;
+    let t = if span > 0.0 { ((full - at) / span).clamp(0.0, 1.0) } else { 0.0 };
+    1.0 + (cfg.weak_sigma_factor - 1.0) * t
+}
+
 /// True when a box's colour distance from the first frame's target is at most
 /// `verify_max_colour_distance`, or unknown (no colour model, a box outside the frame: no
 /// veto). NaN never agrees.
@@ -109,21 +124,30 @@ pub struct Use {
 }
 
 /// How long the track has gone without verified evidence.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Premise {
     /// Consecutive frames without a verified detection.
     unverified: u32,
+    /// The memory's scores at the first REFERENCE_FRAMES verified detections of the track
+    /// (since `init`; a reset keeps them: the anchor is the same).
+    reference: Vec<f64>,
 }
+
+/// Verified detections after `init` whose scores say how well the first frame's template
+/// matches this target at best; the median of at least MIN_REFERENCE of them counts.
+const REFERENCE_FRAMES: usize = 10;
+const MIN_REFERENCE: usize = 3;
 
 impl Premise {
     /// How to use a detection with bound `sigma`, given what the memory saw around it.
     pub fn judge(&self, cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector2<f64>) -> Use {
         let verified = supports(cfg, evidence, sigma);
         let vetoed = !verified && vetoed_by_colour(cfg, evidence);
+        let weak = weak_factor(cfg, self.full_score(cfg), evidence);
         let factor = match (verified, vetoed) {
-            (true, _) => 1.0,
+            (true, _) => weak,
             (false, true) => cfg.colour_veto_sigma_factor,
-            (false, false) => cfg.unverified_sigma_factor,
+            (false, false) => cfg.unverified_sigma_factor.max(weak),
         };
         Use {
             verified,
@@ -137,6 +161,33 @@ impl Premise {
     /// A verified detection updated the set (or a track started on one).
     pub fn verified(&mut self) {
         self.unverified = 0;
+    }
+
+    /// A new track (`init`): how well the template matches it is learnt again.
+    pub fn forget_reference(&mut self) {
+        self.reference.clear();
+    }
+
+    /// The memory's score at a verified detection, for [`Self::full_score`] (the track's first
+    /// REFERENCE_FRAMES only).
+    pub fn observe(&mut self, evidence: Option<&Evidence>) {
+        let at = evidence.map(|e| e.score_at_detection).filter(|s| s.is_finite());
+        if let (Some(at), true) = (at, self.reference.len() < REFERENCE_FRAMES) {
+            self.reference.push(at);
+        }
+    }
+
+    /// The score from which σ holds as it is: `verify_full_score`, or the median score of the
+    /// track's first verified detections when that is lower (a small or plain target whose
+    /// template never matches as well as a large textured one's, even on frames where the
+    /// tracker is on it), but never below `verify_min_score`.
+    pub fn full_score(&self, cfg: &TrackingConfig) -> f64 {
+        if self.reference.len() < MIN_REFERENCE {
+            return cfg.verify_full_score;
+        }
+        let mut r = self.reference.clone();
+        r.sort_by(f64::total_cmp);
+        r[r.len() / 2].clamp(cfg.verify_min_score, cfg.verify_full_score)
     }
 
     /// A frame went by without a verified detection.
@@ -181,6 +232,67 @@ mod tests {
         assert!(!supports(&cfg, None, s), "no memory, no support");
     }
 
+    /// Hand-computed: bars 0.5 (verify_min_score) and 0.9 (verify_full_score), factor 3: 0.9
+    /// and above keep σ, 0.7 (half way) widens it by 2, 0.5 and below by 3; verified evidence
+    /// scoring 0.7 updates with 2σ, an unverified detection at 0.3 with 3σ (the larger of that
+    /// and unverified_sigma_factor); no evidence, no widening.
+    #[test]
+    fn a_weaker_match_supports_a_wider_bound() {
+        let cfg = TrackingConfig {
+            verify_min_score: 0.5,
+            verify_full_score: 0.9,
+            weak_sigma_factor: 3.0,
+            unverified_sigma_factor: 1.5,
+            ..Default::default()
+        };
+        let f = |at: f64| weak_factor(&cfg, cfg.verify_full_score, Some(&ev(at, at, 0.0, 0.0)));
+        assert_eq!((f(0.95), f(0.9)), (1.0, 1.0));
+        assert!((f(0.7) - 2.0).abs() < 1e-12 && (f(0.8) - 1.5).abs() < 1e-12);
+        assert_eq!((f(0.5), f(0.3)), (3.0, 3.0));
+        assert_eq!(weak_factor(&cfg, 0.9, None), 1.0);
+        assert_eq!(weak_factor(&cfg, 0.9, Some(&ev(f64::NAN, f64::NAN, 0.0, 0.0))), 1.0);
+        // A lower full score (0.7): 0.7 keeps σ, 0.6 (half way to 0.5) widens it by 2.
+        assert_eq!(weak_factor(&cfg, 0.7, Some(&ev(0.7, 0.7, 0.0, 0.0))), 1.0);
+        assert!((weak_factor(&cfg, 0.7, Some(&ev(0.6, 0.6, 0.0, 0.0))) - 2.0).abs() < 1e-12);
+        let s = Vector2::new(2.0, 4.0);
+        let p = Premise::default();
+        let u = p.judge(&cfg, Some(&ev(0.7, 0.7, 0.0, 0.0)), s);
+        assert!(u.verified);
+        assert!((u.bound - s * 2.0).norm() < 1e-12);
+        let u = p.judge(&cfg, Some(&ev(0.3, 0.3, 0.0, 0.0)), s);
+        assert!(!u.verified && (u.bound - s * 3.0).norm() < 1e-12);
+        let off = TrackingConfig { weak_sigma_factor: 1.0, ..cfg };
+        assert_eq!(p.judge(&off, Some(&ev(0.3, 0.3, 0.0, 0.0)), s).bound, s * 1.5);
+    }
+
+    /// The full score is verify_full_score until three verified scores are seen, then their
+    /// median (capped by verify_full_score, floored by verify_min_score), from the first ten
+    /// only; `init` forgets them.
+    #[test]
+    fn the_full_score_follows_how_well_the_template_matches_this_target() {
+        let cfg = TrackingConfig { verify_min_score: 0.5, verify_full_score: 0.85, ..Default::default() };
+        let mut p = Premise::default();
+        let e = |at: f64| ev(at, at, 0.0, 0.0);
+        p.observe(Some(&e(0.6)));
+        p.observe(Some(&e(0.7)));
+        assert_eq!(p.full_score(&cfg), 0.85, "too few to judge by");
+        p.observe(Some(&e(0.65)));
+        assert_eq!(p.full_score(&cfg), 0.65);
+        p.observe(None);
+        p.observe(Some(&e(f64::NAN)));
+        assert_eq!(p.full_score(&cfg), 0.65, "no score, nothing learnt");
+        for _ in 0..20 {
+            p.observe(Some(&e(0.95)));
+        }
+        // Ten kept: 0.6, 0.7, 0.65 and seven 0.95 → median 0.95, capped at 0.85.
+        assert_eq!(p.full_score(&cfg), 0.85);
+        p.forget_reference();
+        for at in [0.3, 0.4, 0.45] {
+            p.observe(Some(&e(at)));
+        }
+        assert_eq!(p.full_score(&cfg), 0.5, "never below verify_min_score");
+    }
+
     /// Hand-computed against a bar of 0.5: NCC evidence that alone verifies (score 0.9 at the
     /// detection, peak on it) is vetoed by colours 0.51 from the first frame's, not by 0.5;
     /// an unknown distance never vetoes, a NaN one always does.
@@ -203,7 +315,9 @@ mod tests {
         let u = p.judge(&keep, Some(&with(Some(0.7))), s);
         assert!(!u.verified && !u.coast && u.bound == s * 3.0, "vetoed, not coasting: the wider bound");
         let u = p.judge(&keep, Some(&ev(0.9, 0.3, 5.0, 0.0)), s);
-        assert!(!u.coast && u.bound == s * keep.unverified_sigma_factor, "merely unverified");
+        // Merely unverified, and weak (0.3, below verify_min_score): the wider of the two factors.
+        let wider = keep.unverified_sigma_factor.max(keep.weak_sigma_factor);
+        assert!(!u.coast && u.bound == s * wider, "merely unverified");
         assert!(!supports(
             &TrackingConfig { verify_max_colour_distance: 0.0, ..cfg.clone() },
             Some(&with(Some(0.01))),
@@ -312,7 +426,7 @@ mod tests {
         for _ in 0..2 {
             let u = p.judge(&cfg, Some(&bad), s);
             assert!(!u.verified && !u.restart);
-            assert_eq!(u.bound, s * cfg.unverified_sigma_factor);
+            assert_eq!(u.bound, s * cfg.unverified_sigma_factor.max(cfg.weak_sigma_factor), "weak: widest");
             p.missed();
         }
         assert!(p.uncertain(&cfg));
