@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# A wider check than the eight reference runs, against tuning to one clip: every sequence of
+# ../shared/data/uav and OTB Car1 started again at 1/3 and at 2/3 of its length (the first valid
+# ground-truth row from there; a new first box, new dynamics, often a new target size) and run at
+# half its frame rate (every second frame: twice the motion per frame). 24 one-pass runs, scored
+# like bench/uav_reference.sh; the table, the means and the sequences below honest 0.95.
+#   bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
+# CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
+# once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+CLIPS=${1:-target/uav-variants/clips}
+OUT=${2:-target/uav-variants/runs}
+[ $# -gt 0 ] && shift
+[ $# -gt 0 ] && shift
+[ "${1:-}" = "--" ] && shift
+DATA=../shared/data
+if [ ! -d "$DATA/uav" ]; then
+  echo "uav_variants: $DATA/uav is absent; nothing to measure" >&2
+  exit 1
+fi
+BIN=${ELLITRACK_BIN:-}
+if [ -z "$BIN" ]; then
+  cargo build --release --quiet --bin ellitrack
+  BIN=target/release/ellitrack
+fi
+mkdir -p "$CLIPS" "$OUT"
+encode() { # in out filter: re-encode the frames the select filter keeps, written atomically
+  [ -s "$2" ] && return 0
+  ffmpeg -loglevel error -y -i "$1" -vf "$3" -vsync 0 -c:v libx264 -crf 12 -pix_fmt yuv420p "$2.part.mp4"
+  mv "$2.part.mp4" "$2"
+}
+make_variants() { # name clip gt
+  local name=$1 clip=$2 gt=$3 n k
+  n=$(wc -l < "$gt")
+  for part in 3 2; do
+    k=$((n / part))
+    while awk -v k=$((k + 1)) 'NR == k' "$gt" | grep -qi nan; do k=$((k + 1)); done
+    encode "$clip" "$CLIPS/$name-o$k.mp4" "select=gte(n\,$k)"
+    tail -n +$((k + 1)) "$gt" > "$CLIPS/$name-o$k.txt"
+  done
+  encode "$clip" "$CLIPS/$name-h.mp4" "select=not(mod(n\,2))"
+  awk 'NR % 2 == 1' "$gt" > "$CLIPS/$name-h.txt"
+}
+for d in "$DATA"/uav/*/; do
+  s=$(basename "$d")
+  make_variants "$s" "$d/$s.mp4" "$d/groundtruth_rect.txt"
+done
+[ -d "$DATA/otb-car1" ] && make_variants car1 "$DATA/otb-car1/car1.mp4" "$DATA/otb-car1/groundtruth_rect.txt"
+for v in "$CLIPS"/*.mp4; do
+  s=$(basename "$v" .mp4)
+  "$BIN" track "$v" --init-box "$(head -1 "$CLIPS/$s.txt")" --csv "$OUT/$s.csv" -q --no-progress "$@" 2>/dev/null
+  "$BIN" eval --gt "$CLIPS/$s.txt" --est "$OUT/$s.csv" --json > "$OUT/$s.json"
+done
+python3 - "$OUT" "$CLIPS" <<'PY'
+import glob, json, math, os, sys
+rows = []
+for v in sorted(glob.glob(sys.argv[2] + "/*.mp4")):
+    s = os.path.basename(v)[:-4]
+    m = json.load(open(f"{sys.argv[1]}/{s}.json"))
+    h = m["honest"] if m["honest"] is not None else float("nan")
+    rows.append((s, m["success_auc"], h, m["useful"], m["vouching"]))
+print("%-16s %6s %6s %6s %6s" % ("variant", "AUC", "honest", "useful", "vouch"))
+for r in rows:
+    print("%-16s %6.3f %6.3f %6.3f %6d" % r)
+hs = [r[2] for r in rows if not math.isnan(r[2])]
+n = len(rows)
+print("mean AUC %.3f, mean useful %.3f; honest below 0.95 on %d of %d (lowest %.3f)"
+      % (sum(r[1] for r in rows) / n, sum(r[3] for r in rows) / n, sum(h < 0.95 for h in hs), len(hs), min(hs)))
+PY
