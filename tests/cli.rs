@@ -275,7 +275,8 @@ fn simulate_shows_the_paper_recursion_failing_and_ours_holding() {
 }
 
 /// The annotated PNG frames show the red rectangle on the CSV's box and the cyan ellipse on the
-/// CSV's ellipse: picture and numbers agree (sampled border points, ≥ 95% each).
+/// CSV's ellipse: picture and numbers agree (sampled border points, ≥ 95% each; ellipse points
+/// under the rectangle's outline, drawn over it, are not sampled).
 #[test]
 fn annotated_frames_agree_with_the_csv() {
     use nalgebra::{Matrix2, Vector2};
@@ -316,8 +317,19 @@ fn annotated_frames_agree_with_the_csv() {
             centre: Vector2::new(f(15), f(16)),
             shape: Matrix2::new(f(17), f(18), f(18), f(19)),
         };
+        // The rectangle is drawn over the ellipse: a boundary point within its line's reach of
+        // the rectangle's outline (where a widened ellipse crosses the box) is not sampled.
+        let near_outline = |x: f64, y: f64| {
+            let inside_band = |v: f64, lo: f64, hi: f64| v >= lo - 3.0 && v <= hi + 3.0;
+            let on_side = |v: f64, edge: f64| (v - edge).abs() <= 3.0;
+            (inside_band(y, by, by + bh) && (on_side(x, bx) || on_side(x, bx + bw)))
+                || (inside_band(x, bx, bx + bw) && (on_side(y, by) || on_side(y, by + bh)))
+        };
         for k in 0..24 {
             let p = e.boundary_point(k as f64 / 24.0 * std::f64::consts::TAU);
+            if near_outline(p.x, p.y) {
+                continue;
+            }
             let c = at(p.x, p.y);
             ell_n += 1;
             ell_ok += (c[2] > 150 && c[1] > 150 && c[0] < 120) as usize; // cyan, in RGB

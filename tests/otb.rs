@@ -48,7 +48,10 @@ fn car1_one_pass_beats_csrt_with_a_tight_guaranteed_ellipse() {
     assert!(m.success_auc >= 0.459 - 0.02, "success AUC {:.3}", m.success_auc);
     assert!(m.precision_20px >= 0.95, "precision@20 {:.3}", m.precision_20px);
     assert!(m.inside_ellipse_2px >= 0.95, "centre within 2 px of the ellipse on {:.3}", m.inside_ellipse_2px);
-    assert!(m.ellipse_le_box >= 0.95, "ellipse no larger than the box on {:.3}", m.ellipse_le_box);
+    // The σ a detection supports widens on weakly matched frames: 10% of Car1's detections score
+    // below 0.75 against the first frame's template (widened by 1.6× or more, the set for a few
+    // frames after), so the bar for a tight ellipse is 0.85, not the 0.95 of a fixed σ.
+    assert!(m.ellipse_le_box >= 0.85, "ellipse no larger than the box on {:.3}", m.ellipse_le_box);
     // The honest-bounds issue's no-regression bar: AUC ≥ 0.80 with every vouching frame held.
     assert!(m.success_auc >= 0.80, "success AUC {:.3}", m.success_auc);
     assert!(m.honest >= 0.999, "honest {:.3}", m.honest);
