@@ -131,6 +131,9 @@ pub struct Premise {
     /// The memory's scores at the first REFERENCE_FRAMES verified detections of the track
     /// (since `init`; a reset keeps them: the anchor is the same).
     reference: Vec<f64>,
+    /// Their median, once there are MIN_REFERENCE of them (formed when a score is added, not at
+    /// every judged frame).
+    median: Option<f64>,
 }
 
 /// Verified detections after `init` whose scores say how well the first frame's template
@@ -166,6 +169,7 @@ impl Premise {
     /// A new track (`init`): how well the template matches it is learnt again.
     pub fn forget_reference(&mut self) {
         self.reference.clear();
+        self.median = None;
     }
 
     /// The memory's score at a verified detection, for [`Self::full_score`] (the track's first
@@ -174,6 +178,11 @@ impl Premise {
         let at = evidence.map(|e| e.score_at_detection).filter(|s| s.is_finite());
         if let (Some(at), true) = (at, self.reference.len() < REFERENCE_FRAMES) {
             self.reference.push(at);
+            if self.reference.len() >= MIN_REFERENCE {
+                let mut r = self.reference.clone();
+                r.sort_by(f64::total_cmp);
+                self.median = Some(r[r.len() / 2]);
+            }
         }
     }
 
@@ -182,12 +191,10 @@ impl Premise {
     /// template never matches as well as a large textured one's, even on frames where the
     /// tracker is on it), but never below `verify_min_score`.
     pub fn full_score(&self, cfg: &TrackingConfig) -> f64 {
-        if self.reference.len() < MIN_REFERENCE {
-            return cfg.verify_full_score;
+        match self.median {
+            Some(m) => m.clamp(cfg.verify_min_score, cfg.verify_full_score),
+            None => cfg.verify_full_score,
         }
-        let mut r = self.reference.clone();
-        r.sort_by(f64::total_cmp);
-        r[r.len() / 2].clamp(cfg.verify_min_score, cfg.verify_full_score)
     }
 
     /// A frame went by without a verified detection.
