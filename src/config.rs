@@ -49,6 +49,10 @@ pub struct FilterConfig {
     /// Part of the detector's centre error that grows with the target: each axis's strip
     /// half-width is `sigma_px + sigma_rel ×` the box's side along it.
     pub sigma_rel: f64,
+    /// Weight of the size doubt D in the strip half-width: a box on a part of a target D times
+    /// its size is off the target's centre by up to |D − 1| × its side / 2, added × this weight
+    /// (0 = off). D comes from the detector (the correlation filter's point flow).
+    pub sigma_size_doubt: f64,
     /// Bound on the per-frame camera-motion (ego-motion) error in px, added to the process bound.
     pub ego_bound_px: f64,
     /// Bound on the target's speed in scene px/s when a track starts (initial set).
@@ -70,6 +74,7 @@ impl Default for FilterConfig {
             jerk_bound_px_s3: 4000.0,
             sigma_px: 1.0,
             sigma_rel: 0.12,
+            sigma_size_doubt: 1.0,
             ego_bound_px: 0.5,
             init_speed_bound_px_s: 400.0,
             init_accel_bound_px_s2: 400.0,
@@ -575,6 +580,7 @@ impl FilterConfig {
         c.positive("filter.jerk_bound_px_s3", self.jerk_bound_px_s3)?;
         c.positive("filter.sigma_px", self.sigma_px)?;
         c.within("filter.sigma_rel", self.sigma_rel, 0.0, 1.0, "0…1")?;
+        c.within("filter.sigma_size_doubt", self.sigma_size_doubt, 0.0, 1.0, "0…1")?;
         c.non_negative("filter.ego_bound_px", self.ego_bound_px)?;
         c.positive("filter.init_speed_bound_px_s", self.init_speed_bound_px_s)?;
         c.positive("filter.init_accel_bound_px_s2", self.init_accel_bound_px_s2)

@@ -178,3 +178,66 @@ fn correlation_filter_follows_a_ten_pixel_vehicle_not_the_road() {
     let (err, _) = follow_tiny_vehicle(plain, 13);
     assert!(err > 5.0, "without it: {err:.2} px off (expected to be left behind with the road)");
 }
+
+/// A textured 40×30 px car approaching: it grows 3% a frame about its centre (which drifts 1 px
+/// right a frame) over a differently textured, still background. Rendered directly, so the
+/// true size is known on every frame.
+fn approaching_car_frame(k: usize) -> (Mat, Mat, Vector2<f64>, f64) {
+    use opencv::prelude::*;
+    let (w, h) = (320, 240);
+    let s = 1.03f64.powi(k as i32);
+    let (cx, cy) = (120.0 + k as f64, 120.0);
+    let mut grey =
+        Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC1, opencv::core::Scalar::all(0.0)).unwrap();
+    for y in 0..h {
+        for x in 0..w {
+            let (u, v) = ((x as f64 + 0.5 - cx) / s, (y as f64 + 0.5 - cy) / s);
+            let val = if u.abs() <= 20.0 && v.abs() <= 15.0 {
+                // The car: blobs and bars that scale with it.
+                150.0 + 45.0 * (u / 3.0).sin() * (v / 4.0).cos() + 35.0 * ((u - v) / 6.0).sin()
+            } else {
+                // The road: a finer pattern fixed in the image.
+                90.0 + 25.0 * (x as f64 / 2.3).sin() + 20.0 * (y as f64 / 3.1).cos()
+            };
+            *grey.at_2d_mut::<u8>(y, x).unwrap() = val.clamp(0.0, 255.0) as u8;
+        }
+    }
+    let mut bgr = Mat::default();
+    imgproc::cvt_color(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR, 0).unwrap();
+    (bgr, grey, Vector2::new(cx, cy), 40.0 * s)
+}
+
+/// Closed loop over the approaching car (gate on the previous answer, every answer accepted,
+/// `end_frame` called as the tracker does): the width the detector ends with ÷ the true width,
+/// and its size doubt.
+fn follow_approaching_car(cfg: DetectorConfig, frames: usize) -> (f64, f64) {
+    let mut d = Dcf::new(cfg);
+    let still = ellitrack::geometry::Affine2::identity();
+    let (img, grey, c0, w0) = approaching_car_frame(0);
+    let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still };
+    d.seed(&input, &BBox::from_centre(c0.x, c0.y, w0, w0 * 0.75)).unwrap();
+    d.end_frame(&input).unwrap();
+    let (mut at, mut width) = (c0, w0);
+    for k in 1..frames {
+        let (img, grey, _, w) = approaching_car_frame(k);
+        width = w;
+        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still };
+        let gate = Gate { centre: at, half: Vector2::repeat(GATE_HALF_PX) };
+        if let Some(det) = d.detect(&input, Some(&gate)).unwrap().first() {
+            at = det.centre;
+            d.accepted(&input, det).unwrap();
+        }
+        d.end_frame(&input).unwrap();
+    }
+    (d.box_size().0 / width, d.size_doubt())
+}
+
+#[test]
+fn correlation_filter_doubts_a_box_that_lags_an_approaching_car() {
+    // 25 frames at 3%: the car ends 2.03× its first width (81 px). The scale filter learns at
+    // the sizes it estimated and falls behind; the size doubt (the points' growth over the box's)
+    // says by how much: box × doubt is the true width within 5%.
+    let (ratio, doubt) = follow_approaching_car(DetectorConfig::default(), 25);
+    assert!(ratio < 0.97, "the scale filter is expected to lag here: box ÷ true width {ratio:.3}");
+    assert!((ratio * doubt - 1.0).abs() < 0.05, "box ÷ true width {ratio:.3}, doubt {doubt:.3}");
+}

@@ -50,8 +50,11 @@ fn car1_one_pass_beats_csrt_with_a_tight_guaranteed_ellipse() {
     assert!(m.inside_ellipse_2px >= 0.95, "centre within 2 px of the ellipse on {:.3}", m.inside_ellipse_2px);
     // The σ a detection supports widens on weakly matched frames: 10% of Car1's detections score
     // below 0.75 against the first frame's template (widened by 1.6× or more, the set for a few
-    // frames after), so the bar for a tight ellipse is 0.85, not the 0.95 of a fixed σ.
-    assert!(m.ellipse_le_box >= 0.85, "ellipse no larger than the box on {:.3}", m.ellipse_le_box);
+    // frames after), and the size doubt widens the bound where the points on the car (which
+    // drives away, 29 → 20 px) and the box disagree on its growth between two strong matches
+    // (4% of the frames more: 0.885 → 0.845), so the bar for a tight ellipse is 0.80, not the
+    // 0.95 of a fixed σ.
+    assert!(m.ellipse_le_box >= 0.80, "ellipse no larger than the box on {:.3}", m.ellipse_le_box);
     // The honest-bounds issue's no-regression bar: AUC ≥ 0.80 with every vouching frame held.
     assert!(m.success_auc >= 0.80, "success AUC {:.3}", m.success_auc);
     assert!(m.honest >= 0.999, "honest {:.3}", m.honest);

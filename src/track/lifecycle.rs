@@ -180,6 +180,11 @@ pub trait FrontEnd {
     fn accepted(&mut self, d: &Detection, box_size: (f64, f64)) -> Result<(f64, f64)>;
     /// A detection the memory did not verify was applied; returns the tracked box size.
     fn unverified(&mut self, d: &Detection, box_size: (f64, f64)) -> Result<(f64, f64)>;
+    /// About how many times larger than the tracked box the target is, by evidence the
+    /// detector's size estimate does not use (1 = no doubt).
+    fn size_doubt(&self) -> f64 {
+        1.0
+    }
 }
 
 /// The frame the lifecycle works in: its size and the camera's map to the scene.
@@ -214,6 +219,11 @@ pub struct Lifecycle {
     misses: u32,
     outliers: u32,
     box_size: (f64, f64),
+    /// The front end's size doubt after the last frame ([`FrontEnd::size_doubt`]), relative to
+    /// `doubt_base`: its value at the last strong match of the memory (σ as it is), which says
+    /// the box holds the whole target at the first frame's likeness, or at `init`.
+    size_doubt: f64,
+    doubt_base: f64,
     /// Frames spent lost since the last track (for `reacquire_every`).
     lost_frames: u64,
     /// Frames spent uncertain in a row (for `reacquire_every`).
@@ -242,6 +252,8 @@ impl Lifecycle {
             misses: 0,
             outliers: 0,
             box_size: (0.0, 0.0),
+            size_doubt: 1.0,
+            doubt_base: 1.0,
             lost_frames: 0,
             uncertain_frames: 0,
             last_time_s: None,
@@ -270,9 +282,18 @@ impl Lifecycle {
         self.premise.unverified_frames() > 0
     }
 
-    /// The measurement bound per axis for the current box: `sigma_px + sigma_rel × side`.
+    /// The detector's error bound per axis for the current box: `sigma_px + sigma_rel × side`
+    /// (what the memory's evidence is judged against).
     pub fn sigma(&self) -> Vector2<f64> {
         self.sigma_for(self.box_size.0, self.box_size.1)
+    }
+
+    /// What the size doubt D adds to a detection's bound: `sigma_size_doubt` × |D − 1| × the
+    /// box's side / 2 per axis (a box on a part of a target D times its size, or D times larger
+    /// than the target, is off its centre by up to that).
+    pub fn doubt_px(&self) -> Vector2<f64> {
+        let k = self.cfg.filter.sigma_size_doubt * (self.size_doubt - 1.0).abs() / 2.0;
+        Vector2::new(self.box_size.0, self.box_size.1) * k
     }
 
     /// The measurement bound per axis for a `w × h` box.
@@ -329,12 +350,18 @@ impl Lifecycle {
         let (cx, cy) = b.centre();
         let z = view.scene_from_image.apply(&Vector2::new(cx, cy));
         self.box_size = (b.w, b.h);
-        let sigma = self.sigma();
+        fe.start(b, status, self.box_size)?;
+        // A reset keeps the doubt (the detector carries it to the new box): a re-found part of
+        // the target is no evidence of its size.
+        if status == TrackStatus::Init {
+            self.doubt_base = fe.size_doubt();
+        }
+        self.size_doubt = fe.size_doubt() / self.doubt_base;
+        let sigma = self.sigma() + self.doubt_px();
         self.track.init(&self.cfg, z, sigma);
         if let Some(c) = self.compare.as_mut() {
             c.init(&self.cfg, z, sigma);
         }
-        fe.start(b, status, self.box_size)?;
         self.premise.verified();
         if status == TrackStatus::Init {
             self.premise.forget_reference();
@@ -393,11 +420,16 @@ impl Lifecycle {
     pub fn step(&mut self, fe: &mut dyn FrontEnd, view: &View, mut candidates: Vec<Detection>) -> Result<Step> {
         let pred_scene = self.predicted_scene.take().expect("step follows predict");
         let sigma = self.sigma();
+        let doubt = self.doubt_px();
         let min_visible = self.cfg.tracking.min_visible_fraction;
         candidates.retain(|d| d.bbox.visible_fraction(view.width, view.height) >= min_visible);
-        let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma)? {
+        let mut strong = false;
+        let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma, sigma + doubt)? {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
+                u.bound += doubt;
+                let full = self.premise.full_score(&self.cfg.tracking);
+                strong = u.verified && !u.coast && premise::weak_factor(&self.cfg.tracking, full, e.as_ref()) <= 1.0;
                 if u.verified && !u.coast {
                     self.premise.observe(e.as_ref());
                 }
@@ -418,6 +450,11 @@ impl Lifecycle {
                 step = s;
             }
         }
+        let doubt = fe.size_doubt();
+        if strong {
+            self.doubt_base = doubt;
+        }
+        self.size_doubt = doubt / self.doubt_base;
         if matches!(step.status, TrackStatus::Coast | TrackStatus::Outlier) {
             self.premise.missed();
         }
@@ -446,13 +483,14 @@ impl Lifecycle {
         pred_scene: &Ellipse2,
         candidates: &[Detection],
         sigma: Vector2<f64>,
+        bound: Vector2<f64>,
     ) -> Result<Option<(Detection, Option<Evidence>)>> {
         let uncertain = self.premise.uncertain(&self.cfg.tracking);
         let mut allowed: Vec<(f64, Detection)> = candidates
             .iter()
             .filter_map(|d| {
                 let z = view.scene_from_image.apply(&d.centre);
-                (uncertain || self.track.consistent(z, sigma)).then(|| (pred_scene.mahalanobis2(&z), *d))
+                (uncertain || self.track.consistent(z, bound)).then(|| (pred_scene.mahalanobis2(&z), *d))
             })
             .collect();
         allowed.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -591,6 +629,8 @@ mod tests {
         verify_at: Option<Vector2<f64>>,
         /// The memory's score at the detection (None: 0.9).
         score: Option<f64>,
+        /// The size doubt the front end reports (None: 1).
+        doubt: Option<f64>,
         starts: Vec<(BBox, TrackStatus)>,
         accepted: usize,
         unverified: usize,
@@ -619,6 +659,9 @@ mod tests {
         fn unverified(&mut self, _d: &Detection, box_size: (f64, f64)) -> Result<(f64, f64)> {
             self.unverified += 1;
             Ok(box_size)
+        }
+        fn size_doubt(&self) -> f64 {
+            self.doubt.unwrap_or(1.0)
         }
     }
 
@@ -697,6 +740,64 @@ mod tests {
         };
         assert!(run(true).iter().all(|&inside| inside), "{:?}", run(true));
         assert!(run(false).iter().any(|&inside| !inside), "without the extent the drift must show");
+    }
+
+    /// The bound by hand for a 20 × 10 px box: σ = 1 + 0.12 × side = (3.4, 2.2); a size doubt of
+    /// 2.5 (the target 2.5 times the box) adds 1.5 × the side / 2 = (15, 7.5); a doubt of 0.5
+    /// (the box twice the target) adds (5, 2.5).
+    #[test]
+    fn size_doubt_widens_the_bound_by_hand() {
+        let cfg = Config::default();
+        let v = view(640.0);
+        for (doubt, want) in
+            [(1.0, Vector2::new(3.4, 2.2)), (2.5, Vector2::new(18.4, 9.7)), (0.5, Vector2::new(8.4, 4.7))]
+        {
+            let mut fe = Script { verify: true, score: Some(0.8), ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            fe.doubt = Some(doubt);
+            frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
+            let bound = lc.sigma() + lc.doubt_px();
+            assert!((bound - want).norm() < 1e-9, "doubt {doubt}: bound {bound:?}, want {want:?}");
+            // A strong match (σ as it is) says the box holds the whole target: no doubt left.
+            fe.score = Some(0.9);
+            frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
+            assert!(lc.doubt_px().norm() < 1e-9, "after a strong match: {:?}", lc.doubt_px());
+        }
+        // A doubt the front end reports when the track starts is its reference, not a doubt.
+        let mut fe = Script { doubt: Some(2.5), ..Default::default() };
+        assert!(started(&cfg, &mut fe, 100.0, 100.0).doubt_px().norm() < 1e-9);
+    }
+
+    /// The growing car with the box stuck on its rear end, verified at a score falling from 0.8
+    /// (the part resembles the first frame's car, never as well as the track's first matches, so
+    /// nothing says the box holds all of it) and no extent:
+    /// the front end's size doubt (the car's length over the box's, as a point flow measures it)
+    /// keeps the true centre in the set on every frame; with sigma_size_doubt = 0 the truth
+    /// leaves it.
+    #[test]
+    fn a_size_doubt_bounds_a_box_on_a_part() {
+        let run = |weight: f64| -> Vec<bool> {
+            let mut cfg = Config::default();
+            cfg.filter.sigma_size_doubt = weight;
+            let mut fe = Script { verify: true, score: Some(0.8), ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            let v = view(640.0);
+            (1..=30)
+                .map(|k| {
+                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+                    let len = W + k as f64;
+                    fe.score = Some(0.8 - 0.002 * k as f64);
+                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x - (len - W) / 2.0, truth.y)]);
+                    // Measured on this frame's points, used from the next frame on.
+                    fe.doubt = Some((len + 1.0) / W);
+                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                    let e = lc.estimates(s.status, &v).0.unwrap();
+                    e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
+                })
+                .collect()
+        };
+        assert!(run(1.0).iter().all(|&inside| inside), "{:?}", run(1.0));
+        assert!(run(0.0).iter().any(|&inside| !inside), "without the doubt the drift must show");
     }
 
     /// The same car growing from 20 to 40 px with the detector's box on its rear end, the extent

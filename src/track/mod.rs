@@ -344,6 +344,10 @@ impl FrontEnd for Eyes<'_, '_> {
         Ok(size)
     }
 
+    fn size_doubt(&self) -> f64 {
+        self.detector.size_doubt()
+    }
+
     fn unverified(&mut self, d: &Detection, box_size: (f64, f64)) -> Result<(f64, f64)> {
         if !self.detector.learns_unverified() {
             return Ok(box_size);

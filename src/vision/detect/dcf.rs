@@ -28,6 +28,13 @@
 //! - **Scale.** A separate one-dimensional filter over `dcf_scales` samples of the target at
 //!   scales `dcf_scale_step^i` around the current one (DSST's scale filter), taken every
 //!   `dcf_scale_every` frames at the new position; its peak is the size change, used as it is.
+//! - **Size doubt.** The scale filter learns at the sizes it estimated, so once behind it keeps
+//!   preferring the size it lags at (a car approaching fast keeps a box on its front half). The
+//!   growth of what is in the box, measured by points tracked on it since the previous frame
+//!   ([`crate::vision::flowscale`], which learns nothing), accumulated over the track and divided
+//!   by the box's own growth, is the *size doubt* D: about how many times larger than the box the
+//!   target now is. It does not move the box (that trades honest bounds for overlap on the
+//!   aerial clips); the tracker widens the bound by it ([`Detector::size_doubt`]).
 //!
 //! Pixel convention as in [`super::appearance`]: a box's centre is `x + w/2`; OpenCV pixel indices
 //! are continuous coordinates minus ½.
@@ -36,6 +43,7 @@ use super::{DetectInput, Detection, Detector, Gate};
 use crate::config::DetectorConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
+use crate::vision::flowscale::{FlowScale, Growth};
 use nalgebra::Vector2;
 use opencv::core::{Mat, Size, CV_32F};
 use opencv::imgproc;
@@ -70,6 +78,16 @@ const ADMM_ITERATIONS: usize = 4;
 const ADMM_MU: f64 = 1.0;
 const ADMM_BETA: f64 = 3.0;
 const ADMM_MU_MAX: f64 = 4.0;
+/// Shortest box side (px) whose points' flow gives a scale change: below it the points are a
+/// pixel or two apart.
+const FLOW_MIN_SIDE_PX: f64 = 16.0;
+/// Growth per frame (log) the point flow must show to count for the size doubt, and how many of
+/// its own standard errors: below that the estimate is within its noise and bias (about 0.5% a
+/// frame on a 35 px car at night; more on a 20 px box, whose points are a px or two apart).
+const FLOW_CLEAR_GROWTH: f64 = 0.01;
+const FLOW_CLEAR_ERRORS: f64 = 3.0;
+/// Range the size doubt is kept in (beyond it the bound is far wider than the frame anyway).
+const DOUBT_RANGE: (f64, f64) = (0.125, 8.0);
 
 /// Two-dimensional FFT on a row-major `w × h` buffer (rows, then columns through a transpose).
 struct Fft2 {
@@ -529,6 +547,15 @@ pub struct Dcf {
     /// Frames detected since seeding, and whether this frame's detection ran the scale filter.
     frames: u64,
     scaled_now: bool,
+    /// The point-flow scale step, the previous frame (grey) and the box accepted in it (`None`
+    /// when the previous frame had no accepted box), and the box accepted in this frame.
+    flow: FlowScale,
+    prev_grey: Mat,
+    prev_box: Option<BBox>,
+    box_now: Option<BBox>,
+    /// The size doubt (module docs), and what it becomes if this frame's detection is accepted.
+    doubt: f64,
+    doubt_next: f64,
 }
 
 impl Dcf {
@@ -563,6 +590,12 @@ impl Dcf {
             last_psr: 0.0,
             frames: 0,
             scaled_now: false,
+            flow: FlowScale::default(),
+            prev_grey: Mat::default(),
+            prev_box: None,
+            box_now: None,
+            doubt: 1.0,
+            doubt_next: 1.0,
         }
     }
 
@@ -882,6 +915,16 @@ impl Detector for Dcf {
             sf.sample(&mut self.pyr, input.grey, centre, size, bins)?;
             self.last_scale = self.scale * sf.estimate();
         }
+        self.doubt_next = self.doubt;
+        if let Some(pb) = self.prev_box.as_ref() {
+            let pc = Vector2::new(pb.x + pb.w / 2.0, pb.y + pb.h / 2.0);
+            let flow = self.flow.estimate(&self.prev_grey, input.grey, pb, centre - pc, FLOW_MIN_SIDE_PX)?;
+            let clear = |g: &Growth| g.scale.ln().abs() >= FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr);
+            if let Some(g) = flow.filter(clear) {
+                let grown = self.last_scale / self.scale;
+                self.doubt_next = (self.doubt * g.scale / grown).clamp(DOUBT_RANGE.0, DOUBT_RANGE.1);
+            }
+        }
         let box_area = self.base_w * self.base_h * self.scale * self.scale;
         let wide = 4.0 * gate.half.x * gate.half.y > self.cfg.wide_gate_area_ratio * box_area;
         let needed = if wide { self.cfg.dcf_update_min_psr } else { self.cfg.dcf_min_psr };
@@ -893,6 +936,13 @@ impl Detector for Dcf {
     }
 
     fn seed(&mut self, input: &DetectInput<'_>, bbox: &BBox) -> Result<()> {
+        // The doubt is about the target's size: carried to the new box, relative to its size.
+        if self.is_seeded() {
+            let (w, h) = self.box_size();
+            let ratio = ((w * h) / (bbox.w * bbox.h).max(1e-9)).sqrt();
+            self.doubt = (self.doubt * ratio).clamp(DOUBT_RANGE.0, DOUBT_RANGE.1);
+        }
+        self.box_now = Some(*bbox);
         self.frames = 0;
         self.pyr.new_frame();
         self.pyr_bgr.new_frame();
@@ -951,10 +1001,25 @@ impl Detector for Dcf {
         Ok(())
     }
 
+    fn size_doubt(&self) -> f64 {
+        self.doubt
+    }
+
+    fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {
+        self.prev_box = self.box_now.take();
+        if self.prev_box.is_some() {
+            input.grey.copy_to(&mut self.prev_grey).cv("dcf: keeping the frame")?;
+        }
+        Ok(())
+    }
+
     fn accepted(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()> {
         // The scale filter's estimate is taken as it is (as in DSST): smoothing it would make the
         // filter learn at a lagging size and lock the size in.
         self.scale = self.last_scale;
+        self.doubt = self.doubt_next;
+        let (w, h) = self.box_size();
+        self.box_now = Some(BBox::from_centre(det.centre.x, det.centre.y, w, h));
         if self.last_psr < self.cfg.dcf_update_min_psr || self.cfg.dcf_learning_rate <= 0.0 {
             return Ok(());
         }

@@ -55,6 +55,12 @@ pub trait Detector: Send {
     fn box_size(&self) -> Option<(f64, f64)> {
         None
     }
+    /// About how many times larger than its box the target now is, measured independently of
+    /// the detector's own size estimate (1 = no doubt; the tracker widens the bound by
+    /// |D − 1| × the box's side / 2).
+    fn size_doubt(&self) -> f64 {
+        1.0
+    }
     /// True when the last [`accepted`](Self::accepted) changed the appearance model (the
     /// memory's learning template then follows).
     fn learned_appearance(&self) -> bool {
