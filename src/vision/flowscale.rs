@@ -11,7 +11,7 @@
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
 use nalgebra::Vector2;
-use opencv::core::{Mat, Point2f, Rect, Size, TermCriteria, Vector};
+use opencv::core::{Mat, Point2f, Rect, Size, TermCriteria, ToInputArray, Vector};
 use opencv::prelude::*;
 use opencv::video;
 
@@ -95,39 +95,12 @@ impl FlowScale {
                 self.next_pts.push(Point2f::new((px + shift.x) as f32, (py + shift.y) as f32));
             }
         }
-        let criteria = TermCriteria::new(opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS, 20, 0.03)
-            .cv("flow: criteria")?;
-        let win = Size::new(WINDOW_PX, WINDOW_PX);
-        video::calc_optical_flow_pyr_lk(
-            &prev_roi,
-            &cur_roi,
-            &self.prev_pts,
-            &mut self.next_pts,
-            &mut self.status,
-            &mut self.err,
-            win,
-            LEVELS,
-            criteria,
-            video::OPTFLOW_USE_INITIAL_FLOW,
-            1e-4,
-        )
-        .cv("flow: forward")?;
+        lucas_kanade(&prev_roi, &cur_roi, &self.prev_pts, &mut self.next_pts, &mut self.status, &mut self.err)
+            .cv("flow: forward")?;
         self.back_pts.clear();
         self.back_pts.extend(self.prev_pts.iter());
-        video::calc_optical_flow_pyr_lk(
-            &cur_roi,
-            &prev_roi,
-            &self.next_pts,
-            &mut self.back_pts,
-            &mut self.status_back,
-            &mut self.err,
-            win,
-            LEVELS,
-            criteria,
-            video::OPTFLOW_USE_INITIAL_FLOW,
-            1e-4,
-        )
-        .cv("flow: backward")?;
+        lucas_kanade(&cur_roi, &prev_roi, &self.next_pts, &mut self.back_pts, &mut self.status_back, &mut self.err)
+            .cv("flow: backward")?;
         self.fb.clear();
         self.kept.clear();
         for k in 0..self.prev_pts.len() {
@@ -143,9 +116,13 @@ impl FlowScale {
         if self.kept.len() < MIN_POINTS {
             return Ok(None);
         }
-        let median_fb = median(&mut self.fb.clone());
-        let kept: Vec<(Point2f, Point2f)> =
-            self.kept.iter().zip(&self.fb).filter(|(_, &e)| e <= median_fb).map(|(pq, _)| *pq).collect();
+        // The ratios' buffer holds a copy of the errors for their median (it is refilled below).
+        self.ratios.clear();
+        self.ratios.extend_from_slice(&self.fb);
+        let median_fb = median(&mut self.ratios);
+        let mut errors = self.fb.iter();
+        self.kept.retain(|_| errors.next().is_some_and(|&e| e <= median_fb));
+        let kept = &self.kept;
         if kept.len() < MIN_POINTS / 2 {
             return Ok(None);
         }
@@ -175,6 +152,32 @@ impl FlowScale {
         let stderr = 1.4826 * mad * 1.253 / (kept.len() as f64).sqrt();
         Ok(Some(Growth { scale: s, stderr }))
     }
+}
+
+/// Pyramidal Lucas–Kanade from `from` to `to` of `pts`, starting at (and writing to) `guess`.
+fn lucas_kanade(
+    from: &impl ToInputArray,
+    to: &impl ToInputArray,
+    pts: &Vector<Point2f>,
+    guess: &mut Vector<Point2f>,
+    status: &mut Vector<u8>,
+    err: &mut Vector<f32>,
+) -> opencv::Result<()> {
+    let criteria = TermCriteria::new(opencv::core::TermCriteria_COUNT + opencv::core::TermCriteria_EPS, 20, 0.03)?;
+    let win = Size::new(WINDOW_PX, WINDOW_PX);
+    video::calc_optical_flow_pyr_lk(
+        from,
+        to,
+        pts,
+        guess,
+        status,
+        err,
+        win,
+        LEVELS,
+        criteria,
+        video::OPTFLOW_USE_INITIAL_FLOW,
+        1e-4,
+    )
 }
 
 /// The median of `v` (the upper one of an even count), reordering it.
