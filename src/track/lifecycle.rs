@@ -428,8 +428,7 @@ impl Lifecycle {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
                 u.bound += doubt;
-                let full = self.premise.full_score(&self.cfg.tracking);
-                strong = u.verified && !u.coast && premise::weak_factor(&self.cfg.tracking, full, e.as_ref()) <= 1.0;
+                strong = u.strong && !u.coast;
                 if u.verified && !u.coast {
                     self.premise.observe(e.as_ref());
                 }

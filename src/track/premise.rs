@@ -121,6 +121,9 @@ pub struct Use {
     /// `colour_veto_coasts` is set: the frame is a miss — the set is predicted only (and stays
     /// guaranteed), nothing learns from the detection, and it counts towards `uncertain`.
     pub coast: bool,
+    /// A strong match: verified with σ as it is (the memory scored it at the full score or more),
+    /// which says the box holds the whole target.
+    pub strong: bool,
 }
 
 /// How long the track has gone without verified evidence.
@@ -158,6 +161,7 @@ impl Premise {
             shift: Vector2::zeros(),
             restart: verified && self.uncertain(cfg),
             coast: vetoed && cfg.colour_veto_coasts,
+            strong: verified && weak <= 1.0,
         }
     }
 

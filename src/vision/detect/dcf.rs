@@ -917,8 +917,9 @@ impl Detector for Dcf {
         }
         self.doubt_next = self.doubt;
         if let Some(pb) = self.prev_box.as_ref() {
-            let pc = Vector2::new(pb.x + pb.w / 2.0, pb.y + pb.h / 2.0);
-            let flow = self.flow.estimate(&self.prev_grey, input.grey, pb, centre - pc, FLOW_MIN_SIDE_PX)?;
+            let (px, py) = pb.centre();
+            let shift = centre - Vector2::new(px, py);
+            let flow = self.flow.estimate(&self.prev_grey, input.grey, pb, shift, FLOW_MIN_SIDE_PX)?;
             let clear = |g: &Growth| g.scale.ln().abs() >= FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr);
             if let Some(g) = flow.filter(clear) {
                 let grown = self.last_scale / self.scale;
@@ -1006,7 +1007,8 @@ impl Detector for Dcf {
     }
 
     fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {
-        self.prev_box = self.box_now.take();
+        // Only a box the flow can measure needs the frame kept (a smaller one gives no estimate).
+        self.prev_box = self.box_now.take().filter(|b| b.w.min(b.h) >= FLOW_MIN_SIDE_PX);
         if self.prev_box.is_some() {
             input.grey.copy_to(&mut self.prev_grey).cv("dcf: keeping the frame")?;
         }
