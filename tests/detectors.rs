@@ -241,3 +241,72 @@ fn correlation_filter_doubts_a_box_that_lags_an_approaching_car() {
     assert!(ratio < 0.97, "the scale filter is expected to lag here: box ÷ true width {ratio:.3}");
     assert!((ratio * doubt - 1.0).abs() < 0.05, "box ÷ true width {ratio:.3}, doubt {doubt:.3}");
 }
+
+/// A grey texture of blobs a few px across (uniform noise blurred by `blur` px, stretched to
+/// about ±40 around 120), `w`×`h`.
+fn blob_texture(seed: u64, w: i32, h: i32, blur: f64) -> Mat {
+    use opencv::prelude::*;
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let noise: Vec<u8> = (0..w * h).map(|_| rng.gen_range(0..=255u8)).collect();
+    let noise = Mat::new_rows_cols_with_data(h, w, &noise).unwrap().clone_pointee();
+    let mut blurred = Mat::default();
+    imgproc::gaussian_blur(
+        &noise,
+        &mut blurred,
+        opencv::core::Size::new(0, 0),
+        blur,
+        0.0,
+        opencv::core::BORDER_REFLECT,
+    )
+    .unwrap();
+    let mut out = Mat::default();
+    blurred.convert_to(&mut out, opencv::core::CV_8U, 4.0, 120.0 - 4.0 * 128.0).unwrap();
+    out
+}
+
+/// The whole-frame search (re-acquiring a lost target) matches coarse to fine: its answer must
+/// be the full-resolution match's. A 960×540 textured frame holds the target (a 60×40 texture
+/// of its own) and a look-alike (the same texture with noise added, so it scores lower); the
+/// search must return the target's centre within 0.5 px and the score OpenCV's full-resolution
+/// `matchTemplate` over the whole frame gives at its best place.
+#[test]
+fn whole_frame_search_finds_what_a_full_resolution_match_finds() {
+    use opencv::core::{Rect, Scalar};
+    use opencv::prelude::*;
+    let target = blob_texture(11, 60, 40, 1.5);
+    let mut lookalike = Mat::default();
+    let mut noise = Mat::new_rows_cols_with_default(40, 60, opencv::core::CV_8U, Scalar::all(0.0)).unwrap();
+    opencv::core::randu(&mut noise, &Scalar::all(0.0), &Scalar::all(60.0)).unwrap();
+    opencv::core::add(&target, &noise, &mut lookalike, &opencv::core::no_array(), -1).unwrap();
+    let frame_with = |at: (i32, i32), other: (i32, i32)| -> (Mat, Mat) {
+        let mut grey = blob_texture(5, 960, 540, 2.0);
+        target.copy_to(&mut Mat::roi_mut(&mut grey, Rect::new(at.0, at.1, 60, 40)).unwrap()).unwrap();
+        lookalike.copy_to(&mut Mat::roi_mut(&mut grey, Rect::new(other.0, other.1, 60, 40)).unwrap()).unwrap();
+        let mut bgr = Mat::default();
+        imgproc::cvt_color(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR, 0).unwrap();
+        (bgr, grey)
+    };
+    let still = ellitrack::geometry::Affine2::identity();
+    let cfg = DetectorConfig { scales: vec![1.0], ..DetectorConfig::default() };
+    let mut a = Appearance::new(cfg);
+    let (bgr, grey) = frame_with((100, 80), (600, 400));
+    a.seed(&DetectInput { bgr: &bgr, grey: &grey, image_from_prev: still }, &BBox::new(100.0, 80.0, 60.0, 40.0))
+        .unwrap();
+    for (at, other) in [((700, 300), (200, 150)), ((333, 421), (400, 425)), ((10, 490), (880, 10))] {
+        let (bgr, grey) = frame_with(at, other);
+        let found = a.detect(&DetectInput { bgr: &bgr, grey: &grey, image_from_prev: still }, None).unwrap();
+        let d = found.first().expect("the target is found");
+        let truth = Vector2::new(at.0 as f64 + 30.0, at.1 as f64 + 20.0);
+        assert!((d.centre - truth).norm() < 0.5, "found {:?}, the target is at {truth:?}", d.centre);
+        // OpenCV's own full-resolution match of the seeded template over the whole frame.
+        let (mut grey_f, mut t_f, mut result) = (Mat::default(), Mat::default(), Mat::default());
+        grey.convert_to(&mut grey_f, opencv::core::CV_32F, 1.0, 0.0).unwrap();
+        a.template_mat().copy_to(&mut t_f).unwrap();
+        imgproc::match_template(&grey_f, &t_f, &mut result, imgproc::TM_CCOEFF_NORMED, &opencv::core::no_array())
+            .unwrap();
+        let mut best = 0.0;
+        opencv::core::min_max_loc(&result, None, Some(&mut best), None, None, &opencv::core::no_array()).unwrap();
+        assert!((d.score - best).abs() < 1e-4, "score {} against the full-resolution match's {best}", d.score);
+    }
+}

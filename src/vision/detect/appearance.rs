@@ -21,6 +21,16 @@ use opencv::prelude::*;
 const MIN_TEMPLATE_PX: i32 = 4;
 /// Longest template side matched by [`Appearance::locate`]; larger targets are matched shrunk.
 pub const LOCATE_MAX_SIDE_PX: f64 = 96.0;
+/// A whole-frame search first matches the template shrunk to this long side on the frame shrunk
+/// alike, then the best few of those peaks at full resolution: the score and position are the
+/// full-resolution match's, at a fraction of the cost (it grows with the frame's area).
+const COARSE_SIDE_PX: f64 = 20.0;
+/// …and its short side to no less than this (a narrower template matches anything).
+const COARSE_MIN_SHORT_PX: f64 = 8.0;
+/// No coarse stage when it would shrink by less than this (little to gain).
+const COARSE_MAX_FACTOR: f64 = 0.6;
+/// Coarse peaks refined at full resolution, each at least half a template from the others.
+const COARSE_PEAKS: usize = 5;
 
 pub struct Appearance {
     cfg: DetectorConfig,
@@ -257,6 +267,61 @@ impl Appearance {
         Ok(())
     }
 
+    /// Best match of the template at relative scale `s` anywhere in the frame, coarse to fine:
+    /// the [`COARSE_PEAKS`] best peaks of the template and frame shrunk so the template's long
+    /// side is [`COARSE_SIDE_PX`] (its short side at least [`COARSE_MIN_SHORT_PX`]), each
+    /// matched again at full resolution around it (±1 shrunk px and the search margin); the best
+    /// of those. A place the shrunk match does not rank among its best few is not looked at.
+    fn match_whole(&mut self, grey: &Mat, s: f64) -> Result<Option<(Vector2<f64>, f64)>> {
+        let (tw, th) = (self.base_w * s, self.base_h * s);
+        let f = (COARSE_SIDE_PX / tw.max(th)).max(COARSE_MIN_SHORT_PX / tw.min(th));
+        let size = Size::new((grey.cols() as f64 * f).round() as i32, (grey.rows() as f64 * f).round() as i32);
+        let (stw, sth) = ((tw * f).round() as i32, (th * f).round() as i32);
+        if f > COARSE_MAX_FACTOR || stw.min(sth) < MIN_TEMPLATE_PX || size.width < stw || size.height < sth {
+            return self.match_at(grey, &Self::full_frame_gate(grey), s);
+        }
+        // Shrunk as imgproc::resize(…, INTER_AREA), the template alike (in match_at).
+        let mut small = std::mem::take(&mut self.small);
+        self.area.resize(grey, &mut small, size)?;
+        let saved = std::mem::replace(&mut self.cfg.search_margin_px, 0.0);
+        let coarse = self.match_at(&small, &Self::full_frame_gate(&small), s * f);
+        self.cfg.search_margin_px = saved;
+        self.small = small;
+        if coarse?.is_none() {
+            return Ok(None);
+        }
+        // The best peaks of the coarse map, each suppressing a template's size around it.
+        let (fx, fy, ftw, fth) = self.last_window;
+        let mut peaks = Vec::with_capacity(COARSE_PEAKS);
+        for _ in 0..COARSE_PEAKS {
+            let (mut val, mut loc) = (0.0, core::Point::default());
+            core::min_max_loc(&self.result, None, Some(&mut val), None, Some(&mut loc), &core::no_array())
+                .cv("appearance: coarse peak")?;
+            if !val.is_finite() || val <= -1.0 {
+                break;
+            }
+            peaks.push(Vector2::new(
+                (fx as f64 + loc.x as f64 + ftw as f64 / 2.0) / f,
+                (fy as f64 + loc.y as f64 + fth as f64 / 2.0) / f,
+            ));
+            let r = Rect::new(loc.x - ftw / 2, loc.y - fth / 2, ftw + 1, fth + 1)
+                & Rect::new(0, 0, self.result.cols(), self.result.rows());
+            Mat::roi_mut(&mut self.result, r)
+                .and_then(|mut m| m.set_to(&core::Scalar::all(-2.0), &core::no_array()).map(|_| ()))
+                .cv("appearance: coarse peak")?;
+        }
+        let half = Vector2::new(1.0 / f + 1.0, 1.0 / f + 1.0);
+        let mut best: Option<(Vector2<f64>, f64)> = None;
+        for p in peaks {
+            if let Some((c, score)) = self.match_at(grey, &Gate { centre: p, half }, s)? {
+                if best.is_none_or(|b| score > b.1) {
+                    best = Some((c, score));
+                }
+            }
+        }
+        Ok(best)
+    }
+
     /// Search the whole frame (re-acquisition); expensive, so only when lost.
     pub fn full_frame_gate(grey: &Mat) -> Gate {
         let (w, h) = (grey.cols() as f64, grey.rows() as f64);
@@ -281,6 +346,7 @@ impl Detector for Appearance {
         if !self.is_seeded() {
             return Ok(Vec::new());
         }
+        let whole = gate.is_none();
         let full;
         let gate = match gate {
             Some(g) => g,
@@ -298,7 +364,12 @@ impl Detector for Appearance {
         let n_scales = if search_scales { self.cfg.scales.len() } else { 1 };
         for i in 0..n_scales {
             let rel = if search_scales { self.cfg.scales[i] } else { 1.0 };
-            if let Some((c, score)) = self.match_at(input.grey, gate, self.scale * rel)? {
+            let found = if whole {
+                self.match_whole(input.grey, self.scale * rel)?
+            } else {
+                self.match_at(input.grey, gate, self.scale * rel)?
+            };
+            if let Some((c, score)) = found {
                 results.push((rel, c, score));
             }
         }
