@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Tracking throughput on every sequence of ../shared/data/uav and OTB Car1, as the issue's bar
+# states it: track (decode + track, one process, no outputs) ÷ decode-only (bench/floor.rs, the
+# same OpenCV decoder), each the median wall time of ROUNDS runs, run in turn so both see the
+# same load (these machines are shared and noisy: compare within a run, not across runs).
+# With a second binary, both run in turn and are reported side by side (old, new).
+#   bash bench/uav_fps.sh [ROUNDS] [BIN [NEW_BIN]]
+# Defaults: 3 rounds; the release build of this tree.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+ROUNDS=${1:-3}
+DATA=../shared/data
+if [ ! -d "$DATA/uav" ]; then
+  echo "uav_fps: $DATA/uav is absent; nothing to measure" >&2
+  exit 1
+fi
+cargo build --release --quiet --example floor
+FLOOR=target/release/examples/floor
+BINS=("${@:2}")
+if [ ${#BINS[@]} -eq 0 ]; then
+  cargo build --release --quiet --bin ellitrack
+  BINS=(target/release/ellitrack)
+fi
+calc() { awk "BEGIN { printf \"%.3f\", $1 }"; }
+secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); calc "$t1 - $t0"; }
+median() { tr ' ' '\n' | grep -v '^$' | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+seqs=()
+for d in "$DATA"/uav/*/; do seqs+=("$(basename "$d")"); done
+[ -d "$DATA/otb-car1" ] && seqs+=(car1)
+printf '%-10s %7s' sequence decode_s
+for b in "${BINS[@]}"; do printf ' %12s' "$(basename "$b")"; done
+printf '   (track / decode-only, median of %s rounds)\n' "$ROUNDS"
+for s in "${seqs[@]}"; do
+  if [ "$s" = car1 ]; then clip=$DATA/otb-car1/car1.mp4; gt=$DATA/otb-car1/groundtruth_rect.txt
+  else clip=$DATA/uav/$s/$s.mp4; gt=$DATA/uav/$s/groundtruth_rect.txt; fi
+  box=$(head -1 "$gt")
+  declare -A T=()
+  for _ in $(seq "$ROUNDS"); do
+    T[decode]+="$(secs "$FLOOR" decode "$clip") "
+    for i in "${!BINS[@]}"; do
+      T[$i]+="$(secs "${BINS[$i]}" track "$clip" --init-box "$box" -q --no-progress) "
+    done
+  done
+  d=$(echo "${T[decode]}" | median)
+  printf '%-10s %7.2f' "$s" "$d"
+  for i in "${!BINS[@]}"; do printf ' %12.3f' "$(calc "$d / $(echo "${T[$i]}" | median)")"; done
+  printf '\n'
+  unset T
+done
