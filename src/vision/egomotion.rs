@@ -241,11 +241,7 @@ impl EgoMotion {
             while x + p + r + cx.abs() + 1 < w {
                 let rect = Rect::new(x, y, p, p);
                 if exclude.is_none_or(|b| off_target(b, margin, &rect, coarse)) {
-                    let roi = Mat::roi(&self.prev_full, rect).cv("ego-motion: patch")?;
-                    let mut mean = core::Scalar::default();
-                    let mut sd = core::Scalar::default();
-                    core::mean_std_dev(&roi, &mut mean, &mut sd, &core::no_array()).cv("ego-motion: texture")?;
-                    cands.push((sd[0], rect));
+                    cands.push((patch_stddev(&self.prev_full, rect)?, rect));
                 }
                 x += step;
             }
@@ -304,6 +300,32 @@ struct PatchGrid {
 
 /// Whether the patch avoids the target `b` (grown by `margin`) where it was and where it is
 /// now, i.e. also shifted by the coarse motion.
+/// The grey-level standard deviation of `rect` in the 8-bit grey `m`, as `core::mean_std_dev`
+/// gives it bit for bit (its sums are exact integers, then the same double arithmetic), without
+/// a call into OpenCV for each of the hundreds of patches a frame has.
+fn patch_stddev(m: &Mat, rect: Rect) -> Result<f64> {
+    let inside = rect.x >= 0 && rect.y >= 0 && rect.x + rect.width <= m.cols() && rect.y + rect.height <= m.rows();
+    if m.typ() != core::CV_8UC1 || !m.is_continuous() || !inside || rect.width <= 0 || rect.height <= 0 {
+        let roi = Mat::roi(m, rect).cv("ego-motion: patch")?;
+        let (mut mean, mut sd) = (Scalar::default(), Scalar::default());
+        core::mean_std_dev(&roi, &mut mean, &mut sd, &core::no_array()).cv("ego-motion: texture")?;
+        return Ok(sd[0]);
+    }
+    let data = m.data_bytes().cv("ego-motion: texture")?;
+    let cols = m.cols() as usize;
+    let (x, w) = (rect.x as usize, rect.width as usize);
+    let (mut sum, mut sq) = (0u64, 0u64);
+    for y in rect.y as usize..(rect.y + rect.height) as usize {
+        let row = &data[y * cols + x..y * cols + x + w];
+        // 255² × a row of up to 66,000 px fits a u32.
+        sum += row.iter().map(|&v| v as u32).sum::<u32>() as u64;
+        sq += row.iter().map(|&v| v as u32 * v as u32).sum::<u32>() as u64;
+    }
+    let scale = 1.0 / (w * rect.height as usize) as f64;
+    let mean = sum as f64 * scale;
+    Ok((sq as f64 * scale - mean * mean).max(0.0).sqrt())
+}
+
 fn off_target(b: &BBox, margin: f64, rect: &Rect, coarse: (f64, f64)) -> bool {
     let (x0, y0, x1, y1) = (b.x - margin, b.y - margin, b.x + b.w + margin, b.y + b.h + margin);
     let (px0, py0, px1, py1) =
@@ -336,5 +358,30 @@ fn median(v: &mut [f64]) -> f64 {
         v[n / 2]
     } else {
         0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The patch texture measure is OpenCV's meanStdDev, bit for bit, on random frames and
+    /// patches (including the frame's edges and one-pixel patches).
+    #[test]
+    fn patch_stddev_is_mean_std_dev_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for (w, h) in [(97, 61), (320, 240), (40, 33)] {
+            let px: Vec<u8> = (0..w * h).map(|_| rng.gen_range(0..=255u8)).collect();
+            let m = Mat::new_rows_cols_with_data(h, w, &px).unwrap().clone_pointee();
+            for _ in 0..500 {
+                let (pw, ph) = (rng.gen_range(1..=32.min(w)), rng.gen_range(1..=32.min(h)));
+                let rect = Rect::new(rng.gen_range(0..=w - pw), rng.gen_range(0..=h - ph), pw, ph);
+                let roi = Mat::roi(&m, rect).unwrap();
+                let (mut mean, mut sd) = (Scalar::default(), Scalar::default());
+                core::mean_std_dev(&roi, &mut mean, &mut sd, &core::no_array()).unwrap();
+                assert_eq!(patch_stddev(&m, rect).unwrap().to_bits(), sd[0].to_bits(), "{rect:?} in {w}x{h}");
+            }
+        }
     }
 }
