@@ -449,11 +449,12 @@ impl Lifecycle {
                 step = s;
             }
         }
-        let doubt = fe.size_doubt();
+        // The detector's doubt after this frame (a ratio; `doubt` above is its bound in px).
+        let reported = fe.size_doubt();
         if strong {
-            self.doubt_base = doubt;
+            self.doubt_base = reported;
         }
-        self.size_doubt = doubt / self.doubt_base;
+        self.size_doubt = reported / self.doubt_base;
         if matches!(step.status, TrackStatus::Coast | TrackStatus::Outlier) {
             self.premise.missed();
         }

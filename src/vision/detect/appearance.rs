@@ -280,7 +280,8 @@ impl Appearance {
         if f > COARSE_MAX_FACTOR || stw.min(sth) < MIN_TEMPLATE_PX || size.width < stw || size.height < sth {
             return self.match_at(grey, &Self::full_frame_gate(grey), s);
         }
-        // Shrunk as imgproc::resize(…, INTER_AREA), the template alike (in match_at).
+        // The frame shrunk as imgproc::resize(…, INTER_AREA), bit for bit; match_at scales the
+        // template (as locate_shrunk does).
         let mut small = std::mem::take(&mut self.small);
         self.area.resize(grey, &mut small, size)?;
         let saved = std::mem::replace(&mut self.cfg.search_margin_px, 0.0);
