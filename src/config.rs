@@ -59,9 +59,9 @@ pub struct FilterConfig {
     pub init_speed_bound_px_s: f64,
     /// Bound on the target's acceleration in px/s² when a track starts (constant-acceleration).
     pub init_accel_bound_px_s2: f64,
-    /// Weight criterion of the predict step: volume or trace.
+    /// Weight criterion of the predict step: volume, trace or position.
     pub predict_criterion: SumCriterion,
-    /// Weight criterion of the strip update: volume or trace.
+    /// Weight criterion of the strip update: volume, trace or position.
     pub update_criterion: SumCriterion,
 }
 
@@ -767,6 +767,13 @@ mod tests {
             Config::from_toml(&format!("[tracking]\n{good}\n"), "x.toml").unwrap();
         }
         let e = Config::from_toml("[output]\nh264_preset = \"quick\"\n", "x.toml").unwrap_err();
+        assert!(e.to_string().contains("unknown variant"), "{e}");
+        let cfg = Config::from_toml("[filter]\nupdate_criterion = \"position\"\n", "x.toml").unwrap();
+        assert_eq!(
+            (cfg.filter.predict_criterion, cfg.filter.update_criterion),
+            (SumCriterion::Volume, SumCriterion::Position)
+        );
+        let e = Config::from_toml("[filter]\nupdate_criterion = \"area\"\n", "x.toml").unwrap_err();
         assert!(e.to_string().contains("unknown variant"), "{e}");
     }
 }

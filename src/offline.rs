@@ -31,10 +31,12 @@ pub struct ModelFile {
     pub sigma: Vec<f64>,
     pub init_centre: Vec<f64>,
     pub init_shape: Vec<Vec<f64>>,
-    /// Weight criterion of the predict step (set-membership): "volume" (default) or "trace".
+    /// Weight criterion of the predict step (set-membership): "volume" (default), "trace" or
+    /// "position" (the area of the leading 2×2 block).
     #[serde(default)]
     pub predict_criterion: SumCriterion,
-    /// Weight criterion of the strip update (set-membership): "volume" (default) or "trace".
+    /// Weight criterion of the strip update (set-membership): "volume" (default), "trace" or
+    /// "position" (the area of the leading 2×2 block).
     #[serde(default)]
     pub update_criterion: SumCriterion,
 }

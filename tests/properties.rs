@@ -45,7 +45,7 @@ proptest! {
         let q = if rank_one { let g = q.column(0).into_owned(); g * g.transpose() } else { q };
         let e1 = Ellipsoid::new(Vector3::new(1.0, -2.0, 0.5), p);
         let e2 = Ellipsoid::new(Vector3::zeros(), q + Matrix3::identity() * 1e-12);
-        for crit in [SumCriterion::Trace, SumCriterion::Volume] {
+        for crit in [SumCriterion::Trace, SumCriterion::Volume, SumCriterion::Position] {
             let sum = e1.minkowski_sum(&q, crit).unwrap();
             for _ in 0..300 {
                 let x = on_boundary(&e1, &mut r) + on_boundary(&e2, &mut r);
@@ -64,7 +64,7 @@ proptest! {
         let s = e.extent_along(&h);
         let y = h.dot(&e.centre) + off * s;
         let sigma = width * s;
-        for crit in [SumCriterion::Trace, SumCriterion::Volume] {
+        for crit in [SumCriterion::Trace, SumCriterion::Volume, SumCriterion::Position] {
             match e.intersect_strip(&h, y, sigma, crit).unwrap() {
                 StripOutcome::Miss => prop_assert!((y - h.dot(&e.centre)).abs() > sigma + s * (1.0 - 1e-12)),
                 StripOutcome::Unchanged => {}
@@ -78,6 +78,61 @@ proptest! {
                 }
             }
         }
+    }
+
+    /// The position criterion's strip update (a normal in the first two coordinates) contains
+    /// every sampled point of the intersection, and its position ellipse is no larger than the
+    /// one any scanned weight gives (the volume criterion's among them).
+    #[test]
+    fn position_strip_update_holds_the_intersection_with_the_least_position_area(
+        p in spd3(), h in prop::array::uniform2(-1.0f64..1.0), off in -1.5f64..1.5, width in 0.02f64..1.2,
+        seed in any::<u64>()) {
+        let h = Vector3::new(h[0], h[1], 0.0);
+        prop_assume!(h.norm() > 0.1);
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let e = Ellipsoid::new(Vector3::new(0.3, 0.1, -0.2), p);
+        let s = e.extent_along(&h);
+        let y = h.dot(&e.centre) + off * s;
+        let sigma = width * s;
+        let area = |x: &Ellipsoid<3>| x.project2(0, 1).area();
+        let out = match e.intersect_strip(&h, y, sigma, SumCriterion::Position).unwrap() {
+            StripOutcome::Miss => return Ok(()),
+            StripOutcome::Unchanged => e,
+            StripOutcome::Cut(out) => out,
+        };
+        for _ in 0..2000 {
+            let x = sample_in(&e, &mut r);
+            if (y - h.dot(&x)).abs() <= sigma {
+                prop_assert!(out.contains(&x, 1e-9));
+            }
+        }
+        // Every weight of the trimmed strip, and no update at all, is an outer bound too.
+        let hc = h.dot(&e.centre);
+        let (lo, hi) = ((y - sigma).max(hc - s), (y + sigma).min(hc + s));
+        let (yt, st) = (0.5 * (lo + hi), (0.5 * (hi - lo)).max(1e-9 * s));
+        for i in 0..400 {
+            let q = 10f64.powf(-4.0 + 8.0 * i as f64 / 400.0);
+            let other = e.intersect_strip_with_weight(&h, yt, st, q).unwrap();
+            prop_assert!(area(&out) <= area(&other) * (1.0 + 1e-9), "q = {q}: {} < {}", area(&other), area(&out));
+        }
+        prop_assert!(area(&out) <= area(&e) * (1.0 + 1e-9));
+        if let StripOutcome::Cut(v) = e.intersect_strip(&h, y, sigma, SumCriterion::Volume).unwrap() {
+            prop_assert!(area(&out) <= area(&v) * (1.0 + 1e-9));
+        }
+    }
+
+    /// The position criterion's Minkowski weight gives the least position area of all weights.
+    #[test]
+    fn position_minkowski_weight_is_the_scanned_optimum_of_the_position_area(p in spd3(), q in spd3()) {
+        let e = Ellipsoid::new(Vector3::zeros(), p);
+        let area = |x: &Ellipsoid<3>| x.project2(0, 1).area();
+        let best = area(&e.minkowski_sum(&q, SumCriterion::Position).unwrap());
+        for i in 0..2000 {
+            let w = 10f64.powf(-4.0 + 8.0 * i as f64 / 2000.0);
+            let other = Ellipsoid::new(Vector3::zeros(), p * (1.0 + 1.0 / w) + q * (1.0 + w));
+            prop_assert!(best <= area(&other) * (1.0 + 1e-9), "weight {w} gives less");
+        }
+        prop_assert!(best <= area(&e.minkowski_sum(&q, SumCriterion::Volume).unwrap()) * (1.0 + 1e-9));
     }
 
     #[test]

@@ -88,6 +88,7 @@ impl<const N: usize, const M: usize> SetMembership<N, M> {
         anchored.shape *= 1.0 + self.numeric_margin;
         let size = |e: &Ellipsoid<N>| match self.predict_criterion {
             SumCriterion::Volume => e.log_volume().unwrap_or(f64::INFINITY),
+            SumCriterion::Position => e.project2(0, 1).area(),
             SumCriterion::Trace => e.shape.trace(),
         };
         if size(&anchored) < size(&one_step.as_set()) {
@@ -158,49 +159,52 @@ mod tests {
     /// Worst-case bounded noise: measurement noise at ±σ, bang-bang acceleration, gaps.
     #[test]
     fn worst_case_cv_run_keeps_the_truth_inside() {
-        let dt = 1.0 / 25.0;
-        let (a_max, sigma) = (300.0, 3.0);
-        let f = SetMembership::new(constant_velocity_2d(dt, a_max, 0.0, sigma));
-        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let mut x = Vector4::new(100.0, 50.0, 40.0, -10.0);
-        let mut est = f.initial(&Ellipsoid::from_box(
-            Vector4::new(x[0] + sigma, x[1] - sigma, 0.0, 0.0),
-            Vector4::new(sigma, sigma, 100.0, 100.0),
-        ));
-        let (mut updates, mut tight) = (0, 0);
-        for k in 0..5000 {
-            // bang-bang acceleration switching within the frame (sub-steps), at the bound
-            let sub = 8;
-            for s in 0..sub {
-                let sign = if (k / 7 + s / 4) % 2 == 0 { 1.0 } else { -1.0 };
-                let a = [sign * a_max, -sign * a_max];
-                let h = dt / sub as f64;
-                for i in 0..2 {
-                    x[i] += x[i + 2] * h + 0.5 * a[i] * h * h;
-                    x[i + 2] += a[i] * h;
+        // Both criteria that bound the drawn set tightly: the default and the position area.
+        for crit in [SumCriterion::Volume, SumCriterion::Position] {
+            let dt = 1.0 / 25.0;
+            let (a_max, sigma) = (300.0, 3.0);
+            let f = SetMembership::new(constant_velocity_2d(dt, a_max, 0.0, sigma)).with_criteria(crit, crit);
+            let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            let mut x = Vector4::new(100.0, 50.0, 40.0, -10.0);
+            let mut est = f.initial(&Ellipsoid::from_box(
+                Vector4::new(x[0] + sigma, x[1] - sigma, 0.0, 0.0),
+                Vector4::new(sigma, sigma, 100.0, 100.0),
+            ));
+            let (mut updates, mut tight) = (0, 0);
+            for k in 0..5000 {
+                // bang-bang acceleration switching within the frame (sub-steps), at the bound
+                let sub = 8;
+                for s in 0..sub {
+                    let sign = if (k / 7 + s / 4) % 2 == 0 { 1.0 } else { -1.0 };
+                    let a = [sign * a_max, -sign * a_max];
+                    let h = dt / sub as f64;
+                    for i in 0..2 {
+                        x[i] += x[i + 2] * h + 0.5 * a[i] * h * h;
+                        x[i + 2] += a[i] * h;
+                    }
+                }
+                let z = if k % 50 < 5 {
+                    None
+                } else {
+                    let pick = |r: &mut rand_chacha::ChaCha8Rng| if r.gen_bool(0.5) { sigma } else { -sigma };
+                    Some([Some(x[0] + pick(&mut r)), Some(x[1] + pick(&mut r))])
+                };
+                est = f.step(&est, z.as_ref()).unwrap();
+                assert_ne!(est.status, StepStatus::Outlier, "step {k}");
+                assert!(est.as_set().contains(&x, 1e-7), "{crit:?}: truth left the set at step {k}");
+                if z.is_some() && k > 10 {
+                    updates += 1;
+                    let (major, _, _) = est.as_set().project2(0, 1).axes();
+                    if major <= 2.5 * sigma {
+                        tight += 1;
+                    }
                 }
             }
-            let z = if k % 50 < 5 {
-                None
-            } else {
-                let pick = |r: &mut rand_chacha::ChaCha8Rng| if r.gen_bool(0.5) { sigma } else { -sigma };
-                Some([Some(x[0] + pick(&mut r)), Some(x[1] + pick(&mut r))])
-            };
-            est = f.step(&est, z.as_ref()).unwrap();
-            assert_ne!(est.status, StepStatus::Outlier, "step {k}");
-            assert!(est.as_set().contains(&x, 1e-7), "truth left the set at step {k}");
-            if z.is_some() && k > 10 {
-                updates += 1;
-                let (major, _, _) = est.as_set().project2(0, 1).axes();
-                if major <= 2.5 * sigma {
-                    tight += 1;
-                }
-            }
+            // Tight, not merely large: the exact position set lies in the σ-box around the last
+            // measurement (inside a disc of radius √2σ); the recursive ellipsoidal bound may cost a
+            // little more than that, but its major semi-axis should stay within 2.5σ after updates.
+            assert!(tight as f64 >= 0.95 * updates as f64, "{crit:?}: {tight} of {updates}");
         }
-        // Tight, not merely large: the exact position set lies in the σ-box around the last
-        // measurement (inside a disc of radius √2σ); the recursive ellipsoidal bound may cost a
-        // little more than that, but its major semi-axis should stay within 2.5σ after updates.
-        assert!(tight as f64 >= 0.95 * updates as f64, "{tight} of {updates}");
     }
 
     /// Coasting: the anchored prediction contains every state reachable under the bounds and is

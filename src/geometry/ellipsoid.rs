@@ -26,6 +26,10 @@ pub enum SumCriterion {
     /// Volume (determinant): independent of units; the default.
     #[default]
     Volume,
+    /// Area of the position ellipse, the leading 2×2 block (the set drawn and scored): the
+    /// volume criterion of the projection onto the first two coordinates. For a strip whose
+    /// normal lies outside them, and in fewer than three dimensions, the volume criterion.
+    Position,
 }
 
 /// Why a geometric operation could not be carried out.
@@ -181,8 +185,13 @@ impl<const N: usize> Ellipsoid<N> {
         let g = s2 / sig2;
         let eps2 = e * e / sig2;
         let n = N as f64;
+        // The position block of the update depends only on the position block of P when h lies
+        // in the position coordinates: its area is the two-dimensional volume criterion's.
+        let in_position = N > 2 && h.iter().skip(2).all(|v| *v == 0.0);
         let q = match criterion {
             SumCriterion::Volume => volume_strip_weight(n, g, eps2),
+            SumCriterion::Position if in_position => volume_strip_weight(2.0, g, eps2),
+            SumCriterion::Position => volume_strip_weight(n, g, eps2),
             SumCriterion::Trace => {
                 let t = self.shape.trace();
                 let r = Ph.norm_squared() / sig2;
@@ -261,7 +270,15 @@ pub fn minkowski_weight<const N: usize>(
     let p_trace = (P.trace() / tq).sqrt();
     match criterion {
         SumCriterion::Trace => Ok(Some(p_trace)),
-        SumCriterion::Volume => {
+        SumCriterion::Position if N > 2 => {
+            let block = |M: &SMatrix<f64, N, N>| Matrix2::new(M[(0, 0)], M[(0, 1)], M[(1, 0)], M[(1, 1)]);
+            match minkowski_weight(&block(P), &block(Q), SumCriterion::Volume)? {
+                Some(p) => Ok(Some(p)),
+                // No process noise on the position: weigh by the whole set.
+                None => minkowski_weight(P, Q, SumCriterion::Volume),
+            }
+        }
+        SumCriterion::Volume | SumCriterion::Position => {
             // ν = eigenvalues of P⁻¹Q, from the symmetric L⁻¹QL⁻ᵀ (P = LLᵀ). Not from power
             // sums of P⁻¹Q (Newton's identities, as this once did): after a deep cut leaves the
             // set a sliver, P is ill-conditioned, the sums cancel, and the root came out 1e59
@@ -596,7 +613,7 @@ mod tests {
             let Q = g * g.transpose(); // rank 2: a degenerate noise set
             let e1 = Ellipsoid::new(Vector4::from_fn(|_, _| r.gen_range(-5.0..5.0)), P);
             let e2 = Ellipsoid::new(Vector4::zeros(), Q + Matrix4::identity() * 1e-12);
-            for crit in [SumCriterion::Trace, SumCriterion::Volume] {
+            for crit in [SumCriterion::Trace, SumCriterion::Volume, SumCriterion::Position] {
                 let sum = e1.minkowski_sum(&Q, crit).unwrap();
                 for _ in 0..200 {
                     let x = sample_in(&e1, &mut r, true) + sample_in(&e2, &mut r, true);
@@ -615,11 +632,16 @@ mod tests {
             let Araw = Matrix4::from_fn(|_, _| r.gen_range(-1.0..1.0));
             let P = Araw * Araw.transpose() + Matrix4::identity() * 0.05;
             let e = Ellipsoid::new(Vector4::from_fn(|_, _| r.gen_range(-2.0..2.0)), P);
-            let h = Vector4::from_fn(|_, _| r.gen_range(-1.0..1.0));
+            let mut h = Vector4::from_fn(|_, _| r.gen_range(-1.0..1.0));
+            if trial % 2 == 1 {
+                // a normal in the position coordinates (as the tracker's measurements are)
+                h[2] = 0.0;
+                h[3] = 0.0;
+            }
             let s = e.extent_along(&h);
             let y = h.dot(&e.centre) + r.gen_range(-1.5..1.5) * s;
             let sigma = r.gen_range(0.01..1.0) * s;
-            for crit in [SumCriterion::Trace, SumCriterion::Volume] {
+            for crit in [SumCriterion::Trace, SumCriterion::Volume, SumCriterion::Position] {
                 match e.intersect_strip(&h, y, sigma, crit).unwrap() {
                     StripOutcome::Miss => {
                         assert!((y - h.dot(&e.centre)).abs() > sigma + s - 1e-12);
@@ -642,6 +664,14 @@ mod tests {
                                 assert!(out.log_volume().unwrap() <= e.log_volume().unwrap() + 1e-9)
                             }
                             SumCriterion::Trace => assert!(out.shape.trace() <= e.shape.trace() * (1.0 + 1e-9)),
+                            // a normal outside the position coordinates: the volume criterion
+                            SumCriterion::Position if trial % 2 == 0 => {
+                                assert!(out.log_volume().unwrap() <= e.log_volume().unwrap() + 1e-9)
+                            }
+                            SumCriterion::Position => {
+                                let area = |x: &Ellipsoid<4>| x.project2(0, 1).area();
+                                assert!(area(&out) <= area(&e) * (1.0 + 1e-9), "trial {trial}")
+                            }
                         }
                     }
                 }
