@@ -35,6 +35,14 @@ fn on_boundary(e: &Ellipsoid<3>, r: &mut impl Rng) -> Vector3<f64> {
     e.centre + l * u
 }
 
+/// A set with shape `p` and a strip on `h` at `off` × the set's extent `s` along it, `width` × s
+/// wide: (set, s, y, σ).
+fn strip_case(p: Matrix3<f64>, h: &Vector3<f64>, off: f64, width: f64) -> (Ellipsoid<3>, f64, f64, f64) {
+    let e = Ellipsoid::new(Vector3::new(0.3, 0.1, -0.2), p);
+    let s = e.extent_along(h);
+    (e, s, h.dot(&e.centre) + off * s, width * s)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -60,10 +68,7 @@ proptest! {
         let h = Vector3::from(h);
         prop_assume!(h.norm() > 0.1);
         let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let e = Ellipsoid::new(Vector3::new(0.3, 0.1, -0.2), p);
-        let s = e.extent_along(&h);
-        let y = h.dot(&e.centre) + off * s;
-        let sigma = width * s;
+        let (e, s, y, sigma) = strip_case(p, &h, off, width);
         for crit in [SumCriterion::Trace, SumCriterion::Volume, SumCriterion::Position] {
             match e.intersect_strip(&h, y, sigma, crit).unwrap() {
                 StripOutcome::Miss => prop_assert!((y - h.dot(&e.centre)).abs() > sigma + s * (1.0 - 1e-12)),
@@ -90,10 +95,7 @@ proptest! {
         let h = Vector3::new(h[0], h[1], 0.0);
         prop_assume!(h.norm() > 0.1);
         let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let e = Ellipsoid::new(Vector3::new(0.3, 0.1, -0.2), p);
-        let s = e.extent_along(&h);
-        let y = h.dot(&e.centre) + off * s;
-        let sigma = width * s;
+        let (e, s, y, sigma) = strip_case(p, &h, off, width);
         let area = |x: &Ellipsoid<3>| x.project2(0, 1).area();
         let out = match e.intersect_strip(&h, y, sigma, SumCriterion::Position).unwrap() {
             StripOutcome::Miss => return Ok(()),
