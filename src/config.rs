@@ -63,6 +63,14 @@ pub struct FilterConfig {
     pub predict_criterion: SumCriterion,
     /// Weight criterion of the strip update: volume, trace or position.
     pub update_criterion: SumCriterion,
+    /// The reported ellipse (CSV, overlay) after an update: the smaller of the recursion's
+    /// position set and that of the position-area update of the same prediction and strips
+    /// (both hold the state while the bounds hold; the recursion, and so the tracking, is
+    /// unchanged). Set-membership filter only.
+    pub tight_ellipse: bool,
+    /// …for boxes whose short side is at least this (px): below it the point flow gives no size
+    /// doubt, and a box on part of a small target is bounded by nothing but σ.
+    pub tight_ellipse_min_side_px: f64,
 }
 
 impl Default for FilterConfig {
@@ -80,6 +88,8 @@ impl Default for FilterConfig {
             init_accel_bound_px_s2: 400.0,
             predict_criterion: SumCriterion::Volume,
             update_criterion: SumCriterion::Volume,
+            tight_ellipse: true,
+            tight_ellipse_min_side_px: 16.0,
         }
     }
 }
@@ -583,7 +593,8 @@ impl FilterConfig {
         c.within("filter.sigma_size_doubt", self.sigma_size_doubt, 0.0, 1.0, "0…1")?;
         c.non_negative("filter.ego_bound_px", self.ego_bound_px)?;
         c.positive("filter.init_speed_bound_px_s", self.init_speed_bound_px_s)?;
-        c.positive("filter.init_accel_bound_px_s2", self.init_accel_bound_px_s2)
+        c.positive("filter.init_accel_bound_px_s2", self.init_accel_bound_px_s2)?;
+        c.non_negative("filter.tight_ellipse_min_side_px", self.tight_ellipse_min_side_px)
     }
 }
 

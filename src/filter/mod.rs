@@ -187,6 +187,14 @@ impl<const N: usize, const M: usize> AnyFilter<N, M> {
         self
     }
 
+    /// The same filter with the strip update's weight criterion replaced (set-membership only).
+    pub fn with_update_criterion(mut self, update: SumCriterion) -> Self {
+        if let AnyFilter::SetMembership(f) = &mut self {
+            f.update_criterion = update;
+        }
+        self
+    }
+
     /// Replaces the model's dynamics (A, Q and the process centre) for the following steps, e.g.
     /// when the time step changes; σ and C stay.
     pub fn set_dynamics(&mut self, from: &LinearModel<N, M>) {

@@ -9,7 +9,7 @@ use crate::config::Config;
 use crate::config::MotionModel;
 use crate::error::Result;
 use crate::filter::{model, AnyFilter, Estimate, FilterKind, LinearModel, StateFilter, StepStatus, TrackFilter};
-use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid};
+use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid, SumCriterion};
 use crate::track::premise::{self, Evidence, Premise, Use};
 use crate::track::result::{Detection, Gate, TargetEstimate, TrackStatus};
 use nalgebra::{SVector, Vector2};
@@ -20,11 +20,18 @@ struct Track<const N: usize> {
     filter: TrackFilter<N, 2>,
     est: Option<Estimate<N>>,
     predicted: Option<Estimate<N>>,
+    /// With `filter.tight_ellipse`: the smallest box short side (px) whose reported ellipse may
+    /// come from [`Self::tight`].
+    tight_min_side: Option<f64>,
+    /// The position-area update of the last prediction with the last strips (the same premise
+    /// as `est`'s, so it holds the state whenever `est` must); reported when its position set is
+    /// the smaller. The recursion goes on from `est`.
+    tight: Option<Estimate<N>>,
 }
 
 impl<const N: usize> Track<N> {
-    fn new(filter: AnyFilter<N, 2>) -> Self {
-        Self { filter: TrackFilter::new(filter), est: None, predicted: None }
+    fn new(filter: AnyFilter<N, 2>, tight_min_side: Option<f64>) -> Self {
+        Self { filter: TrackFilter::new(filter), est: None, predicted: None, tight_min_side, tight: None }
     }
 
     fn init(&mut self, centre_scene: Vector2<f64>, half_widths: SVector<f64, N>) {
@@ -33,6 +40,7 @@ impl<const N: usize> Track<N> {
         c[1] = centre_scene.y;
         self.est = Some(self.filter.filter.initial(&Ellipsoid::from_box(c, half_widths)));
         self.predicted = None;
+        self.tight = None;
         self.filter.restart();
     }
 
@@ -58,11 +66,21 @@ impl<const N: usize> Track<N> {
 
     /// Applies the measured centre bounded by `sigma` (or none: the prediction stands).
     fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>) -> Result<StepStatus> {
+        self.tight = None;
         let Some(pred) = self.predicted.take() else {
             return Ok(StepStatus::Coast);
         };
         let next = match z {
-            Some(z) => self.filter.filter.update_within(&pred, &[Some(z.x), Some(z.y)], &sigma)?,
+            Some(z) => {
+                let z = [Some(z.x), Some(z.y)];
+                let next = self.filter.filter.update_within(&pred, &z, &sigma)?;
+                if self.tight_min_side.is_some() && next.status == StepStatus::Update {
+                    let f = self.filter.filter.clone().with_update_criterion(SumCriterion::Position);
+                    // A numerical failure of the second bound only leaves the first one drawn.
+                    self.tight = f.update_within(&pred, &z, &sigma).ok().filter(|t| t.status == StepStatus::Update);
+                }
+                next
+            }
             None => pred,
         };
         let status = next.status;
@@ -74,7 +92,15 @@ impl<const N: usize> Track<N> {
         let e = self.est.as_ref()?;
         let centre_scene = Vector2::new(e.centre[0], e.centre[1]);
         let centre_in_image = image_from_scene.apply(&centre_scene);
-        let ellipse_in_image = self.filter.filter.region(e).project2(0, 1).transformed(image_from_scene);
+        let mut position = self.filter.filter.region(e).project2(0, 1);
+        let small = self.tight_min_side.is_none_or(|m| size.0.min(size.1) < m);
+        if let (false, Some(t)) = (small, &self.tight) {
+            let tight = self.filter.filter.region(t).project2(0, 1);
+            if tight.area() < position.area() {
+                position = tight;
+            }
+        }
+        let ellipse_in_image = position.transformed(image_from_scene);
         Some(TargetEstimate {
             centre_in_image,
             velocity_scene: Vector2::new(e.centre[2], e.centre[3]),
@@ -122,9 +148,15 @@ fn filter_for<const N: usize>(cfg: &Config, kind: FilterKind, m: LinearModel<N, 
 impl AnyTrack {
     fn new(cfg: &Config, kind: FilterKind, fps: f64) -> Result<Self> {
         let dt = 1.0 / fps;
-        Ok(match cfg.filter.model {
-            MotionModel::ConstantVelocity => AnyTrack::Cv(Track::new(filter_for(cfg, kind, cv_model(cfg, dt))?)),
-            MotionModel::ConstantAcceleration => AnyTrack::Ca(Track::new(filter_for(cfg, kind, ca_model(cfg, dt))?)),
+        let f = &cfg.filter;
+        let tight =
+            (f.tight_ellipse && kind == FilterKind::SetMembership && f.update_criterion != SumCriterion::Position)
+                .then_some(f.tight_ellipse_min_side_px);
+        Ok(match f.model {
+            MotionModel::ConstantVelocity => AnyTrack::Cv(Track::new(filter_for(cfg, kind, cv_model(cfg, dt))?, tight)),
+            MotionModel::ConstantAcceleration => {
+                AnyTrack::Ca(Track::new(filter_for(cfg, kind, ca_model(cfg, dt))?, tight))
+            }
         })
     }
 
@@ -150,7 +182,7 @@ impl AnyTrack {
         with_track!(self, t => t.est.is_some())
     }
     fn clear(&mut self) {
-        with_track!(self, t => { t.est = None; t.predicted = None; })
+        with_track!(self, t => { t.est = None; t.predicted = None; t.tight = None; })
     }
     fn predict(&mut self) -> Result<()> {
         with_track!(self, t => t.predict())
@@ -798,6 +830,48 @@ mod tests {
         };
         assert!(run(1.0).iter().all(|&inside| inside), "{:?}", run(1.0));
         assert!(run(0.0).iter().any(|&inside| !inside), "without the doubt the drift must show");
+    }
+
+    /// `filter.tight_ellipse`: detections off the truth by exactly σ (the worst case, signs
+    /// alternating) of a target that speeds up and turns. The reported ellipse holds the true
+    /// centre on every frame, is never larger than the recursion's set and clearly smaller on
+    /// most frames, and the recursion itself (the estimated centre) is the same as without it.
+    #[test]
+    fn the_tight_ellipse_holds_the_truth_and_is_never_larger() {
+        let run = |tight: bool| -> Vec<(f64, Vector2<f64>, bool)> {
+            let mut cfg = Config::default();
+            cfg.filter.tight_ellipse = tight;
+            cfg.filter.tight_ellipse_min_side_px = 0.0;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            let v = view(640.0);
+            let sigma = lc.sigma();
+            (1..=60)
+                .map(|k| {
+                    // 75 px/s, then an acceleration of 62.5 px/s² downwards (the bound is 400).
+                    let truth = Vector2::new(100.0 + 3.0 * k as f64, 100.0 + 0.05 * (k * k) as f64);
+                    let sx = if (k / 3) % 2 == 0 { 1.0 } else { -1.0 };
+                    let sy = if (k / 2) % 2 == 0 { -1.0 } else { 1.0 };
+                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x + sx * sigma.x, truth.y + sy * sigma.y)]);
+                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                    let e = lc.estimates(s.status, &v).0.unwrap();
+                    (
+                        e.ellipse_in_image.area(),
+                        e.centre_in_image,
+                        e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9,
+                    )
+                })
+                .collect()
+        };
+        let (tight, plain) = (run(true), run(false));
+        let mut smaller = 0;
+        for (k, (t, p)) in tight.iter().zip(&plain).enumerate() {
+            assert!(t.2 && p.2, "frame {}: the truth outside (tight {}, plain {})", k + 1, t.2, p.2);
+            assert!((t.1 - p.1).norm() < 1e-9, "frame {}: the recursion changed", k + 1);
+            assert!(t.0 <= p.0 * (1.0 + 1e-9), "frame {}: {} > {}", k + 1, t.0, p.0);
+            smaller += (t.0 < 0.95 * p.0) as usize;
+        }
+        assert!(smaller >= 30, "only {smaller} of 60 frames at least 5% smaller");
     }
 
     /// The same car growing from 20 to 40 px with the detector's box on its rear end, the extent
