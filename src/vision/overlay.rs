@@ -117,9 +117,12 @@ impl Overlay {
             }
             // The two things the CSV's numbers describe, last and on top. A small target would
             // vanish under a box drawn on its edges: then the box goes just outside them and the
-            // ellipse gets a thin line. A set that is not vouched for is dashed, in magenta.
+            // ellipse gets a thin line, as does an ellipse narrower than that (a tight set would
+            // vanish under its own line, and the target with it). A set that is not vouched for
+            // is dashed, in magenta.
             let small = e.bbox.w.min(e.bbox.h) < SMALL_TARGET_LINES * thick as f64;
-            let ell_w = if small { thin } else { thick };
+            let narrow = 2.0 * e.ellipse_in_image.axes().1 < SMALL_TARGET_LINES * thick as f64;
+            let ell_w = if small || narrow { thin } else { thick };
             if r.status.vouches() {
                 draw_ellipse(img, &e.ellipse_in_image, CYAN, ell_w)?;
             } else {
@@ -416,6 +419,17 @@ mod tests {
         assert!(!is_red(px(&img, 600.5, 304.0)));
         assert!(is_red(px(&img, 605.5, 297.5)), "{:?}", px(&img, 605.5, 297.5));
         assert!(is_red(px(&img, 613.5, 304.0)), "{:?}", px(&img, 613.5, 304.0));
+
+        // A box of ordinary size with a narrow set (13 px across, under four 5 px lines): the
+        // set's line is thin, so the set 2 px inside its boundary stays uncovered (a 5 px line covers it).
+        let mut img = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::all(60.0)).unwrap();
+        let e = Ellipse2 { centre: Vector2::new(640.0, 360.0), shape: Matrix2::new(16.0 * 16.0, 0.0, 0.0, 6.5 * 6.5) };
+        let mut r = result(BBox::from_centre(640.0, 360.0, 36.0, 27.0), e);
+        r.frame_width = w;
+        r.frame_height = h;
+        ov.draw(&mut img, &r).unwrap();
+        assert!(is_cyan(px(&img, 640.0, 366.5)), "{:?}", px(&img, 640.0, 366.5));
+        assert!(!is_cyan(px(&img, 640.0, 364.0)), "{:?}", px(&img, 640.0, 364.0));
 
         // The same set under `uncertain`: no cyan anywhere on its boundary.
         let mut img = Mat::new_rows_cols_with_default(240, 320, CV_8UC3, Scalar::all(60.0)).unwrap();
