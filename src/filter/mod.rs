@@ -187,12 +187,19 @@ impl<const N: usize, const M: usize> AnyFilter<N, M> {
         self
     }
 
-    /// The same filter with the strip update's weight criterion replaced (set-membership only).
-    pub fn with_update_criterion(mut self, update: SumCriterion) -> Self {
-        if let AnyFilter::SetMembership(f) = &mut self {
-            f.update_criterion = update;
+    /// The set-membership filter's update with the strip weights chosen by `criterion`
+    /// ([`SetMembership::update_by`]); `None` for the other filters.
+    pub fn update_by(
+        &self,
+        predicted: &Estimate<N>,
+        z: &Measurement<M>,
+        sigma: &SVector<f64, M>,
+        criterion: SumCriterion,
+    ) -> Option<Result<Estimate<N>>> {
+        match self {
+            AnyFilter::SetMembership(f) => Some(f.update_by(predicted, z, sigma, criterion)),
+            _ => None,
         }
-        self
     }
 
     /// Replaces the model's dynamics (A, Q and the process centre) for the following steps, e.g.

@@ -126,13 +126,31 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for SetMembership<N, M> {
         z: &Measurement<M>,
         sigma: &SVector<f64, M>,
     ) -> Result<Estimate<N>> {
+        self.update_by(predicted, z, sigma, self.update_criterion)
+    }
+
+    fn region(&self, est: &Estimate<N>) -> Ellipsoid<N> {
+        est.as_set()
+    }
+}
+
+impl<const N: usize, const M: usize> SetMembership<N, M> {
+    /// [`StateFilter::update_within`] with the strip weights chosen by `criterion` instead of
+    /// `update_criterion`: every criterion gives a set that holds the state within the bounds.
+    pub fn update_by(
+        &self,
+        predicted: &Estimate<N>,
+        z: &Measurement<M>,
+        sigma: &SVector<f64, M>,
+        criterion: SumCriterion,
+    ) -> Result<Estimate<N>> {
         let mut set = predicted.as_set();
         let mut any = false;
         for (i, y) in z.iter().enumerate() {
             let Some(y) = *y else { continue };
             any = true;
             let h: SVector<f64, N> = self.model.C.row(i).transpose();
-            match set.intersect_strip(&h, y, sigma[i], self.update_criterion)? {
+            match set.intersect_strip(&h, y, sigma[i], criterion)? {
                 StripOutcome::Cut(next) => set = next,
                 StripOutcome::Unchanged => {}
                 // An empty intersection: the data contradict the bounds. Nothing is applied.
@@ -142,10 +160,6 @@ impl<const N: usize, const M: usize> StateFilter<N, M> for SetMembership<N, M> {
         let status = if any { StepStatus::Update } else { StepStatus::Coast };
         set.shape *= 1.0 + self.numeric_margin;
         Ok(Estimate::from_set(&set, status))
-    }
-
-    fn region(&self, est: &Estimate<N>) -> Ellipsoid<N> {
-        est.as_set()
     }
 }
 

@@ -189,9 +189,8 @@ impl<const N: usize> Ellipsoid<N> {
         // in the position coordinates: its area is the two-dimensional volume criterion's.
         let in_position = N > 2 && h.iter().skip(2).all(|v| *v == 0.0);
         let q = match criterion {
-            SumCriterion::Volume => volume_strip_weight(n, g, eps2),
             SumCriterion::Position if in_position => volume_strip_weight(2.0, g, eps2),
-            SumCriterion::Position => volume_strip_weight(n, g, eps2),
+            SumCriterion::Volume | SumCriterion::Position => volume_strip_weight(n, g, eps2),
             SumCriterion::Trace => {
                 let t = self.shape.trace();
                 let r = Ph.norm_squared() / sig2;

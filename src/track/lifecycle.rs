@@ -75,9 +75,13 @@ impl<const N: usize> Track<N> {
                 let z = [Some(z.x), Some(z.y)];
                 let next = self.filter.filter.update_within(&pred, &z, &sigma)?;
                 if self.tight_min_side.is_some() && next.status == StepStatus::Update {
-                    let f = self.filter.filter.clone().with_update_criterion(SumCriterion::Position);
                     // A numerical failure of the second bound only leaves the first one drawn.
-                    self.tight = f.update_within(&pred, &z, &sigma).ok().filter(|t| t.status == StepStatus::Update);
+                    self.tight = self
+                        .filter
+                        .filter
+                        .update_by(&pred, &z, &sigma, SumCriterion::Position)
+                        .and_then(|r| r.ok())
+                        .filter(|t| t.status == StepStatus::Update);
                 }
                 next
             }
