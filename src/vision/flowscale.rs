@@ -37,6 +37,8 @@ pub struct Growth {
 /// Reusable buffers of the estimate.
 #[derive(Default)]
 pub struct FlowScale {
+    prev_pyr: Vector<Mat>,
+    cur_pyr: Vector<Mat>,
     prev_pts: Vector<Point2f>,
     next_pts: Vector<Point2f>,
     back_pts: Vector<Point2f>,
@@ -95,12 +97,23 @@ impl FlowScale {
                 self.next_pts.push(Point2f::new((px + shift.x) as f32, (py + shift.y) as f32));
             }
         }
-        lucas_kanade(&prev_roi, &cur_roi, &self.prev_pts, &mut self.next_pts, &mut self.status, &mut self.err)
+        // Both regions' pyramids (with their gradients) built once for the two passes, as
+        // calcOpticalFlowPyrLK builds them from images itself (the same borders and levels).
+        pyramid(&prev_roi, &mut self.prev_pyr).cv("flow: pyramid")?;
+        pyramid(&cur_roi, &mut self.cur_pyr).cv("flow: pyramid")?;
+        lucas_kanade(&self.prev_pyr, &self.cur_pyr, &self.prev_pts, &mut self.next_pts, &mut self.status, &mut self.err)
             .cv("flow: forward")?;
         self.back_pts.clear();
         self.back_pts.extend(self.prev_pts.iter());
-        lucas_kanade(&cur_roi, &prev_roi, &self.next_pts, &mut self.back_pts, &mut self.status_back, &mut self.err)
-            .cv("flow: backward")?;
+        lucas_kanade(
+            &self.cur_pyr,
+            &self.prev_pyr,
+            &self.next_pts,
+            &mut self.back_pts,
+            &mut self.status_back,
+            &mut self.err,
+        )
+        .cv("flow: backward")?;
         self.fb.clear();
         self.kept.clear();
         for k in 0..self.prev_pts.len() {
@@ -155,6 +168,20 @@ impl FlowScale {
 }
 
 /// Pyramidal Lucas–Kanade from `from` to `to` of `pts`, starting at (and writing to) `guess`.
+/// The pyramid of `img` (with gradients) for [`lucas_kanade`]'s window and levels.
+fn pyramid(img: &impl ToInputArray, out: &mut Vector<Mat>) -> opencv::Result<i32> {
+    video::build_optical_flow_pyramid(
+        img,
+        out,
+        Size::new(WINDOW_PX, WINDOW_PX),
+        LEVELS,
+        true,
+        opencv::core::BORDER_REFLECT_101,
+        opencv::core::BORDER_CONSTANT,
+        true,
+    )
+}
+
 fn lucas_kanade(
     from: &impl ToInputArray,
     to: &impl ToInputArray,
