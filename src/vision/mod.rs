@@ -6,6 +6,7 @@ pub mod colour;
 pub mod detect;
 pub mod egomotion;
 pub mod extent;
+pub mod fft;
 pub mod flowscale;
 pub mod memory;
 pub mod ncc;

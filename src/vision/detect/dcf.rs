@@ -43,6 +43,7 @@ use super::{DetectInput, Detection, Detector, Gate};
 use crate::config::DetectorConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
+use crate::vision::fft::{fft_friendly, Fft2};
 use crate::vision::flowscale::{FlowScale, Growth};
 use nalgebra::Vector2;
 use opencv::core::{Mat, Size, CV_32F};
@@ -88,59 +89,6 @@ const FLOW_CLEAR_GROWTH: f64 = 0.01;
 const FLOW_CLEAR_ERRORS: f64 = 3.0;
 /// Range the size doubt is kept in (beyond it the bound is far wider than the frame anyway).
 const DOUBT_RANGE: (f64, f64) = (0.125, 8.0);
-
-/// Two-dimensional FFT on a row-major `w × h` buffer (rows, then columns through a transpose).
-struct Fft2 {
-    w: usize,
-    h: usize,
-    row: Arc<dyn Fft<f32>>,
-    col: Arc<dyn Fft<f32>>,
-    row_inv: Arc<dyn Fft<f32>>,
-    col_inv: Arc<dyn Fft<f32>>,
-    tr: Vec<Complex32>,
-    scratch: Vec<Complex32>,
-}
-
-impl Fft2 {
-    fn new(w: usize, h: usize) -> Self {
-        let mut p = FftPlanner::new();
-        let (row, col, row_inv, col_inv) =
-            (p.plan_fft_forward(w), p.plan_fft_forward(h), p.plan_fft_inverse(w), p.plan_fft_inverse(h));
-        let scratch_len =
-            [&row, &col, &row_inv, &col_inv].iter().map(|f| f.get_inplace_scratch_len()).max().unwrap_or(0);
-        Self {
-            w,
-            h,
-            row,
-            col,
-            row_inv,
-            col_inv,
-            tr: vec![Complex32::default(); w * h],
-            scratch: vec![Complex32::default(); scratch_len],
-        }
-    }
-
-    fn run(&mut self, data: &mut [Complex32], inverse: bool) {
-        let (w, h) = (self.w, self.h);
-        let (row, col) = if inverse { (&self.row_inv, &self.col_inv) } else { (&self.row, &self.col) };
-        row.process_with_scratch(data, &mut self.scratch);
-        for y in 0..h {
-            for x in 0..w {
-                self.tr[x * h + y] = data[y * w + x];
-            }
-        }
-        col.process_with_scratch(&mut self.tr, &mut self.scratch);
-        for x in 0..w {
-            for y in 0..h {
-                data[y * w + x] = self.tr[x * h + y];
-            }
-        }
-        if inverse {
-            let k = 1.0 / (w * h) as f32;
-            data.iter_mut().for_each(|v| *v *= k);
-        }
-    }
-}
 
 /// The grey frame and its 2× reductions (built on demand, once per frame). A window is resampled
 /// bilinearly, with its exact fractional size and centre, from the finest level whose pixels are
@@ -232,21 +180,6 @@ impl Pyramid {
 /// The Hann window's i-th of n weights (0 at both ends, 1 in the middle).
 fn hann(i: usize, n: usize) -> f64 {
     0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / (n as f64 - 1.0)).cos()
-}
-
-/// The smallest n' ≥ n whose prime factors are 2, 3 and 5 (fast FFT lengths).
-fn fft_friendly(n: usize) -> usize {
-    (n.max(1)..)
-        .find(|&m| {
-            let mut k = m;
-            for p in [2, 3, 5] {
-                while k % p == 0 {
-                    k /= p;
-                }
-            }
-            k == 1
-        })
-        .expect("2-3-5 smooth numbers are unbounded")
 }
 
 /// The scale filter (DSST): a one-dimensional correlation filter over `n` samples of the target
@@ -1195,30 +1128,6 @@ mod tests {
                 }
                 assert!((v[y * w + x] - s / 25.0).abs() < 1e-4);
             }
-        }
-    }
-
-    #[test]
-    fn fft_friendly_lengths() {
-        assert_eq!(fft_friendly(7), 8);
-        assert_eq!(fft_friendly(53), 54);
-        assert_eq!(fft_friendly(64), 64);
-        assert_eq!(fft_friendly(97), 100);
-    }
-
-    #[test]
-    fn fft2_round_trip_and_a_known_transform() {
-        let (w, h) = (6, 4);
-        let mut f = Fft2::new(w, h);
-        let orig: Vec<Complex32> = (0..w * h).map(|i| Complex32::new((i * 7 % 5) as f32, 0.0)).collect();
-        let mut v = orig.clone();
-        f.run(&mut v, false);
-        // The DC term is the sum of the values.
-        let sum: f32 = orig.iter().map(|c| c.re).sum();
-        assert!((v[0].re - sum).abs() < 1e-4 && v[0].im.abs() < 1e-4);
-        f.run(&mut v, true);
-        for (a, b) in v.iter().zip(&orig) {
-            assert!((a - b).norm() < 1e-4);
         }
     }
 
