@@ -2,7 +2,7 @@
 //!
 //! A turntable pan (a rotation about the vertical axis with a small field of view) moves the
 //! background as a near-uniform image translation, measured in two stages:
-//! 1. **coarse**: phase correlation (`cv::phaseCorrelate`, invariant to exposure changes) of
+//! 1. **coarse**: phase correlation (as `cv::phaseCorrelate`, invariant to exposure changes; [`PhaseCorrelation`]) of
 //!    frames shrunk to at most `max_width_px`; the target's region is left out by a smooth hole in
 //!    the correlation window, so the followed vehicle — nearly still in the image — does not pull
 //!    the estimate to zero;
@@ -17,6 +17,7 @@ use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::{Affine2, BBox, CameraMotion};
 use crate::vision::area::AreaResizer;
+use crate::vision::phasecorr::PhaseCorrelation;
 use opencv::core::{self, Mat, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
 use opencv::prelude::*;
@@ -54,6 +55,9 @@ pub struct EgoMotion {
     window: Mat,
     hole: Mat,
     hole_blurred: Mat,
+    phase: PhaseCorrelation,
+    /// Both frames weighted by the correlation window.
+    weighted: (Vec<f32>, Vec<f32>),
     scene_from_image: Affine2,
     last_shift: (f64, f64),
 }
@@ -75,6 +79,8 @@ impl EgoMotion {
             window: Mat::default(),
             hole: Mat::default(),
             hole_blurred: Mat::default(),
+            phase: PhaseCorrelation::default(),
+            weighted: (Vec::new(), Vec::new()),
             scene_from_image: Affine2::identity(),
             last_shift: (0.0, 0.0),
         }
@@ -116,7 +122,7 @@ impl EgoMotion {
     }
 
     /// Shrinks `grey` by powers of two to at most `max_width_px` (even sizes keep the FFT fast)
-    /// into `cur`, as float (phaseCorrelate needs float input).
+    /// into `cur`, as float (the phase correlation works on float).
     fn shrink(&mut self, grey: &Mat) -> Result<Shrunk> {
         let (w, h) = (grey.cols(), grey.rows());
         let mut scale = 1.0;
@@ -144,9 +150,22 @@ impl EgoMotion {
             None => false,
         };
         let window = if holed { &self.window } else { &self.hann };
-        let mut response = 0.0;
-        let shift = imgproc::phase_correlate(&self.prev, &self.cur, window, Some(&mut response))
-            .cv("ego-motion: phase correlation")?;
+        // Both frames weighted by this frame's window (the hole where the target is now).
+        // OpenCV 4.6's cv::phaseCorrelate, used before, weighted its inputs in place when the
+        // frame needed no padding, so the previous frame kept carried two windows; over the 32
+        // reference runs the single window is as good (README, "Throughput").
+        let (w, h) = (small.size.width as usize, small.size.height as usize);
+        let wv = window.data_typed::<f32>().cv("ego-motion: window")?;
+        let weigh = |m: &Mat, out: &mut Vec<f32>| -> Result<()> {
+            let px = m.data_typed::<f32>().cv("ego-motion: frame")?;
+            out.clear();
+            out.extend(px.iter().zip(wv).map(|(v, k)| v * k));
+            Ok(())
+        };
+        weigh(&self.prev, &mut self.weighted.0)?;
+        weigh(&self.cur, &mut self.weighted.1)?;
+        let ((sx, sy), response) = self.phase.run(&self.weighted.0, &self.weighted.1, w, h);
+        let shift = opencv::core::Point2d::new(sx, sy);
         let coarse_ok = response.is_finite() && response >= self.cfg.min_response;
         Ok(if coarse_ok { (shift.x / small.sx, shift.y / small.sy) } else { self.last_shift })
     }
@@ -298,8 +317,6 @@ struct PatchGrid {
     c: (i32, i32),
 }
 
-/// Whether the patch avoids the target `b` (grown by `margin`) where it was and where it is
-/// now, i.e. also shifted by the coarse motion.
 /// The grey-level standard deviation of `rect` in the 8-bit grey `m`, as `core::mean_std_dev`
 /// gives it bit for bit (its sums are exact integers, then the same double arithmetic), without
 /// a call into OpenCV for each of the hundreds of patches a frame has.
@@ -326,6 +343,8 @@ fn patch_stddev(m: &Mat, rect: Rect) -> Result<f64> {
     Ok((sq as f64 * scale - mean * mean).max(0.0).sqrt())
 }
 
+/// Whether the patch avoids the target `b` (grown by `margin`) where it was and where it is
+/// now, i.e. also shifted by the coarse motion.
 fn off_target(b: &BBox, margin: f64, rect: &Rect, coarse: (f64, f64)) -> bool {
     let (x0, y0, x1, y1) = (b.x - margin, b.y - margin, b.x + b.w + margin, b.y + b.h + margin);
     let (px0, py0, px1, py1) =

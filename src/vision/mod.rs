@@ -11,6 +11,7 @@ pub mod flowscale;
 pub mod memory;
 pub mod ncc;
 pub mod overlay;
+pub mod phasecorr;
 pub mod pose;
 
 use crate::geometry::BBox;
