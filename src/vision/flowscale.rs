@@ -101,8 +101,15 @@ impl FlowScale {
         // calcOpticalFlowPyrLK builds them from images itself (the same borders and levels).
         pyramid(&prev_roi, &mut self.prev_pyr).cv("flow: pyramid")?;
         pyramid(&cur_roi, &mut self.cur_pyr).cv("flow: pyramid")?;
-        lucas_kanade(&self.prev_pyr, &self.cur_pyr, &self.prev_pts, &mut self.next_pts, &mut self.status, &mut self.err)
-            .cv("flow: forward")?;
+        lucas_kanade(
+            &self.prev_pyr,
+            &self.cur_pyr,
+            &self.prev_pts,
+            &mut self.next_pts,
+            &mut self.status,
+            &mut self.err,
+        )
+        .cv("flow: forward")?;
         self.back_pts.clear();
         self.back_pts.extend(self.prev_pts.iter());
         lucas_kanade(
