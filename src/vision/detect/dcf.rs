@@ -185,21 +185,31 @@ fn hann(i: usize, n: usize) -> f64 {
 /// The scale filter (DSST): a one-dimensional correlation filter over `n` samples of the target
 /// (no context) at relative scales `step^i`, i = −(n−1)/2 … (n−1)/2, each resampled to a fixed
 /// grid and flattened into a feature column. Its response peaks at the scale change.
+///
+/// Every feature row is real, so its spectrum along the scale index is conjugate-symmetric: only
+/// the `n/2 + 1` bins k ≤ n/2 are formed (a direct DFT, bin-major so it runs along the
+/// features), learnt from and correlated; the response's other bins are their conjugates.
 struct ScaleFilter {
     n: usize,
+    /// Spectral bins kept, `n/2 + 1`.
+    bins_kept: usize,
     factors: Vec<f64>,
     window: Vec<f32>,
     /// Sample grid (px) and its feature length.
     sw: usize,
     sh: usize,
     dim: usize,
-    fft: Arc<dyn Fft<f32>>,
+    /// DFT weights, `cos(2πks/n)` and `−sin(2πks/n)` at `k·n + s`.
+    dft_re: Vec<f32>,
+    dft_im: Vec<f32>,
     ifft: Arc<dyn Fft<f32>>,
     label_hat: Vec<Complex32>,
-    /// Per feature row d: `n` spectral values at `d·n …`.
+    /// Per spectral bin k: `dim` values at `k·dim …`.
     num: Vec<Complex32>,
     den: Vec<f32>,
-    buf: Vec<Complex32>,
+    /// The windowed samples' features by scale index (slot s at `s·dim …`), and their spectra.
+    samples: Vec<f32>,
+    spec: Vec<Complex32>,
     resp: Vec<Complex32>,
     scratch: Vec<Complex32>,
     patch_m: Mat,
@@ -214,11 +224,14 @@ const SCALE_LAMBDA: f32 = 1e-2;
 const SCALE_SAMPLE_BLUR: f64 = 1.0;
 /// Largest sample grid of the scale filter, px² (as in DSST).
 const SCALE_MODEL_AREA: f64 = 512.0;
+/// Features transformed together by the scale filter's DFT (a block stays in the L1 cache).
+const SCALE_DFT_BLOCK: usize = 64;
 
 impl ScaleFilter {
     fn new(n: usize, step: f64, base_w: f64, base_h: f64, bins: usize) -> Self {
         let n = n.max(3) | 1;
         let half = (n / 2) as i32;
+        let bins_kept = n / 2 + 1;
         let factors = (0..n as i32).map(|i| step.powi(i - half)).collect();
         let window = (0..n).map(|i| hann(i, n) as f32).collect();
         let k = (SCALE_MODEL_AREA / (base_w * base_h).max(1.0)).sqrt().min(1.0);
@@ -226,7 +239,10 @@ impl ScaleFilter {
         let dim = (1 + bins) * sw * sh;
         let mut p = FftPlanner::new();
         let (fft, ifft) = (p.plan_fft_forward(n), p.plan_fft_inverse(n));
-        let scratch = vec![Complex32::default(); fft.get_inplace_scratch_len().max(ifft.get_inplace_scratch_len())];
+        let scratch = vec![Complex32::default(); ifft.get_inplace_scratch_len()];
+        let angle = |i: usize| 2.0 * std::f64::consts::PI * ((i / n) * (i % n) % n) as f64 / n as f64;
+        let dft_re = (0..bins_kept * n).map(|i| angle(i).cos() as f32).collect();
+        let dft_im = (0..bins_kept * n).map(|i| -angle(i).sin() as f32).collect();
         // Gaussian label over the scale index, σ = √n / 4, peaked at index 0 (circularly).
         let sigma = (n as f64).sqrt() / 4.0;
         let mut label_hat: Vec<Complex32> = (0..n)
@@ -236,19 +252,23 @@ impl ScaleFilter {
             })
             .collect();
         fft.process(&mut label_hat);
+        label_hat.truncate(bins_kept);
         Self {
             n,
+            bins_kept,
             factors,
             window,
             sw,
             sh,
             dim,
-            fft,
+            dft_re,
+            dft_im,
             ifft,
             label_hat,
-            num: vec![Complex32::default(); dim * n],
-            den: vec![0.0; n],
-            buf: vec![Complex32::default(); dim * n],
+            num: vec![Complex32::default(); dim * bins_kept],
+            den: vec![0.0; bins_kept],
+            samples: vec![0.0; dim * n],
+            spec: vec![Complex32::default(); dim * bins_kept],
             resp: vec![Complex32::default(); n],
             scratch,
             patch_m: Mat::default(),
@@ -258,9 +278,9 @@ impl ScaleFilter {
         }
     }
 
-    /// Samples the target at `centre` with size `size × factor_i` into `buf` (spectra along
-    /// the scale index, one row per feature). Sample i sits at index (i − (n−1)/2) mod n, so the
-    /// current scale is index 0.
+    /// Samples the target at `centre` with size `size × factor_i` into `spec` (spectra along the
+    /// scale index, bin-major). Sample i sits at index (i − (n−1)/2) mod n, so the current scale
+    /// is index 0.
     fn sample(
         &mut self,
         pyr: &mut Pyramid,
@@ -269,7 +289,7 @@ impl ScaleFilter {
         size: (f64, f64),
         bins: usize,
     ) -> Result<()> {
-        let (n, half) = (self.n, self.n / 2);
+        let (n, half, dim) = (self.n, self.n / 2, self.dim);
         let level = Pyramid::level_for((size.0 / self.sw as f64).min(size.1 / self.sh as f64));
         for i in 0..n {
             let f = self.factors[i];
@@ -289,36 +309,38 @@ impl ScaleFilter {
             features(px, self.sw, self.sh, bins, &mut self.feat, &mut self.work);
             let slot = (i + n - half) % n;
             let wgt = self.window[i];
-            for (d, v) in self.feat.iter().enumerate() {
-                self.buf[d * n + slot] = Complex32::new(v * wgt, 0.0);
+            for (o, v) in self.samples[slot * dim..(slot + 1) * dim].iter_mut().zip(&self.feat) {
+                *o = v * wgt;
             }
         }
-        self.fft.process_with_scratch(&mut self.buf, &mut self.scratch);
+        scale_dft(&self.samples, n, dim, self.bins_kept, &self.dft_re, &self.dft_im, &mut self.spec);
         Ok(())
     }
 
     fn learn(&mut self, rate: f32) {
-        let n = self.n;
-        self.den.iter_mut().for_each(|d| *d *= 1.0 - rate);
-        for (num, buf) in self.num.chunks_exact_mut(n).zip(self.buf.chunks_exact(n)) {
-            for (((slot, f), g), den) in num.iter_mut().zip(buf).zip(&self.label_hat).zip(self.den.iter_mut()) {
+        let dim = self.dim;
+        for (k, (num, spec)) in self.num.chunks_exact_mut(dim).zip(self.spec.chunks_exact(dim)).enumerate() {
+            let g = self.label_hat[k];
+            let mut energy = 0.0;
+            for (slot, f) in num.iter_mut().zip(spec) {
                 *slot = *slot * (1.0 - rate) + g * f.conj() * rate;
-                *den += f.norm_sqr() * rate;
+                energy += f.norm_sqr();
             }
+            self.den[k] = self.den[k] * (1.0 - rate) + energy * rate;
         }
     }
 
     /// Relative scale change of the sampled target: the response's peak, refined by a parabola.
     fn estimate(&mut self) -> f64 {
-        let n = self.n;
-        self.resp.iter_mut().for_each(|v| *v = Complex32::default());
-        for d in 0..self.dim {
-            for k in 0..n {
-                self.resp[k] += self.num[d * n + k] * self.buf[d * n + k];
-            }
+        let (n, dim) = (self.n, self.dim);
+        for k in 0..self.bins_kept {
+            let (num, spec) = (&self.num[k * dim..(k + 1) * dim], &self.spec[k * dim..(k + 1) * dim]);
+            let acc: Complex32 = num.iter().zip(spec).map(|(a, b)| a * b).sum();
+            self.resp[k] = acc / (self.den[k] + SCALE_LAMBDA);
         }
-        for k in 0..n {
-            self.resp[k] /= self.den[k] + SCALE_LAMBDA;
+        // The response is real: its bins above n/2 are the conjugates of those below.
+        for k in self.bins_kept..n {
+            self.resp[k] = self.resp[n - k].conj();
         }
         self.ifft.process_with_scratch(&mut self.resp, &mut self.scratch);
         let at = |k: usize| self.resp[k % n].re as f64;
@@ -329,6 +351,34 @@ impl ScaleFilter {
         let index = if best <= half { best as f64 } else { best as f64 - n as f64 } + sub;
         let step = self.factors[half + 1];
         step.powf(index)
+    }
+}
+
+/// The DFT along the scale index of `n` real feature columns (`samples`, slot-major, `dim`
+/// each): bins 0 … `bins_kept − 1` into `spec` (bin-major), by the weights `re`/`im` at `k·n + s`.
+/// A block of features at a time, so every bin's sums run over the block (vectorised).
+fn scale_dft(samples: &[f32], n: usize, dim: usize, bins_kept: usize, re: &[f32], im: &[f32], spec: &mut [Complex32]) {
+    let mut acc_re = [0.0f32; SCALE_DFT_BLOCK];
+    let mut acc_im = [0.0f32; SCALE_DFT_BLOCK];
+    for start in (0..dim).step_by(SCALE_DFT_BLOCK) {
+        let len = SCALE_DFT_BLOCK.min(dim - start);
+        for k in 0..bins_kept {
+            let (ar, ai) = (&mut acc_re[..len], &mut acc_im[..len]);
+            ar.fill(0.0);
+            ai.fill(0.0);
+            for s in 0..n {
+                let (c, si) = (re[k * n + s], im[k * n + s]);
+                let col = &samples[s * dim + start..s * dim + start + len];
+                for ((r, i), v) in ar.iter_mut().zip(ai.iter_mut()).zip(col) {
+                    *r += c * v;
+                    *i += si * v;
+                }
+            }
+            let out = &mut spec[k * dim + start..k * dim + start + len];
+            for ((o, r), i) in out.iter_mut().zip(ar.iter()).zip(ai.iter()) {
+                *o = Complex32::new(*r, *i);
+            }
+        }
     }
 }
 
@@ -1127,6 +1177,26 @@ mod tests {
                     }
                 }
                 assert!((v[y * w + x] - s / 25.0).abs() < 1e-4);
+            }
+        }
+    }
+
+    /// The scale filter's direct DFT is rustfft's transform of every feature row along the
+    /// scale index, bins 0 … n/2 (a length that is not a multiple of the block, so the last
+    /// block is partial).
+    #[test]
+    fn scale_dft_equals_the_fft_of_each_feature_row() {
+        let (n, dim) = (17, 150);
+        let sf = ScaleFilter::new(n, 1.02, 40.0, 30.0, 6);
+        let samples: Vec<f32> = (0..n * dim).map(|i| ((i * 37 % 101) as f32 / 50.0 - 1.0)).collect();
+        let mut spec = vec![Complex32::default(); dim * sf.bins_kept];
+        scale_dft(&samples, n, dim, sf.bins_kept, &sf.dft_re, &sf.dft_im, &mut spec);
+        let fft = FftPlanner::new().plan_fft_forward(n);
+        for d in 0..dim {
+            let mut row: Vec<Complex32> = (0..n).map(|s| Complex32::new(samples[s * dim + d], 0.0)).collect();
+            fft.process(&mut row);
+            for k in 0..sf.bins_kept {
+                assert!((spec[k * dim + d] - row[k]).norm() < 1e-4, "feature {d}, bin {k}");
             }
         }
     }
