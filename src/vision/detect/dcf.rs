@@ -1188,7 +1188,7 @@ mod tests {
     fn scale_dft_equals_the_fft_of_each_feature_row() {
         let (n, dim) = (17, 150);
         let sf = ScaleFilter::new(n, 1.02, 40.0, 30.0, 6);
-        let samples: Vec<f32> = (0..n * dim).map(|i| ((i * 37 % 101) as f32 / 50.0 - 1.0)).collect();
+        let samples: Vec<f32> = (0..n * dim).map(|i| (i * 37 % 101) as f32 / 50.0 - 1.0).collect();
         let mut spec = vec![Complex32::default(); dim * sf.bins_kept];
         scale_dft(&samples, n, dim, sf.bins_kept, &sf.dft_re, &sf.dft_im, &mut spec);
         let fft = FftPlanner::new().plan_fft_forward(n);
