@@ -2,8 +2,8 @@
 //!
 //! A turntable pan (a rotation about the vertical axis with a small field of view) moves the
 //! background as a near-uniform image translation, measured in two stages:
-//! 1. **coarse**: phase correlation (as `cv::phaseCorrelate`, invariant to exposure changes; [`PhaseCorrelation`]) of
-//!    frames shrunk to at most `max_width_px`; the target's region is left out by a smooth hole in
+//! 1. **coarse**: phase correlation ([`PhaseCorrelation`], as `cv::phaseCorrelate`; invariant to
+//!    exposure changes) of frames shrunk to at most `max_width_px`; the target's region is left out by a smooth hole in
 //!    the correlation window, so the followed vehicle — nearly still in the image — does not pull
 //!    the estimate to zero;
 //! 2. **fine**: the most textured background patches of the previous full-resolution frame,
@@ -152,8 +152,9 @@ impl EgoMotion {
         let window = if holed { &self.window } else { &self.hann };
         // Both frames weighted by this frame's window (the hole where the target is now).
         // OpenCV 4.6's cv::phaseCorrelate, used before, weighted its inputs in place when the
-        // frame needed no padding, so the previous frame kept carried two windows; over the 32
-        // reference runs the single window is as good (README, "Throughput").
+        // frame needed no padding, so the previous frame kept carried two windows. Over the 32
+        // reference runs one window is as good: 17 frames vouching for a set that misses the
+        // truth against 16, mean AUC 0.447 against 0.443.
         let (w, h) = (small.size.width as usize, small.size.height as usize);
         let wv = window.data_typed::<f32>().cv("ego-motion: window")?;
         let weigh = |m: &Mat, out: &mut Vec<f32>| -> Result<()> {
@@ -165,9 +166,8 @@ impl EgoMotion {
         weigh(&self.prev, &mut self.weighted.0)?;
         weigh(&self.cur, &mut self.weighted.1)?;
         let ((sx, sy), response) = self.phase.run(&self.weighted.0, &self.weighted.1, w, h);
-        let shift = opencv::core::Point2d::new(sx, sy);
         let coarse_ok = response.is_finite() && response >= self.cfg.min_response;
-        Ok(if coarse_ok { (shift.x / small.sx, shift.y / small.sy) } else { self.last_shift })
+        Ok(if coarse_ok { (sx / small.sx, sy / small.sy) } else { self.last_shift })
     }
 
     /// Correlation window: Hann × (1 − smooth hole over the target `b` and its margin), into

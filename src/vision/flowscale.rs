@@ -174,7 +174,6 @@ impl FlowScale {
     }
 }
 
-/// Pyramidal Lucas–Kanade from `from` to `to` of `pts`, starting at (and writing to) `guess`.
 /// The pyramid of `img` (with gradients) for [`lucas_kanade`]'s window and levels.
 fn pyramid(img: &impl ToInputArray, out: &mut Vector<Mat>) -> opencv::Result<i32> {
     video::build_optical_flow_pyramid(
@@ -189,6 +188,7 @@ fn pyramid(img: &impl ToInputArray, out: &mut Vector<Mat>) -> opencv::Result<i32
     )
 }
 
+/// Pyramidal Lucas–Kanade from `from` to `to` of `pts`, starting at (and writing to) `guess`.
 fn lucas_kanade(
     from: &impl ToInputArray,
     to: &impl ToInputArray,
