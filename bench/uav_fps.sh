@@ -3,7 +3,9 @@
 # states it: track (decode + track, one process, no outputs) ÷ decode-only (bench/floor.rs, the
 # same OpenCV decoder), each the median wall time of ROUNDS runs, run in turn so both see the
 # same load (these machines are shared and noisy: compare within a run, not across runs).
-# With a second binary, both run in turn and are reported side by side (old, new).
+# With a second binary, both run in turn and are reported side by side (old, new). Each
+# binary's CPU time (user + sys over all threads, median) follows its ratios: on a shared machine
+# it is the steadier figure for comparing two builds.
 #   bash bench/uav_fps.sh [ROUNDS] [BIN [NEW_BIN]]
 # Defaults: 3 rounds; the release build of this tree.
 set -euo pipefail
@@ -23,27 +25,38 @@ if [ ${#BINS[@]} -eq 0 ]; then
 fi
 calc() { awk "BEGIN { printf \"%.3f\", $1 }"; }
 secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null 2>&1; t1=$(date +%s.%N); calc "$t1 - $t0"; }
+# Wall and CPU (user + sys, all threads) seconds of one run, "WALL CPU" (bash's own timer).
+wall_cpu() {
+  local TIMEFORMAT='%R %U %S' t
+  t=$( { time "$@" >/dev/null 2>&1; } 2>&1 )
+  echo "$t" | tail -1 | awk '{ printf "%.3f %.3f\n", $1, $2 + $3 }'
+}
 median() { tr ' ' '\n' | grep -v '^$' | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 seqs=()
 for d in "$DATA"/uav/*/; do seqs+=("$(basename "$d")"); done
 [ -d "$DATA/otb-car1" ] && seqs+=(car1)
 printf '%-10s %7s' sequence decode_s
 for b in "${BINS[@]}"; do printf ' %12s' "$(basename "$b")"; done
-printf '   (track / decode-only, median of %s rounds)\n' "$ROUNDS"
+for b in "${BINS[@]}"; do printf ' %9s' "cpu_s"; done
+printf '   (track / decode-only wall time, then CPU s; medians of %s rounds)\n' "$ROUNDS"
 for s in "${seqs[@]}"; do
   if [ "$s" = car1 ]; then clip=$DATA/otb-car1/car1.mp4; gt=$DATA/otb-car1/groundtruth_rect.txt
   else clip=$DATA/uav/$s/$s.mp4; gt=$DATA/uav/$s/groundtruth_rect.txt; fi
   box=$(head -1 "$gt")
-  declare -A T=()
+  declare -A T=() C=()
   for _ in $(seq "$ROUNDS"); do
     T[decode]+="$(secs "$FLOOR" decode "$clip") "
     for i in "${!BINS[@]}"; do
-      T[$i]+="$(secs "${BINS[$i]}" track "$clip" --init-box "$box" -q --no-progress) "
+      read -r wall cpu < <(wall_cpu "${BINS[$i]}" track "$clip" --init-box "$box" -q --no-progress)
+      T[$i]+="$wall "
+      C[$i]+="$cpu "
     done
   done
   d=$(echo "${T[decode]}" | median)
   printf '%-10s %7.2f' "$s" "$d"
   for i in "${!BINS[@]}"; do printf ' %12.3f' "$(calc "$d / $(echo "${T[$i]}" | median)")"; done
+  # CPU seconds (less noisy than wall time on a shared machine, for comparing builds).
+  for i in "${!BINS[@]}"; do printf ' %9.2f' "$(echo "${C[$i]}" | median)"; done
   printf '\n'
-  unset T
+  unset T C
 done
