@@ -281,6 +281,21 @@ impl Default for EgoMotionConfig {
     }
 }
 
+/// What a position set too large to mean anything (past `tracking.lost_area_ratio`) becomes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TooLargeSet {
+    /// `uncertain` until a restart: nothing is claimed, the detector keeps following (the box
+    /// and set are still reported), and only a detection the anchor or the verified-frames
+    /// template scores at `detector.reacquire_min_score` or more, with the first frame's colours,
+    /// restarts the track (`reset`) — the bar of a whole-frame re-acquisition, since the set no
+    /// longer tells the target from a look-alike.
+    #[default]
+    Uncertain,
+    /// `lost`: no box or set until a whole-frame re-acquisition.
+    Lost,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrackingConfig {
@@ -288,8 +303,13 @@ pub struct TrackingConfig {
     pub reset_after_outliers: u32,
     /// Consecutive frames without an accepted detection after which the track is `lost`.
     pub lost_after_misses: u32,
-    /// The track is `lost` when the position set's area exceeds this multiple of the box area.
+    /// A position set whose area exceeds this multiple of the box area no longer means anything
+    /// (`too_large_set` says what follows).
     pub lost_area_ratio: f64,
+    /// What a set past `lost_area_ratio` becomes: `uncertain` (nothing claimed; the detector
+    /// keeps following, and the track restarts only on a match as strong as a whole-frame
+    /// re-acquisition) or `lost` (no box until a whole-frame re-acquisition).
+    pub too_large_set: TooLargeSet,
     /// While lost, the whole-frame re-acquisition search runs every this many frames.
     pub reacquire_every: u32,
     /// A detection whose box has less than this share of its area inside the frame is not used
@@ -353,6 +373,7 @@ impl Default for TrackingConfig {
             reset_after_outliers: 2,
             lost_after_misses: 60,
             lost_area_ratio: 25.0,
+            too_large_set: TooLargeSet::Uncertain,
             reacquire_every: 3,
             min_visible_fraction: 0.75,
             verify_min_score: 0.5,

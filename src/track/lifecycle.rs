@@ -6,7 +6,7 @@
 //! through [`FrontEnd`], so the whole lifecycle runs on scripted detections in tests.
 
 use crate::config::Config;
-use crate::config::MotionModel;
+use crate::config::{MotionModel, TooLargeSet};
 use crate::error::Result;
 use crate::filter::{model, AnyFilter, Estimate, FilterKind, LinearModel, StateFilter, StepStatus, TrackFilter};
 use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid, SumCriterion};
@@ -254,6 +254,9 @@ pub struct Lifecycle {
     premise: Premise,
     misses: u32,
     outliers: u32,
+    /// The set grew past `lost_area_ratio` box areas (`too_large_set = "uncertain"`): uncertain
+    /// until a restart, which needs a re-acquisition's evidence.
+    adrift: bool,
     box_size: (f64, f64),
     /// The front end's size doubt after the last frame ([`FrontEnd::size_doubt`]), relative to
     /// `doubt_base`: its value at the last strong match of the memory (σ as it is), which says
@@ -287,6 +290,7 @@ impl Lifecycle {
             premise: Premise::default(),
             misses: 0,
             outliers: 0,
+            adrift: false,
             box_size: (0.0, 0.0),
             size_doubt: 1.0,
             doubt_base: 1.0,
@@ -386,6 +390,7 @@ impl Lifecycle {
         let (cx, cy) = b.centre();
         let z = view.scene_from_image.apply(&Vector2::new(cx, cy));
         self.box_size = (b.w, b.h);
+        self.adrift = false;
         fe.start(b, status, self.box_size)?;
         // A reset keeps the doubt (the detector carries it to the new box): a re-found part of
         // the target is no evidence of its size.
@@ -459,10 +464,20 @@ impl Lifecycle {
         let doubt = self.doubt_px();
         let min_visible = self.cfg.tracking.min_visible_fraction;
         candidates.retain(|d| d.bbox.visible_fraction(view.width, view.height) >= min_visible);
+        // A set too large to mean anything would take in a look-alike anywhere inside it.
+        if self.cfg.tracking.too_large_set == TooLargeSet::Uncertain && self.too_large(view) {
+            self.adrift = true;
+        }
+        if self.adrift {
+            self.premise.give_up(&self.cfg.tracking);
+        }
         let mut strong = false;
         let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma, sigma + doubt)? {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
+                if self.adrift && !self.reacquires(e.as_ref()) {
+                    u = Use { verified: false, restart: false, strong: false, ..u };
+                }
                 u.bound += doubt;
                 strong = u.strong && !u.coast;
                 if u.verified && !u.coast {
@@ -619,12 +634,24 @@ impl Lifecycle {
 
     /// Lost: too many frames without a detection, the set too large to mean anything, or its
     /// centre out of the frame.
+    /// True when the position set is larger than `lost_area_ratio` box areas (or there is none).
+    fn too_large(&self, view: &View) -> bool {
+        let est = self.track.estimate_in_image(&view.image_from_scene, self.box_size);
+        est.map(|e| e.ellipse_in_image.area() > self.cfg.tracking.lost_area_ratio * e.bbox.area().max(1.0))
+            .unwrap_or(true)
+    }
+
+    /// True when `evidence` is as strong as a whole-frame re-acquisition needs: the memory's
+    /// score at the detection at least `detector.reacquire_min_score` (the colour check is
+    /// part of the premise's own verdict).
+    fn reacquires(&self, evidence: Option<&Evidence>) -> bool {
+        evidence.is_some_and(|e| e.score_at_detection >= self.cfg.detector.reacquire_min_score)
+    }
+
     fn lost(&self, view: &View) -> bool {
         let too_long = self.misses >= self.cfg.tracking.lost_after_misses;
         let est = self.track.estimate_in_image(&view.image_from_scene, self.box_size);
-        let too_big = est
-            .map(|e| e.ellipse_in_image.area() > self.cfg.tracking.lost_area_ratio * e.bbox.area().max(1.0))
-            .unwrap_or(true);
+        let too_big = self.cfg.tracking.too_large_set == TooLargeSet::Lost && self.too_large(view);
         let outside = est
             .map(|e| {
                 let c = e.centre_in_image;
@@ -965,6 +992,7 @@ mod tests {
         cfg.tracking.lost_after_misses = 1000;
         cfg.tracking.uncertain_after_misses = 1000;
         cfg.tracking.lost_area_ratio = 25.0;
+        cfg.tracking.too_large_set = TooLargeSet::Lost;
         let mut fe = Script { verify: true, ..Default::default() };
         let mut lc = started(&cfg, &mut fe, 300.0, 200.0);
         let v = view(640.0);
@@ -984,6 +1012,51 @@ mod tests {
             last_area = area;
         }
         panic!("never lost");
+    }
+
+    /// By default a set past `lost_area_ratio` box areas is `uncertain` (reported, not claimed),
+    /// not `lost`. A look-alike anywhere inside it would pass the gate, and the memory's usual
+    /// bar too (a score of 0.6): it must neither update a claimed set nor restart the track.
+    /// Only a re-acquisition's evidence (0.9 ≥ `reacquire_min_score`) restarts it.
+    #[test]
+    fn a_set_too_large_to_mean_anything_is_uncertain_and_restarts_only_on_strong_evidence() {
+        let mut cfg = Config::default();
+        cfg.tracking.lost_after_misses = 1000;
+        cfg.tracking.uncertain_after_misses = 1000;
+        cfg.tracking.lost_area_ratio = 25.0;
+        assert_eq!(cfg.tracking.too_large_set, TooLargeSet::Uncertain, "the default");
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 300.0, 200.0);
+        let v = view(640.0);
+        let mut k = 0;
+        loop {
+            k += 1;
+            assert!(k < 1000, "the set never grew past the limit");
+            let s = frame(&mut lc, &mut fe, &v, vec![]);
+            let e = lc.estimates(s.status, &v).0.expect("a box and set are still reported");
+            if e.ellipse_in_image.area() > 25.0 * W * H {
+                // The frame that finds the set too large still coasts; from the next it is given up.
+                break;
+            }
+            assert_eq!(s.status, TrackStatus::Coast, "frame {k}");
+        }
+        let s = frame(&mut lc, &mut fe, &v, vec![]);
+        assert_eq!(s.status, TrackStatus::Uncertain, "past the limit: no longer vouched for");
+        assert!(lc.active() && lc.estimates(s.status, &v).0.is_some());
+        // A look-alike 60 px away, which the memory scores as it would a drifting target.
+        fe.score = Some(0.6);
+        for _ in 0..5 {
+            let s = frame(&mut lc, &mut fe, &v, vec![det(360.0, 200.0)]);
+            assert_eq!(s.status, TrackStatus::Uncertain, "a weak match neither updates a claimed set nor restarts");
+        }
+        assert_eq!(fe.starts.len(), 1, "no restart on weak evidence");
+        // Strong evidence restarts the track on it; updates follow as usual.
+        fe.score = Some(0.9);
+        let s = frame(&mut lc, &mut fe, &v, vec![det(362.0, 200.0)]);
+        assert_eq!(s.status, TrackStatus::Reset);
+        assert_eq!(fe.starts.last().map(|(b, st)| (b.centre(), *st)), Some(((362.0, 200.0), TrackStatus::Reset)));
+        let s = frame(&mut lc, &mut fe, &v, vec![det(364.0, 200.0)]);
+        assert_eq!(s.status, TrackStatus::Update, "vouched for again after the restart");
     }
 
     #[test]

@@ -206,6 +206,12 @@ impl Premise {
         self.unverified = self.unverified.saturating_add(1);
     }
 
+    /// The set is no longer vouched for, however recent the last verified detection (it grew
+    /// too large to mean anything).
+    pub fn give_up(&mut self, cfg: &TrackingConfig) {
+        self.unverified = self.unverified.max(cfg.uncertain_after_misses);
+    }
+
     /// True when evidence has been missing too long for the set to be vouched for.
     pub fn uncertain(&self, cfg: &TrackingConfig) -> bool {
         self.unverified >= cfg.uncertain_after_misses
