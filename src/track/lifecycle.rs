@@ -444,6 +444,7 @@ impl Lifecycle {
         if let Some(c) = self.compare.as_mut() {
             c.apply(None, sigma)?;
         }
+        self.give_up_if_too_large(view);
         let mut status =
             if self.premise.uncertain(&self.cfg.tracking) { TrackStatus::Uncertain } else { TrackStatus::Coast };
         if self.lost(view) {
@@ -465,12 +466,7 @@ impl Lifecycle {
         let min_visible = self.cfg.tracking.min_visible_fraction;
         candidates.retain(|d| d.bbox.visible_fraction(view.width, view.height) >= min_visible);
         // A set too large to mean anything would take in a look-alike anywhere inside it.
-        if self.cfg.tracking.too_large_set == TooLargeSet::Uncertain && self.too_large(view) {
-            self.adrift = true;
-        }
-        if self.adrift {
-            self.premise.give_up(&self.cfg.tracking);
-        }
+        self.give_up_if_too_large(view);
         let mut strong = false;
         let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma, sigma + doubt)? {
             Some((d, e)) => {
@@ -508,6 +504,9 @@ impl Lifecycle {
         self.size_doubt = reported / self.doubt_base;
         if matches!(step.status, TrackStatus::Coast | TrackStatus::Outlier) {
             self.premise.missed();
+        }
+        if step.status != TrackStatus::Reset {
+            self.give_up_if_too_large(view);
         }
         if step.status != TrackStatus::Reset && self.premise.uncertain(&self.cfg.tracking) {
             step.status = TrackStatus::Uncertain;
@@ -632,8 +631,18 @@ impl Lifecycle {
         Ok(Some(Step { status: TrackStatus::Reset, accepted: Some(d) }))
     }
 
-    /// Lost: too many frames without a detection, the set too large to mean anything, or its
-    /// centre out of the frame.
+    /// With `too_large_set = "uncertain"`: once the set is larger than `lost_area_ratio` box
+    /// areas it is given up (not vouched for) until the track restarts, which then needs a
+    /// re-acquisition's evidence ([`Self::reacquires`]).
+    fn give_up_if_too_large(&mut self, view: &View) {
+        if self.cfg.tracking.too_large_set == TooLargeSet::Uncertain && self.too_large(view) {
+            self.adrift = true;
+        }
+        if self.adrift {
+            self.premise.give_up(&self.cfg.tracking);
+        }
+    }
+
     /// True when the position set is larger than `lost_area_ratio` box areas (or there is none).
     fn too_large(&self, view: &View) -> bool {
         let est = self.track.estimate_in_image(&view.image_from_scene, self.box_size);
@@ -648,6 +657,8 @@ impl Lifecycle {
         evidence.is_some_and(|e| e.score_at_detection >= self.cfg.detector.reacquire_min_score)
     }
 
+    /// Lost: too many frames without a detection, the set too large to mean anything (with
+    /// `too_large_set = "lost"`), or its centre out of the frame.
     fn lost(&self, view: &View) -> bool {
         let too_long = self.misses >= self.cfg.tracking.lost_after_misses;
         let est = self.track.estimate_in_image(&view.image_from_scene, self.box_size);
@@ -1035,13 +1046,13 @@ mod tests {
             let s = frame(&mut lc, &mut fe, &v, vec![]);
             let e = lc.estimates(s.status, &v).0.expect("a box and set are still reported");
             if e.ellipse_in_image.area() > 25.0 * W * H {
-                // The frame that finds the set too large still coasts; from the next it is given up.
+                assert_eq!(s.status, TrackStatus::Uncertain, "frame {k}: past the limit, no longer vouched for");
                 break;
             }
             assert_eq!(s.status, TrackStatus::Coast, "frame {k}");
         }
         let s = frame(&mut lc, &mut fe, &v, vec![]);
-        assert_eq!(s.status, TrackStatus::Uncertain, "past the limit: no longer vouched for");
+        assert_eq!(s.status, TrackStatus::Uncertain, "still given up");
         assert!(lc.active() && lc.estimates(s.status, &v).0.is_some());
         // A look-alike 60 px away, which the memory scores as it would a drifting target.
         fe.score = Some(0.6);
