@@ -194,6 +194,10 @@ pub struct DetectorConfig {
     pub dcf_scale_step: f64,
     /// The scale filter runs every this many frames (1 = every frame).
     pub dcf_scale_every: u32,
+    /// The correlation filter turns its window with the camera's roll once the roll summed over
+    /// its memory (1 / `dcf_learning_rate` frames) reaches this many degrees: a sustained roll
+    /// its learning cannot absorb (0: every measured roll; above 360: never).
+    pub dcf_follow_roll_deg: f64,
     /// A target whose geometric-mean side √(w·h) is below this many px gets the small-target
     /// model: a window covering at least `dcf_small_window_px` image px, a filter constrained to
     /// the target's box, grey and colour channels weighted up (0 = never).
@@ -242,6 +246,7 @@ impl Default for DetectorConfig {
             dcf_scales: 17,
             dcf_scale_step: 1.02,
             dcf_scale_every: 1,
+            dcf_follow_roll_deg: 7.5,
             dcf_small_target_px: 15.0,
             dcf_small_window_px: 64.0,
         }
@@ -665,6 +670,7 @@ impl DetectorConfig {
         c.within("detector.dcf_scale_step", self.dcf_scale_step, 1.0, 1.5, "1…1.5")?;
         c.non_negative("detector.dcf_small_target_px", self.dcf_small_target_px)?;
         c.within("detector.dcf_small_window_px", self.dcf_small_window_px, 16.0, 512.0, "16…512")?;
+        c.non_negative("detector.dcf_follow_roll_deg", self.dcf_follow_roll_deg)?;
         c.at_least_one("detector.dcf_scale_every", self.dcf_scale_every)
     }
 }

@@ -36,7 +36,7 @@ fn contract(det: &mut dyn Detector, opts: SynthOptions, gated: bool, rule: Pick,
         imgproc::cvt_color(&img, &mut grey, imgproc::COLOR_BGR2GRAY, 0).unwrap();
         let true_box = BBox::new(t.box_x, t.box_y, t.box_w, t.box_h);
         let step = ego.update(&grey, Some(&true_box)).unwrap();
-        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: step.image_from_prev };
+        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: step.image_from_prev, roll_from_prev: 0.0 };
         let centre = Vector2::new(t.cx, t.cy);
         if k == 0 {
             det.seed(&input, &true_box).unwrap();
@@ -148,13 +148,16 @@ fn follow_tiny_vehicle(cfg: DetectorConfig, frames: usize) -> (f64, usize) {
     let mut d = Dcf::new(cfg);
     let still = ellitrack::geometry::Affine2::identity();
     let (img, grey, c0) = tiny_vehicle_frame(0, &background);
-    d.seed(&DetectInput { bgr: &img, grey: &grey, image_from_prev: still }, &BBox::from_centre(c0.x, c0.y, 10.0, 7.0))
-        .unwrap();
+    d.seed(
+        &DetectInput { bgr: &img, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 },
+        &BBox::from_centre(c0.x, c0.y, 10.0, 7.0),
+    )
+    .unwrap();
     let (mut at, mut truth, mut misses) = (c0, c0, 0);
     for k in 1..frames {
         let (img, grey, c) = tiny_vehicle_frame(k, &background);
         truth = c;
-        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still };
+        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 };
         let gate = Gate { centre: at, half: Vector2::repeat(GATE_HALF_PX) };
         match d.detect(&input, Some(&gate)).unwrap().first() {
             Some(det) => {
@@ -214,14 +217,14 @@ fn follow_approaching_car(cfg: DetectorConfig, frames: usize) -> (f64, f64) {
     let mut d = Dcf::new(cfg);
     let still = ellitrack::geometry::Affine2::identity();
     let (img, grey, c0, w0) = approaching_car_frame(0);
-    let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still };
+    let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 };
     d.seed(&input, &BBox::from_centre(c0.x, c0.y, w0, w0 * 0.75)).unwrap();
     d.end_frame(&input).unwrap();
     let (mut at, mut width) = (c0, w0);
     for k in 1..frames {
         let (img, grey, _, w) = approaching_car_frame(k);
         width = w;
-        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still };
+        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 };
         let gate = Gate { centre: at, half: Vector2::repeat(GATE_HALF_PX) };
         if let Some(det) = d.detect(&input, Some(&gate)).unwrap().first() {
             at = det.centre;
@@ -291,11 +294,16 @@ fn whole_frame_search_finds_what_a_full_resolution_match_finds() {
     let cfg = DetectorConfig { scales: vec![1.0], ..DetectorConfig::default() };
     let mut a = Appearance::new(cfg);
     let (bgr, grey) = frame_with((100, 80), (600, 400));
-    a.seed(&DetectInput { bgr: &bgr, grey: &grey, image_from_prev: still }, &BBox::new(100.0, 80.0, 60.0, 40.0))
-        .unwrap();
+    a.seed(
+        &DetectInput { bgr: &bgr, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 },
+        &BBox::new(100.0, 80.0, 60.0, 40.0),
+    )
+    .unwrap();
     for (at, other) in [((700, 300), (200, 150)), ((333, 421), (400, 425)), ((10, 490), (880, 10))] {
         let (bgr, grey) = frame_with(at, other);
-        let found = a.detect(&DetectInput { bgr: &bgr, grey: &grey, image_from_prev: still }, None).unwrap();
+        let found = a
+            .detect(&DetectInput { bgr: &bgr, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 }, None)
+            .unwrap();
         let d = found.first().expect("the target is found");
         let truth = Vector2::new(at.0 as f64 + 30.0, at.1 as f64 + 20.0);
         assert!((d.centre - truth).norm() < 0.5, "found {:?}, the target is at {truth:?}", d.centre);
@@ -309,4 +317,99 @@ fn whole_frame_search_finds_what_a_full_resolution_match_finds() {
         opencv::core::min_max_loc(&result, None, Some(&mut best), None, None, &opencv::core::no_array()).unwrap();
         assert!((d.score - best).abs() < 1e-4, "score {} against the full-resolution match's {best}", d.score);
     }
+}
+
+/// A scene seen by a camera that rolls `deg_per_frame` a frame about the frame's centre: frame k
+/// is frame 0 (a 36×20 px textured car on a differently textured road, 40 px right of the
+/// centre) turned by k × `deg_per_frame`. Returns the frame (BGR, grey) and the car's centre.
+fn rolling_frame(base: &Mat, k: usize, deg_per_frame: f64) -> (Mat, Mat, Vector2<f64>) {
+    use opencv::prelude::*;
+    let (cx, cy) = (base.cols() as f64 / 2.0, base.rows() as f64 / 2.0);
+    let (sn, cs) = (k as f64 * deg_per_frame).to_radians().sin_cos();
+    // A forward map on pixel indices: q = R (p − c) + c.
+    let rows = [[cs, -sn, cx - cs * cx + sn * cy], [sn, cs, cy - sn * cx - cs * cy]];
+    let m = Mat::from_slice_2d(&rows).unwrap();
+    let mut grey = Mat::default();
+    imgproc::warp_affine(
+        base,
+        &mut grey,
+        &m,
+        opencv::core::Size::new(base.cols(), base.rows()),
+        imgproc::INTER_LINEAR,
+        opencv::core::BORDER_REFLECT,
+        opencv::core::Scalar::default(),
+    )
+    .unwrap();
+    // Sensor noise, new every frame (so a still camera's frames are not identical either).
+    let mut noise = Mat::new_rows_cols_with_default(
+        grey.rows(),
+        grey.cols(),
+        opencv::core::CV_16SC1,
+        opencv::core::Scalar::all(0.0),
+    )
+    .unwrap();
+    opencv::core::set_rng_seed(k as i32 + 1).unwrap();
+    opencv::core::randn(&mut noise, &opencv::core::Scalar::all(0.0), &opencv::core::Scalar::all(6.0)).unwrap();
+    let mut noisy = Mat::default();
+    opencv::core::add(&grey, &noise, &mut noisy, &opencv::core::no_array(), opencv::core::CV_8U).unwrap();
+    let grey = noisy;
+    let mut bgr = Mat::default();
+    imgproc::cvt_color(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR, 0).unwrap();
+    // The car's centre (index 200 + 40 − ½ … in continuous px: 240, 160) turned about c.
+    let (ux, uy) = (240.0 - 0.5 - cx, 160.0 - 0.5 - cy);
+    (bgr, grey, Vector2::new(cx + cs * ux - sn * uy + 0.5, cy + sn * ux + cs * uy + 0.5))
+}
+
+/// Closed loop over a rolling camera (the gate on the previous answer turned with the view, as
+/// the tracker's prediction would be; every answer accepted): the last answer's distance from
+/// the car and the mean PSR of the last ten frames. `told` passes the true roll to the filter.
+fn follow_rolling_car(deg_per_frame: f64, frames: usize, told: bool) -> (f64, f64) {
+    use opencv::core::Rect;
+    use opencv::prelude::*;
+    let mut base = blob_texture(21, 400, 320, 1.5);
+    let car = blob_texture(22, 36, 20, 2.5);
+    let mut brighter = Mat::default();
+    car.convert_to(&mut brighter, -1, 1.0, 60.0).unwrap();
+    brighter.copy_to(&mut Mat::roi_mut(&mut base, Rect::new(222, 150, 36, 20)).unwrap()).unwrap();
+    // Every roll followed from the first (the default waits for a sustained one: 7.5°).
+    let mut d = Dcf::new(DetectorConfig { dcf_follow_roll_deg: 0.0, ..DetectorConfig::default() });
+    let still = ellitrack::geometry::Affine2::identity();
+    let (img, grey, c0) = rolling_frame(&base, 0, deg_per_frame);
+    let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 };
+    d.seed(&input, &BBox::from_centre(c0.x, c0.y, 36.0, 20.0)).unwrap();
+    d.end_frame(&input).unwrap();
+    let (mut at, mut truth, mut prev_truth) = (c0, c0, c0);
+    let mut psr = Vec::new();
+    for k in 1..frames {
+        let (img, grey, c) = rolling_frame(&base, k, deg_per_frame);
+        truth = c;
+        let roll = if told { deg_per_frame.to_radians() } else { 0.0 };
+        let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still, roll_from_prev: roll };
+        let gate = Gate { centre: at + (c - prev_truth), half: Vector2::repeat(GATE_HALF_PX) };
+        prev_truth = c;
+        if let Some(det) = d.detect(&input, Some(&gate)).unwrap().first() {
+            at = det.centre;
+            psr.push(det.score);
+            d.accepted(&input, det).unwrap();
+        }
+        d.end_frame(&input).unwrap();
+    }
+    let tail = &psr[psr.len().saturating_sub(10)..];
+    ((at - truth).norm(), tail.iter().sum::<f64>() / tail.len().max(1) as f64)
+}
+
+#[test]
+fn correlation_filter_told_the_camera_roll_keeps_a_turning_car_upright() {
+    // 45 frames at 2° a frame: the view turns 88°. Told the roll, the filter samples its window
+    // turned with the view, so it sees the car as on a still camera: on target, and nearly as
+    // sure of it as on the same scene not turning at all (each frame has new sensor noise). Not
+    // told, it learns a car smeared over every angle it passed and is far less sure (here about
+    // a twentieth: PSR 13 against 244, and 6 px off).
+    let (still_err, still_psr) = follow_rolling_car(0.0, 45, false);
+    let (err, psr) = follow_rolling_car(2.0, 45, true);
+    let (blind_err, blind_psr) = follow_rolling_car(2.0, 45, false);
+    assert!(still_err < 1.0, "still camera: {still_err:.2} px off");
+    assert!(err < 1.5, "told the roll: {err:.2} px off after 88°");
+    assert!(psr > 0.7 * still_psr, "told the roll: PSR {psr:.1} against {still_psr:.1} on a still camera");
+    assert!(blind_psr < 0.6 * psr, "not told: PSR {blind_psr:.1} (told: {psr:.1}), {blind_err:.2} px off");
 }

@@ -65,7 +65,7 @@ pub struct BatchArgs {
     /// Write each clip's annotated frames as PNG into OUT/NAME/frames/.
     #[arg(long)]
     pub png_frames: bool,
-    /// Append det_score, cam_dx, cam_dy to each CSV (after the contract's columns).
+    /// Append det_score, cam_dx, cam_dy, cam_roll_deg to each CSV (after the contract's columns).
     #[arg(long)]
     pub csv_extra: bool,
     /// First box for the clips whose manifest row gives none, as X,Y,W,H in pixels.

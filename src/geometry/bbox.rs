@@ -23,6 +23,14 @@ impl BBox {
         Self::new(cx - w / 2.0, cy - h / 2.0, w, h)
     }
 
+    /// The image-axis box holding a `w × h` box centred on (cx, cy) whose axes are turned by
+    /// `angle` (radians): `w|cos| + h|sin|` × `w|sin| + h|cos|` (the same box at 0).
+    pub fn from_centre_turned(cx: f64, cy: f64, w: f64, h: f64, angle: f64) -> Self {
+        let (s, c) = angle.sin_cos();
+        let (s, c) = (s.abs(), c.abs());
+        Self::from_centre(cx, cy, w * c + h * s, w * s + h * c)
+    }
+
     pub fn centre(&self) -> (f64, f64) {
         (self.x + self.w / 2.0, self.y + self.h / 2.0)
     }
@@ -120,6 +128,19 @@ impl FromStr for BBox {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Hand-computed: a 40 × 20 box turned a quarter is 20 × 40; turned 45° its corners reach
+    /// (40 + 20)/√2 across both axes; unturned it is itself, bit for bit.
+    #[test]
+    fn a_turned_box_is_held_by_its_image_axis_hull() {
+        let b = BBox::from_centre_turned(100.0, 50.0, 40.0, 20.0, std::f64::consts::FRAC_PI_2);
+        assert!((b.w - 20.0).abs() < 1e-9 && (b.h - 40.0).abs() < 1e-9, "{b:?}");
+        assert_eq!(b.centre(), (100.0, 50.0));
+        let d = BBox::from_centre_turned(100.0, 50.0, 40.0, 20.0, -std::f64::consts::FRAC_PI_4);
+        let side = 60.0 / 2f64.sqrt();
+        assert!((d.w - side).abs() < 1e-9 && (d.h - side).abs() < 1e-9, "{d:?}");
+        assert_eq!(BBox::from_centre_turned(100.0, 50.0, 40.0, 20.0, 0.0), BBox::from_centre(100.0, 50.0, 40.0, 20.0));
+    }
 
     #[test]
     fn parses_commas_and_tabs() {

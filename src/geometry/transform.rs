@@ -50,12 +50,17 @@ pub struct CameraMotion {
     pub image_from_prev: Affine2,
     /// Maps this frame's pixels to the scene (the first frame's pixels).
     pub scene_from_image: Affine2,
+    /// The camera's roll from the previous frame to this one near the target, radians: the image
+    /// turned by this angle (from +x towards +y, image axes) about any point. `image_from_prev`
+    /// is the motion where the target is, so it holds the roll's effect on the target's position;
+    /// this is what the roll does to its appearance (0 when not clearly measured).
+    pub roll_rad: f64,
 }
 
 impl CameraMotion {
     /// No motion, the scene being this frame.
     pub fn identity() -> Self {
-        Self { image_from_prev: Affine2::identity(), scene_from_image: Affine2::identity() }
+        Self { image_from_prev: Affine2::identity(), scene_from_image: Affine2::identity(), roll_rad: 0.0 }
     }
 }
 

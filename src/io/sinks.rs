@@ -40,7 +40,7 @@ pub const CSV_HEADER: [&str; 20] = [
 
 /// Columns appended with `--csv-extra`: the accepted detection's score and the camera's motion
 /// since the previous frame (image px).
-pub const CSV_EXTRA: [&str; 3] = ["det_score", "cam_dx", "cam_dy"];
+pub const CSV_EXTRA: [&str; 4] = ["det_score", "cam_dx", "cam_dy", "cam_roll_deg"];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
 pub struct CsvSink {
@@ -101,6 +101,7 @@ impl ResultSink for CsvSink {
             rec.push(r.detection_score.map(|v| num(v, 4)).unwrap_or_default());
             rec.push(num(r.camera.image_from_prev.t.x, 3));
             rec.push(num(r.camera.image_from_prev.t.y, 3));
+            rec.push(num(r.camera.roll_rad.to_degrees(), 4));
         }
         self.inner.write_record(&rec)?;
         Ok(())

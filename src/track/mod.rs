@@ -112,7 +112,12 @@ impl Tracker {
         let camera: CameraMotion = self.ego.update(&self.grey, self.last_box.as_ref())?;
         let view = View::new(camera.scene_from_image, fw as f64, fh as f64);
         let grey = std::mem::take(&mut self.grey);
-        let input = DetectInput { bgr: img, grey: &grey, image_from_prev: camera.image_from_prev };
+        let input = DetectInput {
+            bgr: img,
+            grey: &grey,
+            image_from_prev: camera.image_from_prev,
+            roll_from_prev: camera.roll_rad,
+        };
         let first_frame = self.frames_seen == 0;
         self.frames_seen += 1;
         self.life.follow_time_step(frame.time_s);
@@ -133,7 +138,16 @@ impl Tracker {
             (self.start_or_acquire(&input, &view, first_frame)?, None)
         };
         let (status, accepted) = (step.status, step.accepted);
-        let (estimate, compare) = self.life.estimates(status, &view);
+        let (mut estimate, mut compare) = self.life.estimates(status, &view);
+        // The tracked size is along the detector's box axes; what is reported (and kept out of
+        // the camera's motion) is the image-axis box holding it.
+        let angle = self.detector.box_angle();
+        if angle != 0.0 {
+            for e in estimate.iter_mut().chain(compare.iter_mut()) {
+                let (cx, cy) = e.bbox.centre();
+                e.bbox = BBox::from_centre_turned(cx, cy, e.bbox.w, e.bbox.h, angle);
+            }
+        }
         // Kept through a loss: the camera usually still points at the target, which must stay
         // out of the ego-motion estimate.
         if let Some(e) = &estimate {

@@ -12,6 +12,11 @@
 //!    motion (robust to a lamp post or a passing object covering a few patches).
 //!
 //! The estimate's error enters the filter's process bound as `filter.ego_bound_px`.
+//!
+//! The same patches give the camera's **roll** ([`CameraMotion::roll_rad`]): a drone that turns
+//! its view turns the target's appearance, which the correlation filter compensates (its window
+//! turned with the view). The patches nearest the target already give the roll's effect on the
+//! target's position, so the motion handed to the filter stays a translation.
 
 use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
@@ -38,6 +43,18 @@ const PATCH_PX_RANGE: (i32, i32) = (12, 32);
 
 /// Fewest patches whose median shift is trusted.
 const MIN_AGREEING_PATCHES: usize = 3;
+
+/// The roll's fit: reweighting rounds, Tukey's constant (in robust spreads of the residuals),
+/// the least spread assumed (px: the sub-pixel peaks' precision), the fewest patches with
+/// weight, and how many standard errors from 0 a turn must be.
+const ROLL_ITERATIONS: usize = 5;
+const TUKEY_C: f64 = 4.685;
+const ROLL_MIN_SPREAD_PX: f64 = 0.05;
+const ROLL_MIN_PATCHES: usize = 6;
+const ROLL_SIGNIFICANCE: f64 = 4.0;
+/// Rolls under this (radians a frame) are left to the appearance models' own learning, and a
+/// still camera's rolls stay exactly 0.
+const ROLL_MIN_RAD: f64 = 0.1 * std::f64::consts::PI / 180.0;
 
 /// Estimates and accumulates the camera motion.
 pub struct EgoMotion {
@@ -90,7 +107,7 @@ impl EgoMotion {
     /// (image px of this frame). The first frame gives the identity.
     pub fn update(&mut self, grey: &Mat, exclude: Option<&BBox>) -> Result<CameraMotion> {
         if !self.cfg.enabled {
-            return Ok(CameraMotion { image_from_prev: Affine2::identity(), scene_from_image: Affine2::identity() });
+            return Ok(CameraMotion::identity());
         }
         let small = self.shrink(grey)?;
         let first = self.prev.empty() || self.prev.size().cv("size")? != self.cur.size().cv("size")?;
@@ -101,7 +118,7 @@ impl EgoMotion {
         if first {
             std::mem::swap(&mut self.prev, &mut self.cur);
             grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
-            return Ok(CameraMotion { image_from_prev: Affine2::identity(), scene_from_image: self.scene_from_image });
+            return Ok(CameraMotion { scene_from_image: self.scene_from_image, ..CameraMotion::identity() });
         }
         let coarse = self.coarse_shift(&small, exclude)?;
         // A coarse estimate off by more than the fine stage's reach (a repetitive texture, a
@@ -111,14 +128,14 @@ impl EgoMotion {
             Some(f) => Some(f),
             None => self.refine(grey, coarse, exclude, WIDE_REFINE_FACTOR * r)?,
         };
-        let (dx, dy) = fine.unwrap_or(coarse);
+        let ((dx, dy), roll_rad) = fine.unwrap_or((coarse, 0.0));
         grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
         self.last_shift = (dx, dy);
         std::mem::swap(&mut self.prev, &mut self.cur);
         let image_from_prev = Affine2::translation(dx, dy);
         // A pixel p of this frame was at p − d in the previous one.
         self.scene_from_image = self.scene_from_image.compose(&image_from_prev.inverse().unwrap_or_default());
-        Ok(CameraMotion { image_from_prev, scene_from_image: self.scene_from_image })
+        Ok(CameraMotion { image_from_prev, scene_from_image: self.scene_from_image, roll_rad })
     }
 
     /// Shrinks `grey` by powers of two to at most `max_width_px` (even sizes keep the FFT fast)
@@ -206,14 +223,15 @@ impl EgoMotion {
     }
 
     /// Fine stage: median shift of the most textured background patches, found again by NCC
-    /// within `refine_radius_px` of `coarse`. `None` when fewer than three patches agree.
+    /// within `refine_radius_px` of `coarse`, and the roll their shifts show ([`roll`]). `None`
+    /// when fewer than three patches agree.
     fn refine(
         &mut self,
         grey: &Mat,
         coarse: (f64, f64),
         exclude: Option<&BBox>,
         radius: f64,
-    ) -> Result<Option<(f64, f64)>> {
+    ) -> Result<Option<((f64, f64), f64)>> {
         let n_patches = self.cfg.refine_patches as usize;
         if n_patches == 0 || self.prev_full.empty() {
             return Ok(None);
@@ -229,16 +247,20 @@ impl EgoMotion {
         rank_candidates(&mut cands, exclude);
         let mut shifts_x = Vec::with_capacity(n_patches);
         let mut shifts_y = Vec::with_capacity(n_patches);
+        let mut moved = Vec::with_capacity(n_patches);
         for (_, rect) in cands.into_iter().take(n_patches) {
             if let Some((dx, dy)) = self.patch_shift(grey, rect, &grid)? {
                 shifts_x.push(dx);
                 shifts_y.push(dy);
+                let at = (rect.x as f64 + rect.width as f64 / 2.0, rect.y as f64 + rect.height as f64 / 2.0);
+                moved.push(Moved { at, shift: (dx, dy) });
             }
         }
         if shifts_x.len() < MIN_AGREEING_PATCHES {
             return Ok(None);
         }
-        Ok(Some((median(&mut shifts_x), median(&mut shifts_y))))
+        let roll = roll(&moved);
+        Ok(Some(((median(&mut shifts_x), median(&mut shifts_y)), roll)))
     }
 
     /// Candidate patches of the previous frame on a grid, inside the frame in both images at
@@ -370,6 +392,83 @@ fn rank_candidates(cands: &mut Vec<(f64, Rect)>, exclude: Option<&BBox>) {
     }
 }
 
+/// The image's roll (radians, from +x towards +y) shown by patches found again at `(centre,
+/// shift)`: a similarity (turn, scale, translation) fitted to their shifts by iteratively
+/// reweighted least squares (Tukey's biweight, starting from the median shift, so a few patches
+/// on a moving object or a fixed screen inset carry no weight), in its linear form
+/// `shift = t + a·u + b·u⊥` about the weighted centre (`u` a patch's offset from it, `u⊥` that
+/// turned a quarter; roll = atan2(b, 1 + a)). A zoom or a perspective's spreading is its scale,
+/// not a turn. 0 unless clearly measured: at least `ROLL_MIN_PATCHES` patches with weight, `b`
+/// at least `ROLL_SIGNIFICANCE` standard errors from 0 (the weighted residuals' spread over the
+/// patches' spread), and a roll of at least `ROLL_MIN_RAD`.
+fn roll(moved: &[Moved]) -> f64 {
+    let mut xs: Vec<f64> = moved.iter().map(|m| m.shift.0).collect();
+    let mut ys: Vec<f64> = moved.iter().map(|m| m.shift.1).collect();
+    let t0 = (median(&mut xs), median(&mut ys));
+    let residual = |m: &Moved, fit: &Fit| {
+        let (ux, uy) = (m.at.0 - fit.cx, m.at.1 - fit.cy);
+        let (px, py) = (fit.t.0 + fit.a * ux - fit.b * uy, fit.t.1 + fit.b * ux + fit.a * uy);
+        (m.shift.0 - px).hypot(m.shift.1 - py)
+    };
+    let mut fit = Fit { cx: 0.0, cy: 0.0, t: t0, a: 0.0, b: 0.0 };
+    let mut w = vec![1.0; moved.len()];
+    let mut se_b = f64::INFINITY;
+    for _ in 0..ROLL_ITERATIONS {
+        let mut r: Vec<f64> = moved.iter().map(|m| residual(m, &fit)).collect();
+        let spread = (1.4826 * median(&mut r.clone())).max(ROLL_MIN_SPREAD_PX);
+        let c = TUKEY_C * spread;
+        for (wi, ri) in w.iter_mut().zip(r.iter_mut()) {
+            *wi = if *ri < c { (1.0 - (*ri / c).powi(2)).powi(2) } else { 0.0 };
+        }
+        let sw: f64 = w.iter().sum();
+        if w.iter().filter(|&&v| v > 0.0).count() < ROLL_MIN_PATCHES || sw <= 0.0 {
+            return 0.0;
+        }
+        let mean = |f: fn(&Moved) -> f64| moved.iter().zip(&w).map(|(m, wi)| wi * f(m)).sum::<f64>() / sw;
+        let (cx, cy) = (mean(|m| m.at.0), mean(|m| m.at.1));
+        // About the weighted centre, t is the weighted mean shift and (a, b) decouple from it.
+        let (tx, ty) = (mean(|m| m.shift.0), mean(|m| m.shift.1));
+        let (mut suu, mut sa, mut sb) = (0.0, 0.0, 0.0);
+        for (m, wi) in moved.iter().zip(&w) {
+            let (ux, uy) = (m.at.0 - cx, m.at.1 - cy);
+            let (ex, ey) = (m.shift.0 - tx, m.shift.1 - ty);
+            suu += wi * (ux * ux + uy * uy);
+            sa += wi * (ux * ex + uy * ey);
+            sb += wi * (ux * ey - uy * ex);
+        }
+        if suu <= 0.0 {
+            return 0.0;
+        }
+        fit = Fit { cx, cy, t: (tx, ty), a: sa / suu, b: sb / suu };
+        // Residual variance per coordinate (4 parameters fitted), weighted.
+        let rss: f64 = moved.iter().zip(&w).map(|(m, wi)| wi * residual(m, &fit).powi(2)).sum();
+        let dof = (2.0 * sw - 4.0).max(1.0);
+        se_b = (rss / dof).max(ROLL_MIN_SPREAD_PX.powi(2)).sqrt() / suu.sqrt();
+    }
+    let phi = fit.b.atan2(1.0 + fit.a);
+    if fit.b.abs() >= ROLL_SIGNIFICANCE * se_b && phi.abs() >= ROLL_MIN_RAD {
+        phi
+    } else {
+        0.0
+    }
+}
+
+/// A patch of the previous frame centred `at` (px), found again `shift` px away.
+#[derive(Clone, Copy)]
+struct Moved {
+    at: (f64, f64),
+    shift: (f64, f64),
+}
+
+/// A similarity in its linear form about (cx, cy): shift = t + a·u + b·u⊥.
+struct Fit {
+    cx: f64,
+    cy: f64,
+    t: (f64, f64),
+    a: f64,
+    b: f64,
+}
+
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
@@ -400,6 +499,58 @@ mod tests {
                 let (mut mean, mut sd) = (Scalar::default(), Scalar::default());
                 core::mean_std_dev(&roi, &mut mean, &mut sd, &core::no_array()).unwrap();
                 assert_eq!(patch_stddev(&m, rect).unwrap().to_bits(), sd[0].to_bits(), "{rect:?} in {w}x{h}");
+            }
+        }
+    }
+
+    /// A smooth random texture, `w × h` grey.
+    fn texture(w: i32, h: i32, seed: u64) -> Mat {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let px: Vec<u8> = (0..w * h).map(|_| rng.gen_range(0..=255u8)).collect();
+        let noise = Mat::new_rows_cols_with_data(h, w, &px).unwrap().clone_pointee();
+        let mut out = Mat::default();
+        imgproc::gaussian_blur(&noise, &mut out, Size::new(0, 0), 2.0, 0.0, core::BORDER_REFLECT).unwrap();
+        let mut stretched = Mat::default();
+        core::normalize(&out, &mut stretched, 0.0, 255.0, core::NORM_MINMAX, -1, &core::no_array()).unwrap();
+        stretched
+    }
+
+    /// `m` turned by `deg` (from +x towards +y, image axes) about `(cx, cy)`, then shifted.
+    fn turned(m: &Mat, deg: f64, (cx, cy): (f64, f64), (tx, ty): (f64, f64)) -> Mat {
+        let (sn, cs) = deg.to_radians().sin_cos();
+        // q = R (p − c) + c + t, as a forward map.
+        let rows = [[cs, -sn, cx - cs * cx + sn * cy + tx], [sn, cs, cy - sn * cx - cs * cy + ty]];
+        let a = Mat::from_slice_2d(&rows).unwrap();
+        let mut out = Mat::default();
+        imgproc::warp_affine(
+            m,
+            &mut out,
+            &a,
+            m.size().unwrap(),
+            imgproc::INTER_LINEAR,
+            core::BORDER_REFLECT,
+            Scalar::default(),
+        )
+        .unwrap();
+        out
+    }
+
+    /// The roll of a view turned by a known angle is found, with its sign, near the target;
+    /// a view only shifted has a roll of exactly 0.
+    #[test]
+    fn a_turned_view_has_its_roll_and_a_shifted_one_none() {
+        let a = texture(320, 240, 7);
+        let target = BBox::from_centre(200.0, 110.0, 30.0, 20.0);
+        for (deg, shift) in [(0.8, (2.0, -1.0)), (-0.6, (0.0, 1.5)), (0.0, (3.0, 2.0))] {
+            let b = turned(&a, deg, (160.0, 120.0), shift);
+            let mut ego = EgoMotion::new(EgoMotionConfig::default());
+            ego.update(&a, Some(&target)).unwrap();
+            let m = ego.update(&b, Some(&target)).unwrap();
+            let got = m.roll_rad.to_degrees();
+            if deg == 0.0 {
+                assert_eq!(got, 0.0, "a shifted view");
+            } else {
+                assert!((got - deg).abs() < 0.1 * deg.abs(), "turned {deg}°: measured {got}°");
             }
         }
     }

@@ -419,7 +419,8 @@ mod tests {
     fn the_search_finds_a_turned_car_in_its_pose() {
         let first = car_frame();
         let cfg = DetectorConfig::default();
-        let input = DetectInput { bgr: &first, grey: &first, image_from_prev: Affine2::identity() };
+        let input =
+            DetectInput { bgr: &first, grey: &first, image_from_prev: Affine2::identity(), roll_from_prev: 0.0 };
         let b = BBox::from_centre(60.0, 70.0, 20.0, 36.0);
         let mut anchor = Appearance::new(cfg.clone());
         anchor.seed(&input, &b).unwrap();
@@ -454,7 +455,8 @@ mod tests {
     fn the_anchor_follows_a_turning_car() {
         let first = car_frame();
         let cfg = DetectorConfig::default();
-        let input = DetectInput { bgr: &first, grey: &first, image_from_prev: Affine2::identity() };
+        let input =
+            DetectInput { bgr: &first, grey: &first, image_from_prev: Affine2::identity(), roll_from_prev: 0.0 };
         let b = BBox::from_centre(60.0, 70.0, 20.0, 36.0);
         let mut anchor = Appearance::new(cfg.clone());
         anchor.seed(&input, &b).unwrap();

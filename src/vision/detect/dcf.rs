@@ -121,13 +121,16 @@ impl Pyramid {
         }
     }
 
-    /// Resamples the `native.0 × native.1` window centred on `centre` (image px) to `out_size`
-    /// px, into `out` (f32), from pyramid `level` (see [`Pyramid::level_for`]; the samples of one
-    /// scale search share a level, so they differ only in scale, not in blur).
+    /// Resamples the `native.0 × native.1` window centred on `centre` (image px), its axes turned
+    /// by `angle` (radians, from +x towards +y), to `out_size` px, into `out` (f32), from pyramid
+    /// `level` (see [`Pyramid::level_for`]; the samples of one scale search share a level, so
+    /// they differ only in scale, not in blur).
+    #[allow(clippy::too_many_arguments)]
     fn sample(
         &mut self,
         grey: &Mat,
         centre: Vector2<f64>,
+        angle: f64,
         native: (f64, f64),
         out_size: (usize, usize),
         level: usize,
@@ -152,8 +155,15 @@ impl Pyramid {
         let ls = 0.5f64.powi(level as i32);
         let (kx, ky) = (native.0 * ls / ow, native.1 * ls / oh);
         let (cx, cy) = (centre.x * ls, centre.y * ls);
-        // Output pixel j's centre (j + ½) maps to cx + (j + ½ − ow/2)·kx, an index ½ below that.
-        let rows = [[kx, 0.0, cx + (0.5 - ow / 2.0) * kx - 0.5], [0.0, ky, cy + (0.5 - oh / 2.0) * ky - 0.5]];
+        // Output pixel j's centre (j + ½) maps to cx + (j + ½ − ow/2)·kx, an index ½ below that
+        // (turned: the offsets (j + ½ − ow/2)·kx, (i + ½ − oh/2)·ky rotated by the angle).
+        let rows = if angle == 0.0 {
+            [[kx, 0.0, cx + (0.5 - ow / 2.0) * kx - 0.5], [0.0, ky, cy + (0.5 - oh / 2.0) * ky - 0.5]]
+        } else {
+            let (sn, cs) = angle.sin_cos();
+            let (u, v) = ((0.5 - ow / 2.0) * kx, (0.5 - oh / 2.0) * ky);
+            [[cs * kx, -sn * ky, cx + cs * u - sn * v - 0.5], [sn * kx, cs * ky, cy + sn * u + cs * v - 0.5]]
+        };
         let m = match &mut self.warp {
             Some(m) => m,
             slot => slot.insert(Mat::from_slice_2d(&rows).cv("dcf: window")?),
@@ -281,11 +291,13 @@ impl ScaleFilter {
     /// Samples the target at `centre` with size `size × factor_i` into `spec` (spectra along the
     /// scale index, bin-major). Sample i sits at index (i − (n−1)/2) mod n, so the current scale
     /// is index 0.
+    #[allow(clippy::too_many_arguments)]
     fn sample(
         &mut self,
         pyr: &mut Pyramid,
         grey: &Mat,
         centre: Vector2<f64>,
+        angle: f64,
         size: (f64, f64),
         bins: usize,
     ) -> Result<()> {
@@ -293,7 +305,7 @@ impl ScaleFilter {
         let level = Pyramid::level_for((size.0 / self.sw as f64).min(size.1 / self.sh as f64));
         for i in 0..n {
             let f = self.factors[i];
-            pyr.sample(grey, centre, (size.0 * f, size.1 * f), (self.sw, self.sh), level, &mut self.patch_m)?;
+            pyr.sample(grey, centre, angle, (size.0 * f, size.1 * f), (self.sw, self.sh), level, &mut self.patch_m)?;
             // Resampling blurs the wider samples more; a common blur on top makes the samples
             // differ in scale only (otherwise a model blurred by averaging prefers wide ones).
             imgproc::gaussian_blur(
@@ -530,6 +542,15 @@ pub struct Dcf {
     /// Frames detected since seeding, and whether this frame's detection ran the scale filter.
     frames: u64,
     scaled_now: bool,
+    /// The model window's axes against the image's (radians, from +x towards +y): the camera's
+    /// roll since seeding, so a turning view keeps the target upright in the model. Whether this
+    /// frame's roll is in it yet.
+    roll: f64,
+    rolled: bool,
+    /// The camera's last rolls (the filter's memory of frames), until their sum reaches
+    /// `dcf_follow_roll_deg`; from then on (for the clip) the window follows every roll.
+    recent_rolls: std::collections::VecDeque<f64>,
+    follows_roll: bool,
     /// The point-flow scale step, the previous frame (grey) and the box accepted in it (`None`
     /// when the previous frame had no accepted box), and the box accepted in this frame.
     flow: FlowScale,
@@ -573,6 +594,10 @@ impl Dcf {
             last_psr: 0.0,
             frames: 0,
             scaled_now: false,
+            roll: 0.0,
+            rolled: false,
+            recent_rolls: std::collections::VecDeque::new(),
+            follows_roll: false,
             flow: FlowScale::default(),
             prev_grey: Mat::default(),
             prev_box: None,
@@ -592,6 +617,29 @@ impl Dcf {
     }
 
     /// True when the last accepted detection was confident enough to learn from.
+    /// Turns the model's axes by this frame's camera roll, once a frame, once the camera's roll
+    /// is sustained (`dcf_follow_roll_deg` over the filter's memory).
+    fn follow_roll(&mut self, input: &DetectInput<'_>) {
+        if self.rolled {
+            return;
+        }
+        self.rolled = true;
+        let r = input.roll_from_prev;
+        if !self.follows_roll {
+            let rate = self.cfg.dcf_learning_rate;
+            let memory = if rate > 0.0 { (1.0 / rate).round().max(1.0) as usize } else { usize::MAX };
+            self.recent_rolls.push_back(r);
+            if self.recent_rolls.len() > memory {
+                self.recent_rolls.pop_front();
+            }
+            let sum: f64 = self.recent_rolls.iter().sum();
+            self.follows_roll = sum.abs().to_degrees() >= self.cfg.dcf_follow_roll_deg && r != 0.0;
+        }
+        if self.follows_roll {
+            self.roll += r;
+        }
+    }
+
     pub fn learned_last(&self) -> bool {
         self.last_psr >= self.cfg.dcf_update_min_psr && self.cfg.dcf_learning_rate > 0.0
     }
@@ -603,13 +651,13 @@ impl Dcf {
         let k = self.native_per_model * s;
         let level = Pyramid::level_for(k);
         let native = (mw as f64 * k, mh as f64 * k);
-        self.pyr.sample(input.grey, centre, native, (mw, mh), level, &mut self.patch_m)?;
+        self.pyr.sample(input.grey, centre, self.roll, native, (mw, mh), level, &mut self.patch_m)?;
         let px = self.patch_m.data_typed::<f32>().cv("dcf: window data")?;
         features(px, mw, mh, self.cfg.dcf_orientations as usize, &mut self.feat, &mut self.work);
         let n = mw * mh;
         if self.small {
             self.feat[..n].iter_mut().for_each(|v| *v *= SMALL_GREY_WEIGHT);
-            self.pyr_bgr.sample(input.bgr, centre, native, (mw, mh), level, &mut self.patch_bgr)?;
+            self.pyr_bgr.sample(input.bgr, centre, self.roll, native, (mw, mh), level, &mut self.patch_bgr)?;
             let bgr = self.patch_bgr.data_typed::<opencv::core::Vec3f>().cv("dcf: colour window")?;
             let base = self.feat.len();
             self.feat.resize(base + 2 * n, 0.0);
@@ -675,8 +723,11 @@ impl Dcf {
         let (kx, ky) = (self.native_per_model * s, self.native_per_model * s);
         let signed = |i: usize, len: usize| if i <= len / 2 { i as i64 } else { i as i64 - len as i64 };
         let m = self.cfg.search_margin_px;
+        let (sn, cs) = self.roll.sin_cos();
+        // A model offset in image px: the window's axes are turned by the roll.
+        let turn = |v: Vector2<f64>| Vector2::new(cs * v.x - sn * v.y, sn * v.x + cs * v.y);
         let allowed = |dx: i64, dy: i64| {
-            let c = centre + Vector2::new(dx as f64 * kx, dy as f64 * ky);
+            let c = centre + turn(Vector2::new(dx as f64 * kx, dy as f64 * ky));
             (c.x - gate.centre.x).abs() <= gate.half.x + m && (c.y - gate.centre.y).abs() <= gate.half.y + m
         };
         let mut best: Option<(usize, usize, f32)> = None;
@@ -717,7 +768,7 @@ impl Dcf {
         } else {
             0.0
         };
-        let shift = Vector2::new((signed(bx, mw) as f64 + sx) * kx, (signed(by, mh) as f64 + sy) * ky);
+        let shift = turn(Vector2::new((signed(bx, mw) as f64 + sx) * kx, (signed(by, mh) as f64 + sy) * ky));
         Ok(Some(Peak { shift, psr }))
     }
 }
@@ -882,6 +933,7 @@ impl Detector for Dcf {
         if !self.is_seeded() {
             return Ok(Vec::new());
         }
+        self.follow_roll(input);
         self.pyr.new_frame();
         self.pyr_bgr.new_frame();
         let Some(best) = self.respond(input, gate.centre, self.scale, gate)? else {
@@ -895,7 +947,7 @@ impl Detector for Dcf {
         let size = self.box_size();
         let bins = self.cfg.dcf_orientations as usize;
         if let (true, Some(sf)) = (self.scaled_now, self.scale_filter.as_mut()) {
-            sf.sample(&mut self.pyr, input.grey, centre, size, bins)?;
+            sf.sample(&mut self.pyr, input.grey, centre, self.roll, size, bins)?;
             self.last_scale = self.scale * sf.estimate();
         }
         self.doubt_next = self.doubt;
@@ -928,6 +980,9 @@ impl Detector for Dcf {
         }
         self.box_now = Some(*bbox);
         self.frames = 0;
+        // The model's axes are the image's from here on.
+        self.roll = 0.0;
+        self.rolled = true;
         self.pyr.new_frame();
         self.pyr_bgr.new_frame();
         let side = (bbox.w.max(1.0) * bbox.h.max(1.0)).sqrt();
@@ -976,7 +1031,7 @@ impl Detector for Dcf {
         let bins = self.cfg.dcf_orientations as usize;
         self.scale_filter = if self.cfg.dcf_scales > 1 && self.cfg.dcf_scale_step > 1.0 {
             let mut sf = ScaleFilter::new(self.cfg.dcf_scales as usize, self.cfg.dcf_scale_step, bbox.w, bbox.h, bins);
-            sf.sample(&mut self.pyr, input.grey, Vector2::new(cx, cy), (bbox.w, bbox.h), bins)?;
+            sf.sample(&mut self.pyr, input.grey, Vector2::new(cx, cy), self.roll, (bbox.w, bbox.h), bins)?;
             sf.learn(1.0);
             Some(sf)
         } else {
@@ -989,7 +1044,13 @@ impl Detector for Dcf {
         self.doubt
     }
 
+    fn box_angle(&self) -> f64 {
+        self.roll
+    }
+
     fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {
+        self.follow_roll(input);
+        self.rolled = false;
         // Only a box the flow can measure needs the frame kept (a smaller one gives no estimate).
         self.prev_box = self.box_now.take().filter(|b| b.w.min(b.h) >= FLOW_MIN_SIDE_PX);
         if self.prev_box.is_some() {
@@ -1016,7 +1077,7 @@ impl Detector for Dcf {
         if let (true, Some(sf)) = (self.scaled_now, self.scale_filter.as_mut()) {
             // Re-sampled at the new size: learning from the samples the estimate was taken from
             // (centred on the old size) biases the filter towards "no change".
-            sf.sample(&mut self.pyr, input.grey, det.centre, size, bins)?;
+            sf.sample(&mut self.pyr, input.grey, det.centre, self.roll, size, bins)?;
             sf.learn(rate);
         }
         Ok(())
@@ -1156,6 +1217,95 @@ mod tests {
             let d = (got - want).abs();
             let d = d.min(std::f32::consts::PI - d);
             assert!(d < 0.006, "angle {a}: {got} vs {want}");
+        }
+    }
+
+    /// Hand-computed: 0.1° a frame for the filter's memory (50 frames at the default learning
+    /// rate) sums to 5°, under the 7.5° of a sustained roll, so the window is not turned; at
+    /// 0.5° a frame after that, the last 50 frames sum to 5 + 0.4·k degrees after k of them,
+    /// 7.5° or more from the 7th on, which is followed: after 10, the window has turned by the
+    /// last 4 rolls, 2°, and keeps following (1° a frame for 5 more: 7°).
+    #[test]
+    fn the_window_follows_the_roll_once_it_is_sustained() {
+        let mut d = Dcf::new(DetectorConfig::default());
+        let m = Mat::default();
+        let frame = |d: &mut Dcf, deg: f64| {
+            let input = DetectInput {
+                bgr: &m,
+                grey: &m,
+                image_from_prev: crate::geometry::Affine2::identity(),
+                roll_from_prev: deg.to_radians(),
+            };
+            d.end_frame(&input).unwrap();
+        };
+        for _ in 0..50 {
+            frame(&mut d, 0.1);
+        }
+        assert_eq!(d.box_angle(), 0.0);
+        for _ in 0..10 {
+            frame(&mut d, 0.5);
+        }
+        assert!((d.box_angle().to_degrees() - 2.0).abs() < 1e-9, "{}", d.box_angle().to_degrees());
+        for _ in 0..5 {
+            frame(&mut d, 1.0);
+        }
+        assert!((d.box_angle().to_degrees() - 7.0).abs() < 1e-9, "{}", d.box_angle().to_degrees());
+    }
+
+    /// A smooth random texture, `n × n` grey (8-bit).
+    fn texture(n: i32) -> Mat {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let px: Vec<u8> = (0..n * n).map(|_| rng.gen_range(0..=255u8)).collect();
+        let noise = Mat::new_rows_cols_with_data(n, n, &px).unwrap().clone_pointee();
+        let mut out = Mat::default();
+        imgproc::gaussian_blur(&noise, &mut out, Size::new(0, 0), 2.5, 0.0, opencv::core::BORDER_REFLECT).unwrap();
+        out
+    }
+
+    /// A window sampled with its axes turned by the angle the image turned shows what the
+    /// unturned window showed before (to the interpolation's error), and an unturned one does
+    /// not: the model of a target seen by a rolling camera stays upright.
+    #[test]
+    fn a_turned_window_on_a_turned_image_is_the_unturned_window() {
+        let a = texture(240);
+        let c = (120.0, 120.0);
+        let p = Vector2::new(140.0, 105.0);
+        for deg in [8.0f64, -15.0] {
+            let (sn, cs) = deg.to_radians().sin_cos();
+            // q = R (p − c) + c (a forward map from a's pixel centres to b's)
+            let rows = [[cs, -sn, c.0 - cs * c.0 + sn * c.1], [sn, cs, c.1 - sn * c.0 - cs * c.1]];
+            let m = Mat::from_slice_2d(&rows).unwrap();
+            let mut b = Mat::default();
+            imgproc::warp_affine(
+                &a,
+                &mut b,
+                &m,
+                a.size().unwrap(),
+                imgproc::INTER_LINEAR,
+                opencv::core::BORDER_REFLECT,
+                Default::default(),
+            )
+            .unwrap();
+            // Pixel centres are at index + ½: the map above acts on indices, so turn p − ½.
+            let (ux, uy) = (p.x - 0.5 - c.0, p.y - 0.5 - c.1);
+            let q = Vector2::new(c.0 + cs * ux - sn * uy + 0.5, c.1 + sn * ux + cs * uy + 0.5);
+            let mut pyr = Pyramid::default();
+            let (mut want, mut same, mut plain) = (Mat::default(), Mat::default(), Mat::default());
+            pyr.sample(&a, p, 0.0, (48.0, 36.0), (48, 36), 0, &mut want).unwrap();
+            pyr.sample(&b, q, deg.to_radians(), (48.0, 36.0), (48, 36), 0, &mut same).unwrap();
+            pyr.sample(&b, q, 0.0, (48.0, 36.0), (48, 36), 0, &mut plain).unwrap();
+            let diff = |x: &Mat| {
+                let (u, v) = (x.data_typed::<f32>().unwrap(), want.data_typed::<f32>().unwrap());
+                u.iter().zip(v).map(|(a, b)| (a - b).abs() as f64).sum::<f64>() / u.len() as f64
+            };
+            let spread = {
+                let v = want.data_typed::<f32>().unwrap();
+                let mean = v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64;
+                (v.iter().map(|&x| (x as f64 - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+            };
+            assert!(diff(&same) < 0.15 * spread, "{deg}°: turned window off by {} (texture sd {spread})", diff(&same));
+            assert!(diff(&plain) > 3.0 * diff(&same), "{deg}°: unturned {} vs turned {}", diff(&plain), diff(&same));
         }
     }
 

@@ -34,6 +34,10 @@ pub struct DetectInput<'a> {
     pub grey: &'a Mat,
     /// Camera motion from the previous frame to this one.
     pub image_from_prev: Affine2,
+    /// The camera's roll from the previous frame to this one, radians ([`CameraMotion::roll_rad`]).
+    ///
+    /// [`CameraMotion::roll_rad`]: crate::geometry::CameraMotion::roll_rad
+    pub roll_from_prev: f64,
 }
 
 /// One detection stage. A detector proposes candidates in image px; the tracker gates them with
@@ -60,6 +64,11 @@ pub trait Detector: Send {
     /// |D − 1| × the box's side / 2).
     fn size_doubt(&self) -> f64 {
         1.0
+    }
+    /// The angle (radians, from +x towards +y) of the detector's box axes against the image's:
+    /// its [`box_size`](Self::box_size) is measured along them (0: the image's axes).
+    fn box_angle(&self) -> f64 {
+        0.0
     }
     /// True when the last [`accepted`](Self::accepted) changed the appearance model (the
     /// memory's learning template then follows).
