@@ -317,6 +317,10 @@ pub struct TrackingConfig {
     pub too_large_set: TooLargeSet,
     /// While lost, the whole-frame re-acquisition search runs every this many frames.
     pub reacquire_every: u32,
+    /// A restart (`reset`) on a detection needs the first frame's template to match there
+    /// better, by `verify_margin`, than anywhere else in the window the target could be in (the
+    /// gate widened by the box), a box or more away: not a coin toss between look-alikes.
+    pub restart_unique: bool,
     /// A detection whose box has less than this share of its area inside the frame is not used
     /// (the target is leaving the view; its centre error is no longer bounded by σ).
     pub min_visible_fraction: f64,
@@ -380,6 +384,7 @@ impl Default for TrackingConfig {
             lost_area_ratio: 25.0,
             too_large_set: TooLargeSet::Uncertain,
             reacquire_every: 3,
+            restart_unique: true,
             min_visible_fraction: 0.75,
             verify_min_score: 0.5,
             verify_agree_sigmas: 1.0,

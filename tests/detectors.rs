@@ -413,3 +413,46 @@ fn correlation_filter_told_the_camera_roll_keeps_a_turning_car_upright() {
     assert!(psr > 0.7 * still_psr, "told the roll: PSR {psr:.1} against {still_psr:.1} on a still camera");
     assert!(blind_psr < 0.6 * psr, "not told: PSR {blind_psr:.1} (told: {psr:.1}), {blind_err:.2} px off");
 }
+
+/// A restart's rival: the template seeded on one car, matched over a window holding it and a
+/// copy of it 60 px to the right, scores an exact copy as well as the car (a look-alike a box or
+/// more away), a copy under heavy noise clearly lower, and with no copy only the background
+/// (the car's own neighbourhood is left out).
+#[test]
+fn the_best_match_a_box_away_is_the_look_alike() {
+    use opencv::core::{Rect, Scalar};
+    use opencv::prelude::*;
+    let car = blob_texture(31, 24, 16, 1.5);
+    let mut away = Vec::new();
+    for copy in ["exact", "noisy", "none"] {
+        let mut grey = blob_texture(32, 320, 240, 2.5);
+        let mut bright = Mat::default();
+        car.convert_to(&mut bright, -1, 1.0, 50.0).unwrap();
+        bright.copy_to(&mut Mat::roi_mut(&mut grey, Rect::new(88, 112, 24, 16)).unwrap()).unwrap();
+        if copy != "none" {
+            let mut twin = bright.clone();
+            if copy == "noisy" {
+                let mut noise =
+                    Mat::new_rows_cols_with_default(16, 24, opencv::core::CV_16SC1, Scalar::all(0.0)).unwrap();
+                opencv::core::set_rng_seed(5).unwrap();
+                opencv::core::randn(&mut noise, &Scalar::all(0.0), &Scalar::all(40.0)).unwrap();
+                opencv::core::add(&bright, &noise, &mut twin, &opencv::core::no_array(), opencv::core::CV_8U).unwrap();
+            }
+            twin.copy_to(&mut Mat::roi_mut(&mut grey, Rect::new(148, 112, 24, 16)).unwrap()).unwrap();
+        }
+        let mut bgr = Mat::default();
+        imgproc::cvt_color(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR, 0).unwrap();
+        let still = ellitrack::geometry::Affine2::identity();
+        let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 };
+        let mut a = Appearance::new(DetectorConfig::default());
+        a.seed(&input, &BBox::new(88.0, 112.0, 24.0, 16.0)).unwrap();
+        let window = Gate { centre: Vector2::new(130.0, 120.0), half: Vector2::new(70.0, 40.0) };
+        a.locate(&grey, &window).unwrap().unwrap();
+        let at = a.score_at(Vector2::new(100.0, 120.0)).unwrap();
+        assert!(at > 0.99, "{copy}: the car itself scores {at}");
+        away.push(a.best_away_from(Vector2::new(100.0, 120.0), (24.0, 16.0)).unwrap());
+    }
+    assert!(away[0] > 0.99, "an exact copy a box away: {}", away[0]);
+    assert!(away[1] < 0.9 && away[1] > away[2], "a noisy copy: {} (background alone {})", away[1], away[2]);
+    assert!(away[2] < 0.8, "no copy: the background's best is {}", away[2]);
+}

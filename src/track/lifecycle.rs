@@ -221,6 +221,12 @@ pub trait FrontEnd {
     fn size_doubt(&self) -> f64 {
         1.0
     }
+    /// How well the memory's anchor matches at `d`, and at best anywhere in `window` (image px)
+    /// a box or more away from it: a look-alike a restart on `d` could as well be. `None` when
+    /// it cannot tell (no rival is then assumed).
+    fn rival(&mut self, _d: &Detection, _window: &Gate, _box_size: (f64, f64)) -> Result<Option<(f64, f64)>> {
+        Ok(None)
+    }
 }
 
 /// The frame the lifecycle works in: its size and the camera's map to the scene.
@@ -257,6 +263,8 @@ pub struct Lifecycle {
     /// The set grew past `lost_area_ratio` box areas (`too_large_set = "uncertain"`): uncertain
     /// until a restart, which needs a re-acquisition's evidence.
     adrift: bool,
+    /// This frame's gate (image px), from [`Self::predict`].
+    gate: Option<Gate>,
     box_size: (f64, f64),
     /// The front end's size doubt after the last frame ([`FrontEnd::size_doubt`]), relative to
     /// `doubt_base`: its value at the last strong match of the memory (σ as it is), which says
@@ -291,6 +299,7 @@ impl Lifecycle {
             misses: 0,
             outliers: 0,
             adrift: false,
+            gate: None,
             box_size: (0.0, 0.0),
             size_doubt: 1.0,
             doubt_base: 1.0,
@@ -428,6 +437,7 @@ impl Lifecycle {
             centre: pred_img.centre,
             half: Vector2::new(pred_img.shape[(0, 0)].sqrt() + sigma.x, pred_img.shape[(1, 1)].sqrt() + sigma.y),
         };
+        self.gate = Some(gate);
         Ok((pred_img, gate))
     }
 
@@ -471,7 +481,9 @@ impl Lifecycle {
         let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma, sigma + doubt)? {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
-                if self.adrift && !self.reacquires(e.as_ref()) {
+                if (self.adrift && !self.reacquires(e.as_ref()))
+                    || (u.restart && self.rivalled(fe, &d, e.as_ref(), &[])?)
+                {
                     u = Use { verified: false, restart: false, strong: false, ..u };
                 }
                 u.bound += doubt;
@@ -623,7 +635,7 @@ impl Lifecycle {
             return Ok(None);
         };
         let e = fe.evidence(&d, sigma, self.box_size)?;
-        if !premise::supports(&self.cfg.tracking, e.as_ref(), sigma) {
+        if !premise::supports(&self.cfg.tracking, e.as_ref(), sigma) || self.rivalled(fe, &d, e.as_ref(), &[d.bbox])? {
             return Ok(None);
         }
         self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
@@ -653,6 +665,24 @@ impl Lifecycle {
     /// True when `evidence` is as strong as a whole-frame re-acquisition needs: the memory's
     /// score at the detection at least `detector.reacquire_min_score` (the colour check is
     /// part of the premise's own verdict).
+    /// With `restart_unique`: whether a restart on `d` is ambiguous — somewhere in the window
+    /// the target could be in (this frame's gate, and `also`, widened by the box on each side),
+    /// a box or more away from `d`, the anchor matches within `verify_margin` of how well it
+    /// matches at `d`. A restart claims the set again on `d`; a look-alike as good elsewhere
+    /// (a second small truck on the road) makes that claim a coin toss.
+    fn rivalled(&self, fe: &mut dyn FrontEnd, d: &Detection, e: Option<&Evidence>, also: &[BBox]) -> Result<bool> {
+        let t = &self.cfg.tracking;
+        let Some(gate) = self.gate.filter(|_| t.restart_unique && e.is_some()) else { return Ok(false) };
+        let (w, h) = self.box_size;
+        let (mut lo, mut hi) = (gate.centre - gate.half, gate.centre + gate.half);
+        for b in also {
+            lo = lo.zip_map(&Vector2::new(b.x, b.y), f64::min);
+            hi = hi.zip_map(&Vector2::new(b.x + b.w, b.y + b.h), f64::max);
+        }
+        let window = Gate { centre: (lo + hi) / 2.0, half: (hi - lo) / 2.0 + Vector2::new(w, h) };
+        Ok(fe.rival(d, &window, self.box_size)?.is_some_and(|(at, away)| away >= at - t.verify_margin))
+    }
+
     fn reacquires(&self, evidence: Option<&Evidence>) -> bool {
         evidence.is_some_and(|e| e.score_at_detection >= self.cfg.detector.reacquire_min_score)
     }
@@ -705,6 +735,10 @@ mod tests {
         score: Option<f64>,
         /// The size doubt the front end reports (None: 1).
         doubt: Option<f64>,
+        /// The anchor's best score a box or more from a detection (None: no look-alike), and
+        /// the windows it was asked about.
+        rival: Option<f64>,
+        rival_windows: Vec<Gate>,
         starts: Vec<(BBox, TrackStatus)>,
         accepted: usize,
         unverified: usize,
@@ -736,6 +770,10 @@ mod tests {
         }
         fn size_doubt(&self) -> f64 {
             self.doubt.unwrap_or(1.0)
+        }
+        fn rival(&mut self, _d: &Detection, window: &Gate, _size: (f64, f64)) -> Result<Option<(f64, f64)>> {
+            self.rival_windows.push(*window);
+            Ok(self.rival.map(|r| (self.score.unwrap_or(0.9), r)))
         }
     }
 
@@ -1142,6 +1180,43 @@ mod tests {
         assert_eq!(s.status, Reset);
         assert_eq!(fe.starts.last().map(|s| s.1), Some(Reset));
         assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, Update);
+    }
+
+    /// A restart claims the set again on one detection: with a look-alike elsewhere in the window
+    /// the target could be in that the anchor scores within `verify_margin` (0.1) of it (0.85
+    /// against 0.9), the track stays uncertain and claims nothing; once the rival is clearly
+    /// weaker (0.7), the same evidence restarts it. Without `restart_unique` the rival is not
+    /// asked. The window is the gate widened by the box on each side.
+    #[test]
+    fn a_restart_needs_a_match_clearly_better_than_any_look_alike() {
+        for unique in [true, false] {
+            let mut cfg = Config::default();
+            cfg.tracking.uncertain_after_misses = 3;
+            cfg.tracking.restart_unique = unique;
+            let mut fe = Script { verify: false, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+            let v = view(640.0);
+            for _ in 0..3 {
+                frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+            }
+            assert!(lc.premise.uncertain(&cfg.tracking));
+            fe.verify = true;
+            fe.rival = Some(0.85);
+            let (_, gate) = lc.predict(&v).unwrap();
+            let s = lc.step(&mut fe, &v, vec![det(101.0, 200.0)]).unwrap();
+            if !unique {
+                assert_eq!(s.status, TrackStatus::Reset, "no uniqueness asked: evidence restarts");
+                assert!(fe.rival_windows.is_empty());
+                continue;
+            }
+            assert_eq!(s.status, TrackStatus::Uncertain, "a look-alike as good: no claim");
+            assert_eq!(fe.starts.len(), 1, "no restart");
+            let w = fe.rival_windows[0];
+            assert!((w.centre - gate.centre).norm() < 1e-9 && (w.half - gate.half - Vector2::new(W, H)).norm() < 1e-9);
+            fe.rival = Some(0.7);
+            assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Reset);
+            assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Update);
+        }
     }
 
     /// A detection the colour check vetoes is a miss under `colour_veto_coasts`: the set is the

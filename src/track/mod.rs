@@ -341,6 +341,10 @@ impl FrontEnd for Eyes<'_, '_> {
         self.memory.evidence(self.detector, self.input, d, sigma, box_size)
     }
 
+    fn rival(&mut self, d: &Detection, window: &Gate, box_size: (f64, f64)) -> Result<Option<(f64, f64)>> {
+        self.memory.rival(self.input, d, window, box_size)
+    }
+
     fn start(&mut self, b: &BBox, status: TrackStatus, box_size: (f64, f64)) -> Result<()> {
         self.memory.start(self.detector, self.input, b, status, box_size)?;
         self.detector.seed(self.input, b)?;

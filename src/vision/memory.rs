@@ -180,6 +180,24 @@ impl Memory {
         Ok(Some(ExtentEvidence { offset, size: Vector2::new(e.bbox.w, e.bbox.h) }))
     }
 
+    /// A restart's rival: the anchor (the first frame's target, never learning) matched over
+    /// `window`, its score at `d` and its best score a box or more away from `d` (a look-alike
+    /// the restart could as well be taken for). `None` when the window holds no match.
+    pub fn rival(
+        &mut self,
+        input: &DetectInput<'_>,
+        d: &Detection,
+        window: &Gate,
+        box_size: (f64, f64),
+    ) -> Result<Option<(f64, f64)>> {
+        if self.anchor.locate(input.grey, window)?.is_none() {
+            return Ok(None);
+        }
+        let at = self.anchor.score_at(d.centre);
+        let away = self.anchor.best_away_from(d.centre, box_size);
+        Ok(at.zip(away))
+    }
+
     /// The Bhattacharyya distance between the first frame's colours and `b`'s.
     pub fn colour_distance(&mut self, input: &DetectInput<'_>, b: &BBox) -> Result<Option<f64>> {
         self.colour.distance(input.bgr, b)

@@ -212,6 +212,38 @@ impl Appearance {
         self.result.at_2d::<f32>(y, x).ok().map(|v| *v as f64)
     }
 
+    /// The last match's best score for a template centred at least `apart` px from `centre` on
+    /// one axis (x or y): the best place a look-alike could be, away from `centre`. `None` when
+    /// the result map has no such place.
+    pub fn best_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Option<f64> {
+        if self.result.empty() {
+            return None;
+        }
+        let (x0, y0, tw, th) = self.last_window;
+        let f = self.locate_scale;
+        let (ox, oy) = if f < 1.0 { self.locate_origin } else { (0, 0) };
+        // A result pixel's template centre in image px (the inverse of `score_at`'s map).
+        let at = |x: i32, y: i32| {
+            let c = Vector2::new(x0 as f64 + x as f64 + tw as f64 / 2.0, y0 as f64 + y as f64 + th as f64 / 2.0);
+            if f < 1.0 {
+                Vector2::new(ox as f64 + c.x / f, oy as f64 + c.y / f)
+            } else {
+                c
+            }
+        };
+        let mut best: Option<f64> = None;
+        for y in 0..self.result.rows() {
+            let row = self.result.at_row::<f32>(y).ok()?;
+            for (x, &v) in row.iter().enumerate() {
+                let d = at(x as i32, y) - centre;
+                if (d.x.abs() >= apart.0 || d.y.abs() >= apart.1) && best.is_none_or(|b| v as f64 > b) {
+                    best = Some(v as f64);
+                }
+            }
+        }
+        best
+    }
+
     /// Follows a target tracked by another detector: the box size becomes `size` and the
     /// template blends in the patch at `centre` at `template_update_rate`.
     pub fn follow(&mut self, input: &DetectInput<'_>, centre: Vector2<f64>, size: (f64, f64)) -> Result<()> {
