@@ -503,43 +503,12 @@ mod tests {
         }
     }
 
-    /// A smooth random texture, `w × h` grey.
-    fn texture(w: i32, h: i32, seed: u64) -> Mat {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let px: Vec<u8> = (0..w * h).map(|_| rng.gen_range(0..=255u8)).collect();
-        let noise = Mat::new_rows_cols_with_data(h, w, &px).unwrap().clone_pointee();
-        let mut out = Mat::default();
-        imgproc::gaussian_blur(&noise, &mut out, Size::new(0, 0), 2.0, 0.0, core::BORDER_REFLECT).unwrap();
-        let mut stretched = Mat::default();
-        core::normalize(&out, &mut stretched, 0.0, 255.0, core::NORM_MINMAX, -1, &core::no_array()).unwrap();
-        stretched
-    }
-
-    /// `m` turned by `deg` (from +x towards +y, image axes) about `(cx, cy)`, then shifted.
-    fn turned(m: &Mat, deg: f64, (cx, cy): (f64, f64), (tx, ty): (f64, f64)) -> Mat {
-        let (sn, cs) = deg.to_radians().sin_cos();
-        // q = R (p − c) + c + t, as a forward map.
-        let rows = [[cs, -sn, cx - cs * cx + sn * cy + tx], [sn, cs, cy - sn * cx - cs * cy + ty]];
-        let a = Mat::from_slice_2d(&rows).unwrap();
-        let mut out = Mat::default();
-        imgproc::warp_affine(
-            m,
-            &mut out,
-            &a,
-            m.size().unwrap(),
-            imgproc::INTER_LINEAR,
-            core::BORDER_REFLECT,
-            Scalar::default(),
-        )
-        .unwrap();
-        out
-    }
-
     /// The roll of a view turned by a known angle is found, with its sign, near the target;
     /// a view only shifted has a roll of exactly 0.
     #[test]
     fn a_turned_view_has_its_roll_and_a_shifted_one_none() {
-        let a = texture(320, 240, 7);
+        use crate::vision::testing::{texture, turned};
+        let a = texture(320, 240, 7, 2.0);
         let target = BBox::from_centre(200.0, 110.0, 30.0, 20.0);
         for (deg, shift) in [(0.8, (2.0, -1.0)), (-0.6, (0.0, 1.5)), (0.0, (3.0, 2.0))] {
             let b = turned(&a, deg, (160.0, 120.0), shift);

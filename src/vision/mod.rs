@@ -13,6 +13,8 @@ pub mod ncc;
 pub mod overlay;
 pub mod phasecorr;
 pub mod pose;
+#[cfg(test)]
+pub(crate) mod testing;
 
 use crate::geometry::BBox;
 use opencv::core::Rect;

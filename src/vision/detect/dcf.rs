@@ -1252,41 +1252,18 @@ mod tests {
         assert!((d.box_angle().to_degrees() - 7.0).abs() < 1e-9, "{}", d.box_angle().to_degrees());
     }
 
-    /// A smooth random texture, `n × n` grey (8-bit).
-    fn texture(n: i32) -> Mat {
-        use rand::{Rng, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        let px: Vec<u8> = (0..n * n).map(|_| rng.gen_range(0..=255u8)).collect();
-        let noise = Mat::new_rows_cols_with_data(n, n, &px).unwrap().clone_pointee();
-        let mut out = Mat::default();
-        imgproc::gaussian_blur(&noise, &mut out, Size::new(0, 0), 2.5, 0.0, opencv::core::BORDER_REFLECT).unwrap();
-        out
-    }
-
     /// A window sampled with its axes turned by the angle the image turned shows what the
     /// unturned window showed before (to the interpolation's error), and an unturned one does
     /// not: the model of a target seen by a rolling camera stays upright.
     #[test]
     fn a_turned_window_on_a_turned_image_is_the_unturned_window() {
-        let a = texture(240);
+        use crate::vision::testing::{texture, turned};
+        let a = texture(240, 240, 11, 2.5);
         let c = (120.0, 120.0);
         let p = Vector2::new(140.0, 105.0);
         for deg in [8.0f64, -15.0] {
             let (sn, cs) = deg.to_radians().sin_cos();
-            // q = R (p − c) + c (a forward map from a's pixel centres to b's)
-            let rows = [[cs, -sn, c.0 - cs * c.0 + sn * c.1], [sn, cs, c.1 - sn * c.0 - cs * c.1]];
-            let m = Mat::from_slice_2d(&rows).unwrap();
-            let mut b = Mat::default();
-            imgproc::warp_affine(
-                &a,
-                &mut b,
-                &m,
-                a.size().unwrap(),
-                imgproc::INTER_LINEAR,
-                opencv::core::BORDER_REFLECT,
-                Default::default(),
-            )
-            .unwrap();
+            let b = turned(&a, deg, c, (0.0, 0.0));
             // Pixel centres are at index + ½: the map above acts on indices, so turn p − ½.
             let (ux, uy) = (p.x - 0.5 - c.0, p.y - 0.5 - c.1);
             let q = Vector2::new(c.0 + cs * ux - sn * uy + 0.5, c.1 + sn * ux + cs * uy + 0.5);
