@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # A wider check than the eight reference runs, against tuning to one clip: every sequence of
-# ../shared/data/uav and OTB Car1 started again at 1/3 and at 2/3 of its length (the first valid
+# ../shared/data/uav and OTB Car1 started again at 1/3 and at 1/2 of its length (the first valid
 # ground-truth row from there; a new first box, new dynamics, often a new target size) and run at
 # half its frame rate (every second frame: twice the motion per frame). 24 one-pass runs, scored
 # like bench/uav_reference.sh; the table, the means and the sequences below honest 0.95.
-#   bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
+# With UAV_MORE=1, 24 more: each restarted at 1/6 and 5/6 of its length, and at a third of its
+# frame rate (48 variant runs; with bench/uav_reference.sh's 8, 56; ~8 more minutes of encoding once).
+#   [UAV_MORE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
 # CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
 # once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
 set -euo pipefail
@@ -30,33 +32,42 @@ encode() { # in out filter: re-encode the frames the select filter keeps, writte
   ffmpeg -loglevel error -y -i "$1" -vf "$3" -vsync 0 -c:v libx264 -crf 12 -pix_fmt yuv420p "$2.part.mp4"
   mv "$2.part.mp4" "$2"
 }
-make_variants() { # name clip gt
+names=()
+make_variants() { # name clip gt (appends the variants' names to names)
   local name=$1 clip=$2 gt=$3 n k
   n=$(wc -l < "$gt")
-  for part in 3 2; do
-    k=$((n / part))
+  local starts="3 2"
+  [ "${UAV_MORE:-0}" = 1 ] && starts="3 2 6 1.2"
+  for part in $starts; do
+    k=$(awk -v n="$n" -v p="$part" 'BEGIN { print int(n / p) }')
     while awk -v k=$((k + 1)) 'NR == k' "$gt" | grep -qi nan; do k=$((k + 1)); done
     encode "$clip" "$CLIPS/$name-o$k.mp4" "select=gte(n\,$k)"
     tail -n +$((k + 1)) "$gt" > "$CLIPS/$name-o$k.txt"
+    names+=("$name-o$k")
   done
   encode "$clip" "$CLIPS/$name-h.mp4" "select=not(mod(n\,2))"
   awk 'NR % 2 == 1' "$gt" > "$CLIPS/$name-h.txt"
+  names+=("$name-h")
+  if [ "${UAV_MORE:-0}" = 1 ]; then
+    encode "$clip" "$CLIPS/$name-t.mp4" "select=not(mod(n\,3))"
+    awk 'NR % 3 == 1' "$gt" > "$CLIPS/$name-t.txt"
+    names+=("$name-t")
+  fi
 }
 for d in "$DATA"/uav/*/; do
   s=$(basename "$d")
   make_variants "$s" "$d/$s.mp4" "$d/groundtruth_rect.txt"
 done
 [ -d "$DATA/otb-car1" ] && make_variants car1 "$DATA/otb-car1/car1.mp4" "$DATA/otb-car1/groundtruth_rect.txt"
-for v in "$CLIPS"/*.mp4; do
-  s=$(basename "$v" .mp4)
+for s in "${names[@]}"; do
+  v=$CLIPS/$s.mp4
   "$BIN" track "$v" --init-box "$(head -1 "$CLIPS/$s.txt")" --csv "$OUT/$s.csv" -q --no-progress "$@" 2>/dev/null
   "$BIN" eval --gt "$CLIPS/$s.txt" --est "$OUT/$s.csv" --json > "$OUT/$s.json"
 done
-python3 - "$OUT" "$CLIPS" <<'PY'
-import glob, json, math, os, sys
+python3 - "$OUT" "${names[@]}" <<'PY'
+import json, math, sys
 rows = []
-for v in sorted(glob.glob(sys.argv[2] + "/*.mp4")):
-    s = os.path.basename(v)[:-4]
+for s in sorted(sys.argv[2:]):
     m = json.load(open(f"{sys.argv[1]}/{s}.json"))
     h = m["honest"] if m["honest"] is not None else float("nan")
     rows.append((s, m["success_auc"], h, m["useful"], m["vouching"]))
