@@ -265,6 +265,8 @@ pub struct Lifecycle {
     adrift: bool,
     /// This frame's gate (image px), from [`Self::predict`].
     gate: Option<Gate>,
+    /// The detector's box axes against the image's ([`Self::set_box_angle`]).
+    box_angle: f64,
     box_size: (f64, f64),
     /// The front end's size doubt after the last frame ([`FrontEnd::size_doubt`]), relative to
     /// `doubt_base`: its value at the last strong match of the memory (σ as it is), which says
@@ -300,6 +302,7 @@ impl Lifecycle {
             outliers: 0,
             adrift: false,
             gate: None,
+            box_angle: 0.0,
             box_size: (0.0, 0.0),
             size_doubt: 1.0,
             doubt_base: 1.0,
@@ -332,9 +335,22 @@ impl Lifecycle {
     }
 
     /// The detector's error bound per axis for the current box: `sigma_px + sigma_rel × side`
-    /// (what the memory's evidence is judged against).
+    /// (what the memory's evidence is judged against), the sides those of the image-axis box
+    /// holding the detector's box when its axes are turned ([`Self::set_box_angle`]).
     pub fn sigma(&self) -> Vector2<f64> {
-        self.sigma_for(self.box_size.0, self.box_size.1)
+        let (w, h) = self.box_size;
+        if self.box_angle == 0.0 {
+            return self.sigma_for(w, h);
+        }
+        let (s, c) = self.box_angle.sin_cos();
+        let (s, c) = (s.abs(), c.abs());
+        self.sigma_for(w * c + h * s, w * s + h * c)
+    }
+
+    /// The detector's box axes turned by `a` (radians) against the image's: σ is then taken
+    /// for the image-axis box holding the turned one.
+    pub fn set_box_angle(&mut self, a: f64) {
+        self.box_angle = a;
     }
 
     /// What the size doubt D adds to a detection's bound: `sigma_size_doubt` × |D − 1| × the
@@ -1357,5 +1373,13 @@ mod tests {
         // σ follows the box: sigma_px + sigma_rel × side.
         let f = &cfg.filter;
         assert_eq!(lc.sigma(), Vector2::new(f.sigma_px + f.sigma_rel * W, f.sigma_px + f.sigma_rel * H));
+        // A detector box turned a quarter lies with its long side along y: σ swaps axes; turned
+        // 45° both axes span (W + H)/√2.
+        lc.set_box_angle(std::f64::consts::FRAC_PI_2);
+        let want = Vector2::new(f.sigma_px + f.sigma_rel * H, f.sigma_px + f.sigma_rel * W);
+        assert!((lc.sigma() - want).norm() < 1e-9, "{:?}", lc.sigma());
+        lc.set_box_angle(std::f64::consts::FRAC_PI_4);
+        let side = f.sigma_px + f.sigma_rel * (W + H) / 2f64.sqrt();
+        assert!((lc.sigma() - Vector2::repeat(side)).norm() < 1e-9, "{:?}", lc.sigma());
     }
 }

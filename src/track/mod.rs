@@ -211,6 +211,7 @@ impl Tracker {
     /// A running track: predict, detect in the gate (and let the memory look when evidence has
     /// been missing), then the lifecycle's step. Returns it and the predicted ellipse (image px).
     fn track_frame(&mut self, input: &DetectInput<'_>, view: &View) -> Result<(Step, crate::geometry::Ellipse2)> {
+        self.life.set_box_angle(self.detector.box_angle());
         let (pred_img, gate) = self.life.predict(view)?;
         let mut candidates = self.detector.detect(input, Some(&gate))?;
         if self.life.wants_memory() {
