@@ -339,12 +339,8 @@ impl Lifecycle {
     /// holding the detector's box when its axes are turned ([`Self::set_box_angle`]).
     pub fn sigma(&self) -> Vector2<f64> {
         let (w, h) = self.box_size;
-        if self.box_angle == 0.0 {
-            return self.sigma_for(w, h);
-        }
-        let (s, c) = self.box_angle.sin_cos();
-        let (s, c) = (s.abs(), c.abs());
-        self.sigma_for(w * c + h * s, w * s + h * c)
+        let held = BBox::from_centre_turned(0.0, 0.0, w, h, self.box_angle);
+        self.sigma_for(held.w, held.h)
     }
 
     /// The detector's box axes turned by `a` (radians) against the image's: σ is then taken
@@ -678,9 +674,6 @@ impl Lifecycle {
             .unwrap_or(true)
     }
 
-    /// True when `evidence` is as strong as a whole-frame re-acquisition needs: the memory's
-    /// score at the detection at least `detector.reacquire_min_score` (the colour check is
-    /// part of the premise's own verdict).
     /// With `restart_unique`: whether a restart on `d` is ambiguous — somewhere in the window
     /// the target could be in (this frame's gate, and `also`, widened by the box on each side),
     /// a box or more away from `d`, the anchor matches within `verify_margin` of how well it
@@ -699,6 +692,9 @@ impl Lifecycle {
         Ok(fe.rival(d, &window, self.box_size)?.is_some_and(|(at, away)| away >= at - t.verify_margin))
     }
 
+    /// True when `evidence` is as strong as a whole-frame re-acquisition needs: the memory's
+    /// score at the detection at least `detector.reacquire_min_score` (the colour check is
+    /// part of the premise's own verdict).
     fn reacquires(&self, evidence: Option<&Evidence>) -> bool {
         evidence.is_some_and(|e| e.score_at_detection >= self.cfg.detector.reacquire_min_score)
     }

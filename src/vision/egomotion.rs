@@ -414,10 +414,10 @@ fn roll(moved: &[Moved]) -> f64 {
     let mut w = vec![1.0; moved.len()];
     let mut se_b = f64::INFINITY;
     for _ in 0..ROLL_ITERATIONS {
-        let mut r: Vec<f64> = moved.iter().map(|m| residual(m, &fit)).collect();
+        let r: Vec<f64> = moved.iter().map(|m| residual(m, &fit)).collect();
         let spread = (1.4826 * median(&mut r.clone())).max(ROLL_MIN_SPREAD_PX);
         let c = TUKEY_C * spread;
-        for (wi, ri) in w.iter_mut().zip(r.iter_mut()) {
+        for (wi, ri) in w.iter_mut().zip(&r) {
             *wi = if *ri < c { (1.0 - (*ri / c).powi(2)).powi(2) } else { 0.0 };
         }
         let sw: f64 = w.iter().sum();
