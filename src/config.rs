@@ -356,7 +356,8 @@ pub struct TrackingConfig {
     /// `verify_max_colour_distance`) is a miss: no update (the set coasts and stays guaranteed),
     /// the detector does not learn from it, and it counts towards `uncertain`.
     pub colour_veto_coasts: bool,
-    /// When `colour_veto_coasts` is off, a vetoed detection updates the set with σ × this (≥ 1).
+    /// When `colour_veto_coasts` is off, a vetoed detection updates the set with σ × this (≥ 1),
+    /// or × the widening its match's score calls for (`weak_sigma_factor`) when that is larger.
     pub colour_veto_sigma_factor: f64,
     /// The colour extent (vision::extent): when the target's colours clearly fill a box around
     /// the detection, the update uses the smallest strip holding both the detection ± σ and the

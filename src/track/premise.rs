@@ -109,9 +109,10 @@ pub fn vetoed_by_colour(cfg: &TrackingConfig, evidence: Option<&Evidence>) -> bo
 pub struct Use {
     /// The memory vouched for it: the detector and the memory may learn from it.
     pub verified: bool,
-    /// The strip half-widths to update the set with: σ when verified, σ ×
-    /// `unverified_sigma_factor` otherwise (σ × `colour_veto_sigma_factor` when the colour check
-    /// vetoed it).
+    /// The strip half-widths to update the set with: σ × the widening its match supports
+    /// ([`weak_factor`]) when verified; otherwise σ × the larger of that widening and
+    /// `unverified_sigma_factor` (`colour_veto_sigma_factor` when the colour check vetoed it:
+    /// evidence against a detection never narrows the bound its weak match calls for).
     pub bound: Vector2<f64>,
     /// The set was no longer vouched for and evidence is back: start the track again on it.
     pub restart: bool,
@@ -153,7 +154,7 @@ impl Premise {
         let weak = weak_factor(cfg, self.full_score(cfg), evidence);
         let factor = match (verified, vetoed) {
             (true, _) => weak,
-            (false, true) => cfg.colour_veto_sigma_factor,
+            (false, true) => cfg.colour_veto_sigma_factor.max(weak),
             (false, false) => cfg.unverified_sigma_factor.max(weak),
         };
         Use {
@@ -332,6 +333,15 @@ mod tests {
         let keep = TrackingConfig { colour_veto_coasts: false, colour_veto_sigma_factor: 3.0, ..cfg.clone() };
         let u = p.judge(&keep, Some(&with(Some(0.7))), s);
         assert!(!u.verified && !u.coast && u.bound == s * 3.0, "vetoed, not coasting: the wider bound");
+        // Vetoed and weak (0.3 at the detection, below verify_min_score: the widening is
+        // weak_sigma_factor, 3): evidence against the detection never narrows the bound its weak
+        // match calls for. With the default factor 1: σ × 3, not σ × 1.
+        let weak_vetoed = Evidence { colour_distance: Some(0.7), ..ev(0.3, 0.3, 0.0, 0.0) };
+        let u = p.judge(&cfg, Some(&weak_vetoed), s);
+        assert_eq!(cfg.colour_veto_sigma_factor, 1.0);
+        assert!(!u.verified && u.bound == s * cfg.weak_sigma_factor, "vetoed and weak: {:?}", u.bound);
+        let u = p.judge(&cfg, Some(&with(Some(0.7))), s);
+        assert!(u.bound == s, "vetoed, a full-score match: σ × the factor, 1");
         let u = p.judge(&keep, Some(&ev(0.9, 0.3, 5.0, 0.0)), s);
         // Merely unverified, and weak (0.3, below verify_min_score): the wider of the two factors.
         let wider = keep.unverified_sigma_factor.max(keep.weak_sigma_factor);
