@@ -152,6 +152,7 @@ impl Premise {
         let verified = supports(cfg, evidence, sigma);
         let vetoed = !verified && vetoed_by_colour(cfg, evidence);
         let weak = weak_factor(cfg, self.full_score(cfg), evidence);
+        // Unverified: the widening, or the floor the kind of miss sets when that is wider.
         let factor = match (verified, vetoed) {
             (true, _) => weak,
             (false, true) => cfg.colour_veto_sigma_factor.max(weak),
