@@ -151,7 +151,9 @@ pub struct DetectorConfig {
     pub template_update_rate: f64,
     /// Lowest score at which the template is updated.
     pub template_update_min_score: f64,
-    /// Lowest score at which a lost target is re-acquired by a whole-frame template search.
+    /// Lowest score at which a lost target is re-acquired by a whole-frame template search, and
+    /// at which the memory's own match in the gate is a candidate while unverified (both with the
+    /// first frame's colours).
     pub reacquire_min_score: f64,
     /// Smoothing of the box size towards the best scale (0 = never change, 1 = jump).
     pub scale_smoothing: f64,
@@ -319,7 +321,8 @@ pub struct TrackingConfig {
     pub reacquire_every: u32,
     /// A restart (`reset`) on a detection needs the first frame's template to match there
     /// better, by `verify_margin`, than anywhere else in the window the target could be in (the
-    /// gate widened by the box), a box or more away: not a coin toss between look-alikes.
+    /// gate widened by the box; the whole frame after a loss), a box or more away: not a coin
+    /// toss between look-alikes.
     pub restart_unique: bool,
     /// A detection whose box has less than this share of its area inside the frame is not used
     /// (the target is leaving the view; its centre error is no longer bounded by σ).

@@ -11,6 +11,7 @@ mod otb;
 mod paths;
 mod pipeline;
 mod properties;
+mod reacquire;
 mod run_loop;
 mod slurm;
 mod util;

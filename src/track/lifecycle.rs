@@ -689,7 +689,7 @@ impl Lifecycle {
             hi = hi.zip_map(&Vector2::new(b.x + b.w, b.y + b.h), f64::max);
         }
         let window = Gate { centre: (lo + hi) / 2.0, half: (hi - lo) / 2.0 + Vector2::new(w, h) };
-        Ok(fe.rival(d, &window, self.box_size)?.is_some_and(|(at, away)| away >= at - t.verify_margin))
+        Ok(premise::ambiguous(t, fe.rival(d, &window, self.box_size)?))
     }
 
     /// True when `evidence` is as strong as a whole-frame re-acquisition needs: the memory's

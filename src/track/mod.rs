@@ -269,11 +269,13 @@ impl Tracker {
             if !self.life.reacquire_due() {
                 return Ok(None);
             }
-            // The target must also have its first frame's colours (the premise's colour check).
+            // The target must also have its first frame's colours (the premise's colour check),
+            // and, as for any restart with `restart_unique`, no look-alike as good: lost, the
+            // window the target could be in is the whole frame.
             let found = self.memory.search_frame(self.detector.as_mut(), input)?;
             for d in found.into_iter().filter(|d| d.score >= self.cfg.detector.reacquire_min_score && inside(d)) {
                 if premise::colour_agrees(&self.cfg.tracking, self.memory.colour_distance(input, &d.bbox)?) {
-                    return Ok(Some(d));
+                    return Ok((!self.rivalled_in_frame(input, &d)?).then_some(d));
                 }
             }
             return Ok(None);
@@ -301,6 +303,20 @@ impl Tracker {
         } else {
             Ok(None)
         }
+    }
+
+    /// With `restart_unique`: whether the anchor matches somewhere in the frame a box or more
+    /// away from `d` within `verify_margin` of how well it matches at `d` (the lifecycle's
+    /// rival check, over the whole frame).
+    fn rivalled_in_frame(&mut self, input: &DetectInput<'_>, d: &Detection) -> Result<bool> {
+        let t = &self.cfg.tracking;
+        if !t.restart_unique {
+            return Ok(false);
+        }
+        let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
+        let frame = Gate { centre: Vector2::new(w / 2.0, h / 2.0), half: Vector2::new(w / 2.0, h / 2.0) };
+        let size = (d.bbox.w, d.bbox.h);
+        Ok(premise::ambiguous(t, self.memory.rival(input, d, &frame, size)?))
     }
 
     fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {

@@ -94,7 +94,19 @@ pub fn weak_factor(cfg: &TrackingConfig, full: f64, evidence: Option<&Evidence>)
 /// `verify_max_colour_distance`, or unknown (no colour model, a box outside the frame: no
 /// veto). NaN never agrees.
 pub fn colour_agrees(cfg: &TrackingConfig, distance: Option<f64>) -> bool {
-    distance.is_none_or(|c| c <= cfg.verify_max_colour_distance)
+    colour_within(cfg.verify_max_colour_distance, distance)
+}
+
+/// [`colour_agrees`] with the bar `max` (`verify_max_colour_distance`) given alone.
+pub fn colour_within(max: f64, distance: Option<f64>) -> bool {
+    distance.is_none_or(|c| c <= max)
+}
+
+/// True when a restart would be a coin toss: the anchor's best match away from the detection
+/// (`rival`: its score at the detection, its best a box or more away) is within `verify_margin`
+/// of its match at it.
+pub fn ambiguous(cfg: &TrackingConfig, rival: Option<(f64, f64)>) -> bool {
+    rival.is_some_and(|(at, away)| away >= at - cfg.verify_margin)
 }
 
 /// True when the colour check positively vetoes the detection: its box's colours are known and

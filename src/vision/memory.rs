@@ -7,7 +7,7 @@
 use crate::config::{Config, DetectorConfig};
 use crate::error::Result;
 use crate::geometry::BBox;
-use crate::track::premise::{Evidence, ExtentEvidence};
+use crate::track::premise::{self, Evidence, ExtentEvidence};
 use crate::track::result::{Detection, Gate, TrackStatus};
 use crate::vision::colour::ColourModel;
 use crate::vision::detect::{Appearance, DetectInput, Detector};
@@ -39,6 +39,8 @@ pub struct Memory {
     poses: AnchorPoses,
     search_sigmas: f64,
     reacquire_min_score: f64,
+    /// `tracking.verify_max_colour_distance`: the colour bar of a candidate of the memory's own.
+    max_colour_distance: f64,
 }
 
 impl Memory {
@@ -55,6 +57,7 @@ impl Memory {
             poses: AnchorPoses::new(d, t.anchor_turn_step_deg, t.anchor_turn_every),
             search_sigmas: t.verify_search_sigmas,
             reacquire_min_score: d.reacquire_min_score,
+            max_colour_distance: t.verify_max_colour_distance,
         }
     }
 
@@ -135,7 +138,9 @@ impl Memory {
     }
 
     /// The learning template's own strong match in the gate, as a candidate beside the
-    /// detector's (which may be what drifted). None when the detector is the template.
+    /// detector's (which may be what drifted), when its box has the first frame's colours (the
+    /// bar of every re-acquisition: a grey template alone matches whatever has the target's
+    /// shading). None when the detector is the template.
     pub fn candidate(
         &mut self,
         detector: &mut dyn Detector,
@@ -151,7 +156,11 @@ impl Memory {
             return Ok(None);
         }
         let (w, h) = box_size;
-        Ok(Some(Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score }))
+        let bbox = BBox::from_centre(centre.x, centre.y, w, h);
+        if !premise::colour_within(self.max_colour_distance, self.colour.distance(input.bgr, &bbox)?) {
+            return Ok(None);
+        }
+        Ok(Some(Detection { bbox, centre, score }))
     }
 
     /// Where the target's colours say its box is around `d`, when they are clear about it
@@ -258,5 +267,63 @@ impl Memory {
     pub fn unverified(&mut self, input: &DetectInput<'_>, d: &Detection, box_size: (f64, f64)) -> Result<()> {
         self.own.follow_size(box_size);
         self.anchor.follow(input, d.centre, box_size)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Affine2;
+    use crate::vision::detect::build;
+    use opencv::core::{Mat, Rect, Scalar, CV_8UC3};
+    use opencv::imgproc;
+
+    /// A 160×120 grey frame holding a 20×20 square of colour `body` at (x, y), crossed by a
+    /// 6 px stripe of colour `stripe` (BGR), for the template's texture.
+    fn frame(x: i32, y: i32, body: (f64, f64, f64), stripe: (f64, f64, f64)) -> Mat {
+        let mut m = Mat::new_rows_cols_with_default(120, 160, CV_8UC3, Scalar::new(160.0, 160.0, 160.0, 0.0)).unwrap();
+        let paint = |m: &mut Mat, r: Rect, (b, g, rd): (f64, f64, f64)| {
+            imgproc::rectangle(m, r, Scalar::new(b, g, rd, 0.0), -1, imgproc::LINE_8, 0).unwrap();
+        };
+        paint(&mut m, Rect::new(x, y, 20, 20), body);
+        paint(&mut m, Rect::new(x + 7, y, 6, 20), stripe);
+        m
+    }
+
+    fn grey(bgr: &Mat) -> Mat {
+        let mut g = Mat::default();
+        imgproc::cvt_color_def(bgr, &mut g, imgproc::COLOR_BGR2GRAY).unwrap();
+        g
+    }
+
+    /// The memory's own candidate passes the colour bar that every re-acquisition passes: a
+    /// square whose grey shading is the target's (so the grey template matches it) but whose
+    /// hue is green instead of red is not a candidate; the red one at the same place is.
+    #[test]
+    fn a_candidate_of_the_memory_needs_the_first_frames_colours() {
+        let cfg = Config::default();
+        let mut detector = build("dcf", &cfg.detector).unwrap();
+        assert!(detector.template().is_none(), "the candidate is the memory's own template's");
+        let mut memory = Memory::new(&cfg);
+        // Red (BGR 0,0,255: grey 76) with a dark red stripe (0,0,128: grey 38); green of the
+        // same grey: 0.587·130 ≈ 76, 0.587·65 ≈ 38.
+        let red = ((0.0, 0.0, 255.0), (0.0, 0.0, 128.0));
+        let green = ((0.0, 130.0, 0.0), (0.0, 65.0, 0.0));
+        let first = frame(30, 40, red.0, red.1);
+        let g = grey(&first);
+        let input = DetectInput { bgr: &first, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+        let b = BBox::new(30.0, 40.0, 20.0, 20.0);
+        memory.start(detector.as_mut(), &input, &b, TrackStatus::Init, (20.0, 20.0)).unwrap();
+        let gate = Gate { centre: Vector2::new(80.0, 60.0), half: Vector2::new(60.0, 40.0) };
+        let mut look = |body: (f64, f64, f64), stripe: (f64, f64, f64)| {
+            let f = frame(100, 60, body, stripe);
+            let g = grey(&f);
+            let input = DetectInput { bgr: &f, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+            memory.candidate(detector.as_mut(), &input, &gate, (20.0, 20.0)).unwrap()
+        };
+        let same = look(red.0, red.1).expect("the red square is a candidate");
+        assert!((same.centre - Vector2::new(110.0, 70.0)).norm() < 1.0, "at the square: {:?}", same.centre);
+        assert!(same.score >= cfg.detector.reacquire_min_score, "a strong match: {}", same.score);
+        assert!(look(green.0, green.1).is_none(), "same shading, other colours");
     }
 }
