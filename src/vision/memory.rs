@@ -278,8 +278,8 @@ mod tests {
     use opencv::core::{Mat, Rect, Scalar, CV_8UC3};
     use opencv::imgproc;
 
-    /// A 160×120 grey frame holding a 20×20 square of colour `body` at (x, y), crossed by a
-    /// 6 px stripe of colour `stripe` (BGR), for the template's texture.
+    /// A 160×120 frame, grey but for a 20×20 square of colour `body` at (x, y) crossed by a 6 px
+    /// stripe of colour `stripe` (BGR), for the template's texture.
     fn frame(x: i32, y: i32, body: (f64, f64, f64), stripe: (f64, f64, f64)) -> Mat {
         let mut m = Mat::new_rows_cols_with_default(120, 160, CV_8UC3, Scalar::new(160.0, 160.0, 160.0, 0.0)).unwrap();
         let paint = |m: &mut Mat, r: Rect, (b, g, rd): (f64, f64, f64)| {
