@@ -250,7 +250,7 @@ impl Tracker {
         if found.score < self.cfg.detector.reacquire_min_score || !b.inside(w, h) {
             return Ok(None);
         }
-        if !premise::colour_agrees(&self.cfg.tracking, self.memory.colour_distance(input, &b)?) {
+        if !self.memory.has_first_colours(input, &b)? {
             return Ok(None);
         }
         Ok(Some(self.memory.adopt(&found)))
@@ -274,7 +274,7 @@ impl Tracker {
             // window the target could be in is the whole frame.
             let found = self.memory.search_frame(self.detector.as_mut(), input)?;
             for d in found.into_iter().filter(|d| d.score >= self.cfg.detector.reacquire_min_score && inside(d)) {
-                if premise::colour_agrees(&self.cfg.tracking, self.memory.colour_distance(input, &d.bbox)?) {
+                if self.memory.has_first_colours(input, &d.bbox)? {
                     return Ok((!self.rivalled_in_frame(input, &d)?).then_some(d));
                 }
             }

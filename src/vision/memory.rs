@@ -39,7 +39,7 @@ pub struct Memory {
     poses: AnchorPoses,
     search_sigmas: f64,
     reacquire_min_score: f64,
-    /// `tracking.verify_max_colour_distance`: the colour bar of a candidate of the memory's own.
+    /// `tracking.verify_max_colour_distance`: the colour bar of a re-acquisition.
     max_colour_distance: f64,
 }
 
@@ -157,7 +157,7 @@ impl Memory {
         }
         let (w, h) = box_size;
         let bbox = BBox::from_centre(centre.x, centre.y, w, h);
-        if !premise::colour_within(self.max_colour_distance, self.colour.distance(input.bgr, &bbox)?) {
+        if !self.has_first_colours(input, &bbox)? {
             return Ok(None);
         }
         Ok(Some(Detection { bbox, centre, score }))
@@ -207,9 +207,11 @@ impl Memory {
         Ok(at.zip(away))
     }
 
-    /// The Bhattacharyya distance between the first frame's colours and `b`'s.
-    pub fn colour_distance(&mut self, input: &DetectInput<'_>, b: &BBox) -> Result<Option<f64>> {
-        self.colour.distance(input.bgr, b)
+    /// True when `b` has the first frame's colours: their Bhattacharyya distance is at most
+    /// `verify_max_colour_distance`, or unknown (as [`premise::colour_agrees`]). The bar of every
+    /// re-acquisition.
+    pub fn has_first_colours(&mut self, input: &DetectInput<'_>, b: &BBox) -> Result<bool> {
+        Ok(premise::colour_within(self.max_colour_distance, self.colour.distance(input.bgr, b)?))
     }
 
     /// A whole-frame search with the learning template (re-acquisition after a loss).
