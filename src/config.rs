@@ -366,6 +366,10 @@ pub struct TrackingConfig {
     /// the detection, the update uses the smallest strip holding both the detection ± σ and the
     /// extent's centre ± σ of its sides (premise::hull).
     pub extent_check: bool,
+    /// A clear extent larger than the tracked box says the box may be on a part of the target:
+    /// its sides' excess widens the bound (as the size doubt does) on up to this many following
+    /// detections without a clear extent, until a strong match (0: only on the extent's own frame).
+    pub extent_hold_frames: u32,
     /// The anchor (the first frame's template) turns in the image plane in steps of this many
     /// degrees (0: never; else a divisor of 360 from 5 on): it follows a target that turns, or a
     /// camera that rolls, as it follows the tracked size, without learning appearance.
@@ -402,6 +406,7 @@ impl Default for TrackingConfig {
             colour_veto_coasts: false,
             colour_veto_sigma_factor: 1.0,
             extent_check: true,
+            extent_hold_frames: 3,
             anchor_turn_step_deg: 15.0,
             anchor_turn_every: 3,
             uncertain_search_scales: vec![0.8, 1.0, 1.25],

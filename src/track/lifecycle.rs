@@ -273,6 +273,10 @@ pub struct Lifecycle {
     /// the box holds the whole target at the first frame's likeness, or at `init`.
     size_doubt: f64,
     doubt_base: f64,
+    /// The last clear colour extent's sides over the tracked box's, per axis (1: none held), and
+    /// the detections without a clear extent since (`extent_hold_frames`).
+    extent_ratio: Vector2<f64>,
+    since_extent: u32,
     /// Frames spent lost since the last track (for `reacquire_every`).
     lost_frames: u64,
     /// Frames spent uncertain in a row (for `reacquire_every`).
@@ -306,6 +310,8 @@ impl Lifecycle {
             box_size: (0.0, 0.0),
             size_doubt: 1.0,
             doubt_base: 1.0,
+            extent_ratio: Vector2::new(1.0, 1.0),
+            since_extent: 0,
             lost_frames: 0,
             uncertain_frames: 0,
             last_time_s: None,
@@ -355,6 +361,16 @@ impl Lifecycle {
     pub fn doubt_px(&self) -> Vector2<f64> {
         let k = self.cfg.filter.sigma_size_doubt * (self.size_doubt - 1.0).abs() / 2.0;
         Vector2::new(self.box_size.0, self.box_size.1) * k
+    }
+
+    /// [`Self::doubt_px`] on a frame without a clear colour extent: per axis, the larger of it
+    /// and what the held extent's sides say, `sigma_size_doubt` × (r − 1) × the box's side / 2
+    /// (r > 1: a box on a part of a target r times its side is off its centre by up to that).
+    fn held_doubt_px(&self) -> Vector2<f64> {
+        let side = Vector2::new(self.box_size.0, self.box_size.1);
+        let excess = self.extent_ratio.map(|r| (r - 1.0).max(0.0));
+        let held = side.component_mul(&excess) * (self.cfg.filter.sigma_size_doubt / 2.0);
+        self.doubt_px().zip_map(&held, f64::max)
     }
 
     /// The measurement bound per axis for a `w × h` box.
@@ -417,6 +433,7 @@ impl Lifecycle {
         // the target is no evidence of its size.
         if status == TrackStatus::Init {
             self.doubt_base = fe.size_doubt();
+            self.extent_ratio = Vector2::new(1.0, 1.0);
         }
         self.size_doubt = fe.size_doubt() / self.doubt_base;
         let sigma = self.sigma() + self.doubt_px();
@@ -498,13 +515,25 @@ impl Lifecycle {
                 {
                     u = Use { verified: false, restart: false, strong: false, ..u };
                 }
-                u.bound += doubt;
                 strong = u.strong && !u.coast;
                 if u.verified && !u.coast {
                     self.premise.observe(e.as_ref());
                 }
                 if let Some(x) = e.and_then(|e| e.extent) {
+                    u.bound += doubt;
                     (u.shift, u.bound) = premise::hull(u.bound, x.offset, self.sigma_for(x.size.x, x.size.y));
+                    self.hold_extent(x.size);
+                } else {
+                    // One frame without a clear extent is the extent's own gap, not evidence
+                    // that the target shrank back to the box: what the last one said still holds.
+                    self.since_extent = self.since_extent.saturating_add(1);
+                    if self.since_extent > self.cfg.tracking.extent_hold_frames {
+                        self.extent_ratio = Vector2::new(1.0, 1.0);
+                    }
+                    u.bound += self.held_doubt_px();
+                    if strong {
+                        self.extent_ratio = Vector2::new(1.0, 1.0);
+                    }
                 }
                 if u.coast {
                     // Vetoed by the colour check: a miss, as if the detector had found nothing.
@@ -544,6 +573,16 @@ impl Lifecycle {
             step.status = TrackStatus::Lost;
         }
         Ok(step)
+    }
+
+    /// A clear colour extent of `size` (px) was seen: its sides over the tracked box's are held
+    /// for the following frames ([`Self::held_doubt_px`]).
+    fn hold_extent(&mut self, size: Vector2<f64>) {
+        self.since_extent = 0;
+        let (w, h) = self.box_size;
+        if w > 0.0 && h > 0.0 {
+            self.extent_ratio = Vector2::new(size.x / w, size.y / h);
+        }
     }
 
     /// Among the candidates the set allows, the one nearest the predicted centre, with the
@@ -864,6 +903,79 @@ mod tests {
         };
         assert!(run(true).iter().all(|&inside| inside), "{:?}", run(true));
         assert!(run(false).iter().any(|&inside| !inside), "without the extent the drift must show");
+    }
+
+    /// The same car and stuck box, but the extent is clear only on every other frame (on the
+    /// dev clips it is clear on a third to a half of them). Held over the frames between, its
+    /// sides keep the bound wide enough: the set holds the true centre on every frame. With
+    /// `extent_hold_frames = 0` the first frame without an extent bounds the detection by σ alone
+    /// and the truth leaves the set (the test can fail).
+    #[test]
+    fn a_colour_extent_seen_on_every_other_frame_still_bounds_a_box_on_one_end() {
+        let run = |hold: u32| -> Vec<bool> {
+            let mut cfg = Config::default();
+            cfg.tracking.extent_hold_frames = hold;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            let v = view(640.0);
+            (1..=30)
+                .map(|k| {
+                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+                    let len = 20.0 + k as f64;
+                    let d = det(truth.x - (len - W) / 2.0, truth.y);
+                    fe.extent =
+                        (k % 2 == 1).then_some(ExtentEvidence { offset: truth - d.centre, size: Vector2::new(len, H) });
+                    let s = frame(&mut lc, &mut fe, &v, vec![d]);
+                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                    let e = lc.estimates(s.status, &v).0.unwrap();
+                    e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
+                })
+                .collect()
+        };
+        let held = run(Config::default().tracking.extent_hold_frames);
+        assert!(held.iter().all(|&inside| inside), "{held:?}");
+        assert!(run(0).iter().any(|&inside| !inside), "without holding the extent the drift must show");
+    }
+
+    /// The held extent by hand for a 20 × 10 px box: a clear extent of 30 × 8 px (r = 1.5, 0.8)
+    /// adds (1.5 − 1) × 20 / 2 = 5 px on x and nothing on y (an extent smaller than the box is not
+    /// held) on the next `extent_hold_frames` frames without a clear extent, and nothing after;
+    /// a strong match (σ as it is) lets it go at once.
+    #[test]
+    fn a_held_extent_widens_the_bound_by_hand() {
+        let cfg = Config::default();
+        let hold = cfg.tracking.extent_hold_frames;
+        assert!(hold >= 1);
+        let v = view(640.0);
+        let seen = || {
+            // Strong matches first, as many as the premise takes its reference scores from
+            // (10): at 0.95 they put the full score at verify_full_score (0.85) for good, so
+            // the later 0.8 matches are not strong.
+            let mut fe = Script { verify: true, score: Some(0.95), ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            for _ in 0..10 {
+                frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
+            }
+            fe.score = Some(0.8);
+            fe.extent = Some(ExtentEvidence { offset: Vector2::zeros(), size: Vector2::new(30.0, 8.0) });
+            frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
+            fe.extent = None;
+            (lc, fe)
+        };
+        // Matches that are not strong: the hold runs its course.
+        let (mut lc, mut fe) = seen();
+        for k in 1..=hold {
+            assert!((lc.held_doubt_px() - Vector2::new(5.0, 0.0)).norm() < 1e-9, "frame {k}: {:?}", lc.held_doubt_px());
+            frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
+        }
+        frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
+        assert_eq!(lc.held_doubt_px(), Vector2::zeros());
+        // A strong match releases it after its own frame.
+        let (mut lc, mut fe) = seen();
+        assert!((lc.held_doubt_px() - Vector2::new(5.0, 0.0)).norm() < 1e-9);
+        fe.score = Some(0.95);
+        frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
+        assert_eq!(lc.held_doubt_px(), Vector2::zeros());
     }
 
     /// The bound by hand for a 20 × 10 px box: σ = 1 + 0.12 × side = (3.4, 2.2); a size doubt of
