@@ -855,6 +855,32 @@ mod tests {
         lc.step(fe, v, candidates).unwrap()
     }
 
+    /// A car moving 2 px a frame and growing 1 px longer a frame from the box's W, the detector's
+    /// W-wide box stuck on its rear end, verified: on frame k (1…`frames`) `script(k, fe, truth,
+    /// length, detection)` sets the evidence first. Every frame must update; returns, per frame,
+    /// whether the set holds the true centre.
+    fn stuck_on_the_rear(
+        cfg: &Config,
+        frames: u32,
+        mut script: impl FnMut(u32, &mut Script, Vector2<f64>, f64, &Detection),
+    ) -> Vec<bool> {
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(cfg, &mut fe, 100.0, 100.0);
+        let v = view(640.0);
+        (1..=frames)
+            .map(|k| {
+                let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+                let len = W + k as f64;
+                let d = det(truth.x - (len - W) / 2.0, truth.y);
+                script(k, &mut fe, truth, len, &d);
+                let s = frame(&mut lc, &mut fe, &v, vec![d]);
+                assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                let e = lc.estimates(s.status, &v).0.unwrap();
+                e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
+            })
+            .collect()
+    }
+
     #[test]
     fn verified_detections_update_and_keep_the_truth_in_the_set() {
         let cfg = Config::default();
@@ -883,23 +909,10 @@ mod tests {
     #[test]
     fn a_detector_stuck_on_one_end_stays_bounded_by_the_colour_extent() {
         let run = |with_extent: bool| -> Vec<bool> {
-            let cfg = Config::default();
-            let mut fe = Script { verify: true, ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
-            let v = view(640.0);
-            (1..=30)
-                .map(|k| {
-                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
-                    let len = 20.0 + k as f64;
-                    let d = det(truth.x - (len - W) / 2.0, truth.y);
-                    fe.extent =
-                        with_extent.then_some(ExtentEvidence { offset: truth - d.centre, size: Vector2::new(len, H) });
-                    let s = frame(&mut lc, &mut fe, &v, vec![d]);
-                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
-                    let e = lc.estimates(s.status, &v).0.unwrap();
-                    e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
-                })
-                .collect()
+            stuck_on_the_rear(&Config::default(), 30, |_, fe, truth, len, d| {
+                fe.extent =
+                    with_extent.then_some(ExtentEvidence { offset: truth - d.centre, size: Vector2::new(len, H) });
+            })
         };
         assert!(run(true).iter().all(|&inside| inside), "{:?}", run(true));
         assert!(run(false).iter().any(|&inside| !inside), "without the extent the drift must show");
@@ -915,22 +928,10 @@ mod tests {
         let run = |hold: u32| -> Vec<bool> {
             let mut cfg = Config::default();
             cfg.tracking.extent_hold_frames = hold;
-            let mut fe = Script { verify: true, ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
-            let v = view(640.0);
-            (1..=30)
-                .map(|k| {
-                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
-                    let len = 20.0 + k as f64;
-                    let d = det(truth.x - (len - W) / 2.0, truth.y);
-                    fe.extent =
-                        (k % 2 == 1).then_some(ExtentEvidence { offset: truth - d.centre, size: Vector2::new(len, H) });
-                    let s = frame(&mut lc, &mut fe, &v, vec![d]);
-                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
-                    let e = lc.estimates(s.status, &v).0.unwrap();
-                    e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
-                })
-                .collect()
+            stuck_on_the_rear(&cfg, 30, |k, fe, truth, len, d| {
+                fe.extent =
+                    (k % 2 == 1).then_some(ExtentEvidence { offset: truth - d.centre, size: Vector2::new(len, H) });
+            })
         };
         let held = run(Config::default().tracking.extent_hold_frames);
         assert!(held.iter().all(|&inside| inside), "{held:?}");
@@ -1088,20 +1089,7 @@ mod tests {
         let run = |factor: f64| -> Vec<bool> {
             let mut cfg = Config::default();
             cfg.tracking.weak_sigma_factor = factor;
-            let mut fe = Script { verify: true, ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
-            let v = view(640.0);
-            (1..=20)
-                .map(|k| {
-                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
-                    let len = W + k as f64;
-                    fe.score = Some(0.95 - 0.0225 * k as f64);
-                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x - (len - W) / 2.0, truth.y)]);
-                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
-                    let e = lc.estimates(s.status, &v).0.unwrap();
-                    e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
-                })
-                .collect()
+            stuck_on_the_rear(&cfg, 20, |k, fe, _, _, _| fe.score = Some(0.95 - 0.0225 * k as f64))
         };
         let widened = run(Config::default().tracking.weak_sigma_factor);
         assert!(widened.iter().all(|&inside| inside), "{widened:?}");
