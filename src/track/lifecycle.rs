@@ -433,7 +433,7 @@ impl Lifecycle {
         // the target is no evidence of its size.
         if status == TrackStatus::Init {
             self.doubt_base = fe.size_doubt();
-            self.extent_ratio = Vector2::new(1.0, 1.0);
+            self.forget_extent();
         }
         self.size_doubt = fe.size_doubt() / self.doubt_base;
         let sigma = self.sigma() + self.doubt_px();
@@ -528,11 +528,11 @@ impl Lifecycle {
                     // that the target shrank back to the box: what the last one said still holds.
                     self.since_extent = self.since_extent.saturating_add(1);
                     if self.since_extent > self.cfg.tracking.extent_hold_frames {
-                        self.extent_ratio = Vector2::new(1.0, 1.0);
+                        self.forget_extent();
                     }
                     u.bound += self.held_doubt_px();
                     if strong {
-                        self.extent_ratio = Vector2::new(1.0, 1.0);
+                        self.forget_extent();
                     }
                 }
                 if u.coast {
@@ -583,6 +583,11 @@ impl Lifecycle {
         if w > 0.0 && h > 0.0 {
             self.extent_ratio = Vector2::new(size.x / w, size.y / h);
         }
+    }
+
+    /// No clear extent is held any more (`init`, a strong match, or `extent_hold_frames` gone by).
+    fn forget_extent(&mut self) {
+        self.extent_ratio = Vector2::new(1.0, 1.0);
     }
 
     /// Among the candidates the set allows, the one nearest the predicted centre, with the
