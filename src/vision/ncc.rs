@@ -1,8 +1,200 @@
-//! Normalised cross-correlation peaks, shared by the template detectors and the camera-motion
-//! estimate.
+//! Normalised cross-correlation: the matcher of the template detectors and the anchor's pose
+//! search ([`Ncc`]), and the peaks of its maps, shared with the camera-motion estimate.
 
-use crate::error::Result;
-use opencv::core::Mat;
+use crate::error::{CvContext, Result};
+use crate::vision::fft::{fft_friendly, Fft2};
+use opencv::core::{Mat, CV_32F};
+use opencv::prelude::*;
+use rustfft::num_complex::Complex32;
+use std::collections::HashMap;
+
+/// OpenCV's `TM_CCOEFF_NORMED` of templates over one image (both f32 grey), through FFTs that
+/// share the image's spectrum: the image is transformed once ([`Ncc::set_image`]), and every
+/// two templates cost one forward and one inverse transform ([`Ncc::match_two`]), where
+/// `imgproc::match_template` transforms the image, the template and the product on each call.
+/// The anchor's pose search matches some 40 templates on one window.
+///
+/// Two real templates a, b ride in one complex transform Z = F(a + i·b). With the image real,
+/// F(a)(−k) = conj F(a)(k), so F(I)(k)·Z(−k) = F(I)·conj F(a) + i·F(I)·conj F(b): the inverse
+/// transform's real part is the correlation with a, its imaginary part the one with b. The
+/// image is shifted by its mean first, which a zero-mean template does not see and which keeps
+/// f32's rounding small; the window sums of the normalisation are integral images in f64. A
+/// correlation at a valid place reads no pixel beyond the image, so the transform's wrap-around
+/// never enters (the image is padded only to a fast length).
+///
+/// The score's rules are OpenCV's (`common_matchTemplate`): a constant template scores 1
+/// everywhere; a place whose numerator exceeds its denominator by rounding scores ±1 within
+/// 12.5 %, 0 beyond (a flat window).
+#[derive(Default)]
+pub struct Ncc {
+    plans: HashMap<(usize, usize), Fft2>,
+    /// The image's size, its padded size, and its spectrum (shifted by its mean).
+    w: usize,
+    h: usize,
+    pw: usize,
+    ph: usize,
+    spec: Vec<Complex32>,
+    buf: Vec<Complex32>,
+    /// Integral images of the values and their squares, `(w + 1) × (h + 1)`.
+    sum: Vec<f64>,
+    sq: Vec<f64>,
+}
+
+/// One template's zero-mean values (f32, row-major) and the root of their sum of squares.
+struct Centred {
+    w: usize,
+    h: usize,
+    values: Vec<f32>,
+    norm: f64,
+}
+
+impl Centred {
+    fn of(t: &Mat) -> Result<Self> {
+        let (w, h) = (t.cols().max(0) as usize, t.rows().max(0) as usize);
+        let mut values = Vec::with_capacity(w * h);
+        for y in 0..h as i32 {
+            values.extend_from_slice(t.at_row::<f32>(y).cv("NCC: template")?);
+        }
+        let n = values.len().max(1) as f64;
+        let mean = values.iter().map(|&v| v as f64).sum::<f64>() / n;
+        let norm = values.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>().sqrt();
+        values.iter_mut().for_each(|v| *v = (*v as f64 - mean) as f32);
+        Ok(Self { w, h, values, norm })
+    }
+}
+
+impl Ncc {
+    /// The image the next matches run over (f32 grey, one channel).
+    pub fn set_image(&mut self, img: &Mat) -> Result<()> {
+        if img.typ() != CV_32F {
+            return Err(crate::error::Error::Internal("NCC: the image is not f32 grey".into()));
+        }
+        let (w, h) = (img.cols().max(0) as usize, img.rows().max(0) as usize);
+        let (pw, ph) = (fft_friendly(w), fft_friendly(h));
+        (self.w, self.h, self.pw, self.ph) = (w, h, pw, ph);
+        self.sum.clear();
+        self.sum.resize((w + 1) * (h + 1), 0.0);
+        self.sq.clear();
+        self.sq.resize((w + 1) * (h + 1), 0.0);
+        let mut total = 0.0;
+        for y in 0..h {
+            let row = img.at_row::<f32>(y as i32).cv("NCC: image")?;
+            let (mut s, mut q) = (0.0, 0.0);
+            for (x, &v) in row.iter().enumerate() {
+                let v = v as f64;
+                s += v;
+                q += v * v;
+                let i = (y + 1) * (w + 1) + x + 1;
+                self.sum[i] = self.sum[i - w - 1] + s;
+                self.sq[i] = self.sq[i - w - 1] + q;
+            }
+            total += s;
+        }
+        let mean = total / (w * h).max(1) as f64;
+        self.spec.clear();
+        self.spec.resize(pw * ph, Complex32::default());
+        for y in 0..h {
+            let row = img.at_row::<f32>(y as i32).cv("NCC: image")?;
+            for (o, &v) in self.spec[y * pw..y * pw + w].iter_mut().zip(row) {
+                o.re = (v as f64 - mean) as f32;
+            }
+        }
+        Self::plan(&mut self.plans, pw, ph).run(&mut self.spec, false);
+        Ok(())
+    }
+
+    /// The transform of the image's padded size (planned once per size).
+    fn plan(plans: &mut HashMap<(usize, usize), Fft2>, pw: usize, ph: usize) -> &mut Fft2 {
+        plans.entry((pw, ph)).or_insert_with(|| Fft2::new(pw, ph))
+    }
+
+    /// The scores of template `a` (and `b`, if given) at every place it fits in the image, into
+    /// `ra` (and `rb`): f32 maps of `(w − tw + 1) × (h − th + 1)`, as `imgproc::match_template`
+    /// with `TM_CCOEFF_NORMED`. A template larger than the image is an error.
+    pub fn match_two(&mut self, a: &Mat, ra: &mut Mat, b: Option<(&Mat, &mut Mat)>) -> Result<()> {
+        let ta = Centred::of(a)?;
+        let (tb, rb) = match b {
+            Some((b, rb)) => (Some(Centred::of(b)?), Some(rb)),
+            None => (None, None),
+        };
+        for t in std::iter::once(&ta).chain(&tb) {
+            if t.w == 0 || t.h == 0 || t.w > self.w || t.h > self.h {
+                return Err(crate::error::Error::Internal("NCC: the template does not fit the image".into()));
+            }
+        }
+        let (pw, ph) = (self.pw, self.ph);
+        self.buf.clear();
+        self.buf.resize(pw * ph, Complex32::default());
+        for (y, row) in ta.values.chunks_exact(ta.w).enumerate() {
+            for (o, &v) in self.buf[y * pw..].iter_mut().zip(row) {
+                o.re = v;
+            }
+        }
+        if let Some(tb) = &tb {
+            for (y, row) in tb.values.chunks_exact(tb.w).enumerate() {
+                for (o, &v) in self.buf[y * pw..].iter_mut().zip(row) {
+                    o.im = v;
+                }
+            }
+        }
+        let mut buf = std::mem::take(&mut self.buf);
+        Self::plan(&mut self.plans, pw, ph).run(&mut buf, false);
+        // buf(k) ← F(I)(k) · Z(−k), in place, a bin and its mirror together.
+        for ky in 0..ph {
+            let my = (ph - ky) % ph;
+            for kx in 0..pw {
+                let (k, m) = (ky * pw + kx, my * pw + (pw - kx) % pw);
+                if m < k {
+                    continue;
+                }
+                let (zk, zm) = (buf[k], buf[m]);
+                buf[k] = self.spec[k] * zm;
+                buf[m] = self.spec[m] * zk;
+            }
+        }
+        Self::plan(&mut self.plans, pw, ph).run(&mut buf, true);
+        self.scores(&ta, &buf, |c| c.re, ra)?;
+        if let (Some(tb), Some(rb)) = (&tb, rb) {
+            self.scores(tb, &buf, |c| c.im, rb)?;
+        }
+        self.buf = buf;
+        Ok(())
+    }
+
+    /// Normalises template `t`'s correlations (`part` of `corr`) into `out`.
+    fn scores(&self, t: &Centred, corr: &[Complex32], part: impl Fn(&Complex32) -> f32, out: &mut Mat) -> Result<()> {
+        let (rw, rh) = (self.w - t.w + 1, self.h - t.h + 1);
+        // SAFETY: a plain f32 matrix, every element written below.
+        unsafe { out.create_rows_cols(rh as i32, rw as i32, CV_32F) }.cv("NCC: result")?;
+        let n = (t.w * t.h) as f64;
+        let stride = self.w + 1;
+        let window = |tab: &[f64], x: usize, y: usize| {
+            tab[(y + t.h) * stride + x + t.w] - tab[y * stride + x + t.w] - tab[(y + t.h) * stride + x]
+                + tab[y * stride + x]
+        };
+        for y in 0..rh {
+            let row = out.at_row_mut::<f32>(y as i32).cv("NCC: result")?;
+            for (x, o) in row.iter_mut().enumerate() {
+                if t.norm < f64::EPSILON {
+                    *o = 1.0;
+                    continue;
+                }
+                let num = part(&corr[y * self.pw + x]) as f64;
+                let s = window(&self.sum, x, y);
+                let var = (window(&self.sq, x, y) - s * s / n).max(0.0);
+                let d = var.sqrt() * t.norm;
+                *o = if num.abs() < d {
+                    (num / d) as f32
+                } else if num.abs() < d * 1.125 {
+                    num.signum() as f32
+                } else {
+                    0.0
+                };
+            }
+        }
+        Ok(())
+    }
+}
 
 /// Offset (−½…½) of the vertex of the parabola through (−1, l), (0, c), (1, r) from 0, when c is
 /// a peak (the parabola opens downwards); 0 otherwise.
@@ -38,6 +230,93 @@ pub fn ncc_peak(result: &Mat) -> Result<Option<(opencv::core::Point, f64, f64, f
 
 #[cfg(test)]
 mod tests {
+    use super::Ncc;
+    use opencv::core::{Mat, Rect, CV_32F};
+    use opencv::prelude::*;
+
+    /// An f32 image of `w × h` from `f(x, y)`.
+    fn image(w: i32, h: i32, f: impl Fn(i32, i32) -> f32) -> Mat {
+        let mut m = Mat::new_rows_cols_with_default(h, w, CV_32F, 0.0.into()).unwrap();
+        for y in 0..h {
+            for x in 0..w {
+                *m.at_2d_mut::<f32>(y, x).unwrap() = f(x, y);
+            }
+        }
+        m
+    }
+
+    /// Grey-like noise (0–255) with some structure, from a seed.
+    fn noise(w: i32, h: i32, seed: u64) -> Mat {
+        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407) | 1;
+        let mut vals = Vec::new();
+        for _ in 0..w * h {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            vals.push((s % 256) as f32);
+        }
+        image(w, h, |x, y| {
+            0.5 * vals[(y * w + x) as usize] + 60.0 * ((x as f32 * 0.3).sin() + (y as f32 * 0.2).cos()) + 100.0
+        })
+    }
+
+    fn opencv_map(img: &Mat, t: &Mat) -> Mat {
+        let mut r = Mat::default();
+        opencv::imgproc::match_template(img, t, &mut r, opencv::imgproc::TM_CCOEFF_NORMED, &opencv::core::no_array())
+            .unwrap();
+        r
+    }
+
+    fn max_diff(a: &Mat, b: &Mat) -> f64 {
+        assert_eq!((a.rows(), a.cols()), (b.rows(), b.cols()));
+        let mut d: f64 = 0.0;
+        for y in 0..a.rows() {
+            for (p, q) in a.at_row::<f32>(y).unwrap().iter().zip(b.at_row::<f32>(y).unwrap()) {
+                d = d.max((*p as f64 - *q as f64).abs());
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn two_templates_in_one_transform_score_as_opencv_does() {
+        // Sizes that are not fast FFT lengths (the image is padded), templates of two sizes,
+        // one cut from the image (a peak of 1) and one from elsewhere.
+        let img = noise(97, 61, 1);
+        let a = img.roi(Rect::new(30, 20, 16, 9)).unwrap().try_clone().unwrap();
+        let b = noise(11, 14, 2);
+        let mut ncc = Ncc::default();
+        ncc.set_image(&img).unwrap();
+        let (mut ra, mut rb) = (Mat::default(), Mat::default());
+        ncc.match_two(&a, &mut ra, Some((&b, &mut rb))).unwrap();
+        assert!(max_diff(&ra, &opencv_map(&img, &a)) < 1e-4);
+        assert!(max_diff(&rb, &opencv_map(&img, &b)) < 1e-4);
+        // The cut-out template matches itself exactly where it was cut.
+        assert!((*ra.at_2d::<f32>(20, 30).unwrap() - 1.0).abs() < 1e-4);
+        // One template alone gives the same map.
+        let mut ra1 = Mat::default();
+        ncc.match_two(&a, &mut ra1, None).unwrap();
+        assert!(max_diff(&ra, &ra1) < 1e-5);
+    }
+
+    #[test]
+    fn a_flat_window_scores_0_and_a_flat_template_1() {
+        // Left half flat, right half a ramp: a template with structure scores 0 where the
+        // window has none (OpenCV's rule), and a constant template scores 1 everywhere.
+        let img = image(40, 20, |x, y| if x < 20 { 50.0 } else { (x * 3 + y * 7) as f32 });
+        let t = image(6, 5, |x, y| (x * y) as f32);
+        let flat = image(6, 5, |_, _| 9.0);
+        let mut ncc = Ncc::default();
+        ncc.set_image(&img).unwrap();
+        let (mut r, mut rf) = (Mat::default(), Mat::default());
+        ncc.match_two(&t, &mut r, Some((&flat, &mut rf))).unwrap();
+        assert_eq!(*r.at_2d::<f32>(3, 5).unwrap(), 0.0);
+        assert!(max_diff(&r, &opencv_map(&img, &t)) < 1e-4);
+        assert!(rf.at_row::<f32>(0).unwrap().iter().all(|&v| v == 1.0));
+        // A template larger than the image is refused.
+        assert!(ncc.match_two(&image(41, 5, |x, _| x as f32), &mut r, None).is_err());
+    }
+
     #[test]
     fn parabola_vertex_by_hand() {
         // −(x − 0.2)² at −1, 0, 1: the vertex is at 0.2.

@@ -17,6 +17,7 @@ use crate::track::result::Gate;
 use crate::vision::area::AreaResizer;
 use crate::vision::detect::appearance::LOCATE_MAX_SIDE_PX;
 use crate::vision::detect::Appearance;
+use crate::vision::ncc::Ncc;
 use nalgebra::Vector2;
 use opencv::core::{self, Mat, Point2f, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
@@ -58,6 +59,10 @@ pub struct AnchorPoses {
     /// never change once seeded; the tracked size, and so these sizes, change slowly).
     scaled: HashMap<(usize, i32, i32), Mat>,
     result: Mat,
+    result_b: Mat,
+    /// Matches the templates on a window of `windows`, and which one it holds.
+    ncc: Ncc,
+    ncc_window: Option<usize>,
     area: AreaResizer,
 }
 
@@ -84,6 +89,9 @@ impl AnchorPoses {
             windows: Vec::new(),
             scaled: HashMap::new(),
             result: Mat::default(),
+            result_b: Mat::default(),
+            ncc: Ncc::default(),
+            ncc_window: None,
             area: AreaResizer::default(),
         }
     }
@@ -153,8 +161,15 @@ impl AnchorPoses {
                 self.windows.len() - 1
             }
         };
-        let small_f = &self.windows[i].2;
-        let mut best: Option<(f64, usize, Vector2<f64>)> = None;
+        if self.ncc_window != Some(i) {
+            self.ncc.set_image(&self.windows[i].2)?;
+            self.ncc_window = Some(i);
+        }
+        // The poses' templates at this size (shrunk once, kept), matched two at a time.
+        if self.scaled.len() + poses.len() > MAX_SCALED_TEMPLATES {
+            self.scaled.clear();
+        }
+        let mut looks = Vec::with_capacity(poses.len());
         for &k in poses {
             let t = self.poses.template(k);
             let a = (s.0 * s.1 / (t.cols() * t.rows()) as f64).sqrt() * f;
@@ -163,30 +178,29 @@ impl AnchorPoses {
             if tw > shrunk.width || th > shrunk.height {
                 continue;
             }
-            if self.scaled.len() >= MAX_SCALED_TEMPLATES {
-                self.scaled.clear();
+            if let Entry::Vacant(e) = self.scaled.entry((k, tw, th)) {
+                let mut m = Mat::default();
+                imgproc::resize(t, &mut m, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_AREA).cv("poses: scaling")?;
+                e.insert(m);
             }
-            let scaled = match self.scaled.entry((k, tw, th)) {
-                Entry::Occupied(e) => e.into_mut(),
-                Entry::Vacant(e) => {
-                    let mut m = Mat::default();
-                    imgproc::resize(t, &mut m, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_AREA)
-                        .cv("poses: scaling")?;
-                    e.insert(m)
+            looks.push((k, tw, th));
+        }
+        let mut best: Option<(f64, usize, Vector2<f64>)> = None;
+        for pair in looks.chunks(2) {
+            let other = pair.get(1).map(|key| (&self.scaled[key], &mut self.result_b));
+            self.ncc.match_two(&self.scaled[&pair[0]], &mut self.result, other)?;
+            for (&(k, tw, th), result) in pair.iter().zip([&self.result, &self.result_b]) {
+                let mut score = 0.0;
+                let mut loc = opencv::core::Point::default();
+                core::min_max_loc(result, None, Some(&mut score), None, Some(&mut loc), &core::no_array())
+                    .cv("poses: peak")?;
+                if score.is_finite() && best.is_none_or(|b| score > b.0) {
+                    let c = Vector2::new(
+                        x0 as f64 + (loc.x as f64 + tw as f64 / 2.0) / f,
+                        y0 as f64 + (loc.y as f64 + th as f64 / 2.0) / f,
+                    );
+                    best = Some((score, k, c));
                 }
-            };
-            imgproc::match_template(small_f, &*scaled, &mut self.result, imgproc::TM_CCOEFF_NORMED, &core::no_array())
-                .cv("poses: matching")?;
-            let mut score = 0.0;
-            let mut loc = opencv::core::Point::default();
-            core::min_max_loc(&self.result, None, Some(&mut score), None, Some(&mut loc), &core::no_array())
-                .cv("poses: peak")?;
-            if score.is_finite() && best.is_none_or(|b| score > b.0) {
-                let c = Vector2::new(
-                    x0 as f64 + (loc.x as f64 + tw as f64 / 2.0) / f,
-                    y0 as f64 + (loc.y as f64 + th as f64 / 2.0) / f,
-                );
-                best = Some((score, k, c));
             }
         }
         Ok(best)
@@ -227,13 +241,14 @@ impl AnchorPoses {
     /// Every pose at each of `scales` × `size` with its centre in `window`, coarse to fine
     /// (each look with the window shrunk once so the template's long side is `SEARCH_SIDE_PX`):
     /// every other pose at each scale, then the best one's two neighbouring poses at its scale,
-    /// then the best pose and scale at full detail around its peak. (Each NCC call costs a DFT
-    /// set-up; every pose at every scale would be 72 of them per search.)
+    /// then the best pose and scale at full detail around its peak. The coarse looks at one
+    /// scale share the shrunk window's spectrum ([`Ncc`]): two poses per pair of transforms.
     pub fn search(&mut self, grey: &Mat, window: &Gate, size: (f64, f64), scales: &[f64]) -> Result<Option<Found>> {
         let n = self.poses.len();
         let turns = size.0.min(size.1) >= MIN_TURN_SIDE_PX && n > 1;
         let first: Vec<usize> = if turns { (0..n).step_by(2).collect() } else { vec![self.current] };
         self.windows.clear();
+        self.ncc_window = None;
         let mut best: Option<(f64, usize, f64, Vector2<f64>)> = None;
         for &rel in scales {
             if let Some((score, k, c)) = self.coarse(grey, window, (size.0 * rel, size.1 * rel), &first)? {
