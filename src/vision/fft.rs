@@ -18,7 +18,12 @@ pub struct Fft2 {
 
 impl Fft2 {
     pub fn new(w: usize, h: usize) -> Self {
-        let mut p = FftPlanner::new();
+        Self::with_planner(&mut FftPlanner::new(), w, h)
+    }
+
+    /// As [`Fft2::new`], with `p`'s plans (a planner keeps every length it has planned, so a
+    /// new size whose sides were seen before costs no planning).
+    pub fn with_planner(p: &mut FftPlanner<f32>, w: usize, h: usize) -> Self {
         let (row, col, row_inv, col_inv) =
             (p.plan_fft_forward(w), p.plan_fft_forward(h), p.plan_fft_inverse(w), p.plan_fft_inverse(h));
         let scratch_len =
@@ -33,6 +38,11 @@ impl Fft2 {
             tr: vec![Complex32::default(); w * h],
             scratch: vec![Complex32::default(); scratch_len],
         }
+    }
+
+    /// The transform's width and height.
+    pub fn size(&self) -> (usize, usize) {
+        (self.w, self.h)
     }
 
     pub fn run(&mut self, data: &mut [Complex32], inverse: bool) {

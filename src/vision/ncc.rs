@@ -6,7 +6,10 @@ use crate::vision::fft::{fft_friendly, Fft2};
 use opencv::core::{Mat, CV_32F};
 use opencv::prelude::*;
 use rustfft::num_complex::Complex32;
-use std::collections::HashMap;
+use rustfft::FftPlanner;
+
+/// Transforms kept for the sizes last used (a pose search looks at three window sizes).
+const KEPT_PLANS: usize = 4;
 
 /// OpenCV's `TM_CCOEFF_NORMED` of templates over one image (both f32 grey), through FFTs that
 /// share the image's spectrum: the image is transformed once ([`Ncc::set_image`]), and every
@@ -25,9 +28,11 @@ use std::collections::HashMap;
 /// The score's rules are OpenCV's (`common_matchTemplate`): a constant template scores 1
 /// everywhere; a place whose numerator exceeds its denominator by rounding scores ±1 within
 /// 12.5 %, 0 beyond (a flat window).
-#[derive(Default)]
 pub struct Ncc {
-    plans: HashMap<(usize, usize), Fft2>,
+    /// The transforms of the last few padded sizes, the latest first (search windows change
+    /// size as the set does; each transform holds buffers of its size).
+    plans: Vec<Fft2>,
+    planner: FftPlanner<f32>,
     /// The image's size, its padded size, and its spectrum (shifted by its mean).
     w: usize,
     h: usize,
@@ -60,6 +65,23 @@ impl Centred {
         let norm = values.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>().sqrt();
         values.iter_mut().for_each(|v| *v = (*v as f64 - mean) as f32);
         Ok(Self { w, h, values, norm })
+    }
+}
+
+impl Default for Ncc {
+    fn default() -> Self {
+        Self {
+            plans: Vec::new(),
+            planner: FftPlanner::new(),
+            w: 0,
+            h: 0,
+            pw: 0,
+            ph: 0,
+            spec: Vec::new(),
+            buf: Vec::new(),
+            sum: Vec::new(),
+            sq: Vec::new(),
+        }
     }
 }
 
@@ -99,13 +121,23 @@ impl Ncc {
                 o.re = (v as f64 - mean) as f32;
             }
         }
-        Self::plan(&mut self.plans, pw, ph).run(&mut self.spec, false);
+        let mut spec = std::mem::take(&mut self.spec);
+        self.plan().run(&mut spec, false);
+        self.spec = spec;
         Ok(())
     }
 
-    /// The transform of the image's padded size (planned once per size).
-    fn plan(plans: &mut HashMap<(usize, usize), Fft2>, pw: usize, ph: usize) -> &mut Fft2 {
-        plans.entry((pw, ph)).or_insert_with(|| Fft2::new(pw, ph))
+    /// The transform of the padded size `pw × ph`, moved to the front of the kept ones.
+    fn plan(&mut self) -> &mut Fft2 {
+        let (pw, ph) = (self.pw, self.ph);
+        match self.plans.iter().position(|f| f.size() == (pw, ph)) {
+            Some(i) => self.plans[..=i].rotate_right(1),
+            None => {
+                self.plans.truncate(KEPT_PLANS - 1);
+                self.plans.insert(0, Fft2::with_planner(&mut self.planner, pw, ph));
+            }
+        }
+        &mut self.plans[0]
     }
 
     /// The scores of template `a` (and `b`, if given) at every place it fits in the image, into
@@ -138,7 +170,7 @@ impl Ncc {
             }
         }
         let mut buf = std::mem::take(&mut self.buf);
-        Self::plan(&mut self.plans, pw, ph).run(&mut buf, false);
+        self.plan().run(&mut buf, false);
         // buf(k) ← F(I)(k) · Z(−k), in place, a bin and its mirror together.
         for ky in 0..ph {
             let my = (ph - ky) % ph;
@@ -152,7 +184,7 @@ impl Ncc {
                 buf[m] = self.spec[m] * zk;
             }
         }
-        Self::plan(&mut self.plans, pw, ph).run(&mut buf, true);
+        self.plan().run(&mut buf, true);
         self.scores(&ta, &buf, |c| c.re, ra)?;
         if let (Some(tb), Some(rb)) = (&tb, rb) {
             self.scores(tb, &buf, |c| c.im, rb)?;
