@@ -224,6 +224,8 @@ struct ScaleFilter {
     scratch: Vec<Complex32>,
     patch_m: Mat,
     blurred: Mat,
+    /// The Gaussian of `SCALE_SAMPLE_BLUR` (OpenCV's own kernel for f32 images, 9 taps).
+    blur_kernel: Mat,
     feat: Vec<f32>,
     work: Vec<f32>,
 }
@@ -238,7 +240,7 @@ const SCALE_MODEL_AREA: f64 = 512.0;
 const SCALE_DFT_BLOCK: usize = 64;
 
 impl ScaleFilter {
-    fn new(n: usize, step: f64, base_w: f64, base_h: f64, bins: usize) -> Self {
+    fn new(n: usize, step: f64, base_w: f64, base_h: f64, bins: usize) -> Result<Self> {
         let n = n.max(3) | 1;
         let half = (n / 2) as i32;
         let bins_kept = n / 2 + 1;
@@ -263,7 +265,10 @@ impl ScaleFilter {
             .collect();
         fft.process(&mut label_hat);
         label_hat.truncate(bins_kept);
-        Self {
+        // GaussianBlur's own size for a float image: 4σ each side.
+        let taps = ((SCALE_SAMPLE_BLUR * 8.0 + 1.0).round() as i32) | 1;
+        let blur_kernel = imgproc::get_gaussian_kernel(taps, SCALE_SAMPLE_BLUR, CV_32F).cv("dcf: scale filter")?;
+        Ok(Self {
             n,
             bins_kept,
             factors,
@@ -283,9 +288,10 @@ impl ScaleFilter {
             scratch,
             patch_m: Mat::default(),
             blurred: Mat::default(),
+            blur_kernel,
             feat: Vec::new(),
             work: Vec::new(),
-        }
+        })
     }
 
     /// Samples the target at `centre` with size `size × factor_i` into `spec` (spectra along the
@@ -308,11 +314,15 @@ impl ScaleFilter {
             pyr.sample(grey, centre, angle, (size.0 * f, size.1 * f), (self.sw, self.sh), level, &mut self.patch_m)?;
             // Resampling blurs the wider samples more; a common blur on top makes the samples
             // differ in scale only (otherwise a model blurred by averaging prefers wide ones).
-            imgproc::gaussian_blur(
+            // As imgproc::gaussian_blur(…, SCALE_SAMPLE_BLUR, BORDER_REPLICATE), bit for bit: its
+            // own separable filter, with the kernel made once instead of on every call.
+            imgproc::sep_filter_2d(
                 &self.patch_m,
                 &mut self.blurred,
-                Size::new(0, 0),
-                SCALE_SAMPLE_BLUR,
+                CV_32F,
+                &self.blur_kernel,
+                &self.blur_kernel,
+                opencv::core::Point::new(-1, -1),
                 0.0,
                 opencv::core::BORDER_REPLICATE,
             )
@@ -1030,7 +1040,7 @@ impl Detector for Dcf {
         self.learn(1.0);
         let bins = self.cfg.dcf_orientations as usize;
         self.scale_filter = if self.cfg.dcf_scales > 1 && self.cfg.dcf_scale_step > 1.0 {
-            let mut sf = ScaleFilter::new(self.cfg.dcf_scales as usize, self.cfg.dcf_scale_step, bbox.w, bbox.h, bins);
+            let mut sf = ScaleFilter::new(self.cfg.dcf_scales as usize, self.cfg.dcf_scale_step, bbox.w, bbox.h, bins)?;
             sf.sample(&mut self.pyr, input.grey, Vector2::new(cx, cy), self.roll, (bbox.w, bbox.h), bins)?;
             sf.learn(1.0);
             Some(sf)
@@ -1287,6 +1297,46 @@ mod tests {
     }
 
     #[test]
+    fn scale_sample_blur_is_gaussian_blur_bit_for_bit() {
+        let mut s: u64 = 88172645463325252;
+        for (w, h) in [(22, 23), (4, 4), (31, 16), (45, 11)] {
+            let mut m = Mat::new_rows_cols_with_default(h, w, CV_32F, 0.0.into()).unwrap();
+            for y in 0..h {
+                for x in 0..w {
+                    s ^= s << 13;
+                    s ^= s >> 7;
+                    s ^= s << 17;
+                    *m.at_2d_mut::<f32>(y, x).unwrap() = (s % 256) as f32;
+                }
+            }
+            let mut want = Mat::default();
+            imgproc::gaussian_blur(
+                &m,
+                &mut want,
+                Size::new(0, 0),
+                SCALE_SAMPLE_BLUR,
+                0.0,
+                opencv::core::BORDER_REPLICATE,
+            )
+            .unwrap();
+            let k = imgproc::get_gaussian_kernel(9, SCALE_SAMPLE_BLUR, CV_32F).unwrap();
+            let mut got = Mat::default();
+            imgproc::sep_filter_2d(
+                &m,
+                &mut got,
+                CV_32F,
+                &k,
+                &k,
+                opencv::core::Point::new(-1, -1),
+                0.0,
+                opencv::core::BORDER_REPLICATE,
+            )
+            .unwrap();
+            assert_eq!(want.data_typed::<f32>().unwrap(), got.data_typed::<f32>().unwrap(), "{w}x{h}");
+        }
+    }
+
+    #[test]
     fn box_blur_matches_a_direct_sum() {
         let (w, h, r) = (7, 5, 2);
         let v0: Vec<f32> = (0..w * h).map(|i| ((i * 13) % 7) as f32).collect();
@@ -1314,7 +1364,7 @@ mod tests {
     #[test]
     fn scale_dft_equals_the_fft_of_each_feature_row() {
         let (n, dim) = (17, 150);
-        let sf = ScaleFilter::new(n, 1.02, 40.0, 30.0, 6);
+        let sf = ScaleFilter::new(n, 1.02, 40.0, 30.0, 6).unwrap();
         let samples: Vec<f32> = (0..n * dim).map(|i| (i * 37 % 101) as f32 / 50.0 - 1.0).collect();
         let mut spec = vec![Complex32::default(); dim * sf.bins_kept];
         scale_dft(&samples, n, dim, sf.bins_kept, &sf.dft_re, &sf.dft_im, &mut spec);
