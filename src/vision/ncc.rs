@@ -1,5 +1,5 @@
-//! Normalised cross-correlation: the matcher of the template detectors and the anchor's pose
-//! search ([`Ncc`]), and the peaks of its maps, shared with the camera-motion estimate.
+//! Normalised cross-correlation: the matcher of the anchor's pose search ([`Ncc`]), and the
+//! peaks of NCC maps, shared by the template detectors and the camera-motion estimate.
 
 use crate::error::{CvContext, Result};
 use crate::vision::fft::{fft_friendly, Fft2};
@@ -27,7 +27,10 @@ const KEPT_PLANS: usize = 4;
 ///
 /// The score's rules are OpenCV's (`common_matchTemplate`): a constant template scores 1
 /// everywhere; a place whose numerator exceeds its denominator by rounding scores ±1 within
-/// 12.5 %, 0 beyond (a flat window).
+/// 12.5 %, 0 beyond (a flat window). The scores agree with OpenCV's to 10⁻⁴ for templates of
+/// 4 px a side or more (the smallest the pose search uses). Where a window is nearly flat, both
+/// are rounding noise: a 2 px template on two pixels 0.4 grey levels apart scores 1.0 here
+/// and 0 in OpenCV.
 pub struct Ncc {
     /// The transforms of the last few padded sizes, the latest first (search windows change
     /// size as the set does; each transform holds buffers of its size).
@@ -329,6 +332,33 @@ mod tests {
         let mut ra1 = Mat::default();
         ncc.match_two(&a, &mut ra1, None).unwrap();
         assert!(max_diff(&ra, &ra1) < 1e-5);
+    }
+
+    #[test]
+    fn every_size_of_image_and_template_scores_as_opencv_does() {
+        // Images from 4 px to 90 px a side (fast FFT lengths and not), templates from 4 px (the
+        // smallest the pose search uses) to the whole image.
+        let mut s: u64 = 0x9e3779b97f4a7c15;
+        let mut next = |n: i32| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s % n as u64) as i32
+        };
+        let mut ncc = Ncc::default();
+        for case in 0..200 {
+            let (w, h) = (4 + next(87), 4 + next(57));
+            let img = noise(w, h, case);
+            ncc.set_image(&img).unwrap();
+            let (aw, ah, bw, bh) = (4 + next(w - 3), 4 + next(h - 3), 4 + next(w - 3), 4 + next(h - 3));
+            let a = noise(aw, ah, 100 + case);
+            let b = img.roi(Rect::new(next(w - bw + 1), next(h - bh + 1), bw, bh)).unwrap().try_clone().unwrap();
+            let (mut ra, mut rb) = (Mat::default(), Mat::default());
+            ncc.match_two(&a, &mut ra, Some((&b, &mut rb))).unwrap();
+            let what = format!("case {case}: {w}x{h}, templates {aw}x{ah} and {bw}x{bh}");
+            assert!(max_diff(&ra, &opencv_map(&img, &a)) < 1e-4, "{what}");
+            assert!(max_diff(&rb, &opencv_map(&img, &b)) < 1e-4, "{what}");
+        }
     }
 
     #[test]
