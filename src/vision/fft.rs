@@ -45,6 +45,16 @@ impl Fft2 {
         (self.w, self.h)
     }
 
+    /// The forward transform of a buffer whose rows from `rows` on are zero (their row
+    /// transforms, zero, are skipped).
+    pub fn forward_top_rows(&mut self, data: &mut [Complex32], rows: usize) {
+        let (w, h) = (self.w, self.h);
+        self.row.process_with_scratch(&mut data[..rows.min(h) * w], &mut self.scratch);
+        transpose::transpose(data, &mut self.tr, w, h);
+        self.col.process_with_scratch(&mut self.tr, &mut self.scratch);
+        transpose::transpose(&self.tr, data, h, w);
+    }
+
     pub fn run(&mut self, data: &mut [Complex32], inverse: bool) {
         let (w, h) = (self.w, self.h);
         let (row, col) = if inverse { (&self.row_inv, &self.col_inv) } else { (&self.row, &self.col) };

@@ -173,12 +173,14 @@ impl Ncc {
             }
         }
         let mut buf = std::mem::take(&mut self.buf);
-        self.plan().run(&mut buf, false);
+        let rows = ta.h.max(tb.as_ref().map_or(0, |t| t.h));
+        self.plan().forward_top_rows(&mut buf, rows);
         // buf(k) ← F(I)(k) · Z(−k), in place, a bin and its mirror together.
         for ky in 0..ph {
-            let my = (ph - ky) % ph;
+            let my = if ky == 0 { 0 } else { ph - ky };
             for kx in 0..pw {
-                let (k, m) = (ky * pw + kx, my * pw + (pw - kx) % pw);
+                let mx = if kx == 0 { 0 } else { pw - kx };
+                let (k, m) = (ky * pw + kx, my * pw + mx);
                 if m < k {
                     continue;
                 }
@@ -201,22 +203,23 @@ impl Ncc {
         let (rw, rh) = (self.w - t.w + 1, self.h - t.h + 1);
         // SAFETY: a plain f32 matrix, every element written below.
         unsafe { out.create_rows_cols(rh as i32, rw as i32, CV_32F) }.cv("NCC: result")?;
+        if t.norm < f64::EPSILON {
+            out.set_to(&opencv::core::Scalar::all(1.0), &opencv::core::no_array()).cv("NCC: result")?;
+            return Ok(());
+        }
         let n = (t.w * t.h) as f64;
         let stride = self.w + 1;
-        let window = |tab: &[f64], x: usize, y: usize| {
-            tab[(y + t.h) * stride + x + t.w] - tab[y * stride + x + t.w] - tab[(y + t.h) * stride + x]
-                + tab[y * stride + x]
-        };
         for y in 0..rh {
             let row = out.at_row_mut::<f32>(y as i32).cv("NCC: result")?;
-            for (x, o) in row.iter_mut().enumerate() {
-                if t.norm < f64::EPSILON {
-                    *o = 1.0;
-                    continue;
-                }
-                let num = part(&corr[y * self.pw + x]) as f64;
-                let s = window(&self.sum, x, y);
-                let var = (window(&self.sq, x, y) - s * s / n).max(0.0);
+            // The window sums from four rows of each integral image (a window at x spans
+            // columns x … x + tw of rows y and y + th).
+            let (s0, s1) = (&self.sum[y * stride..][..stride], &self.sum[(y + t.h) * stride..][..stride]);
+            let (q0, q1) = (&self.sq[y * stride..][..stride], &self.sq[(y + t.h) * stride..][..stride]);
+            let corr = &corr[y * self.pw..][..rw];
+            for (x, (o, c)) in row.iter_mut().zip(corr).enumerate() {
+                let num = part(c) as f64;
+                let s = s1[x + t.w] - s0[x + t.w] - s1[x] + s0[x];
+                let var = ((q1[x + t.w] - q0[x + t.w] - q1[x] + q0[x]) - s * s / n).max(0.0);
                 let d = var.sqrt() * t.norm;
                 *o = if num.abs() < d {
                     (num / d) as f32
