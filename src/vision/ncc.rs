@@ -283,18 +283,11 @@ mod tests {
         m
     }
 
-    /// Grey-like noise (0–255) with some structure, from a seed.
+    /// Grey noise with some structure (two gradients), from a seed.
     fn noise(w: i32, h: i32, seed: u64) -> Mat {
-        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407) | 1;
-        let mut vals = Vec::new();
-        for _ in 0..w * h {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            vals.push((s % 256) as f32);
-        }
+        let n = crate::vision::testing::noise_f32(w, h, seed);
         image(w, h, |x, y| {
-            0.5 * vals[(y * w + x) as usize] + 60.0 * ((x as f32 * 0.3).sin() + (y as f32 * 0.2).cos()) + 100.0
+            0.5 * *n.at_2d::<f32>(y, x).unwrap() + 60.0 * ((x as f32 * 0.3).sin() + (y as f32 * 0.2).cos()) + 100.0
         })
     }
 

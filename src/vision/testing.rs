@@ -18,6 +18,13 @@ pub fn texture(w: i32, h: i32, seed: u64, blur: f64) -> Mat {
     stretched
 }
 
+/// Uniform grey noise (0–255 in whole levels), `w × h`, as f32.
+pub fn noise_f32(w: i32, h: i32, seed: u64) -> Mat {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let px: Vec<f32> = (0..w * h).map(|_| rng.gen_range(0..=255u8) as f32).collect();
+    Mat::new_rows_cols_with_data(h, w, &px).unwrap().clone_pointee()
+}
+
 /// `m` turned by `deg` (from +x towards +y, image axes) about `(cx, cy)`, then shifted by `t`:
 /// the forward map q = R (p − c) + c + t on pixel indices.
 pub fn turned(m: &Mat, deg: f64, (cx, cy): (f64, f64), (tx, ty): (f64, f64)) -> Mat {

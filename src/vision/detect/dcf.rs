@@ -1298,17 +1298,8 @@ mod tests {
 
     #[test]
     fn scale_sample_blur_is_gaussian_blur_bit_for_bit() {
-        let mut s: u64 = 88172645463325252;
-        for (w, h) in [(22, 23), (4, 4), (31, 16), (45, 11)] {
-            let mut m = Mat::new_rows_cols_with_default(h, w, CV_32F, 0.0.into()).unwrap();
-            for y in 0..h {
-                for x in 0..w {
-                    s ^= s << 13;
-                    s ^= s >> 7;
-                    s ^= s << 17;
-                    *m.at_2d_mut::<f32>(y, x).unwrap() = (s % 256) as f32;
-                }
-            }
+        for (seed, (w, h)) in [(22, 23), (4, 4), (31, 16), (45, 11)].into_iter().enumerate() {
+            let m = crate::vision::testing::noise_f32(w, h, seed as u64);
             let mut want = Mat::default();
             imgproc::gaussian_blur(
                 &m,
