@@ -48,17 +48,18 @@ impl Fft2 {
     /// The forward transform of a buffer whose rows from `rows` on are zero (their row
     /// transforms, zero, are skipped).
     pub fn forward_top_rows(&mut self, data: &mut [Complex32], rows: usize) {
-        let (w, h) = (self.w, self.h);
-        self.row.process_with_scratch(&mut data[..rows.min(h) * w], &mut self.scratch);
-        transpose::transpose(data, &mut self.tr, w, h);
-        self.col.process_with_scratch(&mut self.tr, &mut self.scratch);
-        transpose::transpose(&self.tr, data, h, w);
+        self.transform(data, rows, false);
     }
 
     pub fn run(&mut self, data: &mut [Complex32], inverse: bool) {
+        self.transform(data, self.h, inverse);
+    }
+
+    /// Rows (the first `rows` of them), then columns through a transpose; the inverse scaled.
+    fn transform(&mut self, data: &mut [Complex32], rows: usize, inverse: bool) {
         let (w, h) = (self.w, self.h);
         let (row, col) = if inverse { (&self.row_inv, &self.col_inv) } else { (&self.row, &self.col) };
-        row.process_with_scratch(data, &mut self.scratch);
+        row.process_with_scratch(&mut data[..rows.min(h) * w], &mut self.scratch);
         transpose::transpose(data, &mut self.tr, w, h);
         col.process_with_scratch(&mut self.tr, &mut self.scratch);
         transpose::transpose(&self.tr, data, h, w);
