@@ -6,6 +6,9 @@
 # like bench/uav_reference.sh; the table, the means and the sequences below honest 0.95.
 # With UAV_MORE=1, 24 more: each restarted at 1/6 and 5/6 of its length, and at a third of its
 # frame rate (48 variant runs; with bench/uav_reference.sh's 8, 56; ~8 more minutes of encoding once).
+# With UAV_FRESH=1, 32 more that no setting was chosen on (held-out stand-ins): each restarted at
+# 1/4 and 2/3 of its length, its odd frames at half rate (-h1), and at half resolution (-s: every
+# box halved, so truck4_1's truck is 5 x 4 px; ~7 more minutes of encoding once).
 #   [UAV_MORE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
 # CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
 # once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
@@ -38,6 +41,7 @@ make_variants() { # name clip gt (appends the variants' names to names)
   n=$(wc -l < "$gt")
   local starts="3 2"
   [ "${UAV_MORE:-0}" = 1 ] && starts="3 2 6 1.2"
+  [ "${UAV_FRESH:-0}" = 1 ] && starts="$starts 4 1.5"
   for part in $starts; do
     k=$(awk -v n="$n" -v p="$part" 'BEGIN { print int(n / p) }')
     while awk -v k=$((k + 1)) 'NR == k' "$gt" | grep -qi nan; do k=$((k + 1)); done
@@ -52,6 +56,15 @@ make_variants() { # name clip gt (appends the variants' names to names)
     encode "$clip" "$CLIPS/$name-t.mp4" "select=not(mod(n\,3))"
     awk 'NR % 3 == 1' "$gt" > "$CLIPS/$name-t.txt"
     names+=("$name-t")
+  fi
+  if [ "${UAV_FRESH:-0}" = 1 ]; then
+    encode "$clip" "$CLIPS/$name-h1.mp4" "select=mod(n\,2)"
+    awk 'NR % 2 == 0' "$gt" > "$CLIPS/$name-h1.txt"
+    names+=("$name-h1")
+    encode "$clip" "$CLIPS/$name-s.mp4" "scale=iw/2:ih/2:flags=area"
+    awk -F'[,\t ]+' '{ if ($1 ~ /nan/) print "nan,nan,nan,nan";
+      else printf "%.2f,%.2f,%.2f,%.2f\n", $1 / 2, $2 / 2, $3 / 2, $4 / 2 }' "$gt" > "$CLIPS/$name-s.txt"
+    names+=("$name-s")
   fi
 }
 for d in "$DATA"/uav/*/; do

@@ -321,7 +321,8 @@ pub struct TrackingConfig {
     pub reacquire_every: u32,
     /// A restart (`reset`) on a detection needs the first frame's template to match there
     /// better, by `verify_margin`, than anywhere else in the window the target could be in (the
-    /// gate widened by the box; the whole frame after a loss), a box or more away: not a coin
+    /// gate widened by the box while the set is vouched for; the whole frame once it is not:
+    /// `uncertain`, or after a loss), a box or more away: not a coin
     /// toss between look-alikes.
     pub restart_unique: bool,
     /// A detection whose box has less than this share of its area inside the frame is not used

@@ -511,7 +511,7 @@ impl Lifecycle {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
                 if (self.adrift && !self.reacquires(e.as_ref()))
-                    || (u.restart && self.rivalled(fe, &d, e.as_ref(), &[])?)
+                    || (u.restart && self.rivalled(fe, view, &d, e.as_ref(), &[])?)
                 {
                     u = Use { verified: false, restart: false, strong: false, ..u };
                 }
@@ -691,7 +691,9 @@ impl Lifecycle {
             return Ok(None);
         };
         let e = fe.evidence(&d, sigma, self.box_size)?;
-        if !premise::supports(&self.cfg.tracking, e.as_ref(), sigma) || self.rivalled(fe, &d, e.as_ref(), &[d.bbox])? {
+        if !premise::supports(&self.cfg.tracking, e.as_ref(), sigma)
+            || self.rivalled(fe, view, &d, e.as_ref(), &[d.bbox])?
+        {
             return Ok(None);
         }
         self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
@@ -719,13 +721,28 @@ impl Lifecycle {
     }
 
     /// With `restart_unique`: whether a restart on `d` is ambiguous — somewhere in the window
-    /// the target could be in (this frame's gate, and `also`, widened by the box on each side),
-    /// a box or more away from `d`, the anchor matches within `verify_margin` of how well it
-    /// matches at `d`. A restart claims the set again on `d`; a look-alike as good elsewhere
-    /// (a second small truck on the road) makes that claim a coin toss.
-    fn rivalled(&self, fe: &mut dyn FrontEnd, d: &Detection, e: Option<&Evidence>, also: &[BBox]) -> Result<bool> {
+    /// the target could be in, a box or more away from `d`, the anchor matches within
+    /// `verify_margin` of how well it matches at `d`. A restart claims the set again on `d`; a
+    /// look-alike as good elsewhere (a second small truck on the road) makes that claim a coin
+    /// toss. While the set is vouched for (a reset on repeated outliers) the window is this
+    /// frame's gate and `also`, widened by the box on each side; once it is not (`uncertain`),
+    /// it no longer bounds where the target is, and the window is the whole frame, as for a
+    /// re-acquisition after a loss (a look-alike beyond the gate takes the claim just as well:
+    /// at half resolution, S1301's and Car1's restarts on another car).
+    fn rivalled(
+        &self,
+        fe: &mut dyn FrontEnd,
+        view: &View,
+        d: &Detection,
+        e: Option<&Evidence>,
+        also: &[BBox],
+    ) -> Result<bool> {
         let t = &self.cfg.tracking;
         let Some(gate) = self.gate.filter(|_| t.restart_unique && e.is_some()) else { return Ok(false) };
+        if self.adrift || self.premise.uncertain(t) {
+            let half = Vector2::new(view.width / 2.0, view.height / 2.0);
+            return Ok(premise::ambiguous(t, fe.rival(d, &Gate { centre: half, half }, self.box_size)?));
+        }
         let (w, h) = self.box_size;
         let (mut lo, mut hi) = (gate.centre - gate.half, gate.centre + gate.half);
         for b in also {
@@ -1268,6 +1285,11 @@ mod tests {
             if verify {
                 assert_eq!(statuses[2].status, Reset);
                 assert_eq!(statuses[2].accepted, Some(det(400.0, 200.0)));
+                // Still vouched for: the look-alike is sought where the target could be, the
+                // gate and the far detection's box, widened by the box on each side.
+                let w = fe.rival_windows.last().copied().unwrap();
+                let (lo, hi) = (w.centre - w.half, w.centre + w.half);
+                assert!(lo.x > 0.0 && hi.x >= 410.0 + W && hi.x < 640.0 && lo.y > 0.0 && hi.y < 480.0, "{w:?}");
                 assert_eq!(fe.starts.last(), Some(&(det(400.0, 200.0).bbox, Reset)));
                 let e = lc.estimates(Reset, &v).0.unwrap();
                 assert!((e.centre_in_image - Vector2::new(400.0, 200.0)).norm() < 1e-9);
@@ -1303,7 +1325,8 @@ mod tests {
     /// the target could be in that the anchor scores within `verify_margin` (0.1) of it (0.85
     /// against 0.9), the track stays uncertain and claims nothing; once the rival is clearly
     /// weaker (0.7), the same evidence restarts it. Without `restart_unique` the rival is not
-    /// asked. The window is the gate widened by the box on each side.
+    /// asked. Uncertain, the set no longer bounds where the target is: the window is the whole
+    /// frame (as for a re-acquisition after a loss).
     #[test]
     fn a_restart_needs_a_match_clearly_better_than_any_look_alike() {
         for unique in [true, false] {
@@ -1319,8 +1342,7 @@ mod tests {
             assert!(lc.premise.uncertain(&cfg.tracking));
             fe.verify = true;
             fe.rival = Some(0.85);
-            let (_, gate) = lc.predict(&v).unwrap();
-            let s = lc.step(&mut fe, &v, vec![det(101.0, 200.0)]).unwrap();
+            let s = frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]);
             if !unique {
                 assert_eq!(s.status, TrackStatus::Reset, "no uniqueness asked: evidence restarts");
                 assert!(fe.rival_windows.is_empty());
@@ -1329,7 +1351,8 @@ mod tests {
             assert_eq!(s.status, TrackStatus::Uncertain, "a look-alike as good: no claim");
             assert_eq!(fe.starts.len(), 1, "no restart");
             let w = fe.rival_windows[0];
-            assert!((w.centre - gate.centre).norm() < 1e-9 && (w.half - gate.half - Vector2::new(W, H)).norm() < 1e-9);
+            let half = Vector2::new(320.0, 240.0);
+            assert!((w.centre - half).norm() < 1e-9 && (w.half - half).norm() < 1e-9, "the whole frame: {w:?}");
             fe.rival = Some(0.7);
             assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Reset);
             assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Update);
