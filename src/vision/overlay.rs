@@ -177,7 +177,7 @@ impl Overlay {
             th = th.max(s.height);
         }
         let total: i32 = widths.iter().map(|w| w + seg + 2 * gap).sum::<i32>() + gap;
-        let h = th + 2 * gap;
+        let h = legend_height(u)?;
         let y0 = img.rows() - h;
         if y0 <= 0 || total > img.cols() {
             return Ok(false);
@@ -211,50 +211,114 @@ impl Overlay {
     }
 
     fn draw_hud(&mut self, img: &mut Mat, r: &FrameResult, u: f64) -> Result<()> {
-        let mut lines =
-            vec![format!("frame {}  t {:.2} s  {}", r.index + 1, r.time_s, r.status.as_str().to_uppercase())];
-        if r.status == TrackStatus::Uncertain {
-            lines[0] += "  (no bound claimed)";
-        }
-        match &r.estimate {
-            Some(e) => {
-                let s = &e.ellipse_in_image.shape;
-                lines.push(format!(
-                    "x {:.1}+-{:.1}  y {:.1}+-{:.1} px",
-                    e.centre_in_image.x,
-                    s[(0, 0)].max(0.0).sqrt(),
-                    e.centre_in_image.y,
-                    s[(1, 1)].max(0.0).sqrt()
-                ));
-                lines.push(format!("speed {:.0} px/s", e.velocity_scene.norm()));
-            }
-            None => lines.push("no estimate".to_string()),
-        }
         let font = imgproc::FONT_HERSHEY_SIMPLEX;
         let scale = 0.38 * u;
         let tt = (u * 0.9).round().max(1.0) as i32;
         let mut base = 0;
+        let room = img.cols() - (8.0 * u) as i32;
+        let mut width_err = None;
+        let mut width = |t: &str| match imgproc::get_text_size(t, font, scale, tt, &mut base) {
+            Ok(s) => s.width,
+            Err(e) => {
+                width_err.get_or_insert(e);
+                0
+            }
+        };
+        let lines = hud_lines(r, room, &mut width);
+        if let Some(e) = width_err {
+            return Err(e).cv("overlay: text");
+        }
         let sizes: Vec<Size> = lines
             .iter()
-            .map(|l| imgproc::get_text_size(l, font, scale, tt, &mut base).cv("overlay: text"))
+            .map(|(l, _)| imgproc::get_text_size(l, font, scale, tt, &mut base).cv("overlay: text"))
             .collect::<Result<_>>()?;
         let line_h = sizes.iter().map(|s| s.height).max().unwrap_or(10) + (4.0 * u) as i32;
+        // At most a third of the frame's height: the status always, the numbers while they fit
+        // (the CSV has them all).
+        let status_lines = lines.iter().filter(|l| l.1).count();
+        let fit = ((img.rows() / 3 - (4.0 * u) as i32) / line_h.max(1)).max(status_lines as i32) as usize;
+        let (lines, sizes) = (&lines[..fit.min(lines.len())], &sizes[..fit.min(sizes.len())]);
         let box_w = sizes.iter().map(|s| s.width).max().unwrap_or(10) + (8.0 * u) as i32;
         let box_h = line_h * lines.len() as i32 + (4.0 * u) as i32;
-        let rect = Rect::new(0, 0, box_w.min(img.cols()), box_h.min(img.rows()));
+        let (box_w, box_h) = (box_w.min(img.cols()), box_h.min(img.rows()));
+        // Top left, or bottom left where the top would cover the target.
+        let covers = |y: i32| {
+            let panel = BBox::new(0.0, y as f64, box_w as f64, box_h as f64);
+            [r.estimate.as_ref().map(|e| e.bbox), r.detection]
+                .iter()
+                .flatten()
+                .any(|b| b.intersection_area(&panel) > 0.0)
+        };
+        let bottom = img.rows() - box_h - legend_height(u)?;
+        let y0 = if bottom > 0 && covers(0) && !covers(bottom) { bottom } else { 0 };
+        let rect = Rect::new(0, y0, box_w, box_h);
         // translucent dark panel
         {
             let mut roi = Mat::roi_mut(img, rect).cv("overlay: panel")?;
             roi.convert_to(&mut self.blend, -1, PANEL_DIMMING, 0.0).cv("overlay: panel")?;
             self.blend.copy_to(&mut roi).cv("overlay: panel")?;
         }
-        for (i, l) in lines.iter().enumerate() {
-            let colour = if i == 0 { status_colour(r.status) } else { WHITE };
-            let org = Point::new((4.0 * u) as i32, line_h * (i as i32 + 1));
+        for (i, (l, is_status)) in lines.iter().enumerate() {
+            let colour = if *is_status { status_colour(r.status) } else { WHITE };
+            let org = Point::new((4.0 * u) as i32, y0 + line_h * (i as i32 + 1));
             imgproc::put_text(img, l, org, font, scale, colour, tt, imgproc::LINE_AA, false).cv("overlay: text")?;
         }
         Ok(())
     }
+}
+
+/// The height of the key's strip at the bottom of the frame (its labels' height and a gap above
+/// and below).
+fn legend_height(u: f64) -> Result<i32> {
+    let (scale, tt) = (0.32 * u, (u * 0.8).round().max(1.0) as i32);
+    let mut base = 0;
+    let s = imgproc::get_text_size("box", imgproc::FONT_HERSHEY_SIMPLEX, scale, tt, &mut base).cv("overlay: legend")?;
+    Ok(s.height + 2 * (6.0 * u) as i32)
+}
+
+/// The HUD's lines for `r`, each with whether it is the status's (drawn in its colour), wrapped to
+/// `room` px by `width`.
+fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> i32) -> Vec<(String, bool)> {
+    // Groups of pieces: each group starts a line, and its pieces share one while they fit in
+    // the frame (a 160 px wide frame still shows the status whole, on a line of its own).
+    let mut status = vec![format!("frame {}", r.index + 1), format!("t {:.2} s", r.time_s)];
+    status.push(r.status.as_str().to_uppercase());
+    if r.status == TrackStatus::Uncertain {
+        status.push("(no bound claimed)".to_string());
+    }
+    let mut groups = vec![status];
+    match &r.estimate {
+        Some(e) => {
+            let s = &e.ellipse_in_image.shape;
+            groups.push(vec![
+                format!("x {:.1}+-{:.1}", e.centre_in_image.x, s[(0, 0)].max(0.0).sqrt()),
+                format!("y {:.1}+-{:.1} px", e.centre_in_image.y, s[(1, 1)].max(0.0).sqrt()),
+            ]);
+            groups.push(vec![format!("speed {:.0} px/s", e.velocity_scene.norm())]);
+        }
+        None => groups.push(vec!["no estimate".to_string()]),
+    }
+    groups
+        .iter()
+        .enumerate()
+        .flat_map(|(g, pieces)| wrap(pieces, "  ", room, width).into_iter().map(move |l| (l, g == 0)))
+        .collect()
+}
+
+/// `pieces` joined by `sep` into as few lines as fit in `room` (by `width`), greedily in order;
+/// a piece wider than `room` on its own still gets a line.
+fn wrap(pieces: &[String], sep: &str, room: i32, width: &mut impl FnMut(&str) -> i32) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    for p in pieces {
+        match lines.last_mut() {
+            Some(l) if width(&format!("{l}{sep}{p}")) <= room => {
+                l.push_str(sep);
+                l.push_str(p);
+            }
+            _ => lines.push(p.clone()),
+        }
+    }
+    lines
 }
 
 fn status_colour(s: TrackStatus) -> Scalar {
@@ -440,6 +504,69 @@ mod tests {
         for k in 0..48 {
             let p = e.boundary_point(k as f64 / 48.0 * std::f64::consts::TAU);
             assert!(!is_cyan(px(&img, p.x, p.y)), "uncertain set drawn as guaranteed at {p:?}");
+        }
+    }
+
+    #[test]
+    fn hud_pieces_share_a_line_while_they_fit() {
+        let pieces: Vec<String> = ["frame 7", "t 0.23 s", "UPDATE"].map(String::from).to_vec();
+        let mut chars = |t: &str| 10 * t.chars().count() as i32;
+        // "frame 7  t 0.23 s" is 17 characters (170 px); with "  UPDATE", 25 (250 px).
+        assert_eq!(wrap(&pieces, "  ", 200, &mut chars), ["frame 7  t 0.23 s", "UPDATE"]);
+        assert_eq!(wrap(&pieces, "  ", 250, &mut chars), ["frame 7  t 0.23 s  UPDATE"]);
+        // A piece wider than the room still gets a line of its own.
+        assert_eq!(wrap(&pieces, "  ", 30, &mut chars), ["frame 7", "t 0.23 s", "UPDATE"]);
+    }
+
+    #[test]
+    fn the_hud_status_fits_a_160_px_frame_and_keeps_one_line_on_a_wide_one() {
+        let e = Ellipse2 { centre: Vector2::new(58.8, 47.6), shape: Matrix2::new(177.0, 0.0, 0.0, 137.0) };
+        let mut r = result(BBox::from_centre(58.8, 47.6, 10.0, 8.0), e);
+        r.index = 473;
+        r.time_s = 15.77;
+        r.status = TrackStatus::Uncertain;
+        for (w, h) in [(160, 120), (1280, 720)] {
+            let u = Overlay::unit(w, h);
+            let (scale, tt) = (0.38 * u, (u * 0.9).round().max(1.0) as i32);
+            let mut base = 0;
+            let mut width =
+                |t: &str| imgproc::get_text_size(t, imgproc::FONT_HERSHEY_SIMPLEX, scale, tt, &mut base).unwrap().width;
+            let room = w - (8.0 * u) as i32;
+            let lines = hud_lines(&r, room, &mut width);
+            for (l, _) in &lines {
+                assert!(width(l) <= room, "{w}x{h}: {l:?} is wider than {room} px");
+            }
+            let status: Vec<&str> = lines.iter().filter(|l| l.1).map(|l| l.0.as_str()).collect();
+            assert!(status.iter().any(|l| l.contains("UNCERTAIN")), "{status:?}");
+            assert!(status.iter().any(|l| l.contains("(no bound claimed)")), "{status:?}");
+            if w == 1280 {
+                assert_eq!(status, ["frame 474  t 15.77 s  UNCERTAIN  (no bound claimed)"]);
+            } else {
+                assert!(status.len() > 1, "{status:?}");
+            }
+        }
+    }
+
+    /// The HUD's panel dims the frame top left, unless the target is there: then bottom left,
+    /// above the key's strip.
+    #[test]
+    fn the_hud_moves_to_the_bottom_when_it_would_cover_the_target() {
+        let (w, h) = (160, 120);
+        let grey = |img: &Mat, x: i32, y: i32| img.at_2d::<Vec3b>(y, x).unwrap()[1];
+        let above_key = h - legend_height(1.0).unwrap() - 2;
+        for (top, bottom_dimmed) in [(90.0, false), (20.0, true)] {
+            let mut img = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::all(100.0)).unwrap();
+            let b = BBox::from_centre(30.0, top, 10.0, 8.0);
+            let e = Ellipse2 { centre: Vector2::new(30.0, top), shape: Matrix2::new(9.0, 0.0, 0.0, 9.0) };
+            let mut r = result(b, e);
+            (r.frame_width, r.frame_height) = (w, h);
+            Overlay::new(OverlayConfig::default()).draw(&mut img, &r).unwrap();
+            let (corner, low) = (grey(&img, 1, 1), grey(&img, 1, above_key));
+            if bottom_dimmed {
+                assert!(corner == 100 && low < 100, "target at the top: corner {corner}, bottom {low}");
+            } else {
+                assert!(corner < 100 && low == 100, "target low: corner {corner}, bottom {low}");
+            }
         }
     }
 }
