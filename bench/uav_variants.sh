@@ -6,9 +6,10 @@
 # like bench/uav_reference.sh; the table, the means and the sequences below honest 0.95.
 # With UAV_MORE=1, 24 more: each restarted at 1/6 and 5/6 of its length, and at a third of its
 # frame rate (48 variant runs; with bench/uav_reference.sh's 8, 56; ~8 more minutes of encoding once).
-# With UAV_FRESH=1, 32 more that no setting was chosen on (held-out stand-ins): each restarted at
-# 1/4 and 2/3 of its length, its odd frames at half rate (-h1), and at half resolution (-s: every
-# box halved, so truck4_1's truck is 5 x 4 px; ~7 more minutes of encoding once).
+# With UAV_FRESH=1, 40 more that no setting was chosen on (held-out stand-ins): each restarted at
+# 1/4 and 2/3 of its length, its odd frames at half rate (-h1), at half resolution (-s: every
+# box halved, so truck4_1's truck is 5 x 4 px), and with every frame shown twice at twice the
+# rate (-d: duplicated frames, re-encoded; ~10 more minutes of encoding once).
 #   [UAV_MORE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
 # CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
 # once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
@@ -65,6 +66,11 @@ make_variants() { # name clip gt (appends the variants' names to names)
     awk -F'[,\t ]+' '{ if ($1 ~ /nan/) print "nan,nan,nan,nan";
       else printf "%.2f,%.2f,%.2f,%.2f\n", $1 / 2, $2 / 2, $3 / 2, $4 / 2 }' "$gt" > "$CLIPS/$name-s.txt"
     names+=("$name-s")
+    local rate
+    rate=$(ffprobe -v error -select_streams v:0 -show_entries stream=r_frame_rate -of csv=p=0 "$clip")
+    encode "$clip" "$CLIPS/$name-d.mp4" "fps=fps=2*($rate)"
+    awk '{ print; print }' "$gt" > "$CLIPS/$name-d.txt"
+    names+=("$name-d")
   fi
 }
 for d in "$DATA"/uav/*/; do
