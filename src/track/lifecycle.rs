@@ -739,7 +739,7 @@ impl Lifecycle {
     ) -> Result<bool> {
         let t = &self.cfg.tracking;
         let Some(gate) = self.gate.filter(|_| t.restart_unique && e.is_some()) else { return Ok(false) };
-        if self.adrift || self.premise.uncertain(t) {
+        if self.uncertain() {
             let half = Vector2::new(view.width / 2.0, view.height / 2.0);
             return Ok(premise::ambiguous(t, fe.rival(d, &Gate { centre: half, half }, self.box_size)?));
         }

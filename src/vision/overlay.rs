@@ -216,18 +216,8 @@ impl Overlay {
         let tt = (u * 0.9).round().max(1.0) as i32;
         let mut base = 0;
         let room = img.cols() - (8.0 * u) as i32;
-        let mut width_err = None;
-        let mut width = |t: &str| match imgproc::get_text_size(t, font, scale, tt, &mut base) {
-            Ok(s) => s.width,
-            Err(e) => {
-                width_err.get_or_insert(e);
-                0
-            }
-        };
-        let lines = hud_lines(r, room, &mut width);
-        if let Some(e) = width_err {
-            return Err(e).cv("overlay: text");
-        }
+        let mut width = |t: &str| Ok(imgproc::get_text_size(t, font, scale, tt, &mut base).cv("overlay: text")?.width);
+        let lines = hud_lines(r, room, &mut width)?;
         let sizes: Vec<Size> = lines
             .iter()
             .map(|(l, _)| imgproc::get_text_size(l, font, scale, tt, &mut base).cv("overlay: text"))
@@ -278,7 +268,7 @@ fn legend_height(u: f64) -> Result<i32> {
 
 /// The HUD's lines for `r`, each with whether it is the status's (drawn in its colour), wrapped to
 /// `room` px by `width`.
-fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> i32) -> Vec<(String, bool)> {
+fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> Result<i32>) -> Result<Vec<(String, bool)>> {
     // Groups of pieces: each group starts a line, and its pieces share one while they fit in
     // the frame (a 160 px wide frame still shows the status whole, on a line of its own).
     let mut status = vec![format!("frame {}", r.index + 1), format!("t {:.2} s", r.time_s)];
@@ -298,27 +288,27 @@ fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> i32) ->
         }
         None => groups.push(vec!["no estimate".to_string()]),
     }
-    groups
-        .iter()
-        .enumerate()
-        .flat_map(|(g, pieces)| wrap(pieces, "  ", room, width).into_iter().map(move |l| (l, g == 0)))
-        .collect()
+    let mut lines = Vec::new();
+    for (g, pieces) in groups.iter().enumerate() {
+        lines.extend(wrap(pieces, "  ", room, width)?.into_iter().map(|l| (l, g == 0)));
+    }
+    Ok(lines)
 }
 
 /// `pieces` joined by `sep` into as few lines as fit in `room` (by `width`), greedily in order;
 /// a piece wider than `room` on its own still gets a line.
-fn wrap(pieces: &[String], sep: &str, room: i32, width: &mut impl FnMut(&str) -> i32) -> Vec<String> {
+fn wrap(pieces: &[String], sep: &str, room: i32, width: &mut impl FnMut(&str) -> Result<i32>) -> Result<Vec<String>> {
     let mut lines: Vec<String> = Vec::new();
     for p in pieces {
         match lines.last_mut() {
-            Some(l) if width(&format!("{l}{sep}{p}")) <= room => {
+            Some(l) if width(&format!("{l}{sep}{p}"))? <= room => {
                 l.push_str(sep);
                 l.push_str(p);
             }
             _ => lines.push(p.clone()),
         }
     }
-    lines
+    Ok(lines)
 }
 
 fn status_colour(s: TrackStatus) -> Scalar {
@@ -510,12 +500,12 @@ mod tests {
     #[test]
     fn hud_pieces_share_a_line_while_they_fit() {
         let pieces: Vec<String> = ["frame 7", "t 0.23 s", "UPDATE"].map(String::from).to_vec();
-        let mut chars = |t: &str| 10 * t.chars().count() as i32;
+        let mut chars = |t: &str| Ok(10 * t.chars().count() as i32);
         // "frame 7  t 0.23 s" is 17 characters (170 px); with "  UPDATE", 25 (250 px).
-        assert_eq!(wrap(&pieces, "  ", 200, &mut chars), ["frame 7  t 0.23 s", "UPDATE"]);
-        assert_eq!(wrap(&pieces, "  ", 250, &mut chars), ["frame 7  t 0.23 s  UPDATE"]);
+        assert_eq!(wrap(&pieces, "  ", 200, &mut chars).unwrap(), ["frame 7  t 0.23 s", "UPDATE"]);
+        assert_eq!(wrap(&pieces, "  ", 250, &mut chars).unwrap(), ["frame 7  t 0.23 s  UPDATE"]);
         // A piece wider than the room still gets a line of its own.
-        assert_eq!(wrap(&pieces, "  ", 30, &mut chars), ["frame 7", "t 0.23 s", "UPDATE"]);
+        assert_eq!(wrap(&pieces, "  ", 30, &mut chars).unwrap(), ["frame 7", "t 0.23 s", "UPDATE"]);
     }
 
     #[test]
@@ -529,12 +519,13 @@ mod tests {
             let u = Overlay::unit(w, h);
             let (scale, tt) = (0.38 * u, (u * 0.9).round().max(1.0) as i32);
             let mut base = 0;
-            let mut width =
-                |t: &str| imgproc::get_text_size(t, imgproc::FONT_HERSHEY_SIMPLEX, scale, tt, &mut base).unwrap().width;
+            let mut width = |t: &str| {
+                Ok(imgproc::get_text_size(t, imgproc::FONT_HERSHEY_SIMPLEX, scale, tt, &mut base).cv("test")?.width)
+            };
             let room = w - (8.0 * u) as i32;
-            let lines = hud_lines(&r, room, &mut width);
+            let lines = hud_lines(&r, room, &mut width).unwrap();
             for (l, _) in &lines {
-                assert!(width(l) <= room, "{w}x{h}: {l:?} is wider than {room} px");
+                assert!(width(l).unwrap() <= room, "{w}x{h}: {l:?} is wider than {room} px");
             }
             let status: Vec<&str> = lines.iter().filter(|l| l.1).map(|l| l.0.as_str()).collect();
             assert!(status.iter().any(|l| l.contains("UNCERTAIN")), "{status:?}");
