@@ -3,7 +3,8 @@
 # ../shared/data/uav and OTB Car1 started again at 1/3 and at 1/2 of its length (the first valid
 # ground-truth row from there; a new first box, new dynamics, often a new target size) and run at
 # half its frame rate (every second frame: twice the motion per frame). 24 one-pass runs, scored
-# like bench/uav_reference.sh; the table, the means and the sequences below honest 0.95.
+# like bench/uav_reference.sh; the table (misses: frames vouching for a set that misses the truth),
+# the means and the sequences below honest 0.95. bench/uav_compare.py compares two OUTDIRs.
 # With UAV_MORE=1, 24 more: each restarted at 1/6 and 5/6 of its length, and at a third of its
 # frame rate (48 variant runs; with bench/uav_reference.sh's 8, 56; ~8 more minutes of encoding once).
 # With UAV_FRESH=1, 40 more that no setting was chosen on (held-out stand-ins): each restarted at
@@ -89,12 +90,13 @@ rows = []
 for s in sorted(sys.argv[2:]):
     m = json.load(open(f"{sys.argv[1]}/{s}.json"))
     h = m["honest"] if m["honest"] is not None else float("nan")
-    rows.append((s, m["success_auc"], h, m["useful"], m["vouching"]))
-print("%-16s %6s %6s %6s %6s" % ("variant", "AUC", "honest", "useful", "vouch"))
+    miss = 0 if math.isnan(h) else round(m["vouching"] * (1 - h))
+    rows.append((s, m["success_auc"], h, m["useful"], m["vouching"], miss))
+print("%-16s %6s %6s %6s %6s %6s" % ("variant", "AUC", "honest", "useful", "vouch", "misses"))
 for r in rows:
-    print("%-16s %6.3f %6.3f %6.3f %6d" % r)
+    print("%-16s %6.3f %6.3f %6.3f %6d %6d" % r)
 hs = [r[2] for r in rows if not math.isnan(r[2])]
 n = len(rows)
-print("mean AUC %.3f, mean useful %.3f; honest below 0.95 on %d of %d (lowest %.3f)"
-      % (sum(r[1] for r in rows) / n, sum(r[3] for r in rows) / n, sum(h < 0.95 for h in hs), len(hs), min(hs)))
+print("mean AUC %.3f, mean useful %.3f; %d frames vouching for a set that misses the truth; honest below 0.95 on %d of %d (lowest %.3f)"
+      % (sum(r[1] for r in rows) / n, sum(r[3] for r in rows) / n, sum(r[5] for r in rows), sum(h < 0.95 for h in hs), len(hs), min(hs)))
 PY
