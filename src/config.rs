@@ -288,6 +288,22 @@ impl Default for EgoMotionConfig {
     }
 }
 
+/// What an unverified detection the memory disputes does (`tracking.disputed`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Disputed {
+    /// Used and vouched for as any unverified detection (the release before).
+    Update,
+    /// Used, but the set is not vouched for (`uncertain`) until a verified detection updates it
+    /// again: the set may have followed the detector off the target, and only the memory's
+    /// agreement says it did not. The premise's own count (`uncertain_after_misses`) goes on
+    /// as before, and no restart is needed.
+    #[default]
+    Withhold,
+    /// The set is given up: `uncertain` until a restart (`reset`).
+    GiveUp,
+}
+
 /// What a position set too large to mean anything (past `tracking.lost_area_ratio`) becomes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -341,6 +357,10 @@ pub struct TrackingConfig {
     /// A detection the memory does not vouch for updates the set with its bound widened by this
     /// factor (the correlation filter still adapts to it; the memory does not learn).
     pub unverified_sigma_factor: f64,
+    /// What an unverified detection the memory disputes does: the memory's peak scores
+    /// `verify_margin` or more above the detection and lies outside the strip the update uses,
+    /// so one of the two is off the target and the strip holds only the detector's side.
+    pub disputed: Disputed,
     /// The σ a detection supports (DESIGN.md §4): σ as it is when the memory's NCC score at the
     /// detection is at least `verify_full_score`, widened linearly with a lower score to
     /// `weak_sigma_factor` × σ at `verify_min_score` (and below, for an unverified detection).
@@ -400,6 +420,7 @@ impl Default for TrackingConfig {
             verify_margin: 0.1,
             verify_search_sigmas: 3.0,
             unverified_sigma_factor: 1.0,
+            disputed: Disputed::Withhold,
             verify_full_score: 0.85,
             weak_sigma_factor: 3.0,
             uncertain_after_misses: 10,

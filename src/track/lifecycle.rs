@@ -6,7 +6,7 @@
 //! through [`FrontEnd`], so the whole lifecycle runs on scripted detections in tests.
 
 use crate::config::Config;
-use crate::config::{MotionModel, TooLargeSet};
+use crate::config::{Disputed, MotionModel, TooLargeSet};
 use crate::error::Result;
 use crate::filter::{model, AnyFilter, Estimate, FilterKind, LinearModel, StateFilter, StepStatus, TrackFilter};
 use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid, SumCriterion};
@@ -263,6 +263,9 @@ pub struct Lifecycle {
     /// The set grew past `lost_area_ratio` box areas (`too_large_set = "uncertain"`): uncertain
     /// until a restart, which needs a re-acquisition's evidence.
     adrift: bool,
+    /// A disputed detection updated the set (`tracking.disputed = "withhold"`): nothing is
+    /// vouched for until a verified detection updates it again, or a restart.
+    withheld: bool,
     /// This frame's gate (image px), from [`Self::predict`].
     gate: Option<Gate>,
     /// The detector's box axes against the image's ([`Self::set_box_angle`]).
@@ -305,6 +308,7 @@ impl Lifecycle {
             misses: 0,
             outliers: 0,
             adrift: false,
+            withheld: false,
             gate: None,
             box_angle: 0.0,
             box_size: (0.0, 0.0),
@@ -428,6 +432,7 @@ impl Lifecycle {
         let z = view.scene_from_image.apply(&Vector2::new(cx, cy));
         self.box_size = (b.w, b.h);
         self.adrift = false;
+        self.withheld = false;
         fe.start(b, status, self.box_size)?;
         // A reset keeps the doubt (the detector carries it to the new box): a re-found part of
         // the target is no evidence of its size.
@@ -484,8 +489,11 @@ impl Lifecycle {
             c.apply(None, sigma)?;
         }
         self.give_up_if_too_large(view);
-        let mut status =
-            if self.premise.uncertain(&self.cfg.tracking) { TrackStatus::Uncertain } else { TrackStatus::Coast };
+        let mut status = if self.premise.uncertain(&self.cfg.tracking) || self.withheld {
+            TrackStatus::Uncertain
+        } else {
+            TrackStatus::Coast
+        };
         if self.lost(view) {
             self.track.clear();
             if let Some(c) = self.compare.as_mut() {
@@ -535,11 +543,21 @@ impl Lifecycle {
                         self.forget_extent();
                     }
                 }
+                let disputed =
+                    !u.verified && !u.coast && premise::disputed(&self.cfg.tracking, e.as_ref(), u.shift, u.bound);
                 if u.coast {
                     // Vetoed by the colour check: a miss, as if the detector had found nothing.
                     self.unmeasured(false, sigma)?
                 } else {
-                    self.measured(fe, view, d, u)?
+                    let step = self.measured(fe, view, d, u)?;
+                    if disputed && step.status == TrackStatus::Update {
+                        match self.cfg.tracking.disputed {
+                            Disputed::Update => {}
+                            Disputed::Withhold => self.withheld = true,
+                            Disputed::GiveUp => self.premise.give_up(&self.cfg.tracking),
+                        }
+                    }
+                    step
                 }
             }
             None => self.unmeasured(!candidates.is_empty(), sigma)?,
@@ -562,6 +580,9 @@ impl Lifecycle {
             self.give_up_if_too_large(view);
         }
         if step.status != TrackStatus::Reset && self.premise.uncertain(&self.cfg.tracking) {
+            step.status = TrackStatus::Uncertain;
+        }
+        if self.withheld && step.status.vouches() {
             step.status = TrackStatus::Uncertain;
         }
         if matches!(step.status, TrackStatus::Coast | TrackStatus::Outlier | TrackStatus::Uncertain) && self.lost(view)
@@ -647,6 +668,7 @@ impl Lifecycle {
         if u.verified {
             self.box_size = fe.accepted(&d, self.box_size)?;
             self.premise.verified();
+            self.withheld = false;
         } else {
             self.box_size = fe.unverified(&d, self.box_size)?;
             self.premise.missed();
@@ -806,6 +828,9 @@ mod tests {
         verify_at: Option<Vector2<f64>>,
         /// The memory's score at the detection (None: 0.9).
         score: Option<f64>,
+        /// When set, the memory's peak is here at 0.9 wherever the detection is, and its score
+        /// at the detection falls by 0.03 a pixel from it (overrides `verify`).
+        peak: Option<Vector2<f64>>,
         /// The size doubt the front end reports (None: 1).
         doubt: Option<f64>,
         /// The anchor's best score a box or more from a detection (None: no look-alike), and
@@ -819,6 +844,15 @@ mod tests {
 
     impl FrontEnd for Script {
         fn evidence(&mut self, d: &Detection, _sigma: Vector2<f64>, _size: (f64, f64)) -> Result<Option<Evidence>> {
+            if let Some(p) = self.peak {
+                return Ok(Some(Evidence {
+                    score: 0.9,
+                    score_at_detection: 0.9 - 0.03 * (p - d.centre).norm(),
+                    offset: p - d.centre,
+                    colour_distance: None,
+                    extent: None,
+                }));
+            }
             let verify = self.verify_at.map(|c| (d.centre - c).norm() < 1e-9).unwrap_or(self.verify);
             let at = self.score.unwrap_or(0.9);
             Ok(verify.then_some(Evidence {
@@ -1319,6 +1353,53 @@ mod tests {
         assert_eq!(s.status, Reset);
         assert_eq!(fe.starts.last().map(|s| s.1), Some(Reset));
         assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, Update);
+    }
+
+    /// A detector drifting 2.5 px a frame off a car that stands still, while the memory's peak
+    /// stays on the car: verified while the peak is within σ, then unverified, then disputed
+    /// (the peak scores 0.1 or more above the detection, outside the strip the update uses).
+    /// With `disputed = "update"` a frame still vouches for a set that has lost the car (the
+    /// test can fail); with `"withhold"` no frame does from the first dispute on, and once the
+    /// memory agrees with the detector again a verified detection claims the set without a
+    /// restart; with `"give_up"` only a restart does.
+    #[test]
+    fn a_detection_the_memory_disputes_is_not_vouched_for() {
+        use TrackStatus::*;
+        let car = Vector2::new(100.0, 200.0);
+        let run = |disputed: Disputed| {
+            let mut cfg = Config::default();
+            cfg.tracking.disputed = disputed;
+            let mut fe = Script { peak: Some(car), ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, car.x, car.y);
+            let v = view(640.0);
+            let mut out = Vec::new();
+            for k in 1..=10 {
+                let s = frame(&mut lc, &mut fe, &v, vec![det(car.x + 2.5 * k as f64, car.y)]);
+                let held = lc.estimates(s.status, &v).0.is_some_and(|e| e.ellipse_in_image.mahalanobis2(&car) <= 1.0);
+                out.push((s.status, held));
+            }
+            // A frozen frame claims what the last one did.
+            lc.predict(&v).unwrap();
+            let frozen = lc.step_frozen(&v).unwrap().status;
+            // The memory now agrees with the detector (the car was there after all).
+            let d = det(car.x + 27.5, car.y);
+            fe.peak = Some(d.centre);
+            let back = frame(&mut lc, &mut fe, &v, vec![d]).status;
+            (out, frozen, back, fe.starts.len())
+        };
+        let (update, frozen, back, starts) = run(Disputed::Update);
+        assert!(update.iter().any(|&(st, held)| st.vouches() && !held), "the drift is claimed: {update:?}");
+        assert_eq!((frozen, back, starts), (Coast, Update, 1));
+        let (withhold, frozen, back, starts) = run(Disputed::Withhold);
+        assert_eq!(frozen, Uncertain);
+        assert_eq!(withhold[0], (Update, true), "verified");
+        let first = withhold.iter().position(|&(st, _)| st == Uncertain).expect("a dispute");
+        assert!(withhold[first..].iter().all(|&(st, _)| st == Uncertain), "withheld until verified: {withhold:?}");
+        assert!(withhold.iter().all(|&(st, held)| !st.vouches() || held), "no claim misses: {withhold:?}");
+        assert_eq!((back, starts), (Update, 1), "verified again: claimed without a restart");
+        let (give_up, _, back, starts) = run(Disputed::GiveUp);
+        assert_eq!(give_up.iter().map(|p| p.0).collect::<Vec<_>>(), withhold.iter().map(|p| p.0).collect::<Vec<_>>());
+        assert_eq!((back, starts), (Reset, 2), "given up: only a restart claims it again");
     }
 
     /// A restart claims the set again on one detection: with a look-alike elsewhere in the window

@@ -140,6 +140,16 @@ pub struct Use {
     pub strong: bool,
 }
 
+/// The memory disputes an unverified detection used as the strip of half-widths `bound` around
+/// its centre moved by `shift`: the memory's peak scores `verify_margin` or more above the
+/// detection and lies outside that strip on an axis.
+pub fn disputed(cfg: &TrackingConfig, evidence: Option<&Evidence>, shift: Vector2<f64>, bound: Vector2<f64>) -> bool {
+    evidence.is_some_and(|e| {
+        let off = e.offset - shift;
+        e.score - e.score_at_detection >= cfg.verify_margin && (off.x.abs() > bound.x || off.y.abs() > bound.y)
+    })
+}
+
 /// How long the track has gone without verified evidence.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Premise {
@@ -379,6 +389,21 @@ mod tests {
         let (shift, half) = hull(Vector2::new(3.0, 3.0), Vector2::new(-1.0, 0.5), Vector2::new(3.0, 3.0));
         assert_eq!(shift, Vector2::new(-0.5, 0.25));
         assert_eq!(half, Vector2::new(3.5, 3.25));
+    }
+
+    /// Disputed: the peak clearly better (by `verify_margin`, 0.1) and outside the strip on an
+    /// axis, the strip taken around the detection moved by `shift`.
+    #[test]
+    fn a_peak_clearly_better_outside_the_strip_disputes_the_detection() {
+        let cfg = TrackingConfig::default();
+        let b = Vector2::new(3.0, 2.0);
+        let z = Vector2::zeros();
+        assert!(disputed(&cfg, Some(&ev(0.8, 0.6, 4.0, 0.0)), z, b));
+        assert!(disputed(&cfg, Some(&ev(0.8, 0.6, 0.0, -2.5)), z, b), "outside on y alone");
+        assert!(!disputed(&cfg, Some(&ev(0.8, 0.6, 2.9, 1.9)), z, b), "inside the strip");
+        assert!(!disputed(&cfg, Some(&ev(0.8, 0.75, 4.0, 0.0)), z, b), "not clearly better");
+        assert!(!disputed(&cfg, Some(&ev(0.8, 0.6, 4.0, 0.0)), Vector2::new(2.0, 0.0), b), "the strip moved to it");
+        assert!(!disputed(&cfg, None, z, b), "no evidence: nothing disputes");
     }
 
     #[test]
