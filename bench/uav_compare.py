@@ -12,6 +12,7 @@ whose AUC, useful or misses differ.
 import json
 import math
 import os
+import signal
 import sys
 
 
@@ -54,6 +55,7 @@ def summary(label, runs):
 
 
 def main():
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # quiet when piped into head
     if len(sys.argv) not in (2, 3):
         sys.exit(__doc__.strip().splitlines()[-1].strip())
     a = load(sys.argv[1])
