@@ -543,12 +543,11 @@ impl Lifecycle {
                         self.forget_extent();
                     }
                 }
-                let disputed =
-                    !u.verified && !u.coast && premise::disputed(&self.cfg.tracking, e.as_ref(), u.shift, u.bound);
                 if u.coast {
                     // Vetoed by the colour check: a miss, as if the detector had found nothing.
                     self.unmeasured(false, sigma)?
                 } else {
+                    let disputed = !u.verified && premise::disputed(&self.cfg.tracking, e.as_ref(), u.shift, u.bound);
                     let step = self.measured(fe, view, d, u)?;
                     if disputed && step.status == TrackStatus::Update {
                         match self.cfg.tracking.disputed {
