@@ -11,7 +11,11 @@
 # 1/4 and 2/3 of its length, its odd frames at half rate (-h1), at half resolution (-s: every
 # box halved, so truck4_1's truck is 5 x 4 px), and with every frame shown twice at twice the
 # rate (-d: duplicated frames, re-encoded; ~10 more minutes of encoding once).
-#   [UAV_MORE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
+# With UAV_WARP=1, 16 more: each seen by a camera that rolls (-r: 0.25 degrees a frame about the
+# frame's centre, as UAVDT's turning views) and one that zooms (-z: in to 1.5x and out again every
+# 300 frames, as a helicopter's), made by bench/warp.rs with the ground truth mapped by the same
+# warp (~8 more minutes of encoding once).
+#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
 # CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
 # once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
 set -euo pipefail
@@ -32,10 +36,26 @@ if [ -z "$BIN" ]; then
   BIN=target/release/ellitrack
 fi
 mkdir -p "$CLIPS" "$OUT"
+WARP=
+if [ "${UAV_WARP:-0}" = 1 ]; then
+  cargo build --release --quiet --example warp
+  WARP=target/release/examples/warp
+fi
 encode() { # in out filter: re-encode the frames the select filter keeps, written atomically
   [ -s "$2" ] && return 0
   ffmpeg -loglevel error -y -i "$1" -vf "$3" -vsync 0 -c:v libx264 -crf 12 -pix_fmt yuv420p "$2.part.mp4"
   mv "$2.part.mp4" "$2"
+}
+warped() { # name clip gt tag roll_deg_per_frame zoom_amp zoom_period (appends the name)
+  local out=$CLIPS/$1-$4.mp4 size rate
+  names+=("$1-$4")
+  [ -s "$out" ] && [ -s "$CLIPS/$1-$4.txt" ] && return 0
+  size=$(ffprobe -v error -select_streams v:0 -show_entries stream=width,height -of csv=p=0:s=x "$2")
+  rate=$(ffprobe -v error -select_streams v:0 -show_entries stream=r_frame_rate -of csv=p=0 "$2")
+  "$WARP" "$2" "$3" "$CLIPS/$1-$4.txt" "$5" "$6" "$7" |
+    ffmpeg -loglevel error -y -f rawvideo -pix_fmt bgr24 -s "$size" -r "$rate" -i - \
+      -c:v libx264 -crf 12 -pix_fmt yuv420p "$out.part.mp4"
+  mv "$out.part.mp4" "$out"
 }
 names=()
 make_variants() { # name clip gt (appends the variants' names to names)
@@ -72,6 +92,10 @@ make_variants() { # name clip gt (appends the variants' names to names)
     encode "$clip" "$CLIPS/$name-d.mp4" "fps=fps=2*($rate)"
     awk '{ print; print }' "$gt" > "$CLIPS/$name-d.txt"
     names+=("$name-d")
+  fi
+  if [ "${UAV_WARP:-0}" = 1 ]; then
+    warped "$name" "$clip" "$gt" r 0.25 0 0
+    warped "$name" "$clip" "$gt" z 0 0.5 300
   fi
 }
 for d in "$DATA"/uav/*/; do
