@@ -77,6 +77,12 @@ impl BBox {
         self.x >= 0.0 && self.y >= 0.0 && self.x + self.w <= width && self.y + self.h <= height
     }
 
+    /// True when the box lies inside a `width × height` image at least `margin` px from each of
+    /// its edges.
+    pub fn clear_of_edge(&self, width: f64, height: f64, margin: f64) -> bool {
+        self.x >= margin && self.y >= margin && self.x + self.w <= width - margin && self.y + self.h <= height - margin
+    }
+
     /// True when all four numbers are finite and the size is positive.
     pub fn is_valid(&self) -> bool {
         [self.x, self.y, self.w, self.h].iter().all(|v| v.is_finite()) && self.w > 0.0 && self.h > 0.0

@@ -519,6 +519,7 @@ impl Lifecycle {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
                 if (self.adrift && !self.reacquires(e.as_ref()))
+                    || (u.restart && !restarts_clear_of_edge(&d.bbox, view.width, view.height))
                     || (u.restart && self.rivalled(fe, view, &d, e.as_ref(), &[])?)
                 {
                     u = Use { verified: false, restart: false, strong: false, ..u };
@@ -694,8 +695,8 @@ impl Lifecycle {
     }
 
     /// Repeated confident detections that contradict the set: the model was violated (a
-    /// manoeuvre beyond the bound, a camera jump). Starts again on the best detection wholly in
-    /// the frame, if the memory vouches for it.
+    /// manoeuvre beyond the bound, a camera jump). Starts again on the best detection clear of
+    /// the frame's edge ([`restarts_clear_of_edge`]), if the memory vouches for it.
     fn reset_on_outliers(
         &mut self,
         fe: &mut dyn FrontEnd,
@@ -705,7 +706,7 @@ impl Lifecycle {
     ) -> Result<Option<Step>> {
         let Some(d) = candidates
             .iter()
-            .filter(|d| d.bbox.inside(view.width, view.height))
+            .filter(|d| restarts_clear_of_edge(&d.bbox, view.width, view.height))
             .max_by(|a, b| a.score.total_cmp(&b.score))
             .copied()
         else {
@@ -807,6 +808,20 @@ impl Lifecycle {
         (estimate, compare)
     }
 }
+
+/// A restart (or a re-acquisition) starts the set on its box's centre with σ for its size, so its
+/// box must hold the whole target. A match found only among boxes wholly in the frame that lies
+/// against the frame's edge (within [`RESTART_EDGE_MARGIN_PX`]) may be the visible part of a
+/// target partly out of view, the best box the search could place there rather than where the
+/// target is: its peak is on the edge of where it was searched for, as a cut-off peak is. Such a
+/// box restarts nothing (with a zoom pushing a car out of Car1's view, the restart's centre was
+/// 17 px off). `width × height`: the frame's size.
+pub fn restarts_clear_of_edge(b: &BBox, width: f64, height: f64) -> bool {
+    b.clear_of_edge(width, height, RESTART_EDGE_MARGIN_PX)
+}
+
+/// How far from the frame's edge a restart's box must lie, px.
+const RESTART_EDGE_MARGIN_PX: f64 = 1.0;
 
 #[cfg(test)]
 mod tests {
@@ -1352,6 +1367,33 @@ mod tests {
         assert_eq!(s.status, Reset);
         assert_eq!(fe.starts.last().map(|s| s.1), Some(Reset));
         assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, Update);
+    }
+
+    /// A restart starts the set on its box's centre, so the box must hold the whole target: a
+    /// verified detection whose box lies against the frame's edge (a car partly out of view,
+    /// found by its visible part) restarts nothing, neither as evidence back after `uncertain`
+    /// nor as repeated outliers; the track stays `uncertain`. The same box 2 px inside restarts
+    /// it (without the rule the first one would: the test can fail).
+    #[test]
+    fn a_restart_needs_a_box_clear_of_the_frames_edge() {
+        let mut cfg = Config::default();
+        cfg.tracking.uncertain_after_misses = 4;
+        let mut fe = Script { verify: false, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        let v = view(640.0);
+        use TrackStatus::*;
+        for _ in 0..5 {
+            frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+        }
+        assert!(lc.uncertain());
+        fe.verify = true;
+        let edge = det(W / 2.0, 200.0);
+        assert_eq!(edge.bbox.x, 0.0);
+        let statuses: Vec<_> = (0..4).map(|_| frame(&mut lc, &mut fe, &v, vec![edge]).status).collect();
+        assert!(statuses.iter().all(|&st| st == Uncertain), "{statuses:?}");
+        assert_eq!(fe.starts.len(), 1, "no restart against the edge");
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(W / 2.0 + 2.0, 200.0)]).status, Reset);
+        assert_eq!(fe.starts.len(), 2);
     }
 
     /// A detector drifting 2.5 px a frame off a car that stands still, while the memory's peak

@@ -19,7 +19,7 @@ use crate::io::video::Frame;
 use crate::vision::detect::{self, DetectInput, Detector};
 use crate::vision::egomotion::EgoMotion;
 use crate::vision::memory::Memory;
-use lifecycle::{FrontEnd, Lifecycle, Step, View};
+use lifecycle::{restarts_clear_of_edge, FrontEnd, Lifecycle, Step, View};
 use nalgebra::Vector2;
 use opencv::core::Mat;
 use opencv::imgproc;
@@ -235,8 +235,8 @@ impl Tracker {
     /// No longer vouched for: the anchor in every pose, at `uncertain_search_scales` × the
     /// tracked size, in the gate widened by the box on each side (the detector may have drifted
     /// off the target, or the target turned away from the anchor's pose). A match of at least
-    /// `reacquire_min_score`, wholly in the frame and with the first frame's colours, turns the
-    /// anchor to it and is a candidate.
+    /// `reacquire_min_score`, clear of the frame's edge ([`lifecycle::restarts_clear_of_edge`])
+    /// and with the first frame's colours, turns the anchor to it and is a candidate.
     fn search_around(&mut self, input: &DetectInput<'_>, gate: &Gate) -> Result<Option<Detection>> {
         let scales = &self.cfg.tracking.uncertain_search_scales;
         if scales.is_empty() {
@@ -247,7 +247,7 @@ impl Tracker {
         let Some(found) = self.memory.search_poses(input, &window, size, scales)? else { return Ok(None) };
         let b = BBox::from_centre(found.centre.x, found.centre.y, found.size.0, found.size.1);
         let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
-        if found.score < self.cfg.detector.reacquire_min_score || !b.inside(w, h) {
+        if found.score < self.cfg.detector.reacquire_min_score || !restarts_clear_of_edge(&b, w, h) {
             return Ok(None);
         }
         if !self.memory.has_first_colours(input, &b)? {
@@ -260,7 +260,8 @@ impl Tracker {
     /// may re-acquire, by a whole-frame search scoring at least `reacquire_min_score`: a motion
     /// blob would replace the learned appearance by whatever moved. Without one (no `--init-box`),
     /// the largest blob that stayed near the same place for `acquire_frames` frames (motion, or
-    /// colour for the colour detector). Candidates must lie wholly inside the frame.
+    /// colour for the colour detector). Candidates must lie wholly inside the frame, a
+    /// re-acquisition's clear of its edge ([`lifecycle::restarts_clear_of_edge`]).
     fn acquire(&mut self, input: &DetectInput<'_>) -> Result<Option<Detection>> {
         let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
         let inside = |d: &Detection| d.bbox.inside(w, h);
@@ -273,7 +274,8 @@ impl Tracker {
             // and, as for any restart with `restart_unique`, no look-alike as good: lost, the
             // window the target could be in is the whole frame.
             let found = self.memory.search_frame(self.detector.as_mut(), input)?;
-            for d in found.into_iter().filter(|d| d.score >= self.cfg.detector.reacquire_min_score && inside(d)) {
+            let clear = |d: &Detection| restarts_clear_of_edge(&d.bbox, w, h);
+            for d in found.into_iter().filter(|d| d.score >= self.cfg.detector.reacquire_min_score && clear(d)) {
                 if self.memory.has_first_colours(input, &d.bbox)? {
                     return Ok((!self.rivalled_in_frame(input, &d)?).then_some(d));
                 }
