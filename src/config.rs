@@ -196,6 +196,10 @@ pub struct DetectorConfig {
     pub dcf_scale_step: f64,
     /// The scale filter runs every this many frames (1 = every frame).
     pub dcf_scale_every: u32,
+    /// Samples of the aspect filter (odd; 1 = the seed's aspect kept) and the ratio of
+    /// width-to-height ratios between them; it runs with the scale filter, at the size found.
+    pub dcf_aspects: u32,
+    pub dcf_aspect_step: f64,
     /// The correlation filter turns its window with the camera's roll once the roll summed over
     /// its memory (1 / `dcf_learning_rate` frames) reaches this many degrees: a sustained roll
     /// its learning cannot absorb (0: every measured roll; above 360: never).
@@ -248,6 +252,8 @@ impl Default for DetectorConfig {
             dcf_scales: 17,
             dcf_scale_step: 1.02,
             dcf_scale_every: 1,
+            dcf_aspects: 1,
+            dcf_aspect_step: 1.05,
             dcf_follow_roll_deg: 7.5,
             dcf_small_target_px: 15.0,
             dcf_small_window_px: 64.0,
@@ -704,6 +710,10 @@ impl DetectorConfig {
             return Err(c.bad("detector.dcf_scales", format!("must be in 1…65, got {}", self.dcf_scales)));
         }
         c.within("detector.dcf_scale_step", self.dcf_scale_step, 1.0, 1.5, "1…1.5")?;
+        if self.dcf_aspects == 0 || self.dcf_aspects > 65 {
+            return Err(c.bad("detector.dcf_aspects", format!("must be in 1…65, got {}", self.dcf_aspects)));
+        }
+        c.within("detector.dcf_aspect_step", self.dcf_aspect_step, 1.0, 1.5, "1…1.5")?;
         c.non_negative("detector.dcf_small_target_px", self.dcf_small_target_px)?;
         c.within("detector.dcf_small_window_px", self.dcf_small_window_px, 16.0, 512.0, "16…512")?;
         c.non_negative("detector.dcf_follow_roll_deg", self.dcf_follow_roll_deg)?;

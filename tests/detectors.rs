@@ -182,19 +182,20 @@ fn correlation_filter_follows_a_ten_pixel_vehicle_not_the_road() {
     assert!(err > 5.0, "without it: {err:.2} px off (expected to be left behind with the road)");
 }
 
-/// A textured 40×30 px car approaching: it grows 3% a frame about its centre (which drifts 1 px
-/// right a frame) over a differently textured, still background. Rendered directly, so the
-/// true size is known on every frame.
-fn approaching_car_frame(k: usize) -> (Mat, Mat, Vector2<f64>, f64) {
+/// A textured car, 40×30 px times `start` in the first frame, its width and height then scaled
+/// by `growth.0` and `growth.1` a frame about its centre (which drifts 1 px right a frame), over
+/// a differently textured, still background. Rendered directly, so the true size (w, h, last)
+/// is known on every frame.
+fn stretched_car_frame(k: usize, start: f64, growth: (f64, f64)) -> (Mat, Mat, Vector2<f64>, (f64, f64)) {
     use opencv::prelude::*;
     let (w, h) = (320, 240);
-    let s = 1.03f64.powi(k as i32);
+    let (sx, sy) = (start * growth.0.powi(k as i32), start * growth.1.powi(k as i32));
     let (cx, cy) = (120.0 + k as f64, 120.0);
     let mut grey =
         Mat::new_rows_cols_with_default(h, w, opencv::core::CV_8UC1, opencv::core::Scalar::all(0.0)).unwrap();
     for y in 0..h {
         for x in 0..w {
-            let (u, v) = ((x as f64 + 0.5 - cx) / s, (y as f64 + 0.5 - cy) / s);
+            let (u, v) = ((x as f64 + 0.5 - cx) / sx, (y as f64 + 0.5 - cy) / sy);
             let val = if u.abs() <= 20.0 && v.abs() <= 15.0 {
                 // The car: blobs and bars that scale with it.
                 150.0 + 45.0 * (u / 3.0).sin() * (v / 4.0).cos() + 35.0 * ((u - v) / 6.0).sin()
@@ -207,23 +208,30 @@ fn approaching_car_frame(k: usize) -> (Mat, Mat, Vector2<f64>, f64) {
     }
     let mut bgr = Mat::default();
     imgproc::cvt_color(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR, 0).unwrap();
-    (bgr, grey, Vector2::new(cx, cy), 40.0 * s)
+    (bgr, grey, Vector2::new(cx, cy), (40.0 * sx, 30.0 * sy))
 }
 
-/// Closed loop over the approaching car (gate on the previous answer, every answer accepted,
-/// `end_frame` called as the tracker does): the width the detector ends with ÷ the true width,
-/// and its size doubt.
+/// [`follow_stretched_car`] over the car approaching at 3% a frame from 40×30 px: the width the
+/// detector ends with ÷ the true width, and its size doubt.
 fn follow_approaching_car(cfg: DetectorConfig, frames: usize) -> (f64, f64) {
+    let (rw, _, doubt) = follow_stretched_car(cfg, 1.0, (1.03, 1.03), frames);
+    (rw, doubt)
+}
+
+/// Closed loop over [`stretched_car_frame`]'s car (gate on the previous answer, every answer
+/// accepted, `end_frame` called as the tracker does): the box's width and height at the end ÷
+/// the true ones, and the size doubt.
+fn follow_stretched_car(cfg: DetectorConfig, start: f64, growth: (f64, f64), frames: usize) -> (f64, f64, f64) {
     let mut d = Dcf::new(cfg);
     let still = ellitrack::geometry::Affine2::identity();
-    let (img, grey, c0, w0) = approaching_car_frame(0);
+    let (img, grey, c0, (w0, h0)) = stretched_car_frame(0, start, growth);
     let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 };
-    d.seed(&input, &BBox::from_centre(c0.x, c0.y, w0, w0 * 0.75)).unwrap();
+    d.seed(&input, &BBox::from_centre(c0.x, c0.y, w0, h0)).unwrap();
     d.end_frame(&input).unwrap();
-    let (mut at, mut width) = (c0, w0);
+    let (mut at, mut size) = (c0, (w0, h0));
     for k in 1..frames {
-        let (img, grey, _, w) = approaching_car_frame(k);
-        width = w;
+        let (img, grey, _, s) = stretched_car_frame(k, start, growth);
+        size = s;
         let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 };
         let gate = Gate { centre: at, half: Vector2::repeat(GATE_HALF_PX) };
         if let Some(det) = d.detect(&input, Some(&gate)).unwrap().first() {
@@ -232,7 +240,29 @@ fn follow_approaching_car(cfg: DetectorConfig, frames: usize) -> (f64, f64) {
         }
         d.end_frame(&input).unwrap();
     }
-    (d.box_size().0 / width, d.size_doubt())
+    let (bw, bh) = d.box_size();
+    (bw / size.0, bh / size.1, d.size_doubt())
+}
+
+#[test]
+fn the_aspect_filter_follows_a_car_that_narrows_part_of_the_way() {
+    // 25 frames narrowing 2% a frame at a constant height (a car turning from its side towards
+    // its rear): it ends 0.98^24 = 0.616 of its first width, 24.6 × 30 px.
+    let narrowing = (0.98, 1.0);
+    let truth = 0.98f64.powi(24).ln();
+    // The scale filter alone keeps the first box's aspect: box ÷ truth is 1 / 0.616 in aspect.
+    let (rw, rh, _) = follow_stretched_car(DetectorConfig::default(), 1.0, narrowing, 25);
+    assert!(((rw / rh).ln() + truth).abs() < 1e-9, "scale only: width {rw:.3}, height {rh:.3}");
+    // With the aspect filter (9 samples 5% apart) the box's aspect moves towards the truth's,
+    // though, like DSST's scale, it lags: at least a quarter of the way (in log), the height
+    // still within 5%.
+    let with_aspect = DetectorConfig { dcf_aspects: 9, dcf_aspect_step: 1.05, ..DetectorConfig::default() };
+    let (rw, rh, _) = follow_stretched_car(with_aspect.clone(), 1.0, narrowing, 25);
+    let followed = 1.0 + (rw / rh).ln() / truth;
+    assert!(followed > 0.25 && (rh - 1.0).abs() < 0.05, "aspect filter: width {rw:.3}, height {rh:.3}");
+    // A car that keeps its size keeps its box (no aspect drift): both sides within 2%.
+    let (rw, rh, _) = follow_stretched_car(with_aspect, 1.0, (1.0, 1.0), 25);
+    assert!((rw - 1.0).abs() < 0.02 && (rh - 1.0).abs() < 0.02, "still car: width {rw:.3}, height {rh:.3}");
 }
 
 #[test]

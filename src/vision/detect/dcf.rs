@@ -28,6 +28,12 @@
 //! - **Scale.** A separate one-dimensional filter over `dcf_scales` samples of the target at
 //!   scales `dcf_scale_step^i` around the current one (DSST's scale filter), taken every
 //!   `dcf_scale_every` frames at the new position; its peak is the size change, used as it is.
+//! - **Aspect** (`dcf_aspects` > 1; off by default). The same kind of filter over samples whose
+//!   width-to-height ratio differs by `dcf_aspect_step^i` at a constant area, run after the scale
+//!   filter at the size it found: the box follows a car turning from its side to its rear part
+//!   of the way (it lags as the scale filter does). Over the aerial stand-ins it made more
+//!   claims miss than it mended (README, "Real aerial footage"), so the box keeps the seed's
+//!   aspect unless asked.
 //! - **Size doubt.** The scale filter learns at the sizes it estimated, so once behind it keeps
 //!   preferring the size it lags at (a car approaching fast keeps a box on its front half). The
 //!   growth of what is in the box, measured by points tracked on it since the previous frame
@@ -87,6 +93,10 @@ const FLOW_MIN_SIDE_PX: f64 = 16.0;
 /// frame on a 35 px car at night; more on a 20 px box, whose points are a px or two apart).
 const FLOW_CLEAR_GROWTH: f64 = 0.01;
 const FLOW_CLEAR_ERRORS: f64 = 3.0;
+/// Range the aspect (width-to-height ratio against the seed's) is kept in: a car seen from its
+/// side and then from its rear changes it about 2.5 times.
+const ASPECT_RANGE: (f64, f64) = (0.25, 4.0);
+
 /// Range the size doubt is kept in (beyond it the bound is far wider than the frame anyway).
 const DOUBT_RANGE: (f64, f64) = (0.125, 8.0);
 
@@ -203,7 +213,10 @@ struct ScaleFilter {
     n: usize,
     /// Spectral bins kept, `n/2 + 1`.
     bins_kept: usize,
-    factors: Vec<f64>,
+    /// The ratio between neighbouring samples, and each sample's factors on the box's width and
+    /// height ([`Stretch`]).
+    step: f64,
+    factors: Vec<(f64, f64)>,
     window: Vec<f32>,
     /// Sample grid (px) and its feature length.
     sw: usize,
@@ -239,12 +252,29 @@ const SCALE_MODEL_AREA: f64 = 512.0;
 /// Features transformed together by the scale filter's DFT (a block stays in the L1 cache).
 const SCALE_DFT_BLOCK: usize = 64;
 
+/// How the samples of a [`ScaleFilter`] differ: in size (both sides by the factor: DSST's scale
+/// filter), or in aspect (the width by its square root, the height by the inverse: the area kept,
+/// the width-to-height ratio changed by the factor — a car turning from its side to its rear).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stretch {
+    Size,
+    Aspect,
+}
+
 impl ScaleFilter {
-    fn new(n: usize, step: f64, base_w: f64, base_h: f64, bins: usize) -> Result<Self> {
+    fn new(n: usize, step: f64, base_w: f64, base_h: f64, bins: usize, stretch: Stretch) -> Result<Self> {
         let n = n.max(3) | 1;
         let half = (n / 2) as i32;
         let bins_kept = n / 2 + 1;
-        let factors = (0..n as i32).map(|i| step.powi(i - half)).collect();
+        let factors = (0..n as i32)
+            .map(|i| {
+                let f = step.powi(i - half);
+                match stretch {
+                    Stretch::Size => (f, f),
+                    Stretch::Aspect => (f.sqrt(), 1.0 / f.sqrt()),
+                }
+            })
+            .collect();
         let window = (0..n).map(|i| hann(i, n) as f32).collect();
         let k = (SCALE_MODEL_AREA / (base_w * base_h).max(1.0)).sqrt().min(1.0);
         let (sw, sh) = (((base_w * k).floor() as usize).max(4), ((base_h * k).floor() as usize).max(4));
@@ -271,6 +301,7 @@ impl ScaleFilter {
         Ok(Self {
             n,
             bins_kept,
+            step,
             factors,
             window,
             sw,
@@ -294,9 +325,9 @@ impl ScaleFilter {
         })
     }
 
-    /// Samples the target at `centre` with size `size × factor_i` into `spec` (spectra along the
-    /// scale index, bin-major). Sample i sits at index (i − (n−1)/2) mod n, so the current scale
-    /// is index 0.
+    /// Samples the target at `centre` with size `size` × sample i's factors into `spec` (spectra
+    /// along the scale index, bin-major). Sample i sits at index (i − (n−1)/2) mod n, so the
+    /// current size is index 0.
     #[allow(clippy::too_many_arguments)]
     fn sample(
         &mut self,
@@ -310,8 +341,8 @@ impl ScaleFilter {
         let (n, half, dim) = (self.n, self.n / 2, self.dim);
         let level = Pyramid::level_for((size.0 / self.sw as f64).min(size.1 / self.sh as f64));
         for i in 0..n {
-            let f = self.factors[i];
-            pyr.sample(grey, centre, angle, (size.0 * f, size.1 * f), (self.sw, self.sh), level, &mut self.patch_m)?;
+            let (fx, fy) = self.factors[i];
+            pyr.sample(grey, centre, angle, (size.0 * fx, size.1 * fy), (self.sw, self.sh), level, &mut self.patch_m)?;
             // Resampling blurs the wider samples more; a common blur on top makes the samples
             // differ in scale only (otherwise a model blurred by averaging prefers wide ones).
             // As imgproc::gaussian_blur(…, SCALE_SAMPLE_BLUR, BORDER_REPLICATE), bit for bit: its
@@ -352,7 +383,8 @@ impl ScaleFilter {
         }
     }
 
-    /// Relative scale change of the sampled target: the response's peak, refined by a parabola.
+    /// Relative change of the sampled target (its size, or its width-to-height ratio): the
+    /// response's peak, refined by a parabola, as a power of the step.
     fn estimate(&mut self) -> f64 {
         let (n, dim) = (self.n, self.dim);
         for k in 0..self.bins_kept {
@@ -371,8 +403,7 @@ impl ScaleFilter {
         let sub = super::parabola_vertex(l, c, r);
         let half = n / 2;
         let index = if best <= half { best as f64 } else { best as f64 - n as f64 } + sub;
-        let step = self.factors[half + 1];
-        step.powf(index)
+        self.step.powf(index)
     }
 }
 
@@ -524,8 +555,9 @@ pub struct Dcf {
     base_h: f64,
     /// Native px per model px at scale 1.
     native_per_model: f64,
-    /// Current size relative to the seed.
+    /// Current size relative to the seed, and width-to-height ratio relative to the seed's.
     scale: f64,
+    aspect: f64,
     channels: usize,
     /// Small-target model (see the module's docs): set at seeding.
     small: bool,
@@ -536,6 +568,8 @@ pub struct Dcf {
     hann: Vec<f32>,
     fft: Option<Fft2>,
     scale_filter: Option<ScaleFilter>,
+    /// The aspect filter (`dcf_aspects` > 1): as the scale filter, over width-to-height ratios.
+    aspect_filter: Option<ScaleFilter>,
     pyr: Pyramid,
     /// The colour frame's pyramid (small-target model).
     pyr_bgr: Pyramid,
@@ -546,8 +580,9 @@ pub struct Dcf {
     spec: Vec<Complex32>,
     resp: Vec<Complex32>,
     work: Vec<f32>,
-    /// Scale and PSR of the last detection, for [`Detector::accepted`].
+    /// Scale, aspect and PSR of the last detection, for [`Detector::accepted`].
     last_scale: f64,
+    last_aspect: f64,
     last_psr: f64,
     /// Frames detected since seeding, and whether this frame's detection ran the scale filter.
     frames: u64,
@@ -583,6 +618,7 @@ impl Dcf {
             base_h: 0.0,
             native_per_model: 1.0,
             scale: 1.0,
+            aspect: 1.0,
             channels,
             small: false,
             constraint: None,
@@ -592,6 +628,7 @@ impl Dcf {
             hann: Vec::new(),
             fft: None,
             scale_filter: None,
+            aspect_filter: None,
             pyr: Pyramid::default(),
             pyr_bgr: Pyramid::default(),
             patch_m: Mat::default(),
@@ -601,6 +638,7 @@ impl Dcf {
             resp: Vec::new(),
             work: Vec::new(),
             last_scale: 1.0,
+            last_aspect: 1.0,
             last_psr: 0.0,
             frames: 0,
             scaled_now: false,
@@ -623,7 +661,14 @@ impl Dcf {
 
     /// Current box size in px.
     pub fn box_size(&self) -> (f64, f64) {
-        (self.base_w * self.scale, self.base_h * self.scale)
+        self.size_at(self.scale, self.aspect)
+    }
+
+    /// The box size at relative `scale` and `aspect` (the seed's box at 1, 1): the aspect
+    /// stretches the width by its square root and shrinks the height by as much.
+    fn size_at(&self, scale: f64, aspect: f64) -> (f64, f64) {
+        let r = aspect.sqrt();
+        (self.base_w * scale * r, self.base_h * scale / r)
     }
 
     /// True when the last accepted detection was confident enough to learn from.
@@ -652,6 +697,27 @@ impl Dcf {
 
     pub fn learned_last(&self) -> bool {
         self.last_psr >= self.cfg.dcf_update_min_psr && self.cfg.dcf_learning_rate > 0.0
+    }
+
+    /// A scale or aspect filter of `samples` samples `step` apart, learnt from `bbox` (centred on
+    /// `centre`); `None` when it is off (one sample, or a step of 1).
+    fn stretch_filter(
+        &mut self,
+        input: &DetectInput<'_>,
+        centre: Vector2<f64>,
+        bbox: &BBox,
+        samples: u32,
+        step: f64,
+        stretch: Stretch,
+    ) -> Result<Option<ScaleFilter>> {
+        if samples <= 1 || step <= 1.0 {
+            return Ok(None);
+        }
+        let bins = self.cfg.dcf_orientations as usize;
+        let mut f = ScaleFilter::new(samples as usize, step, bbox.w, bbox.h, bins, stretch)?;
+        f.sample(&mut self.pyr, input.grey, centre, self.roll, (bbox.w, bbox.h), bins)?;
+        f.learn(1.0);
+        Ok(Some(f))
     }
 
     /// Features of the window centred on `centre` (image px) at relative scale `s`, into
@@ -951,6 +1017,7 @@ impl Detector for Dcf {
         };
         self.last_psr = best.psr;
         self.last_scale = self.scale;
+        self.last_aspect = self.aspect;
         self.scaled_now = self.frames.is_multiple_of(self.cfg.dcf_scale_every as u64);
         self.frames += 1;
         let centre = gate.centre + best.shift;
@@ -959,6 +1026,13 @@ impl Detector for Dcf {
         if let (true, Some(sf)) = (self.scaled_now, self.scale_filter.as_mut()) {
             sf.sample(&mut self.pyr, input.grey, centre, self.roll, size, bins)?;
             self.last_scale = self.scale * sf.estimate();
+        }
+        // The aspect at the new size (the two searches in turn, each one-dimensional).
+        let sized = self.size_at(self.last_scale, self.aspect);
+        if let (true, Some(af)) = (self.scaled_now, self.aspect_filter.as_mut()) {
+            af.sample(&mut self.pyr, input.grey, centre, self.roll, sized, bins)?;
+            let (lo, hi) = ASPECT_RANGE;
+            self.last_aspect = (self.aspect * af.estimate()).clamp(lo, hi);
         }
         self.doubt_next = self.doubt;
         if let Some(pb) = self.prev_box.as_ref() {
@@ -977,7 +1051,7 @@ impl Detector for Dcf {
         if best.psr < needed {
             return Ok(Vec::new());
         }
-        let (w, h) = (self.base_w * self.last_scale, self.base_h * self.last_scale);
+        let (w, h) = self.size_at(self.last_scale, self.last_aspect);
         Ok(vec![Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score: best.psr }])
     }
 
@@ -1013,6 +1087,8 @@ impl Detector for Dcf {
         self.base_h = bbox.h;
         self.scale = 1.0;
         self.last_scale = 1.0;
+        self.aspect = 1.0;
+        self.last_aspect = 1.0;
         let (mw, mh) = (self.mw, self.mh);
         let n = mw * mh;
         self.hann = (0..n).map(|i| (hann(i % mw, mw) * hann(i / mw, mh)) as f32).collect();
@@ -1036,17 +1112,13 @@ impl Detector for Dcf {
             Constraint::new(support_mask(mw, mh, bw, bh), self.channels)
         });
         let (cx, cy) = bbox.centre();
-        self.extract(input, Vector2::new(cx, cy), 1.0)?;
+        let centre = Vector2::new(cx, cy);
+        self.extract(input, centre, 1.0)?;
         self.learn(1.0);
-        let bins = self.cfg.dcf_orientations as usize;
-        self.scale_filter = if self.cfg.dcf_scales > 1 && self.cfg.dcf_scale_step > 1.0 {
-            let mut sf = ScaleFilter::new(self.cfg.dcf_scales as usize, self.cfg.dcf_scale_step, bbox.w, bbox.h, bins)?;
-            sf.sample(&mut self.pyr, input.grey, Vector2::new(cx, cy), self.roll, (bbox.w, bbox.h), bins)?;
-            sf.learn(1.0);
-            Some(sf)
-        } else {
-            None
-        };
+        let (scales, aspects) = (self.cfg.dcf_scales, self.cfg.dcf_aspects);
+        let (scale_step, aspect_step) = (self.cfg.dcf_scale_step, self.cfg.dcf_aspect_step);
+        self.scale_filter = self.stretch_filter(input, centre, bbox, scales, scale_step, Stretch::Size)?;
+        self.aspect_filter = self.stretch_filter(input, centre, bbox, aspects, aspect_step, Stretch::Aspect)?;
         Ok(())
     }
 
@@ -1073,6 +1145,7 @@ impl Detector for Dcf {
         // The scale filter's estimate is taken as it is (as in DSST): smoothing it would make the
         // filter learn at a lagging size and lock the size in.
         self.scale = self.last_scale;
+        self.aspect = self.last_aspect;
         self.doubt = self.doubt_next;
         let (w, h) = self.box_size();
         self.box_now = Some(BBox::from_centre(det.centre.x, det.centre.y, w, h));
@@ -1089,6 +1162,10 @@ impl Detector for Dcf {
             // (centred on the old size) biases the filter towards "no change".
             sf.sample(&mut self.pyr, input.grey, det.centre, self.roll, size, bins)?;
             sf.learn(rate);
+        }
+        if let (true, Some(af)) = (self.scaled_now, self.aspect_filter.as_mut()) {
+            af.sample(&mut self.pyr, input.grey, det.centre, self.roll, size, bins)?;
+            af.learn(rate);
         }
         Ok(())
     }
@@ -1355,7 +1432,7 @@ mod tests {
     #[test]
     fn scale_dft_equals_the_fft_of_each_feature_row() {
         let (n, dim) = (17, 150);
-        let sf = ScaleFilter::new(n, 1.02, 40.0, 30.0, 6).unwrap();
+        let sf = ScaleFilter::new(n, 1.02, 40.0, 30.0, 6, Stretch::Size).unwrap();
         let samples: Vec<f32> = (0..n * dim).map(|i| (i * 37 % 101) as f32 / 50.0 - 1.0).collect();
         let mut spec = vec![Complex32::default(); dim * sf.bins_kept];
         scale_dft(&samples, n, dim, sf.bins_kept, &sf.dft_re, &sf.dft_im, &mut spec);
