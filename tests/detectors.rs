@@ -275,6 +275,17 @@ fn correlation_filter_doubts_a_box_that_lags_an_approaching_car() {
     assert!((ratio * doubt - 1.0).abs() < 0.05, "box ÷ true width {ratio:.3}, doubt {doubt:.3}");
 }
 
+#[test]
+fn the_size_doubt_measures_a_small_car_that_approaches() {
+    // The same car starting at 12 × 9 px, 3% a frame for 25 frames: it ends 24.4 × 18.3 px. The
+    // scale filter on a box this small lags far behind (its box ends under 0.7 of the truth);
+    // the points' flow, measured on boxes of 8 px or more, gives the doubt: box × doubt is the
+    // true width within 10%.
+    let (ratio, _, doubt) = follow_stretched_car(DetectorConfig::default(), 0.3, (1.03, 1.03), 25);
+    assert!(ratio < 0.7, "the scale filter is expected to lag here: box ÷ true width {ratio:.3}");
+    assert!((ratio * doubt - 1.0).abs() < 0.1, "box ÷ true width {ratio:.3}, doubt {doubt:.3}");
+}
+
 /// A grey texture of blobs a few px across (uniform noise blurred by `blur` px, stretched to
 /// about ±40 around 120), `w`×`h`.
 fn blob_texture(seed: u64, w: i32, h: i32, blur: f64) -> Mat {

@@ -37,9 +37,9 @@
 //! - **Size doubt.** The scale filter learns at the sizes it estimated, so once behind it keeps
 //!   preferring the size it lags at (a car approaching fast keeps a box on its front half). The
 //!   growth of what is in the box, measured by points tracked on it since the previous frame
-//!   ([`crate::vision::flowscale`], which learns nothing), accumulated over the track and divided
-//!   by the box's own growth, is the *size doubt* D: about how many times larger than the box the
-//!   target now is. It does not move the box (that trades honest bounds for overlap on the
+//!   (boxes of 8 px or more; [`crate::vision::flowscale`], which learns nothing), accumulated
+//!   over the track and divided by the box's own growth, is the *size doubt* D: about how many
+//!   times larger than the box the target now is. It does not move the box (that trades honest bounds for overlap on the
 //!   aerial clips); the tracker widens the bound by it ([`Detector::size_doubt`]).
 //!
 //! Pixel convention as in [`super::appearance`]: a box's centre is `x + w/2`; OpenCV pixel indices
@@ -85,9 +85,11 @@ const ADMM_ITERATIONS: usize = 4;
 const ADMM_MU: f64 = 1.0;
 const ADMM_BETA: f64 = 3.0;
 const ADMM_MU_MAX: f64 = 4.0;
-/// Shortest box side (px) whose points' flow gives a scale change: below it the points are a
-/// pixel or two apart.
-const FLOW_MIN_SIDE_PX: f64 = 16.0;
+/// Shortest box side (px) whose points' flow gives a scale change. Down to 8 px the grid's points
+/// still span pairs `MIN_PAIR_PX` (4 px) apart in both directions; a small target's box is the
+/// one that lags most (a 12 px car approaching ends with a box 0.6 of its size), so its doubt
+/// is the one most needed.
+const FLOW_MIN_SIDE_PX: f64 = 8.0;
 /// Growth per frame (log) the point flow must show to count for the size doubt, and how many of
 /// its own standard errors: below that the estimate is within its noise and bias (about 0.5% a
 /// frame on a 35 px car at night; more on a 20 px box, whose points are a px or two apart).
