@@ -278,6 +278,9 @@ pub struct EgoMotionConfig {
     pub refine_radius_px: f64,
     /// Lowest NCC score of a background patch that counts in the fine stage.
     pub min_patch_score: f64,
+    /// Patches the camera's roll is fitted to: the translation's `refine_patches` and the next
+    /// ones out, this many in all (at most `refine_patches` = the translation's alone).
+    pub roll_patches: u32,
 }
 
 impl Default for EgoMotionConfig {
@@ -290,6 +293,7 @@ impl Default for EgoMotionConfig {
             refine_patches: 12,
             refine_radius_px: 3.0,
             min_patch_score: 0.6,
+            roll_patches: 12,
         }
     }
 }

@@ -13,9 +13,10 @@
 //!
 //! The estimate's error enters the filter's process bound as `filter.ego_bound_px`.
 //!
-//! The same patches give the camera's **roll** ([`CameraMotion::roll_rad`]): a drone that turns
-//! its view turns the target's appearance, which the correlation filter compensates (its window
-//! turned with the view). The patches nearest the target already give the roll's effect on the
+//! The same patches (and the next ones out, with `roll_patches` above `refine_patches`: a turn
+//! moves a patch in proportion to its distance from the turn's centre) give the camera's
+//! **roll** ([`CameraMotion::roll_rad`]): a drone that turns its view turns the target's
+//! appearance, which the correlation filter compensates (its window turned with the view). The patches nearest the target already give the roll's effect on the
 //! target's position, so the motion handed to the filter stays a translation.
 
 use crate::config::EgoMotionConfig;
@@ -247,11 +248,16 @@ impl EgoMotion {
         rank_candidates(&mut cands, exclude);
         let mut shifts_x = Vec::with_capacity(n_patches);
         let mut shifts_y = Vec::with_capacity(n_patches);
-        let mut moved = Vec::with_capacity(n_patches);
-        for (_, rect) in cands.into_iter().take(n_patches) {
+        // The roll is fitted to these and the next ones out (`roll_patches` in all): a turn moves
+        // a patch in proportion to its distance from the turn's centre.
+        let n_roll = n_patches.max(self.cfg.roll_patches as usize);
+        let mut moved = Vec::with_capacity(n_roll);
+        for (k, (_, rect)) in cands.into_iter().take(n_roll).enumerate() {
             if let Some((dx, dy)) = self.patch_shift(grey, rect, &grid)? {
-                shifts_x.push(dx);
-                shifts_y.push(dy);
+                if k < n_patches {
+                    shifts_x.push(dx);
+                    shifts_y.push(dy);
+                }
                 let at = (rect.x as f64 + rect.width as f64 / 2.0, rect.y as f64 + rect.height as f64 / 2.0);
                 moved.push(Moved { at, shift: (dx, dy) });
             }
@@ -501,6 +507,35 @@ mod tests {
                 assert_eq!(patch_stddev(&m, rect).unwrap().to_bits(), sd[0].to_bits(), "{rect:?} in {w}x{h}");
             }
         }
+    }
+
+    /// A quarter degree a frame on a small, noisy frame (320 × 240, as vot13_car, with grey
+    /// noise of ±24 levels on each frame) is found within 25% on each of five frames with the
+    /// roll fitted to 48 patches (`roll_patches`); with the translation's nearest dozen alone (the
+    /// default) it is within their noise, so 0, on four of the five.
+    #[test]
+    fn a_slow_roll_on_a_small_noisy_frame_is_measured() {
+        use crate::vision::testing::{texture, turned};
+        use rand::Rng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut noisy = |m: &Mat| -> Mat {
+            let px = m.data_bytes().unwrap();
+            let v: Vec<u8> = px.iter().map(|&p| (p as i32 + rng.gen_range(-24..=24)).clamp(0, 255) as u8).collect();
+            Mat::new_rows_cols_with_data(m.rows(), m.cols(), &v).unwrap().clone_pointee()
+        };
+        let scene = texture(320, 240, 21, 2.0);
+        let target = BBox::from_centre(170.0, 120.0, 40.0, 26.0);
+        let views: Vec<Mat> =
+            (0..=5).map(|k| noisy(&turned(&scene, 0.25 * k as f64, (160.0, 120.0), (0.0, 0.0)))).collect();
+        let rolls = |roll_patches: u32| -> Vec<f64> {
+            let mut ego = EgoMotion::new(EgoMotionConfig { roll_patches, ..EgoMotionConfig::default() });
+            ego.update(&views[0], Some(&target)).unwrap();
+            views[1..].iter().map(|v| ego.update(v, Some(&target)).unwrap().roll_rad.to_degrees()).collect()
+        };
+        let wide = rolls(48);
+        assert!(wide.iter().all(|r| (r - 0.25).abs() < 0.25 * 0.25), "48 patches: {wide:?} for 0.25° a frame");
+        let near = rolls(12);
+        assert!(near.iter().filter(|&&r| r == 0.0).count() >= 3, "the nearest dozen: {near:?}");
     }
 
     /// The roll of a view turned by a known angle is found, with its sign, near the target;
