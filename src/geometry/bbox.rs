@@ -74,7 +74,7 @@ impl BBox {
 
     /// True when the whole box lies inside a `width × height` image.
     pub fn inside(&self, width: f64, height: f64) -> bool {
-        self.x >= 0.0 && self.y >= 0.0 && self.x + self.w <= width && self.y + self.h <= height
+        self.clear_of_edge(width, height, 0.0)
     }
 
     /// True when the box lies inside a `width × height` image at least `margin` px from each of

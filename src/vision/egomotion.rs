@@ -16,8 +16,9 @@
 //! The same patches (and the next ones out, with `roll_patches` above `refine_patches`: a turn
 //! moves a patch in proportion to its distance from the turn's centre) give the camera's
 //! **roll** ([`CameraMotion::roll_rad`]): a drone that turns its view turns the target's
-//! appearance, which the correlation filter compensates (its window turned with the view). The patches nearest the target already give the roll's effect on the
-//! target's position, so the motion handed to the filter stays a translation.
+//! appearance, which the correlation filter compensates (its window turned with the view). The
+//! patches nearest the target already give the roll's effect on the target's position, so the
+//! motion handed to the filter stays a translation.
 
 use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
