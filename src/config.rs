@@ -278,9 +278,17 @@ pub struct EgoMotionConfig {
     pub refine_radius_px: f64,
     /// Lowest NCC score of a background patch that counts in the fine stage.
     pub min_patch_score: f64,
-    /// Patches the camera's roll is fitted to: the translation's `refine_patches` and the next
-    /// ones out, this many in all (at most `refine_patches` = the translation's alone).
+    /// Patches the camera's roll is fitted to on a frame whose short side is `roll_reference_px`
+    /// or more: the translation's `refine_patches` and the next ones out, this many in all (at
+    /// most `refine_patches` = the translation's alone).
     pub roll_patches: u32,
+    /// Short side of the frame (px) below which the roll is fitted to more patches: a turn moves
+    /// a patch in proportion to its distance from the turn's centre, so the roll's standard error
+    /// from n patches a frame's side apart goes as 1 / (side·√n), and n grows as the side's
+    /// inverse square (`roll_patches` × (this ÷ short side)²) to keep it. 0 = off.
+    pub roll_reference_px: u32,
+    /// The most patches the roll is fitted to on a small frame (the cost of a match each).
+    pub roll_patches_max: u32,
 }
 
 impl Default for EgoMotionConfig {
@@ -294,6 +302,8 @@ impl Default for EgoMotionConfig {
             refine_radius_px: 3.0,
             min_patch_score: 0.6,
             roll_patches: 12,
+            roll_reference_px: 480,
+            roll_patches_max: 48,
         }
     }
 }

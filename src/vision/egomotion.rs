@@ -13,8 +13,9 @@
 //!
 //! The estimate's error enters the filter's process bound as `filter.ego_bound_px`.
 //!
-//! The same patches (and the next ones out, with `roll_patches` above `refine_patches`: a turn
-//! moves a patch in proportion to its distance from the turn's centre) give the camera's
+//! The same patches (and the next ones out, with `roll_patches` above `refine_patches` or on a
+//! frame smaller than `roll_reference_px`: a turn moves a patch in proportion to its distance
+//! from the turn's centre) give the camera's
 //! **roll** ([`CameraMotion::roll_rad`]): a drone that turns its view turns the target's
 //! appearance, which the correlation filter compensates (its window turned with the view). The
 //! patches nearest the target already give the roll's effect on the target's position, so the
@@ -251,7 +252,7 @@ impl EgoMotion {
         let mut shifts_y = Vec::with_capacity(n_patches);
         // The roll is fitted to these and the next ones out (`roll_patches` in all): a turn moves
         // a patch in proportion to its distance from the turn's centre.
-        let n_roll = n_patches.max(self.cfg.roll_patches as usize);
+        let n_roll = n_patches.max(roll_patch_count(&self.cfg, w.min(h)));
         let mut moved = Vec::with_capacity(n_roll);
         for (k, (_, rect)) in cands.into_iter().take(n_roll).enumerate() {
             if let Some((dx, dy)) = self.patch_shift(grey, rect, &grid)? {
@@ -460,6 +461,18 @@ fn roll(moved: &[Moved]) -> f64 {
     }
 }
 
+/// The patches the roll is fitted to on a frame whose short side is `short` px: `roll_patches`,
+/// times (`roll_reference_px` ÷ `short`)² on a smaller frame (the roll's standard error kept as
+/// the patches' distances shrink with the frame), at most `roll_patches_max`.
+fn roll_patch_count(cfg: &EgoMotionConfig, short: i32) -> usize {
+    let base = cfg.roll_patches as usize;
+    if cfg.roll_reference_px == 0 || short <= 0 || short as u32 >= cfg.roll_reference_px {
+        return base;
+    }
+    let grown = base as f64 * (cfg.roll_reference_px as f64 / short as f64).powi(2);
+    (grown.round() as usize).clamp(base, base.max(cfg.roll_patches_max as usize))
+}
+
 /// A patch of the previous frame centred `at` (px), found again `shift` px away.
 #[derive(Clone, Copy)]
 struct Moved {
@@ -511,9 +524,10 @@ mod tests {
     }
 
     /// A quarter degree a frame on a small, noisy frame (320 × 240, as vot13_car, with grey
-    /// noise of ±24 levels on each frame) is found within 25% on each of five frames with the
-    /// roll fitted to 48 patches (`roll_patches`); with the translation's nearest dozen alone (the
-    /// default) it is within their noise, so 0, on four of the five.
+    /// noise of ±24 levels on each frame) is found within 25% on each of five frames by the
+    /// default, which fits the roll to 12 × (480 / 240)² = 48 patches on a frame this small; with
+    /// the translation's nearest dozen alone (`roll_reference_px = 0`) it is within their noise,
+    /// so 0, on at least three of the five.
     #[test]
     fn a_slow_roll_on_a_small_noisy_frame_is_measured() {
         use crate::vision::testing::{texture, turned};
@@ -528,15 +542,33 @@ mod tests {
         let target = BBox::from_centre(170.0, 120.0, 40.0, 26.0);
         let views: Vec<Mat> =
             (0..=5).map(|k| noisy(&turned(&scene, 0.25 * k as f64, (160.0, 120.0), (0.0, 0.0)))).collect();
-        let rolls = |roll_patches: u32| -> Vec<f64> {
-            let mut ego = EgoMotion::new(EgoMotionConfig { roll_patches, ..EgoMotionConfig::default() });
+        let rolls = |cfg: EgoMotionConfig| -> Vec<f64> {
+            let mut ego = EgoMotion::new(cfg);
             ego.update(&views[0], Some(&target)).unwrap();
             views[1..].iter().map(|v| ego.update(v, Some(&target)).unwrap().roll_rad.to_degrees()).collect()
         };
-        let wide = rolls(48);
-        assert!(wide.iter().all(|r| (r - 0.25).abs() < 0.25 * 0.25), "48 patches: {wide:?} for 0.25° a frame");
-        let near = rolls(12);
+        let wide = rolls(EgoMotionConfig::default());
+        assert!(wide.iter().all(|r| (r - 0.25).abs() < 0.25 * 0.25), "default: {wide:?} for 0.25° a frame");
+        let near = rolls(EgoMotionConfig { roll_reference_px: 0, ..EgoMotionConfig::default() });
         assert!(near.iter().filter(|&&r| r == 0.0).count() >= 3, "the nearest dozen: {near:?}");
+    }
+
+    /// The patch count by hand: 12 × (480 / side)², rounded, between 12 and 48.
+    #[test]
+    fn the_roll_patches_grow_as_the_frame_shrinks() {
+        let cfg = EgoMotionConfig::default();
+        let count = |side| roll_patch_count(&cfg, side);
+        // 720 and 480 px: at or above the reference, the dozen.
+        assert_eq!((count(720), count(540), count(480)), (12, 12, 12));
+        // 360 px: 12 × (4/3)² = 21.3; 270 px: 12 × 3.16 = 37.9; 240 px: 12 × 4 = 48.
+        assert_eq!((count(360), count(270), count(240)), (21, 38, 48));
+        // 120 px: 12 × 16 = 192, capped at 48.
+        assert_eq!(count(120), 48);
+        // Growth off, or a count set at the cap already: as set.
+        let off = EgoMotionConfig { roll_reference_px: 0, ..EgoMotionConfig::default() };
+        assert_eq!(roll_patch_count(&off, 240), 12);
+        let wide = EgoMotionConfig { roll_patches: 48, ..EgoMotionConfig::default() };
+        assert_eq!((roll_patch_count(&wide, 720), roll_patch_count(&wide, 240)), (48, 48));
     }
 
     /// The roll of a view turned by a known angle is found, with its sign, near the target;
