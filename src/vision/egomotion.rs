@@ -15,11 +15,10 @@
 //!
 //! The same patches (and the next ones out, with `roll_patches` above `refine_patches` or on a
 //! frame smaller than `roll_reference_px`: a turn moves a patch in proportion to its distance
-//! from the turn's centre) give the camera's
-//! **roll** ([`CameraMotion::roll_rad`]): a drone that turns its view turns the target's
-//! appearance, which the correlation filter compensates (its window turned with the view). The
-//! patches nearest the target already give the roll's effect on the target's position, so the
-//! motion handed to the filter stays a translation.
+//! from the turn's centre) give the camera's **roll** ([`CameraMotion::roll_rad`]): a drone that
+//! turns its view turns the target's appearance, which the correlation filter compensates (its
+//! window turned with the view). The patches nearest the target already give the roll's effect
+//! on the target's position, so the motion handed to the filter stays a translation.
 
 use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
@@ -250,8 +249,8 @@ impl EgoMotion {
         rank_candidates(&mut cands, exclude);
         let mut shifts_x = Vec::with_capacity(n_patches);
         let mut shifts_y = Vec::with_capacity(n_patches);
-        // The roll is fitted to these and the next ones out (`roll_patches` in all): a turn moves
-        // a patch in proportion to its distance from the turn's centre.
+        // The roll is fitted to these and the next ones out (more on a small frame: a turn moves
+        // a patch in proportion to its distance from the turn's centre; `roll_patch_count`).
         let n_roll = n_patches.max(roll_patch_count(&self.cfg, w.min(h)));
         let mut moved = Vec::with_capacity(n_roll);
         for (k, (_, rect)) in cands.into_iter().take(n_roll).enumerate() {
