@@ -211,13 +211,6 @@ fn stretched_car_frame(k: usize, start: f64, growth: (f64, f64)) -> (Mat, Mat, V
     (bgr, grey, Vector2::new(cx, cy), (40.0 * sx, 30.0 * sy))
 }
 
-/// [`follow_stretched_car`] over the car approaching at 3% a frame from 40×30 px: the width the
-/// detector ends with ÷ the true width, and its size doubt.
-fn follow_approaching_car(cfg: DetectorConfig, frames: usize) -> (f64, f64) {
-    let (rw, _, doubt) = follow_stretched_car(cfg, 1.0, (1.03, 1.03), frames);
-    (rw, doubt)
-}
-
 /// Closed loop over [`stretched_car_frame`]'s car (gate on the previous answer, every answer
 /// accepted, `end_frame` called as the tracker does): the box's width and height at the end ÷
 /// the true ones, and the size doubt.
@@ -270,7 +263,7 @@ fn correlation_filter_doubts_a_box_that_lags_an_approaching_car() {
     // 25 frames at 3%: the car ends 2.03× its first width (81 px). The scale filter learns at
     // the sizes it estimated and falls behind; the size doubt (the points' growth over the box's)
     // says by how much: box × doubt is the true width within 5%.
-    let (ratio, doubt) = follow_approaching_car(DetectorConfig::default(), 25);
+    let (ratio, _, doubt) = follow_stretched_car(DetectorConfig::default(), 1.0, (1.03, 1.03), 25);
     assert!(ratio < 0.97, "the scale filter is expected to lag here: box ÷ true width {ratio:.3}");
     assert!((ratio * doubt - 1.0).abs() < 0.05, "box ÷ true width {ratio:.3}, doubt {doubt:.3}");
 }

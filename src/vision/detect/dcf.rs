@@ -39,8 +39,9 @@
 //!   growth of what is in the box, measured by points tracked on it since the previous frame
 //!   (boxes of 8 px or more; [`crate::vision::flowscale`], which learns nothing), accumulated
 //!   over the track and divided by the box's own growth, is the *size doubt* D: about how many
-//!   times larger than the box the target now is. It does not move the box (that trades honest bounds for overlap on the
-//!   aerial clips); the tracker widens the bound by it ([`Detector::size_doubt`]).
+//!   times larger than the box the target now is. It does not move the box (that trades honest
+//!   bounds for overlap on the aerial clips); the tracker widens the bound by it
+//!   ([`Detector::size_doubt`]).
 //!
 //! Pixel convention as in [`super::appearance`]: a box's centre is `x + w/2`; OpenCV pixel indices
 //! are continuous coordinates minus ½.
