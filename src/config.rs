@@ -361,6 +361,11 @@ pub struct TrackingConfig {
     /// `uncertain`, or after a loss), a box or more away: not a coin
     /// toss between look-alikes.
     pub restart_unique: bool,
+    /// While `uncertain` (the set not given up for its size), a restart needs its detection
+    /// consistent with the set (its strip meets the predicted set, as an update's must). Off by
+    /// default: a set that followed a drifted detector (parked on a pole) would then keep the
+    /// target from restarting it (README, "A restart inside the unvouched set, an option").
+    pub restart_within_set: bool,
     /// A detection whose box has less than this share of its area inside the frame is not used
     /// (the target is leaving the view; its centre error is no longer bounded by σ).
     pub min_visible_fraction: f64,
@@ -434,6 +439,7 @@ impl Default for TrackingConfig {
             too_large_set: TooLargeSet::Uncertain,
             reacquire_every: 3,
             restart_unique: true,
+            restart_within_set: false,
             min_visible_fraction: 0.75,
             verify_min_score: 0.5,
             verify_agree_sigmas: 1.0,

@@ -521,6 +521,7 @@ impl Lifecycle {
                 if (self.adrift && !self.reacquires(e.as_ref()))
                     || (u.restart && !restarts_clear_of_edge(&d.bbox, view.width, view.height))
                     || (u.restart && self.rivalled(fe, view, &d, e.as_ref(), &[])?)
+                    || (u.restart && self.outside_unvouched_set(view, &d, sigma + doubt))
                 {
                     u = Use { verified: false, restart: false, strong: false, ..u };
                 }
@@ -636,7 +637,9 @@ impl Lifecycle {
         let Some(&(_, nearest)) = allowed.first() else { return Ok(None) };
         let first = fe.evidence(&nearest, sigma, self.box_size)?;
         if uncertain && !premise::supports(&self.cfg.tracking, first.as_ref(), sigma) {
-            for &(_, d) in &allowed[1..] {
+            // A supported one further out is preferred, but not outside the set: it could only
+            // restart the track, and a restart there is not taken ([`Self::outside_unvouched_set`]).
+            for &(_, d) in allowed[1..].iter().filter(|(_, d)| !self.outside_unvouched_set(view, d, bound)) {
                 let e = fe.evidence(&d, sigma, self.box_size)?;
                 if premise::supports(&self.cfg.tracking, e.as_ref(), sigma) {
                     return Ok(Some((d, e)));
@@ -704,9 +707,11 @@ impl Lifecycle {
         candidates: &[Detection],
         sigma: Vector2<f64>,
     ) -> Result<Option<Step>> {
+        let bound = sigma + self.doubt_px();
         let Some(d) = candidates
             .iter()
             .filter(|d| restarts_clear_of_edge(&d.bbox, view.width, view.height))
+            .filter(|d| !self.outside_unvouched_set(view, d, bound))
             .max_by(|a, b| a.score.total_cmp(&b.score))
             .copied()
         else {
@@ -773,6 +778,17 @@ impl Lifecycle {
         }
         let window = Gate { centre: (lo + hi) / 2.0, half: (hi - lo) / 2.0 + Vector2::new(w, h) };
         Ok(premise::ambiguous(t, fe.rival(d, &window, self.box_size)?))
+    }
+
+    /// With `restart_within_set`: whether `d`, a restart while uncertain, lies outside the set
+    /// (its strip, `bound` wide, misses the predicted set). A set given up for its size
+    /// (`adrift`) bounds nothing, and a restart there is not asked.
+    fn outside_unvouched_set(&self, view: &View, d: &Detection, bound: Vector2<f64>) -> bool {
+        let t = &self.cfg.tracking;
+        t.restart_within_set
+            && self.uncertain()
+            && !self.adrift
+            && !self.track.consistent(view.scene_from_image.apply(&d.centre), bound)
     }
 
     /// True when `evidence` is as strong as a whole-frame re-acquisition needs: the memory's
@@ -1478,6 +1494,47 @@ mod tests {
             fe.rival = Some(0.7);
             assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Reset);
             assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Update);
+        }
+    }
+
+    /// With `restart_within_set`, a restart while uncertain needs its detection consistent with
+    /// the set: a verified, unique match 200 px from a set a few px wide (a look-alike ten boxes
+    /// away) does not restart the track, and the detector's own unverified box keeps being
+    /// followed; the same match where the set is restarts it. Without it (the default) the far
+    /// match restarts it.
+    #[test]
+    fn a_restart_while_uncertain_must_lie_in_the_set() {
+        for within in [true, false] {
+            let mut cfg = Config::default();
+            cfg.tracking.uncertain_after_misses = 3;
+            cfg.tracking.restart_within_set = within;
+            let mut fe = Script { verify: false, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+            let v = view(640.0);
+            for _ in 0..3 {
+                frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+            }
+            assert!(lc.premise.uncertain(&cfg.tracking));
+            let far = det(300.0, 200.0);
+            fe.verify_at = Some(far.centre);
+            let s = frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0), far]);
+            if !within {
+                assert_eq!((s.status, s.accepted), (TrackStatus::Reset, Some(far)), "the far match restarts");
+                continue;
+            }
+            assert_eq!(s.status, TrackStatus::Uncertain, "no restart 200 px outside the set");
+            assert_eq!(s.accepted, Some(det(100.0, 200.0)), "the nearest is followed, unverified");
+            assert_eq!(fe.starts.len(), 1, "no restart");
+            // Alone, the far match is the nearest candidate: still no restart, neither on it nor,
+            // once it is a repeated outlier (`reset_after_outliers`), on the outliers.
+            for k in 0..cfg.tracking.reset_after_outliers + 1 {
+                let s = frame(&mut lc, &mut fe, &v, vec![far]);
+                assert_ne!(s.status, TrackStatus::Reset, "alone, frame {k}");
+            }
+            assert_eq!(fe.starts.len(), 1, "no restart");
+            let near = det(101.0, 200.0);
+            fe.verify_at = Some(near.centre);
+            assert_eq!(frame(&mut lc, &mut fe, &v, vec![near, far]).status, TrackStatus::Reset, "in the set");
         }
     }
 

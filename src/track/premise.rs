@@ -12,7 +12,8 @@
 //! - `uncertain_after_misses` frames in a row without a verified detection → the set is no
 //!   longer vouched for (`uncertain`): the row still carries it, but nothing is claimed, and the
 //!   track restarts (`reset`) on the next verified detection that no look-alike rivals
-//!   (`restart_unique`, checked by the lifecycle).
+//!   (`restart_unique`; with `restart_within_set`, also one consistent with the set), checked
+//!   by the lifecycle.
 
 use crate::config::TrackingConfig;
 use nalgebra::Vector2;
