@@ -784,8 +784,7 @@ impl Lifecycle {
     /// (its strip, `bound` wide, misses the predicted set). A set given up for its size
     /// (`adrift`) bounds nothing, and a restart there is not asked.
     fn outside_unvouched_set(&self, view: &View, d: &Detection, bound: Vector2<f64>) -> bool {
-        let t = &self.cfg.tracking;
-        t.restart_within_set
+        self.cfg.tracking.restart_within_set
             && self.uncertain()
             && !self.adrift
             && !self.track.consistent(view.scene_from_image.apply(&d.centre), bound)
@@ -933,6 +932,19 @@ mod tests {
         lc.start(fe, &view(640.0), &BBox::from_centre(x, y, W, H), TrackStatus::Init).unwrap();
         assert!(lc.active());
         lc
+    }
+
+    /// A lifecycle started on a box centred at (100, 200) in a 640 px wide view, then given
+    /// unverified detections there until it is uncertain (`uncertain_after_misses` of them).
+    fn made_uncertain(cfg: &Config, fe: &mut Script) -> (Lifecycle, View) {
+        let mut lc = started(cfg, fe, 100.0, 200.0);
+        let v = view(640.0);
+        fe.verify = false;
+        for _ in 0..cfg.tracking.uncertain_after_misses {
+            frame(&mut lc, fe, &v, vec![det(100.0, 200.0)]);
+        }
+        assert!(lc.premise.uncertain(&cfg.tracking));
+        (lc, v)
     }
 
     /// One frame: predict, then step on `candidates`.
@@ -1471,13 +1483,8 @@ mod tests {
             let mut cfg = Config::default();
             cfg.tracking.uncertain_after_misses = 3;
             cfg.tracking.restart_unique = unique;
-            let mut fe = Script { verify: false, ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
-            let v = view(640.0);
-            for _ in 0..3 {
-                frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
-            }
-            assert!(lc.premise.uncertain(&cfg.tracking));
+            let mut fe = Script::default();
+            let (mut lc, v) = made_uncertain(&cfg, &mut fe);
             fe.verify = true;
             fe.rival = Some(0.85);
             let s = frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]);
@@ -1508,13 +1515,8 @@ mod tests {
             let mut cfg = Config::default();
             cfg.tracking.uncertain_after_misses = 3;
             cfg.tracking.restart_within_set = within;
-            let mut fe = Script { verify: false, ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
-            let v = view(640.0);
-            for _ in 0..3 {
-                frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
-            }
-            assert!(lc.premise.uncertain(&cfg.tracking));
+            let mut fe = Script::default();
+            let (mut lc, v) = made_uncertain(&cfg, &mut fe);
             let far = det(300.0, 200.0);
             fe.verify_at = Some(far.centre);
             let s = frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0), far]);
