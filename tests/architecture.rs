@@ -16,7 +16,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("config", &["geometry", "filter"]),
     ("error", &["config", "filter"]),
     ("track::result", &["geometry"]),
-    ("track::premise", &["config", "filter", "geometry"]),
+    ("track::premise", &["config", "filter", "geometry", "track::result"]),
     ("track::lifecycle", &["config", "error", "filter", "geometry", "track::result", "track::premise"]),
     ("vision", &["config", "error", "geometry", "track::result", "track::premise"]),
     ("io", &["config", "error", "geometry", "track::result"]),

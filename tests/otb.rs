@@ -73,3 +73,47 @@ fn aerial_clips_vouch_only_for_sets_that_hold() {
         assert!(m.vouching >= m.frames / 20, "{name}: vouches on {} of {} frames", m.vouching, m.frames);
     }
 }
+
+/// The premise report on real footage keeps to the bars it names (the defaults: a score of 0.5
+/// at the detection, a colour distance of 0.5): a verified detection met both, a `weak` one had
+/// a lower score, a `colour` one farther colours; a `reset` restarted on verified evidence (or,
+/// without a report, on a re-acquisition after `lost`). truck4_1's small truck goes unverified
+/// for stretches, so every kind of row is seen.
+#[test]
+fn the_premise_report_keeps_to_its_bars_on_truck4_1() {
+    use ellitrack::track::{PremiseFinding, TrackStatus};
+    let dir = shared_data().join("uav").join("truck4_1");
+    let (clip, gt_path) = (dir.join("truck4_1.mp4"), dir.join("groundtruth_rect.txt"));
+    if !clip.exists() || !gt_path.exists() {
+        assert!(std::env::var_os("ELLITRACK_REQUIRE_DATA").is_none(), "{} not found", dir.display());
+        eprintln!("SKIPPED: {} not found (evaluation data, not part of the project)", dir.display());
+        return;
+    }
+    let gt = read_groundtruth(&gt_path).unwrap();
+    let mut source = open_source(clip.to_str().unwrap(), None).unwrap();
+    let opts = TrackerOptions { fps: source.fps(), init_box: gt[0], compare: false };
+    let mut tracker = Tracker::new(Config::default(), opts).unwrap();
+    let (mut frame, mut judged, mut unverified) = (Frame::default(), 0, 0);
+    while source.read(&mut frame).unwrap() {
+        let r = tracker.process(&frame).unwrap();
+        let Some(p) = &r.premise else {
+            assert!(r.status != TrackStatus::Update, "frame {}: an update judged nothing", r.index + 1);
+            continue;
+        };
+        judged += 1;
+        let at = p.score_at_detection;
+        if p.verified() {
+            assert!(at.is_some_and(|a| a >= 0.5) && p.colour_distance.is_none_or(|c| c <= 0.5), "{p:?}");
+        } else {
+            unverified += 1;
+            assert!(r.status != TrackStatus::Reset, "frame {}: a reset on unverified evidence {p:?}", r.index + 1);
+        }
+        if p.findings.contains(&PremiseFinding::Weak) {
+            assert!(at.is_none_or(|a| a < 0.5), "{p:?}");
+        }
+        if p.findings.contains(&PremiseFinding::Colour) {
+            assert!(p.colour_distance.is_some_and(|c| c > 0.5), "{p:?}");
+        }
+    }
+    assert!(judged > 150 && unverified > 0 && unverified < judged, "{unverified} of {judged} judged frames unverified");
+}

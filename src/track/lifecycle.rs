@@ -11,7 +11,7 @@ use crate::error::Result;
 use crate::filter::{model, AnyFilter, Estimate, FilterKind, LinearModel, StateFilter, StepStatus, TrackFilter};
 use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid, SumCriterion};
 use crate::track::premise::{self, Evidence, Premise, Use};
-use crate::track::result::{Detection, Gate, TargetEstimate, TrackStatus};
+use crate::track::result::{Detection, Gate, PremiseFinding, PremiseReport, TargetEstimate, TrackStatus};
 use nalgebra::{SVector, Vector2};
 
 /// One filter with its current estimate, for state size N (positions at 0, 1; velocities at 2, 3).
@@ -284,6 +284,8 @@ pub struct Lifecycle {
     lost_frames: u64,
     /// Frames spent uncertain in a row (for `reacquire_every`).
     uncertain_frames: u64,
+    /// The premise check of this frame's chosen detection (none judged: `None`).
+    report: Option<PremiseReport>,
     /// The previous frame's time and the time step the model is built for, s.
     last_time_s: Option<f64>,
     dt: f64,
@@ -318,6 +320,7 @@ impl Lifecycle {
             since_extent: 0,
             lost_frames: 0,
             uncertain_frames: 0,
+            report: None,
             last_time_s: None,
             dt: 1.0 / fps,
             predicted_scene: None,
@@ -415,6 +418,12 @@ impl Lifecycle {
         self.active() && self.premise.uncertain(&self.cfg.tracking)
     }
 
+    /// The premise check of the last [`Self::step`]'s chosen detection, taken (`None` when none
+    /// was judged, or already taken).
+    pub fn take_report(&mut self) -> Option<PremiseReport> {
+        self.report.take()
+    }
+
     /// While uncertain: true on the frames the memory's wider search is due (the first
     /// uncertain frame, then every `reacquire_every`-th); false otherwise.
     pub fn uncertain_search_due(&mut self) -> bool {
@@ -508,6 +517,7 @@ impl Lifecycle {
     /// and updates, coasts, resets, or declares the track uncertain or lost.
     pub fn step(&mut self, fe: &mut dyn FrontEnd, view: &View, mut candidates: Vec<Detection>) -> Result<Step> {
         let pred_scene = self.predicted_scene.take().expect("step follows predict");
+        self.report = None;
         let sigma = self.sigma();
         let doubt = self.doubt_px();
         let min_visible = self.cfg.tracking.min_visible_fraction;
@@ -518,13 +528,21 @@ impl Lifecycle {
         let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma, sigma + doubt)? {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
-                if (self.adrift && !self.reacquires(e.as_ref()))
-                    || (u.restart && !restarts_clear_of_edge(&d.bbox, view.width, view.height))
-                    || (u.restart && self.rivalled(fe, view, &d, e.as_ref(), &[])?)
-                    || (u.restart && self.outside_unvouched_set(view, &d, sigma + doubt))
-                {
+                let veto = if self.adrift && !self.reacquires(e.as_ref()) {
+                    Some(PremiseFinding::Adrift)
+                } else if u.restart && !restarts_clear_of_edge(&d.bbox, view.width, view.height) {
+                    Some(PremiseFinding::Edge)
+                } else if u.restart && self.rivalled(fe, view, &d, e.as_ref(), &[])? {
+                    Some(PremiseFinding::Rival)
+                } else if u.restart && self.outside_unvouched_set(view, &d, sigma + doubt) {
+                    Some(PremiseFinding::OutsideSet)
+                } else {
+                    None
+                };
+                if veto.is_some() {
                     u = Use { verified: false, restart: false, strong: false, ..u };
                 }
+                self.report = Some(premise::report(&self.cfg.tracking, e.as_ref(), sigma, veto));
                 strong = u.strong && !u.coast;
                 if u.verified && !u.coast {
                     self.premise.observe(e.as_ref());
@@ -723,6 +741,8 @@ impl Lifecycle {
         {
             return Ok(None);
         }
+        // The restart's own evidence replaces the frame's (it is the detection now applied).
+        self.report = Some(premise::report(&self.cfg.tracking, e.as_ref(), sigma, None));
         self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
         self.box_size = fe.accepted(&d, self.box_size)?;
         Ok(Some(Step { status: TrackStatus::Reset, accepted: Some(d) }))
@@ -1502,6 +1522,51 @@ mod tests {
             assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Reset);
             assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, TrackStatus::Update);
         }
+    }
+
+    /// Each frame's report says what the premise check made of the chosen detection: verified
+    /// (the memory's scores as the front end gave them), no match, the colours, a weak score, and
+    /// a restart refused for a look-alike; no candidate, no report.
+    #[test]
+    fn the_premise_report_names_why_a_detection_is_not_vouched_for() {
+        use PremiseFinding::*;
+        let mut cfg = Config::default();
+        cfg.tracking.uncertain_after_misses = 3;
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        let v = view(640.0);
+        let look = |lc: &mut Lifecycle, fe: &mut Script, c: Vec<Detection>| {
+            let s = frame(lc, fe, &v, c);
+            (s.status, lc.take_report())
+        };
+        let (st, r) = look(&mut lc, &mut fe, vec![det(100.0, 200.0)]);
+        let r = r.expect("a detection was judged");
+        assert_eq!((st, r.summary().as_str()), (TrackStatus::Update, "verified"));
+        assert_eq!((r.score, r.score_at_detection, r.offset), (Some(0.9), Some(0.9), Some(Vector2::zeros())));
+        assert_eq!(lc.take_report(), None, "taken once");
+        fe.colour = Some(0.7);
+        let (st, r) = look(&mut lc, &mut fe, vec![det(100.0, 200.0)]);
+        let r = r.unwrap();
+        assert_eq!((st, r.findings.as_slice(), r.colour_distance), (TrackStatus::Update, &[Colour][..], Some(0.7)));
+        fe.colour = None;
+        fe.score = Some(0.3);
+        let (_, r) = look(&mut lc, &mut fe, vec![det(100.0, 200.0)]);
+        assert_eq!(r.unwrap().summary(), "weak");
+        fe.score = None;
+        fe.verify = false;
+        let (st, r) = look(&mut lc, &mut fe, vec![det(100.0, 200.0)]);
+        let r = r.unwrap();
+        assert_eq!((st, r.summary().as_str(), r.score), (TrackStatus::Uncertain, "no_match", None));
+        fe.verify = true;
+        fe.rival = Some(0.85);
+        let (st, r) = look(&mut lc, &mut fe, vec![det(101.0, 200.0)]);
+        assert_eq!(
+            (st, r.unwrap().findings),
+            (TrackStatus::Uncertain, vec![Rival]),
+            "the memory agrees, a look-alike too"
+        );
+        let (st, r) = look(&mut lc, &mut fe, vec![]);
+        assert_eq!((st, r), (TrackStatus::Uncertain, None), "nothing judged");
     }
 
     /// With `restart_within_set`, a restart while uncertain needs its detection consistent with

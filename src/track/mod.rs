@@ -25,7 +25,7 @@ use opencv::core::Mat;
 use opencv::imgproc;
 use opencv::prelude::*;
 use premise::Evidence;
-pub use result::{Detection, FrameResult, Gate, TargetEstimate, TrackStatus};
+pub use result::{Detection, FrameResult, Gate, PremiseFinding, PremiseReport, TargetEstimate, TrackStatus};
 
 /// Options beyond the config file.
 #[derive(Debug, Clone, Default)]
@@ -123,12 +123,15 @@ impl Tracker {
         self.life.follow_time_step(frame.time_s);
 
         let frozen = !first_frame && self.repeats_previous(&grey)?;
+        let mut premise = None;
         let (step, predicted_in_image) = if self.life.active() {
             let (step, predicted) = if frozen {
                 let (predicted, _) = self.life.predict(&view)?;
                 (self.life.step_frozen(&view)?, predicted)
             } else {
-                self.track_frame(&input, &view)?
+                let stepped = self.track_frame(&input, &view)?;
+                premise = self.life.take_report();
+                stepped
             };
             (step, Some(predicted))
         } else if frozen {
@@ -168,6 +171,7 @@ impl Tracker {
             predicted_in_image,
             compare,
             camera,
+            premise,
             frame_width: fw,
             frame_height: fh,
         })

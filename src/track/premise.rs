@@ -16,6 +16,7 @@
 //!   by the lifecycle.
 
 use crate::config::TrackingConfig;
+use crate::track::result::{PremiseFinding, PremiseReport};
 use nalgebra::Vector2;
 
 /// What the long-term memory saw around one detection.
@@ -65,15 +66,45 @@ pub fn hull(bound: Vector2<f64>, offset: Vector2<f64>, extent_sigma: Vector2<f64
 /// detection (an NCC surface flat to that degree does not tell the two apart) — and the
 /// detection box's colours agree with the first frame's ([`colour_agrees`]).
 pub fn supports(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector2<f64>) -> bool {
-    let Some(e) = evidence else { return false };
+    findings(cfg, evidence, sigma).is_empty()
+}
+
+/// Every check of [`supports`] that `evidence` fails, in [`PremiseFinding::ALL`]'s order (none:
+/// it supports the detection): no match at all, a weak score at the detection, the colours, a
+/// clearly better peak beyond `verify_agree_sigmas`·σ.
+pub fn findings(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector2<f64>) -> Vec<PremiseFinding> {
+    let Some(e) = evidence else { return vec![PremiseFinding::NoMatch] };
+    let mut out = Vec::new();
     if !(e.score.is_finite() && e.score_at_detection.is_finite()) || e.score_at_detection < cfg.verify_min_score {
-        return false;
+        out.push(PremiseFinding::Weak);
     }
     if !colour_agrees(cfg, e.colour_distance) {
-        return false;
+        out.push(PremiseFinding::Colour);
     }
     let agrees = (0..2).all(|i| e.offset[i].abs() <= cfg.verify_agree_sigmas * sigma[i]);
-    agrees || e.score - e.score_at_detection <= cfg.verify_margin
+    if !(agrees || e.score - e.score_at_detection <= cfg.verify_margin) {
+        out.push(PremiseFinding::Elsewhere);
+    }
+    out
+}
+
+/// The report of the premise check on one detection: `evidence`'s figures and its
+/// [`findings`], then `veto` (a refused restart), if any.
+pub fn report(
+    cfg: &TrackingConfig,
+    evidence: Option<&Evidence>,
+    sigma: Vector2<f64>,
+    veto: Option<PremiseFinding>,
+) -> PremiseReport {
+    let mut findings = findings(cfg, evidence, sigma);
+    findings.extend(veto);
+    PremiseReport {
+        score: evidence.map(|e| e.score),
+        score_at_detection: evidence.map(|e| e.score_at_detection),
+        offset: evidence.map(|e| e.offset),
+        colour_distance: evidence.and_then(|e| e.colour_distance),
+        findings,
+    }
 }
 
 /// The factor on σ that `evidence` supports: 1 when the memory's score at the detection is at
@@ -273,6 +304,59 @@ mod tests {
         assert!(supports(&cfg, Some(&ev(0.9, 0.85, 8.0, 0.0)), s), "a flat surface tells nothing apart");
         assert!(!supports(&cfg, Some(&ev(f64::NAN, 0.9, 0.0, 0.0)), s));
         assert!(!supports(&cfg, None, s), "no memory, no support");
+    }
+
+    /// Every failed check is named, in order; the ones `supports` short-circuits past too.
+    #[test]
+    fn findings_name_every_failed_check() {
+        use PremiseFinding::*;
+        let cfg = TrackingConfig {
+            verify_min_score: 0.5,
+            verify_agree_sigmas: 1.0,
+            verify_margin: 0.1,
+            verify_max_colour_distance: 0.5,
+            ..Default::default()
+        };
+        let s = Vector2::new(2.0, 3.0);
+        let f = |e: Option<Evidence>| findings(&cfg, e.as_ref(), s);
+        assert_eq!(f(Some(ev(0.9, 0.9, 1.9, -2.9))), vec![]);
+        assert_eq!(f(None), vec![NoMatch]);
+        assert_eq!(f(Some(ev(0.9, 0.49, 0.0, 0.0))), vec![Weak]);
+        assert_eq!(f(Some(Evidence { colour_distance: Some(0.6), ..ev(0.9, 0.9, 0.0, 0.0) })), vec![Colour]);
+        assert_eq!(f(Some(ev(0.9, 0.7, 2.1, 0.0))), vec![Elsewhere]);
+        assert_eq!(
+            f(Some(Evidence { colour_distance: Some(0.6), ..ev(0.9, 0.3, 0.0, 5.0) })),
+            vec![Weak, Colour, Elsewhere],
+            "0.6 above the peak, 5 px off in y, the colours far"
+        );
+        let r = report(&cfg, Some(&ev(0.9, 0.9, 0.0, 0.0)), s, Some(Rival));
+        assert_eq!((r.summary().as_str(), r.verified()), ("rival", false), "a refused restart");
+        let r = report(&cfg, None, s, None);
+        assert_eq!((r.summary().as_str(), r.score, r.colour_distance), ("no_match", None, None));
+    }
+
+    /// `supports` is exactly "no finding", over a grid of scores, offsets and colour distances.
+    #[test]
+    fn support_is_the_absence_of_findings() {
+        let cfg = TrackingConfig::default();
+        let s = Vector2::new(2.0, 3.0);
+        let vals = [f64::NAN, -0.2, 0.3, 0.49, 0.5, 0.6, 0.85, 0.95];
+        for &score in &vals {
+            for &at in &vals {
+                for dx in [0.0, 1.9, 2.1, 8.0] {
+                    for c in [None, Some(0.3), Some(0.5), Some(0.51), Some(f64::NAN)] {
+                        let e = Evidence { colour_distance: c, ..ev(score, at, dx, 0.0) };
+                        let fs = findings(&cfg, Some(&e), s);
+                        let colour_ok = c.is_none_or(|c| c <= cfg.verify_max_colour_distance);
+                        let agrees = dx <= cfg.verify_agree_sigmas * s.x || score - at <= cfg.verify_margin;
+                        let by_hand =
+                            score.is_finite() && at.is_finite() && at >= cfg.verify_min_score && colour_ok && agrees;
+                        assert_eq!(supports(&cfg, Some(&e), s), by_hand, "{e:?}");
+                        assert_eq!(fs.is_empty(), by_hand, "{e:?}: {fs:?}");
+                    }
+                }
+            }
+        }
     }
 
     /// Hand-computed: bars 0.5 (verify_min_score) and 0.9 (verify_full_score), factor 3: 0.9

@@ -60,6 +60,84 @@ impl TrackStatus {
     }
 }
 
+/// One way a frame's chosen detection failed the premise check (DESIGN.md §4, "the premise"):
+/// why the memory did not vouch for it, or why a restart on it was refused. The `premise` column
+/// of `--csv-extra` names them, joined by `+`, or says `verified`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PremiseFinding {
+    /// The memory found no match around the detection.
+    NoMatch,
+    /// The memory's score at the detection is below `verify_min_score`.
+    Weak,
+    /// The box's colours are farther than `verify_max_colour_distance` from the first frame's.
+    Colour,
+    /// The memory's peak lies beyond `verify_agree_sigmas`·σ and scores over `verify_margin` more.
+    Elsewhere,
+    /// A restart after the set was given up for its size needs a re-acquisition's score.
+    Adrift,
+    /// A restart needs its box clear of the frame's edge.
+    Edge,
+    /// A restart needs no look-alike as good (`restart_unique`).
+    Rival,
+    /// A restart while uncertain needs its detection in the set (`restart_within_set`).
+    OutsideSet,
+}
+
+impl PremiseFinding {
+    pub const ALL: [PremiseFinding; 8] = [
+        PremiseFinding::NoMatch,
+        PremiseFinding::Weak,
+        PremiseFinding::Colour,
+        PremiseFinding::Elsewhere,
+        PremiseFinding::Adrift,
+        PremiseFinding::Edge,
+        PremiseFinding::Rival,
+        PremiseFinding::OutsideSet,
+    ];
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            PremiseFinding::NoMatch => "no_match",
+            PremiseFinding::Weak => "weak",
+            PremiseFinding::Colour => "colour",
+            PremiseFinding::Elsewhere => "elsewhere",
+            PremiseFinding::Adrift => "adrift",
+            PremiseFinding::Edge => "edge",
+            PremiseFinding::Rival => "rival",
+            PremiseFinding::OutsideSet => "outside_set",
+        }
+    }
+}
+
+/// What the premise check saw of the frame's chosen detection: the memory's evidence (absent
+/// parts `None`) and every check that failed (none: verified).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PremiseReport {
+    /// The memory's best NCC score near the detection, and its score at the detection.
+    pub score: Option<f64>,
+    pub score_at_detection: Option<f64>,
+    /// Where the memory's peak lies relative to the detection's centre (image px).
+    pub offset: Option<Vector2<f64>>,
+    /// The Bhattacharyya distance (0…1) of the box's colours from the first frame's.
+    pub colour_distance: Option<f64>,
+    /// The failed checks, in [`PremiseFinding::ALL`]'s order; empty when verified.
+    pub findings: Vec<PremiseFinding>,
+}
+
+impl PremiseReport {
+    pub fn verified(&self) -> bool {
+        self.findings.is_empty()
+    }
+
+    /// `verified`, or the findings joined by `+` (the `premise` column).
+    pub fn summary(&self) -> String {
+        if self.verified() {
+            return "verified".to_string();
+        }
+        self.findings.iter().map(PremiseFinding::as_str).collect::<Vec<_>>().join("+")
+    }
+}
+
 /// The target's estimate in this frame's image pixels.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TargetEstimate {
@@ -89,6 +167,9 @@ pub struct FrameResult {
     pub compare: Option<TargetEstimate>,
     /// The camera's motion into this frame.
     pub camera: CameraMotion,
+    /// The premise check of the frame's chosen detection; `None` when none was judged (no
+    /// candidate, a start, a repeated frame, no track).
+    pub premise: Option<PremiseReport>,
     pub frame_width: i32,
     pub frame_height: i32,
 }

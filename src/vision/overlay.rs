@@ -396,6 +396,7 @@ mod tests {
             predicted_in_image: None,
             compare: None,
             camera: CameraMotion::identity(),
+            premise: None,
             frame_width: 320,
             frame_height: 240,
         }
