@@ -424,3 +424,61 @@ fn track_help_points_to_the_readme() {
     let help = String::from_utf8_lossy(&out.stdout);
     assert!(help.contains("README") && help.contains("uncertain") && !help.contains("DESIGN.md"), "{help}");
 }
+
+/// `--csv-extra` appends its columns after the contract's twenty, unchanged and in order; the
+/// premise column names the check's outcome in its vocabulary. The first row (`init`) judged
+/// nothing; a `verified` row's memory scored at least `verify_min_score` (0.5) at the detection,
+/// with colours within `verify_max_colour_distance` (0.5) when known; a row naming `weak` or
+/// `colour` has the figure that failed.
+#[test]
+fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    small_clip(dir.path(), 40, 3);
+    let gt = std::fs::read_to_string(dir.path().join("groundtruth_rect.txt")).unwrap();
+    let csv = dir.path().join("est.csv");
+    ellitrack()
+        .arg("track")
+        .arg(dir.path().join("clip.avi"))
+        .args(["--init-box", gt.lines().next().unwrap(), "--no-progress", "-q", "--csv-extra", "--csv"])
+        .arg(&csv)
+        .assert()
+        .success();
+    let mut reader = csv::Reader::from_path(&csv).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_string).collect();
+    assert_eq!(header[..20], ellitrack::io::sinks::CSV_HEADER.map(String::from)[..], "the contract's columns first");
+    let extra = [
+        "det_score",
+        "cam_dx",
+        "cam_dy",
+        "cam_roll_deg",
+        "premise",
+        "mem_score",
+        "mem_score_at",
+        "mem_dx",
+        "mem_dy",
+        "colour_dist",
+    ];
+    assert_eq!(header[20..], extra.map(String::from)[..]);
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 40);
+    assert_eq!((&rows[0][2], &rows[0][24]), ("init", ""), "a start judges nothing");
+    let words = ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set"];
+    let num = |s: &str| s.parse::<f64>().ok();
+    let mut verified = 0;
+    for r in &rows[1..] {
+        let premise = &r[24];
+        assert!(premise.is_empty() || premise.split('+').all(|w| words.contains(&w)), "{premise}");
+        let (at, colour) = (num(&r[26]), num(&r[29]));
+        if premise == "verified" {
+            verified += 1;
+            assert!(at.is_some_and(|a| a >= 0.5) && colour.is_none_or(|c| c <= 0.5), "{r:?}");
+        }
+        if premise.split('+').any(|w| w == "weak") {
+            assert!(at.is_none_or(|a| a < 0.5), "{r:?}");
+        }
+        if premise.split('+').any(|w| w == "colour") {
+            assert!(colour.is_some_and(|c| c > 0.5), "{r:?}");
+        }
+    }
+    assert!(verified > 20, "the synthetic vehicle is verified on most frames: {verified} of 39");
+}

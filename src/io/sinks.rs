@@ -38,9 +38,22 @@ pub const CSV_HEADER: [&str; 20] = [
     "box_y", "box_w", "box_h", "ell_cx", "ell_cy", "ell_sxx", "ell_sxy", "ell_syy",
 ];
 
-/// Columns appended with `--csv-extra`: the accepted detection's score and the camera's motion
-/// since the previous frame (image px).
-pub const CSV_EXTRA: [&str; 4] = ["det_score", "cam_dx", "cam_dy", "cam_roll_deg"];
+/// Columns appended with `--csv-extra`: the accepted detection's score, the camera's motion
+/// since the previous frame (image px), and the premise check of the frame's chosen detection
+/// (`verified` or its failed checks joined by `+`, the memory's scores near and at it, its peak's
+/// offset, the box's colour distance from the first frame's; empty when none was judged).
+pub const CSV_EXTRA: [&str; 10] = [
+    "det_score",
+    "cam_dx",
+    "cam_dy",
+    "cam_roll_deg",
+    "premise",
+    "mem_score",
+    "mem_score_at",
+    "mem_dx",
+    "mem_dy",
+    "colour_dist",
+];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
 pub struct CsvSink {
@@ -102,6 +115,14 @@ impl ResultSink for CsvSink {
             rec.push(num(r.camera.image_from_prev.t.x, 3));
             rec.push(num(r.camera.image_from_prev.t.y, 3));
             rec.push(num(r.camera.roll_rad.to_degrees(), 4));
+            let p = r.premise.as_ref();
+            rec.push(p.map(|p| p.summary()).unwrap_or_default());
+            let opt = |v: Option<f64>, d: usize| v.map(|v| num(v, d)).unwrap_or_default();
+            rec.push(opt(p.and_then(|p| p.score), 4));
+            rec.push(opt(p.and_then(|p| p.score_at_detection), 4));
+            rec.push(opt(p.and_then(|p| p.offset.map(|o| o.x)), 2));
+            rec.push(opt(p.and_then(|p| p.offset.map(|o| o.y)), 2));
+            rec.push(opt(p.and_then(|p| p.colour_distance), 4));
         }
         self.inner.write_record(&rec)?;
         Ok(())
