@@ -47,6 +47,9 @@ pub struct EstRow {
     pub ellipse: Option<Ellipse2>,
     /// The accepted detection (`det_*` columns; absent in CSVs without them).
     pub detection: Option<BBox>,
+    /// The premise check's outcome (`--csv-extra`'s `premise` column: `verified` or its failed
+    /// checks joined by `+`); `None` when absent or empty.
+    pub premise: Option<String>,
 }
 
 /// Reads the per-frame CSV of DESIGN.md §6 (columns found by name).
@@ -67,6 +70,7 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstRow>> {
             .collect::<Result<_>>()?;
     // Optional: the detection's box (other tools' CSVs may leave the columns out).
     let det_idx = ["det_x", "det_y", "det_w", "det_h"].map(|n| headers.iter().position(|h| h == n));
+    let premise_idx = headers.iter().position(|h| h == "premise");
     let mut out = Vec::new();
     for (line, rec) in rdr.records().enumerate() {
         let rec = rec.map_err(|e| Error::input(&name, format!("row {}: {e}", line + 2)))?;
@@ -95,7 +99,8 @@ pub fn read_estimates(path: &Path) -> Result<Vec<EstRow>> {
             }
             _ => None,
         };
-        out.push(EstRow { frame, status, bbox, ellipse, detection });
+        let premise = premise_idx.and_then(|i| rec.get(i)).map(str::trim).filter(|s| !s.is_empty()).map(str::to_string);
+        out.push(EstRow { frame, status, bbox, ellipse, detection, premise });
     }
     Ok(out)
 }
@@ -139,6 +144,21 @@ pub struct Metrics {
     /// The detector's centre error against the ground truth, per axis (accepted detections,
     /// not counting the initial box): what `filter.sigma_px` and `sigma_rel` must cover.
     pub detector_error: Option<DetectorError>,
+    /// Per premise outcome (`verified`, or each failed check of the `premise` column; scored
+    /// frames only, empty without the column): how often a check turned away a box that was on
+    /// the vehicle.
+    pub premise: BTreeMap<String, PremiseScore>,
+}
+
+/// How the scored frames with one premise outcome (`verified`, or one failed check) went.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct PremiseScore {
+    /// Scored frames whose premise column names it.
+    pub frames: usize,
+    /// Share of them whose estimated box's centre lies inside the true box (on the vehicle).
+    pub on_target: f64,
+    #[serde(skip)]
+    on: usize,
 }
 
 /// How the frames of one status scored.
@@ -202,6 +222,7 @@ pub struct MetricsAcc {
     ratios: Vec<f32>,
     /// |dx|, |dy| of accepted detections and the true box's w, h.
     det_err: Vec<[f64; 4]>,
+    premise: BTreeMap<String, PremiseScore>,
 }
 
 impl MetricsAcc {
@@ -225,6 +246,17 @@ impl MetricsAcc {
             if r.status != Some(TrackStatus::Init) {
                 let (dx, dy) = d.centre();
                 self.det_err.push([(dx - gx).abs(), (dy - gy).abs(), g.w, g.h]);
+            }
+        }
+        if let Some(p) = row.and_then(|r| r.premise.as_deref()) {
+            let on = row.and_then(|r| r.bbox).is_some_and(|b| {
+                let (bx, by) = b.centre();
+                (g.x..=g.x + g.w).contains(&bx) && (g.y..=g.y + g.h).contains(&by)
+            });
+            for word in p.split('+') {
+                let s = self.premise.entry(word.to_string()).or_default();
+                s.frames += 1;
+                s.on += on as usize;
             }
         }
         match row.and_then(|r| r.bbox) {
@@ -295,6 +327,14 @@ impl MetricsAcc {
             statuses: self.statuses,
             no_estimate: self.none,
             detector_error: detector_error(&self.det_err),
+            premise: self
+                .premise
+                .into_iter()
+                .map(|(k, mut v)| {
+                    v.on_target = v.on as f64 / v.frames as f64;
+                    (k, v)
+                })
+                .collect(),
         }
     }
 }
@@ -331,6 +371,7 @@ pub fn row_from_result(r: &crate::track::result::FrameResult) -> EstRow {
         bbox: r.estimate.map(|e| e.bbox),
         ellipse: r.estimate.map(|e| e.ellipse_in_image),
         detection: r.detection,
+        premise: r.premise.as_ref().map(|p| p.summary()),
     }
 }
 
@@ -366,6 +407,11 @@ impl Metrics {
                 d.x_p95_px, d.x_max_px, d.y_p95_px, d.y_max_px, d.detections
             );
         }
+        if !self.premise.is_empty() {
+            let ps: Vec<String> =
+                self.premise.iter().map(|(k, v)| format!("{k} {} ({:.2})", v.frames, v.on_target)).collect();
+            s += &format!("premise (share on target)  {}\n", ps.join(", "));
+        }
         let st: Vec<String> = self.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
         s += &format!("statuses                   {}\n", st.join(", "));
         s
@@ -377,7 +423,7 @@ mod tests {
     use super::*;
 
     fn row(frame: usize, b: BBox, e: Option<Ellipse2>) -> EstRow {
-        EstRow { frame, status: Some(TrackStatus::Update), bbox: Some(b), ellipse: e, detection: None }
+        EstRow { frame, status: Some(TrackStatus::Update), bbox: Some(b), ellipse: e, detection: None, premise: None }
     }
 
     #[test]
@@ -393,7 +439,14 @@ mod tests {
             row(1, g, circle(5.0, 5.0, 1.0)),
             row(2, BBox::new(30.0, 0.0, 10.0, 10.0), circle(35.0, 5.0, 1.0)),
             row(3, BBox::new(5.0, 0.0, 10.0, 10.0), circle(10.0, 5.0, 6.0)),
-            EstRow { frame: 4, status: Some(TrackStatus::Lost), bbox: None, ellipse: None, detection: None },
+            EstRow {
+                frame: 4,
+                status: Some(TrackStatus::Lost),
+                bbox: None,
+                ellipse: None,
+                detection: None,
+                premise: None,
+            },
         ];
         let m = evaluate(&gt, &est);
         assert_eq!(m.frames, 4);
@@ -419,6 +472,30 @@ mod tests {
         assert!((m.useful - 0.25).abs() < 1e-12);
         assert!((m.by_status["update"].within_2px - 2.0 / 3.0).abs() < 1e-12);
         assert_eq!(m.by_status["lost"].frames, 1);
+    }
+
+    /// Hand-computed: true box 0…10 × 0…10; a verified row on it, a `colour` row on it, a
+    /// `weak+colour` row whose box centre (15, 5) lies outside, a row without a premise, and a
+    /// frame without ground truth (not scored): verified 1 (all on), colour 2 (half), weak 1
+    /// (none).
+    #[test]
+    fn premise_outcomes_by_hand() {
+        let g = BBox::new(0.0, 0.0, 10.0, 10.0);
+        let with =
+            |frame: usize, b: BBox, p: Option<&str>| EstRow { premise: p.map(String::from), ..row(frame, b, None) };
+        let est = [
+            with(1, BBox::new(1.0, 1.0, 8.0, 8.0), Some("verified")),
+            with(2, BBox::new(2.0, 2.0, 8.0, 8.0), Some("colour")),
+            with(3, BBox::new(10.0, 0.0, 10.0, 10.0), Some("weak+colour")),
+            with(4, g, None),
+            with(5, g, Some("verified")),
+        ];
+        let m = evaluate(&[Some(g), Some(g), Some(g), Some(g), None], &est);
+        let p = |k: &str| (m.premise[k].frames, m.premise[k].on_target);
+        assert_eq!((p("verified"), p("colour"), p("weak")), ((1, 1.0), (2, 0.5), (1, 0.0)));
+        assert_eq!(m.premise.len(), 3);
+        assert!(m.to_text().contains("colour 2 (0.50)"), "{}", m.to_text());
+        assert!(evaluate(&[Some(g)], &[row(1, g, None)]).premise.is_empty(), "no column, no breakdown");
     }
 
     #[test]
@@ -447,6 +524,7 @@ mod tests {
             bbox: Some(g),
             ellipse: None,
             detection: Some(BBox::new(dx, dy, 10.0, 20.0)),
+            premise: None,
         };
         let est = vec![
             det(1, 7.0, 7.0, TrackStatus::Init),
