@@ -73,7 +73,8 @@ pub enum PremiseFinding {
     Colour,
     /// The memory's peak lies beyond `verify_agree_sigmas`·σ and scores over `verify_margin` more.
     Elsewhere,
-    /// A restart after the set was given up for its size needs a re-acquisition's score.
+    /// The set was given up for its size: any claim needs a re-acquisition's score
+    /// (`reacquire_min_score`), and the memory's is lower.
     Adrift,
     /// A restart needs its box clear of the frame's edge.
     Edge,
