@@ -277,6 +277,10 @@ fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> Result<
         status.push("(no bound claimed)".to_string());
     }
     let mut groups = vec![status];
+    // Why the memory did not vouch for the chosen detection (the premise check's findings).
+    if let Some(p) = r.premise.as_ref().filter(|p| !p.verified()) {
+        groups.push(vec![format!("not verified: {}", p.summary())]);
+    }
     match &r.estimate {
         Some(e) => {
             let s = &e.ellipse_in_image.shape;
@@ -537,6 +541,24 @@ mod tests {
                 assert!(status.len() > 1, "{status:?}");
             }
         }
+    }
+
+    /// An unverified detection's findings get a line of their own below the status; a verified
+    /// one, or none judged, adds nothing.
+    #[test]
+    fn the_hud_says_why_a_detection_was_not_verified() {
+        use crate::track::result::{PremiseFinding, PremiseReport};
+        let e = Ellipse2 { centre: Vector2::new(100.0, 100.0), shape: Matrix2::new(25.0, 0.0, 0.0, 16.0) };
+        let mut r = result(BBox::from_centre(100.0, 100.0, 20.0, 10.0), e);
+        let mut chars = |t: &str| Ok(7 * t.chars().count() as i32);
+        let plain = hud_lines(&r, 600, &mut chars).unwrap();
+        r.premise = Some(PremiseReport::default());
+        assert_eq!(hud_lines(&r, 600, &mut chars).unwrap(), plain, "verified: nothing to say");
+        let findings = vec![PremiseFinding::Weak, PremiseFinding::Colour];
+        r.premise = Some(PremiseReport { findings, ..Default::default() });
+        let lines = hud_lines(&r, 600, &mut chars).unwrap();
+        assert_eq!(lines.len(), plain.len() + 1);
+        assert_eq!(lines[1], ("not verified: weak+colour".to_string(), false), "{lines:?}");
     }
 
     /// The HUD's panel dims the frame top left, unless the target is there: then bottom left,
