@@ -55,6 +55,9 @@ pub struct RunSummary {
     pub fps_processing: f64,
     pub elapsed_s: f64,
     pub statuses: BTreeMap<String, usize>,
+    /// Frames per premise outcome of the chosen detection (`verified`, or each check it failed;
+    /// as `--csv-extra`'s `premise` column), over all frames.
+    pub premise: BTreeMap<String, usize>,
     pub interrupted: bool,
     pub filter: String,
     pub detector: String,
@@ -157,6 +160,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         gt,
         results,
         statuses: BTreeMap::new(),
+        premise: BTreeMap::new(),
         size: None,
         frames: 0,
         frames_done,
@@ -165,7 +169,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
     let start = std::time::Instant::now();
     let (clip_codec, interrupted) = three_stages(source, frames, &mut stage, &bar, interrupt)?;
     bar.finish_and_clear();
-    let TrackStage { input, metrics, mut results, statuses, size, frames: n, .. } = stage;
+    let TrackStage { input, metrics, mut results, statuses, premise, size, frames: n, .. } = stage;
     let Some((width, height)) = size.filter(|_| n > 0) else {
         return Err(Error::input(&input, "no frames could be read"));
     };
@@ -186,6 +190,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         fps_processing: n as f64 / elapsed.max(1e-9),
         elapsed_s: elapsed,
         statuses,
+        premise,
         interrupted,
         filter: cfg.filter.kind.name().to_string(),
         detector: format!("{:?}", cfg.detector.kind).to_lowercase(),
@@ -210,6 +215,7 @@ struct TrackStage {
     metrics: Option<MetricsAcc>,
     results: Vec<Box<dyn ResultSink>>,
     statuses: BTreeMap<String, usize>,
+    premise: BTreeMap<String, usize>,
     /// The first frame's size.
     size: Option<(i32, i32)>,
     frames: usize,
@@ -222,6 +228,11 @@ impl TrackStage {
         self.check_size(&frame.image)?;
         let r = self.tracker.process(frame)?;
         *self.statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+        if let Some(p) = &r.premise {
+            for word in p.summary().split('+') {
+                *self.premise.entry(word.to_string()).or_insert(0) += 1;
+            }
+        }
         if let (Some(m), Some(g)) = (self.metrics.as_mut(), self.gt.as_ref()) {
             m.add(g.get(r.index).copied().flatten().as_ref(), &crate::eval::row_from_result(&r));
         }

@@ -267,7 +267,14 @@ fn report_metrics_agree_with_eval_on_each_clip() {
     let dir = tempfile::tempdir().unwrap();
     let manifest = clips(dir.path(), 2, 30);
     let out = dir.path().join("out");
-    ellitrack().arg("batch").arg(&manifest).arg("--out").arg(&out).args(["--report", "-q"]).assert().success();
+    ellitrack()
+        .arg("batch")
+        .arg(&manifest)
+        .arg("--out")
+        .arg(&out)
+        .args(["--report", "--csv-extra", "-q"])
+        .assert()
+        .success();
     let rows = csv_rows(&out.join("report.csv"));
     let header: Vec<String> =
         csv::Reader::from_path(out.join("report.csv")).unwrap().headers().unwrap().iter().map(String::from).collect();
@@ -293,6 +300,13 @@ fn report_metrics_agree_with_eval_on_each_clip() {
             .map(|k| row[col(k)].parse::<usize>().unwrap())
             .sum();
         assert_eq!(counted, 30, "every frame has one status");
+        // Each premise outcome's count is the number of the clip's CSV rows naming it.
+        let est = csv_rows(&out.join(format!("c{}/estimates.csv", i + 1)));
+        for k in ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set"] {
+            let named = est.iter().filter(|r| r[24].split('+').any(|w| w == k)).count();
+            assert_eq!(row[col(&format!("premise_{k}"))], named.to_string(), "c{} {k}", i + 1);
+        }
+        assert!(row[col("premise_verified")].parse::<usize>().unwrap() > 0, "the synthetic vehicle is verified");
         aucs.push(m["success_auc"].as_f64().unwrap());
     }
     let mean = &rows[2];
@@ -319,8 +333,11 @@ fn a_folder_of_clips_runs_in_natural_order() {
     let rows = csv_rows(&out.join("report.csv"));
     let names: Vec<(&str, &str)> = rows.iter().map(|r| (&r[0], &r[1])).collect();
     assert_eq!(names, [("run2", "run2.avi"), ("run10", "run10.avi"), ("(mean)", "")]);
-    // no ground truth: the metric columns are empty
-    assert_eq!(&rows[0][rows[0].len() - 1], "");
+    // no ground truth: the metric columns are empty (useful is the last of them, then the
+    // premise outcomes, which need none)
+    let useful = rows[0].len() - 1 - ellitrack::batch::report::PREMISE.len();
+    assert_eq!(&rows[0][useful], "");
+    assert!(rows[0][useful + 1].parse::<usize>().unwrap() > 0, "premise_verified counted without ground truth");
 }
 
 #[test]

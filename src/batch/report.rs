@@ -32,6 +32,11 @@ pub const METRICS: [&str; 8] = [
     "useful",
 ];
 
+/// Premise outcomes (`verified`, then each failed check, as `--csv-extra`'s `premise` column),
+/// in column order (`premise_<outcome>`: frames).
+pub const PREMISE: [&str; 9] =
+    ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set"];
+
 /// One finished clip.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Row {
@@ -47,6 +52,8 @@ pub struct Row {
     pub vouching: f64,
     /// The metrics, when the clip had ground truth (a metric with no frame to score is `None`).
     pub metrics: Option<BTreeMap<String, Option<f64>>>,
+    /// Frames per premise outcome; `None` for a summary written before it was counted.
+    pub premise: Option<BTreeMap<String, usize>>,
 }
 
 /// A clip that failed, with its one-line reason.
@@ -94,6 +101,9 @@ fn row_of(name: &str, dir: &Path) -> std::result::Result<Row, String> {
         statuses,
         vouching: if frames == 0 { 0.0 } else { (frames - not_vouching.min(frames)) as f64 / frames as f64 },
         metrics,
+        premise: s.get("premise").and_then(Value::as_object).map(|m| {
+            PREMISE.iter().map(|k| (k.to_string(), m.get(*k).and_then(Value::as_u64).unwrap_or(0) as usize)).collect()
+        }),
     })
 }
 
@@ -143,6 +153,10 @@ fn means(rows: &[Row]) -> BTreeMap<String, Option<f64>> {
     for k in METRICS {
         m.insert(k.into(), mean(rows.iter().map(|r| r.metrics.as_ref().and_then(|mm| mm.get(k).copied().flatten()))));
     }
+    for k in PREMISE {
+        let v = mean(rows.iter().map(|r| r.premise.as_ref().and_then(|p| p.get(k)).map(|&n| n as f64)));
+        m.insert(format!("premise_{k}"), v);
+    }
     m
 }
 
@@ -160,6 +174,8 @@ pub fn to_csv(r: &Report) -> Result<String> {
     header.extend(STATUSES);
     header.push("vouching");
     header.extend(METRICS);
+    let premise_cols: Vec<String> = PREMISE.iter().map(|k| format!("premise_{k}")).collect();
+    header.extend(premise_cols.iter().map(String::as_str));
     let csv_err = |e: csv::Error| Error::Usage(format!("writing the report: {e}"));
     w.write_record(&header).map_err(csv_err)?;
     for row in &r.clips {
@@ -174,6 +190,11 @@ pub fn to_csv(r: &Report) -> Result<String> {
         rec.extend(STATUSES.iter().map(|s| row.statuses.get(*s).copied().unwrap_or(0).to_string()));
         rec.push(fmt(Some(row.vouching), 4));
         rec.extend(METRICS.iter().map(|k| fmt(row.metrics.as_ref().and_then(|m| m.get(*k).copied().flatten()), 4)));
+        rec.extend(
+            PREMISE
+                .iter()
+                .map(|k| row.premise.as_ref().and_then(|p| p.get(*k)).map(|n| n.to_string()).unwrap_or_default()),
+        );
         w.write_record(&rec).map_err(csv_err)?;
     }
     let g = |k: &str, d: usize| fmt(r.mean.get(k).copied().flatten(), d);
@@ -181,6 +202,7 @@ pub fn to_csv(r: &Report) -> Result<String> {
     rec.extend(STATUSES.iter().map(|s| g(s, 1)));
     rec.push(g("vouching", 4));
     rec.extend(METRICS.iter().map(|k| g(k, 4)));
+    rec.extend(premise_cols.iter().map(|k| g(k, 1)));
     w.write_record(&rec).map_err(csv_err)?;
     let bytes = w.into_inner().map_err(|e| Error::Usage(format!("writing the report: {e}")))?;
     String::from_utf8(bytes).map_err(|e| Error::Usage(format!("writing the report: {e}")))
@@ -252,6 +274,7 @@ mod tests {
             statuses,
             vouching: 1.0,
             metrics: auc.map(|a| METRICS.iter().map(|k| (k.to_string(), (*k == "success_auc").then_some(a))).collect()),
+            premise: None,
         }
     }
 
@@ -267,15 +290,20 @@ mod tests {
 
     #[test]
     fn csv_has_a_row_per_clip_and_a_means_row() {
-        let clips = vec![row("a", 10, Some(0.5)), row("b", 30, None)];
+        let mut clips = vec![row("a", 10, Some(0.5)), row("b", 30, None)];
+        // Clip a's 9 judged frames: 7 verified, 2 weak (one of them also colour); b predates it.
+        let counts = [("verified", 7), ("weak", 2), ("colour", 1)];
+        clips[0].premise =
+            Some(PREMISE.iter().map(|k| (k.to_string(), 0)).chain(counts.map(|(k, n)| (k.to_string(), n))).collect());
         let r = Report { mean: means(&clips), clips, failed: vec![], incomplete: vec![] };
         let text = to_csv(&r).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 4);
         assert!(lines[0].starts_with("name,input,frames,width,height,fps,init,update,"));
-        assert!(lines[0].ends_with(",vouching,success_auc,precision_20px,mean_centre_error_px,inside_ellipse,inside_ellipse_2px,ellipse_le_box,honest,useful"));
-        assert_eq!(lines[1], "a,a.avi,10,64,48,25.000,1,9,0,0,0,0,0,1.0000,0.5000,,,,,,,");
-        assert_eq!(lines[2], "b,b.avi,30,64,48,25.000,1,29,0,0,0,0,0,1.0000,,,,,,,,");
-        assert_eq!(lines[3], "(mean),,20.0,,,25.000,1.0,19.0,0.0,0.0,0.0,0.0,0.0,1.0000,0.5000,,,,,,,");
+        assert!(lines[0].contains(",vouching,success_auc,precision_20px,mean_centre_error_px,inside_ellipse,inside_ellipse_2px,ellipse_le_box,honest,useful,"));
+        assert!(lines[0].ends_with(",useful,premise_verified,premise_no_match,premise_weak,premise_colour,premise_elsewhere,premise_adrift,premise_edge,premise_rival,premise_outside_set"));
+        assert_eq!(lines[1], "a,a.avi,10,64,48,25.000,1,9,0,0,0,0,0,1.0000,0.5000,,,,,,,,7,0,2,1,0,0,0,0,0");
+        assert_eq!(lines[2], "b,b.avi,30,64,48,25.000,1,29,0,0,0,0,0,1.0000,,,,,,,,,,,,,,,,,");
+        assert_eq!(lines[3], "(mean),,20.0,,,25.000,1.0,19.0,0.0,0.0,0.0,0.0,0.0,1.0000,0.5000,,,,,,,,7.0,0.0,2.0,1.0,0.0,0.0,0.0,0.0,0.0");
     }
 }
