@@ -418,3 +418,13 @@ fn sigterm_stops_at_a_frame_with_exit_143_and_the_rerun_finishes() {
     ellitrack().arg("batch").arg(&manifest).arg("--out").arg(&whole).arg("-q").assert().success();
     same_outputs(&stopped, &whole, &["c1", "c2", "c3", "c4"]);
 }
+
+/// The report's premise columns are the tracker's vocabulary: `verified`, then every finding in
+/// its order (batch may not reach the tracker's types, so the names are listed twice).
+#[test]
+fn report_premise_columns_follow_the_trackers_findings() {
+    use ellitrack::batch::report::PREMISE;
+    use ellitrack::track::PremiseFinding;
+    assert_eq!(PREMISE[0], "verified");
+    assert_eq!(PREMISE[1..], PremiseFinding::ALL.map(|f| f.as_str())[..]);
+}
