@@ -229,7 +229,7 @@ impl TrackStage {
         let r = self.tracker.process(frame)?;
         *self.statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
         if let Some(p) = &r.premise {
-            for word in p.summary().split('+') {
+            for word in p.outcomes() {
                 *self.premise.entry(word.to_string()).or_insert(0) += 1;
             }
         }

@@ -130,12 +130,15 @@ impl PremiseReport {
         self.findings.is_empty()
     }
 
-    /// `verified`, or the findings joined by `+` (the `premise` column).
+    /// The outcome's words: `verified`, or each finding's name in order.
+    pub fn outcomes(&self) -> impl Iterator<Item = &'static str> + '_ {
+        let verified = self.verified().then_some("verified");
+        verified.into_iter().chain(self.findings.iter().map(PremiseFinding::as_str))
+    }
+
+    /// [`Self::outcomes`] joined by `+` (the `premise` column).
     pub fn summary(&self) -> String {
-        if self.verified() {
-            return "verified".to_string();
-        }
-        self.findings.iter().map(PremiseFinding::as_str).collect::<Vec<_>>().join("+")
+        self.outcomes().collect::<Vec<_>>().join("+")
     }
 }
 
