@@ -71,6 +71,10 @@ pub struct FilterConfig {
     /// …for boxes whose short side is at least this (px): below it the point flow gives no size
     /// doubt, and a box on part of a small target is bounded by nothing but σ.
     pub tight_ellipse_min_side_px: f64,
+    /// …and, after a verified update (the memory vouched for the detection), for boxes whose
+    /// short side is at least this (px; the point flow's reach). An unverified update of a small
+    /// box (a weak match: often a box on one end of a vehicle that grew) keeps the volume set.
+    pub tight_ellipse_verified_min_side_px: f64,
 }
 
 impl Default for FilterConfig {
@@ -90,6 +94,7 @@ impl Default for FilterConfig {
             update_criterion: SumCriterion::Volume,
             tight_ellipse: true,
             tight_ellipse_min_side_px: 16.0,
+            tight_ellipse_verified_min_side_px: 8.0,
         }
     }
 }
@@ -682,7 +687,8 @@ impl FilterConfig {
         c.non_negative("filter.ego_bound_px", self.ego_bound_px)?;
         c.positive("filter.init_speed_bound_px_s", self.init_speed_bound_px_s)?;
         c.positive("filter.init_accel_bound_px_s2", self.init_accel_bound_px_s2)?;
-        c.non_negative("filter.tight_ellipse_min_side_px", self.tight_ellipse_min_side_px)
+        c.non_negative("filter.tight_ellipse_min_side_px", self.tight_ellipse_min_side_px)?;
+        c.non_negative("filter.tight_ellipse_verified_min_side_px", self.tight_ellipse_verified_min_side_px)
     }
 }
 

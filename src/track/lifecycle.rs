@@ -21,17 +21,33 @@ struct Track<const N: usize> {
     est: Option<Estimate<N>>,
     predicted: Option<Estimate<N>>,
     /// With `filter.tight_ellipse`: the smallest box short side (px) whose reported ellipse may
-    /// come from [`Self::tight`].
-    tight_min_side: Option<f64>,
+    /// come from [`Self::tight`], and the smallest after a verified update.
+    tight_min_side: Option<TightSides>,
     /// The position-area update of the last prediction with the last strips (the same premise
     /// as `est`'s, so it holds the state whenever `est` must); reported when its position set is
     /// the smaller. The recursion goes on from `est`.
     tight: Option<Estimate<N>>,
+    /// Whether the last update's detection was verified.
+    verified: bool,
+}
+
+/// `filter.tight_ellipse_min_side_px` and `tight_ellipse_verified_min_side_px`.
+#[derive(Debug, Clone, Copy)]
+struct TightSides {
+    any: f64,
+    verified: f64,
 }
 
 impl<const N: usize> Track<N> {
-    fn new(filter: AnyFilter<N, 2>, tight_min_side: Option<f64>) -> Self {
-        Self { filter: TrackFilter::new(filter), est: None, predicted: None, tight_min_side, tight: None }
+    fn new(filter: AnyFilter<N, 2>, tight_min_side: Option<TightSides>) -> Self {
+        Self {
+            filter: TrackFilter::new(filter),
+            est: None,
+            predicted: None,
+            tight_min_side,
+            tight: None,
+            verified: false,
+        }
     }
 
     fn init(&mut self, centre_scene: Vector2<f64>, half_widths: SVector<f64, N>) {
@@ -64,9 +80,11 @@ impl<const N: usize> Track<N> {
             .is_some_and(|p| self.filter.filter.consistent(p, &[Some(z_scene.x), Some(z_scene.y)], &sigma))
     }
 
-    /// Applies the measured centre bounded by `sigma` (or none: the prediction stands).
-    fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>) -> Result<StepStatus> {
+    /// Applies the measured centre bounded by `sigma` (or none: the prediction stands);
+    /// `verified`: the memory vouched for the detection.
+    fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>, verified: bool) -> Result<StepStatus> {
         self.tight = None;
+        self.verified = verified && z.is_some();
         let Some(pred) = self.predicted.take() else {
             return Ok(StepStatus::Coast);
         };
@@ -97,7 +115,8 @@ impl<const N: usize> Track<N> {
         let centre_scene = Vector2::new(e.centre[0], e.centre[1]);
         let centre_in_image = image_from_scene.apply(&centre_scene);
         let mut position = self.filter.filter.region(e).project2(0, 1);
-        let small = self.tight_min_side.is_none_or(|m| size.0.min(size.1) < m);
+        let side = size.0.min(size.1);
+        let small = self.tight_min_side.is_none_or(|m| side < m.any && !(self.verified && side >= m.verified));
         if let (false, Some(t)) = (small, &self.tight) {
             let tight = self.filter.filter.region(t).project2(0, 1);
             if tight.area() < position.area() {
@@ -153,9 +172,10 @@ impl AnyTrack {
     fn new(cfg: &Config, kind: FilterKind, fps: f64) -> Result<Self> {
         let dt = 1.0 / fps;
         let f = &cfg.filter;
-        let tight =
-            (f.tight_ellipse && kind == FilterKind::SetMembership && f.update_criterion != SumCriterion::Position)
-                .then_some(f.tight_ellipse_min_side_px);
+        let tight = (f.tight_ellipse
+            && kind == FilterKind::SetMembership
+            && f.update_criterion != SumCriterion::Position)
+            .then_some(TightSides { any: f.tight_ellipse_min_side_px, verified: f.tight_ellipse_verified_min_side_px });
         Ok(match f.model {
             MotionModel::ConstantVelocity => AnyTrack::Cv(Track::new(filter_for(cfg, kind, cv_model(cfg, dt))?, tight)),
             MotionModel::ConstantAcceleration => {
@@ -197,8 +217,8 @@ impl AnyTrack {
     fn consistent(&self, z: Vector2<f64>, sigma: Vector2<f64>) -> bool {
         with_track!(self, t => t.consistent(z, sigma))
     }
-    fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>) -> Result<StepStatus> {
-        with_track!(self, t => t.apply(z, sigma))
+    fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>, verified: bool) -> Result<StepStatus> {
+        with_track!(self, t => t.apply(z, sigma, verified))
     }
     fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64)) -> Option<TargetEstimate> {
         with_track!(self, t => t.estimate_in_image(image_from_scene, size))
@@ -493,9 +513,9 @@ impl Lifecycle {
     pub fn step_frozen(&mut self, view: &View) -> Result<Step> {
         self.predicted_scene.take().expect("step follows predict");
         let sigma = self.sigma();
-        self.track.apply(None, sigma)?;
+        self.track.apply(None, sigma, false)?;
         if let Some(c) = self.compare.as_mut() {
-            c.apply(None, sigma)?;
+            c.apply(None, sigma, false)?;
         }
         self.give_up_if_too_large(view);
         let mut status = if self.premise.uncertain(&self.cfg.tracking) || self.withheld {
@@ -678,9 +698,9 @@ impl Lifecycle {
             return Ok(Step { status: TrackStatus::Reset, accepted: Some(d) });
         }
         let z = view.scene_from_image.apply(&(d.centre + u.shift));
-        let st = self.track.apply(Some(z), u.bound)?;
+        let st = self.track.apply(Some(z), u.bound, u.verified)?;
         if let Some(c) = self.compare.as_mut() {
-            c.apply(Some(z), u.bound)?;
+            c.apply(Some(z), u.bound, u.verified)?;
         }
         if st == StepStatus::Outlier {
             self.outliers += 1;
@@ -701,9 +721,9 @@ impl Lifecycle {
 
     /// No usable detection: the prediction stands; an outlier when there were candidates.
     fn unmeasured(&mut self, had_candidates: bool, sigma: Vector2<f64>) -> Result<Step> {
-        self.track.apply(None, sigma)?;
+        self.track.apply(None, sigma, false)?;
         if let Some(c) = self.compare.as_mut() {
-            c.apply(None, sigma)?;
+            c.apply(None, sigma, false)?;
         }
         self.misses += 1;
         let status = if had_candidates {
@@ -1195,6 +1215,52 @@ mod tests {
             smaller += (t.0 < 0.95 * p.0) as usize;
         }
         assert!(smaller >= 30, "only {smaller} of 60 frames at least 5% smaller");
+    }
+
+    /// `filter.tight_ellipse_verified_min_side_px`: the scripted box is 20 × 10 px, its short
+    /// side under `tight_ellipse_min_side_px` (16) and within the verified reach (8). At the
+    /// default settings, verified detections off the truth by σ (the worst case) are drawn with
+    /// the tight ellipse, which holds the truth and is clearly smaller on most frames; unverified
+    /// ones keep the recursion's set exactly.
+    #[test]
+    fn a_small_box_is_drawn_tight_only_after_a_verified_update() {
+        let cfg = Config::default();
+        assert!(
+            H < cfg.filter.tight_ellipse_min_side_px && H >= cfg.filter.tight_ellipse_verified_min_side_px,
+            "the scripted box must lie between the two reaches"
+        );
+        let run = |tight: bool, verify: bool, frames: usize| -> Vec<(f64, bool)> {
+            let mut cfg = Config::default();
+            cfg.filter.tight_ellipse = tight;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            fe.verify = verify;
+            let v = view(640.0);
+            let sigma = lc.sigma();
+            (1..=frames)
+                .map(|k| {
+                    let truth = Vector2::new(100.0 + 3.0 * k as f64, 100.0 + 0.05 * (k * k) as f64);
+                    let sx = if (k / 3) % 2 == 0 { 1.0 } else { -1.0 };
+                    let sy = if (k / 2) % 2 == 0 { -1.0 } else { 1.0 };
+                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x + sx * sigma.x, truth.y + sy * sigma.y)]);
+                    let e = lc.estimates(s.status, &v).0.unwrap();
+                    (e.ellipse_in_image.area(), e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9)
+                })
+                .collect()
+        };
+        let (tight, plain) = (run(true, true, 40), run(false, true, 40));
+        let mut smaller = 0;
+        for (k, (t, p)) in tight.iter().zip(&plain).enumerate() {
+            assert!(t.1, "frame {}: the truth outside the tight ellipse", k + 1);
+            assert!(t.0 <= p.0 * (1.0 + 1e-9), "frame {}: {} > {}", k + 1, t.0, p.0);
+            smaller += (t.0 < 0.95 * p.0) as usize;
+        }
+        assert!(smaller >= 20, "only {smaller} of 40 verified frames at least 5% smaller");
+        let frames = cfg.tracking.uncertain_after_misses as usize - 1;
+        let (tight, plain) = (run(true, false, frames), run(false, false, frames));
+        for (k, (t, p)) in tight.iter().zip(&plain).enumerate() {
+            assert_eq!(t.0, p.0, "frame {}: an unverified small box drawn tight", k + 1);
+        }
     }
 
     /// The same car growing from 20 to 40 px with the detector's box on its rear end, the extent

@@ -1178,6 +1178,16 @@ impl Detector for Dcf {
 mod tests {
     use super::*;
 
+    /// A verified small box is drawn with the tight ellipse down to the sides the point flow
+    /// measures a size doubt on (`filter.tight_ellipse_verified_min_side_px`): below them a box
+    /// on a part of the target has nothing but σ.
+    #[test]
+    fn the_verified_tight_ellipse_reaches_as_far_as_the_point_flow() {
+        let f = crate::config::Config::default().filter;
+        assert_eq!(f.tight_ellipse_verified_min_side_px, FLOW_MIN_SIDE_PX);
+        assert!(f.tight_ellipse_verified_min_side_px <= f.tight_ellipse_min_side_px);
+    }
+
     /// The plain per-pixel features (the reference [`features`] must equal bit for bit): dense features of a `w × h` grey window (0–255) into `out` (`1 + bins` channels, each
     /// `w·h`, channel-major): zero-mean grey /255, then gradient magnitude soft-binned by unsigned
     /// orientation, pooled 3×3 and divided by the local (5×5) mean magnitude plus [`NORM_EPS`].
