@@ -457,6 +457,8 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "mem_dx",
         "mem_dy",
         "colour_dist",
+        "strip_x",
+        "strip_y",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);
@@ -478,6 +480,12 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         }
         if premise.split('+').any(|w| w == "colour") {
             assert!(colour.is_some_and(|c| c > 0.5), "{r:?}");
+        }
+        // The update's strips, on update rows only, at least σ's floor (sigma_px = 1).
+        let strip = (num(&r[30]), num(&r[31]));
+        match &r[2] {
+            "update" => assert!(strip.0.is_some_and(|x| x >= 1.0) && strip.1.is_some_and(|y| y >= 1.0), "{r:?}"),
+            _ => assert_eq!(strip, (None, None), "{r:?}"),
         }
     }
     assert!(verified > 20, "the synthetic vehicle is verified on most frames: {verified} of 39");

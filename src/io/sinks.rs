@@ -41,8 +41,9 @@ pub const CSV_HEADER: [&str; 20] = [
 /// Columns appended with `--csv-extra`: the accepted detection's score, the camera's motion
 /// since the previous frame (image px), and the premise check of the frame's chosen detection
 /// (`verified` or its failed checks joined by `+`, the memory's scores near and at it, its peak's
-/// offset, the box's colour distance from the first frame's; empty when none was judged).
-pub const CSV_EXTRA: [&str; 10] = [
+/// offset, the box's colour distance from the first frame's; empty when none was judged), and
+/// the half-widths of the strips the update applied (scene px; empty when none was).
+pub const CSV_EXTRA: [&str; 12] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -53,6 +54,8 @@ pub const CSV_EXTRA: [&str; 10] = [
     "mem_dx",
     "mem_dy",
     "colour_dist",
+    "strip_x",
+    "strip_y",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -123,6 +126,8 @@ impl ResultSink for CsvSink {
             rec.push(opt(p.and_then(|p| p.offset.map(|o| o.x)), 2));
             rec.push(opt(p.and_then(|p| p.offset.map(|o| o.y)), 2));
             rec.push(opt(p.and_then(|p| p.colour_distance), 4));
+            rec.push(opt(r.strip.map(|s| s.x), 3));
+            rec.push(opt(r.strip.map(|s| s.y), 3));
         }
         self.inner.write_record(&rec)?;
         Ok(())

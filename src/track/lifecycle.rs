@@ -306,6 +306,8 @@ pub struct Lifecycle {
     uncertain_frames: u64,
     /// The premise check of this frame's chosen detection (none judged: `None`).
     report: Option<PremiseReport>,
+    /// The strips' half-widths of this frame's update (none applied: `None`).
+    strip: Option<Vector2<f64>>,
     /// The previous frame's time and the time step the model is built for, s.
     last_time_s: Option<f64>,
     dt: f64,
@@ -341,6 +343,7 @@ impl Lifecycle {
             lost_frames: 0,
             uncertain_frames: 0,
             report: None,
+            strip: None,
             last_time_s: None,
             dt: 1.0 / fps,
             predicted_scene: None,
@@ -444,6 +447,11 @@ impl Lifecycle {
         self.report.take()
     }
 
+    /// The half-widths of the strips the last [`Self::step`] updated the set with, if it did.
+    pub fn take_strip(&mut self) -> Option<Vector2<f64>> {
+        self.strip.take()
+    }
+
     /// While uncertain: true on the frames the memory's wider search is due (the first
     /// uncertain frame, then every `reacquire_every`-th); false otherwise.
     pub fn uncertain_search_due(&mut self) -> bool {
@@ -538,6 +546,7 @@ impl Lifecycle {
     pub fn step(&mut self, fe: &mut dyn FrontEnd, view: &View, mut candidates: Vec<Detection>) -> Result<Step> {
         let pred_scene = self.predicted_scene.take().expect("step follows predict");
         self.report = None;
+        self.strip = None;
         let sigma = self.sigma();
         let doubt = self.doubt_px();
         let min_visible = self.cfg.tracking.min_visible_fraction;
@@ -716,6 +725,7 @@ impl Lifecycle {
         }
         self.outliers = 0;
         self.misses = 0;
+        self.strip = Some(u.bound);
         Ok(Step { status: TrackStatus::Update, accepted: Some(d) })
     }
 
@@ -1215,6 +1225,28 @@ mod tests {
             smaller += (t.0 < 0.95 * p.0) as usize;
         }
         assert!(smaller >= 30, "only {smaller} of 60 frames at least 5% smaller");
+    }
+
+    /// The strips an update applied, as reported (`--csv-extra`'s strip_x, strip_y), by hand: a
+    /// verified detection the memory scores 0.9 (at least `verify_full_score`, 0.85) keeps σ;
+    /// one it scores 0.675, halfway down to `verify_min_score` (0.5), gets half of the widening
+    /// to `weak_sigma_factor` (3): 2σ. A frame without a detection applies none.
+    #[test]
+    fn the_strips_an_update_applied_are_reported() {
+        let cfg = Config::default();
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+        let v = view(640.0);
+        let sigma = lc.sigma();
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 100.0)]).status, TrackStatus::Update);
+        assert_eq!(lc.take_strip(), Some(sigma));
+        assert_eq!(lc.take_strip(), None, "taken once");
+        fe.score = Some(0.675);
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(102.0, 100.0)]).status, TrackStatus::Update);
+        let strip = lc.take_strip().expect("an update");
+        assert!((strip - sigma * 2.0).norm() < 1e-9, "{strip:?} against 2 × {sigma:?}");
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![]).status, TrackStatus::Coast);
+        assert_eq!(lc.take_strip(), None);
     }
 
     /// `filter.tight_ellipse_verified_min_side_px`: the scripted box is 20 × 10 px, its short

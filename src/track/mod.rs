@@ -123,7 +123,7 @@ impl Tracker {
         self.life.follow_time_step(frame.time_s);
 
         let frozen = !first_frame && self.repeats_previous(&grey)?;
-        let mut premise = None;
+        let (mut premise, mut strip) = (None, None);
         let (step, predicted_in_image) = if self.life.active() {
             let (step, predicted) = if frozen {
                 let (predicted, _) = self.life.predict(&view)?;
@@ -131,6 +131,7 @@ impl Tracker {
             } else {
                 let stepped = self.track_frame(&input, &view)?;
                 premise = self.life.take_report();
+                strip = self.life.take_strip();
                 stepped
             };
             (step, Some(predicted))
@@ -172,6 +173,7 @@ impl Tracker {
             compare,
             camera,
             premise,
+            strip,
             frame_width: fw,
             frame_height: fh,
         })

@@ -174,6 +174,10 @@ pub struct FrameResult {
     /// The premise check of the frame's chosen detection; `None` when none was judged (no
     /// candidate, a start, a repeated frame, no track).
     pub premise: Option<PremiseReport>,
+    /// The half-widths per axis (scene px) of the strips this frame's update applied: σ, as
+    /// widened by the evidence and the size doubt (How the guarantee works); `None` when no
+    /// detection updated the set.
+    pub strip: Option<Vector2<f64>>,
     pub frame_width: i32,
     pub frame_height: i32,
 }

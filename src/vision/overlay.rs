@@ -401,6 +401,7 @@ mod tests {
             compare: None,
             camera: CameraMotion::identity(),
             premise: None,
+            strip: None,
             frame_width: 320,
             frame_height: 240,
         }
