@@ -1185,44 +1185,49 @@ mod tests {
         assert!(run(0.0).iter().any(|&inside| !inside), "without the doubt the drift must show");
     }
 
-    /// `filter.tight_ellipse`: detections off the truth by exactly σ (the worst case, signs
-    /// alternating) of a target that speeds up and turns. The reported ellipse holds the true
+    /// Detections off the truth by exactly σ (the worst case, signs alternating) of a target
+    /// that speeds up and turns, for `frames` frames (verified or not) after a start: per frame,
+    /// the status, the reported ellipse's area, the estimated centre and whether the ellipse
+    /// holds the true centre.
+    fn at_sigma(cfg: &Config, verify: bool, frames: usize) -> Vec<(TrackStatus, f64, Vector2<f64>, bool)> {
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(cfg, &mut fe, 100.0, 100.0);
+        fe.verify = verify;
+        let v = view(640.0);
+        let sigma = lc.sigma();
+        (1..=frames)
+            .map(|k| {
+                // 75 px/s, then an acceleration of 62.5 px/s² downwards (the bound is 400).
+                let truth = Vector2::new(100.0 + 3.0 * k as f64, 100.0 + 0.05 * (k * k) as f64);
+                let sx = if (k / 3) % 2 == 0 { 1.0 } else { -1.0 };
+                let sy = if (k / 2) % 2 == 0 { -1.0 } else { 1.0 };
+                let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x + sx * sigma.x, truth.y + sy * sigma.y)]);
+                let e = lc.estimates(s.status, &v).0.unwrap();
+                let inside = e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9;
+                (s.status, e.ellipse_in_image.area(), e.centre_in_image, inside)
+            })
+            .collect()
+    }
+
+    /// `filter.tight_ellipse` ([`at_sigma`], verified). The reported ellipse holds the true
     /// centre on every frame, is never larger than the recursion's set and clearly smaller on
     /// most frames, and the recursion itself (the estimated centre) is the same as without it.
     #[test]
     fn the_tight_ellipse_holds_the_truth_and_is_never_larger() {
-        let run = |tight: bool| -> Vec<(f64, Vector2<f64>, bool)> {
+        let run = |tight: bool| {
             let mut cfg = Config::default();
             cfg.filter.tight_ellipse = tight;
             cfg.filter.tight_ellipse_min_side_px = 0.0;
-            let mut fe = Script { verify: true, ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
-            let v = view(640.0);
-            let sigma = lc.sigma();
-            (1..=60)
-                .map(|k| {
-                    // 75 px/s, then an acceleration of 62.5 px/s² downwards (the bound is 400).
-                    let truth = Vector2::new(100.0 + 3.0 * k as f64, 100.0 + 0.05 * (k * k) as f64);
-                    let sx = if (k / 3) % 2 == 0 { 1.0 } else { -1.0 };
-                    let sy = if (k / 2) % 2 == 0 { -1.0 } else { 1.0 };
-                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x + sx * sigma.x, truth.y + sy * sigma.y)]);
-                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
-                    let e = lc.estimates(s.status, &v).0.unwrap();
-                    (
-                        e.ellipse_in_image.area(),
-                        e.centre_in_image,
-                        e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9,
-                    )
-                })
-                .collect()
+            at_sigma(&cfg, true, 60)
         };
         let (tight, plain) = (run(true), run(false));
         let mut smaller = 0;
         for (k, (t, p)) in tight.iter().zip(&plain).enumerate() {
-            assert!(t.2 && p.2, "frame {}: the truth outside (tight {}, plain {})", k + 1, t.2, p.2);
-            assert!((t.1 - p.1).norm() < 1e-9, "frame {}: the recursion changed", k + 1);
-            assert!(t.0 <= p.0 * (1.0 + 1e-9), "frame {}: {} > {}", k + 1, t.0, p.0);
-            smaller += (t.0 < 0.95 * p.0) as usize;
+            assert_eq!((t.0, p.0), (TrackStatus::Update, TrackStatus::Update), "frame {}", k + 1);
+            assert!(t.3 && p.3, "frame {}: the truth outside (tight {}, plain {})", k + 1, t.3, p.3);
+            assert!((t.2 - p.2).norm() < 1e-9, "frame {}: the recursion changed", k + 1);
+            assert!(t.1 <= p.1 * (1.0 + 1e-9), "frame {}: {} > {}", k + 1, t.1, p.1);
+            smaller += (t.1 < 0.95 * p.1) as usize;
         }
         assert!(smaller >= 30, "only {smaller} of 60 frames at least 5% smaller");
     }
@@ -1251,7 +1256,7 @@ mod tests {
 
     /// `filter.tight_ellipse_verified_min_side_px`: the scripted box is 20 × 10 px, its short
     /// side under `tight_ellipse_min_side_px` (16) and within the verified reach (8). At the
-    /// default settings, verified detections off the truth by σ (the worst case) are drawn with
+    /// default settings, verified detections off the truth by σ ([`at_sigma`]) are drawn with
     /// the tight ellipse, which holds the truth and is clearly smaller on most frames; unverified
     /// ones keep the recursion's set exactly.
     #[test]
@@ -1261,37 +1266,23 @@ mod tests {
             H < cfg.filter.tight_ellipse_min_side_px && H >= cfg.filter.tight_ellipse_verified_min_side_px,
             "the scripted box must lie between the two reaches"
         );
-        let run = |tight: bool, verify: bool, frames: usize| -> Vec<(f64, bool)> {
+        let run = |tight: bool, verify: bool, frames: usize| {
             let mut cfg = Config::default();
             cfg.filter.tight_ellipse = tight;
-            let mut fe = Script { verify: true, ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
-            fe.verify = verify;
-            let v = view(640.0);
-            let sigma = lc.sigma();
-            (1..=frames)
-                .map(|k| {
-                    let truth = Vector2::new(100.0 + 3.0 * k as f64, 100.0 + 0.05 * (k * k) as f64);
-                    let sx = if (k / 3) % 2 == 0 { 1.0 } else { -1.0 };
-                    let sy = if (k / 2) % 2 == 0 { -1.0 } else { 1.0 };
-                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x + sx * sigma.x, truth.y + sy * sigma.y)]);
-                    let e = lc.estimates(s.status, &v).0.unwrap();
-                    (e.ellipse_in_image.area(), e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9)
-                })
-                .collect()
+            at_sigma(&cfg, verify, frames)
         };
         let (tight, plain) = (run(true, true, 40), run(false, true, 40));
         let mut smaller = 0;
         for (k, (t, p)) in tight.iter().zip(&plain).enumerate() {
-            assert!(t.1, "frame {}: the truth outside the tight ellipse", k + 1);
-            assert!(t.0 <= p.0 * (1.0 + 1e-9), "frame {}: {} > {}", k + 1, t.0, p.0);
-            smaller += (t.0 < 0.95 * p.0) as usize;
+            assert!(t.3, "frame {}: the truth outside the tight ellipse", k + 1);
+            assert!(t.1 <= p.1 * (1.0 + 1e-9), "frame {}: {} > {}", k + 1, t.1, p.1);
+            smaller += (t.1 < 0.95 * p.1) as usize;
         }
         assert!(smaller >= 20, "only {smaller} of 40 verified frames at least 5% smaller");
         let frames = cfg.tracking.uncertain_after_misses as usize - 1;
         let (tight, plain) = (run(true, false, frames), run(false, false, frames));
         for (k, (t, p)) in tight.iter().zip(&plain).enumerate() {
-            assert_eq!(t.0, p.0, "frame {}: an unverified small box drawn tight", k + 1);
+            assert_eq!(t.1, p.1, "frame {}: an unverified small box drawn tight", k + 1);
         }
     }
 
