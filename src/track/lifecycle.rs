@@ -24,11 +24,10 @@ struct Track<const N: usize> {
     /// come from [`Self::tight`], and the smallest after a verified update.
     tight_min_side: Option<TightSides>,
     /// The position-area update of the last prediction with the last strips (the same premise
-    /// as `est`'s, so it holds the state whenever `est` must); reported when its position set is
-    /// the smaller. The recursion goes on from `est`.
-    tight: Option<Estimate<N>>,
-    /// Whether the last update's detection was verified.
-    verified: bool,
+    /// as `est`'s, so it holds the state whenever `est` must), and the smallest box short side it
+    /// is drawn for (the verified reach after a verified update); reported when its position set
+    /// is the smaller. The recursion goes on from `est`.
+    tight: Option<(Estimate<N>, f64)>,
 }
 
 /// `filter.tight_ellipse_min_side_px` and `tight_ellipse_verified_min_side_px`.
@@ -40,14 +39,7 @@ struct TightSides {
 
 impl<const N: usize> Track<N> {
     fn new(filter: AnyFilter<N, 2>, tight_min_side: Option<TightSides>) -> Self {
-        Self {
-            filter: TrackFilter::new(filter),
-            est: None,
-            predicted: None,
-            tight_min_side,
-            tight: None,
-            verified: false,
-        }
+        Self { filter: TrackFilter::new(filter), est: None, predicted: None, tight_min_side, tight: None }
     }
 
     fn init(&mut self, centre_scene: Vector2<f64>, half_widths: SVector<f64, N>) {
@@ -84,7 +76,6 @@ impl<const N: usize> Track<N> {
     /// `verified`: the memory vouched for the detection.
     fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>, verified: bool) -> Result<StepStatus> {
         self.tight = None;
-        self.verified = verified && z.is_some();
         let Some(pred) = self.predicted.take() else {
             return Ok(StepStatus::Coast);
         };
@@ -92,14 +83,16 @@ impl<const N: usize> Track<N> {
             Some(z) => {
                 let z = [Some(z.x), Some(z.y)];
                 let next = self.filter.filter.update_within(&pred, &z, &sigma)?;
-                if self.tight_min_side.is_some() && next.status == StepStatus::Update {
+                if let (Some(m), StepStatus::Update) = (self.tight_min_side, next.status) {
+                    let reach = if verified { m.any.min(m.verified) } else { m.any };
                     // A numerical failure of the second bound only leaves the first one drawn.
                     self.tight = self
                         .filter
                         .filter
                         .update_by(&pred, &z, &sigma, SumCriterion::Position)
                         .and_then(|r| r.ok())
-                        .filter(|t| t.status == StepStatus::Update);
+                        .filter(|t| t.status == StepStatus::Update)
+                        .map(|t| (t, reach));
                 }
                 next
             }
@@ -115,9 +108,7 @@ impl<const N: usize> Track<N> {
         let centre_scene = Vector2::new(e.centre[0], e.centre[1]);
         let centre_in_image = image_from_scene.apply(&centre_scene);
         let mut position = self.filter.filter.region(e).project2(0, 1);
-        let side = size.0.min(size.1);
-        let small = self.tight_min_side.is_none_or(|m| side < m.any && !(self.verified && side >= m.verified));
-        if let (false, Some(t)) = (small, &self.tight) {
+        if let Some((t, _)) = self.tight.as_ref().filter(|(_, reach)| size.0.min(size.1) >= *reach) {
             let tight = self.filter.filter.region(t).project2(0, 1);
             if tight.area() < position.area() {
                 position = tight;
