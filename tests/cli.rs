@@ -459,11 +459,13 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "colour_dist",
         "strip_x",
         "strip_y",
+        "size_doubt",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);
     assert_eq!(rows.len(), 40);
     assert_eq!((&rows[0][2], &rows[0][24]), ("init", ""), "a start judges nothing");
+    assert_eq!(&rows[0][32], "1.0000", "a start is the size doubt's reference");
     let words = ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set"];
     let num = |s: &str| s.parse::<f64>().ok();
     let mut verified = 0;
@@ -486,6 +488,11 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         match &r[2] {
             "update" => assert!(strip.0.is_some_and(|x| x >= 1.0) && strip.1.is_some_and(|y| y >= 1.0), "{r:?}"),
             _ => assert_eq!(strip, (None, None), "{r:?}"),
+        }
+        // The size doubt, a positive ratio on every frame with a track, none without one.
+        match &r[2] {
+            "lost" => assert_eq!(&r[32], "", "{r:?}"),
+            _ => assert!(num(&r[32]).is_some_and(|d| d > 0.0 && d.is_finite()), "{r:?}"),
         }
     }
     assert!(verified > 20, "the synthetic vehicle is verified on most frames: {verified} of 39");

@@ -42,8 +42,9 @@ pub const CSV_HEADER: [&str; 20] = [
 /// since the previous frame (image px), and the premise check of the frame's chosen detection
 /// (`verified` or its failed checks joined by `+`, the memory's scores near and at it, its peak's
 /// offset, the box's colour distance from the first frame's; empty when none was judged), and
-/// the half-widths of the strips the update applied (scene px; empty when none was).
-pub const CSV_EXTRA: [&str; 12] = [
+/// the half-widths of the strips the update applied (scene px; empty when none was), and the
+/// size doubt after the frame (empty without an active track).
+pub const CSV_EXTRA: [&str; 13] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -56,6 +57,7 @@ pub const CSV_EXTRA: [&str; 12] = [
     "colour_dist",
     "strip_x",
     "strip_y",
+    "size_doubt",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -128,6 +130,7 @@ impl ResultSink for CsvSink {
             rec.push(opt(p.and_then(|p| p.colour_distance), 4));
             rec.push(opt(r.strip.map(|s| s.x), 3));
             rec.push(opt(r.strip.map(|s| s.y), 3));
+            rec.push(opt(r.size_doubt, 4));
         }
         self.inner.write_record(&rec)?;
         Ok(())

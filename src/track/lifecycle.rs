@@ -438,6 +438,12 @@ impl Lifecycle {
         self.report.take()
     }
 
+    /// The size doubt D the next detection's bound carries (the points' growth over the box's
+    /// since the last strong match; 1: no doubt), while the track is active.
+    pub fn size_doubt(&self) -> Option<f64> {
+        self.active().then_some(self.size_doubt)
+    }
+
     /// The half-widths of the strips the last [`Self::step`] updated the set with, if it did.
     pub fn take_strip(&mut self) -> Option<Vector2<f64>> {
         self.strip.take()
@@ -1134,14 +1140,21 @@ mod tests {
             frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
             let bound = lc.sigma() + lc.doubt_px();
             assert!((bound - want).norm() < 1e-9, "doubt {doubt}: bound {bound:?}, want {want:?}");
+            // What `--csv-extra` reports (size_doubt) is that same D.
+            assert_eq!(lc.size_doubt(), Some(doubt));
             // A strong match (σ as it is) says the box holds the whole target: no doubt left.
             fe.score = Some(0.9);
             frame(&mut lc, &mut fe, &v, vec![det(100.0, 100.0)]);
             assert!(lc.doubt_px().norm() < 1e-9, "after a strong match: {:?}", lc.doubt_px());
+            assert_eq!(lc.size_doubt(), Some(1.0));
         }
         // A doubt the front end reports when the track starts is its reference, not a doubt.
         let mut fe = Script { doubt: Some(2.5), ..Default::default() };
-        assert!(started(&cfg, &mut fe, 100.0, 100.0).doubt_px().norm() < 1e-9);
+        let lc = started(&cfg, &mut fe, 100.0, 100.0);
+        assert!(lc.doubt_px().norm() < 1e-9);
+        assert_eq!(lc.size_doubt(), Some(1.0));
+        // Without a track there is no doubt to report.
+        assert_eq!(Lifecycle::new(&cfg, false, 10.0).unwrap().size_doubt(), None);
     }
 
     /// The growing car with the box stuck on its rear end, verified at a score falling from 0.8

@@ -174,6 +174,7 @@ impl Tracker {
             camera,
             premise,
             strip,
+            size_doubt: self.life.size_doubt(),
             frame_width: fw,
             frame_height: fh,
         })

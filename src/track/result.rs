@@ -178,6 +178,9 @@ pub struct FrameResult {
     /// widened by the evidence and the size doubt (How the guarantee works); `None` when no
     /// detection updated the set.
     pub strip: Option<Vector2<f64>>,
+    /// The size doubt D after this frame, the ratio the next detection's bound is widened by
+    /// (How the guarantee works); `None` without an active track.
+    pub size_doubt: Option<f64>,
     pub frame_width: i32,
     pub frame_height: i32,
 }

@@ -402,6 +402,7 @@ mod tests {
             camera: CameraMotion::identity(),
             premise: None,
             strip: None,
+            size_doubt: None,
             frame_width: 320,
             frame_height: 240,
         }
