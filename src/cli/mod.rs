@@ -103,7 +103,7 @@ pub struct TrackArgs {
     #[arg(long, value_name = "EST.csv")]
     pub csv: Option<PathBuf>,
     /// Append det_score, cam_dx, cam_dy, cam_roll_deg and the premise check (premise, mem_score,
-    /// mem_score_at, mem_dx, mem_dy, colour_dist) the update's strip half-widths (strip_x,
+    /// mem_score_at, mem_dx, mem_dy, colour_dist), the update's strip half-widths (strip_x,
     /// strip_y) and the size doubt (size_doubt) to the CSV (after the contract's columns).
     #[arg(long)]
     pub csv_extra: bool,

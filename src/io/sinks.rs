@@ -41,9 +41,9 @@ pub const CSV_HEADER: [&str; 20] = [
 /// Columns appended with `--csv-extra`: the accepted detection's score, the camera's motion
 /// since the previous frame (image px), and the premise check of the frame's chosen detection
 /// (`verified` or its failed checks joined by `+`, the memory's scores near and at it, its peak's
-/// offset, the box's colour distance from the first frame's; empty when none was judged), and
-/// the half-widths of the strips the update applied (scene px; empty when none was), and the
-/// size doubt after the frame (empty without an active track).
+/// offset, the box's colour distance from the first frame's; empty when none was judged), the
+/// half-widths of the strips the update applied (scene px; empty when none was) and the size
+/// doubt after the frame (empty without an active track).
 pub const CSV_EXTRA: [&str; 13] = [
     "det_score",
     "cam_dx",
