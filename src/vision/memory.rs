@@ -140,7 +140,10 @@ impl Memory {
     /// The learning template's own strong match in the gate, as a candidate beside the
     /// detector's (which may be what drifted), when its box has the first frame's colours (the
     /// bar of every re-acquisition: a grey template alone matches whatever has the target's
-    /// shading). None when the detector is the template.
+    /// shading). None when the detector is the template. The gate is often several boxes wide
+    /// (the set's, grown while unverified), so it is looked at coarse to fine
+    /// ([`Appearance::locate_coarse_first`]): a strong match ranks among the coarse map's best
+    /// few peaks and is found where and as strong as a full look finds it.
     pub fn candidate(
         &mut self,
         detector: &mut dyn Detector,
@@ -151,7 +154,7 @@ impl Memory {
         if detector.template().is_some() {
             return Ok(None);
         }
-        let Some((centre, score)) = self.own.locate(input.grey, gate)? else { return Ok(None) };
+        let Some((centre, score)) = self.own.locate_coarse_first(input.grey, gate)? else { return Ok(None) };
         if score < self.reacquire_min_score {
             return Ok(None);
         }

@@ -31,6 +31,10 @@ const COARSE_MIN_SHORT_PX: f64 = 8.0;
 const COARSE_MAX_FACTOR: f64 = 0.6;
 /// Coarse peaks refined at full resolution, each at least half a template from the others.
 const COARSE_PEAKS: usize = 5;
+/// A refined peak on its window's edge is looked for again around itself at most this often
+/// ([`Appearance::locate_coarse_first`], which stands for `locate`'s full map; a whole-frame
+/// search takes the refined window's best as it is).
+const REFINE_MOVES: usize = 3;
 
 pub struct Appearance {
     cfg: DetectorConfig,
@@ -40,7 +44,12 @@ pub struct Appearance {
     base_h: f64,
     /// Current box size relative to the base size.
     scale: f64,
+    /// The template scaled to the last match's size, and for which template (its generation)
+    /// and size it was: a look that matches several windows at one size scales it once.
     scaled: Mat,
+    scaled_for: Option<(u64, i32, i32)>,
+    /// Counts the template's changes.
+    generation: u64,
     roi_f: Mat,
     result: Mat,
     patch: Mat,
@@ -56,6 +65,8 @@ pub struct Appearance {
     locate_origin: (i32, i32),
     /// The shrunk search window (reused).
     small: Mat,
+    /// The coarse stage's image (reused).
+    coarse: Mat,
     area: AreaResizer,
     /// Frames matched since seeding (for `scale_search_every`).
     frames: u64,
@@ -70,6 +81,8 @@ impl Appearance {
             base_h: 0.0,
             scale: 1.0,
             scaled: Mat::default(),
+            scaled_for: None,
+            generation: 0,
             roi_f: Mat::default(),
             result: Mat::default(),
             patch: Mat::default(),
@@ -80,6 +93,7 @@ impl Appearance {
             locate_scale: 1.0,
             locate_origin: (0, 0),
             small: Mat::default(),
+            coarse: Mat::default(),
             area: AreaResizer::default(),
             frames: 0,
         }
@@ -122,8 +136,11 @@ impl Appearance {
         if x1 - x0 < tw || y1 - y0 < th {
             return Ok(None);
         }
-        imgproc::resize(&self.template, &mut self.scaled, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_LINEAR)
-            .cv("appearance: scaling the template")?;
+        if self.scaled_for != Some((self.generation, tw, th)) {
+            imgproc::resize(&self.template, &mut self.scaled, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_LINEAR)
+                .cv("appearance: scaling the template")?;
+            self.scaled_for = Some((self.generation, tw, th));
+        }
         let roi = Mat::roi(grey, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("appearance: search window")?;
         roi.convert_to(&mut self.roi_f, CV_32F, 1.0, 0.0).cv("appearance: search window")?;
         imgproc::match_template(
@@ -261,6 +278,7 @@ impl Appearance {
         self.base_w = t.cols() as f64;
         self.base_h = t.rows() as f64;
         self.template = t;
+        self.generation += 1;
     }
 
     /// The template (f32 grey, at the base size; empty until seeded).
@@ -296,30 +314,40 @@ impl Appearance {
         core::add_weighted(&self.template, 1.0 - r, &self.patch_f, r, 0.0, &mut self.blended, -1)
             .cv("appearance: template update")?;
         std::mem::swap(&mut self.template, &mut self.blended);
+        self.generation += 1;
         Ok(())
     }
 
-    /// Best match of the template at relative scale `s` anywhere in the frame, coarse to fine:
-    /// the [`COARSE_PEAKS`] best peaks of the template and frame shrunk so the template's long
-    /// side is [`COARSE_SIDE_PX`] (its short side at least [`COARSE_MIN_SHORT_PX`]), each
-    /// matched again at full resolution around it (±1 shrunk px and the search margin); the best
-    /// of those. A place the shrunk match does not rank among its best few is not looked at.
+    /// Best match of the template at relative scale `s` anywhere in the frame, coarse to fine
+    /// ([`Self::match_coarse_to_fine`]; the search margin around each coarse peak).
     fn match_whole(&mut self, grey: &Mat, s: f64) -> Result<Option<(Vector2<f64>, f64)>> {
+        self.match_coarse_to_fine(grey, s, 0)
+    }
+
+    /// Best match of the template at relative scale `s` anywhere in `img`, coarse to fine:
+    /// the [`COARSE_PEAKS`] best peaks of the template and `img` shrunk so the template's long
+    /// side is [`COARSE_SIDE_PX`] (its short side at least [`COARSE_MIN_SHORT_PX`]), each
+    /// matched again at `img`'s resolution around it (±1 shrunk px and the search margin); the
+    /// best of those. A place the shrunk match does not rank among its best few is not looked
+    /// at. A refined best on its window's edge is looked for again around itself up to `moves`
+    /// times ([`Self::refine_at`]). When shrinking would gain little, the plain match over all
+    /// of `img`.
+    fn match_coarse_to_fine(&mut self, img: &Mat, s: f64, moves: usize) -> Result<Option<(Vector2<f64>, f64)>> {
         let (tw, th) = (self.base_w * s, self.base_h * s);
         let f = (COARSE_SIDE_PX / tw.max(th)).max(COARSE_MIN_SHORT_PX / tw.min(th));
-        let size = Size::new((grey.cols() as f64 * f).round() as i32, (grey.rows() as f64 * f).round() as i32);
+        let size = Size::new((img.cols() as f64 * f).round() as i32, (img.rows() as f64 * f).round() as i32);
         let (stw, sth) = ((tw * f).round() as i32, (th * f).round() as i32);
         if f > COARSE_MAX_FACTOR || stw.min(sth) < MIN_TEMPLATE_PX || size.width < stw || size.height < sth {
-            return self.match_at(grey, &Self::full_frame_gate(grey), s);
+            return self.match_at(img, &Self::full_frame_gate(img), s);
         }
-        // The frame shrunk as imgproc::resize(…, INTER_AREA), bit for bit; match_at scales the
+        // `img` shrunk as imgproc::resize(…, INTER_AREA), bit for bit; match_at scales the
         // template (as locate_shrunk does).
-        let mut small = std::mem::take(&mut self.small);
-        self.area.resize(grey, &mut small, size)?;
+        let mut coarse_img = std::mem::take(&mut self.coarse);
+        self.area.resize(img, &mut coarse_img, size)?;
         let saved = std::mem::replace(&mut self.cfg.search_margin_px, 0.0);
-        let coarse = self.match_at(&small, &Self::full_frame_gate(&small), s * f);
+        let coarse = self.match_at(&coarse_img, &Self::full_frame_gate(&coarse_img), s * f);
         self.cfg.search_margin_px = saved;
-        self.small = small;
+        self.coarse = coarse_img;
         if coarse?.is_none() {
             return Ok(None);
         }
@@ -346,13 +374,104 @@ impl Appearance {
         let half = Vector2::new(1.0 / f + 1.0, 1.0 / f + 1.0);
         let mut best: Option<(Vector2<f64>, f64)> = None;
         for p in peaks {
-            if let Some((c, score)) = self.match_at(grey, &Gate { centre: p, half }, s)? {
+            if let Some((c, score)) = self.refine_at(img, p, half, s, moves)? {
                 if best.is_none_or(|b| score > b.1) {
                     best = Some((c, score));
                 }
             }
         }
         Ok(best)
+    }
+
+    /// The template's best match in `img` for centres within `half` of `p`; a best on the
+    /// window's edge inside `img` (the peak may lie beyond it, and its sub-pixel vertex is not
+    /// formed there) is looked for again around itself, up to `moves` times.
+    fn refine_at(
+        &mut self,
+        img: &Mat,
+        mut p: Vector2<f64>,
+        half: Vector2<f64>,
+        s: f64,
+        moves: usize,
+    ) -> Result<Option<(Vector2<f64>, f64)>> {
+        let mut found = None;
+        for _ in 0..=moves {
+            let Some((c, score)) = self.match_at(img, &Gate { centre: p, half }, s)? else { return Ok(found) };
+            found = Some((c, score));
+            let (x0, y0, tw, th) = self.last_window;
+            let (rw, rh) = (self.result.cols(), self.result.rows());
+            // The peak's pixel in the result map, and whether it is on an edge the image does not cut.
+            let (lx, ly) = (
+                (c.x - x0 as f64 - tw as f64 / 2.0).round() as i32,
+                (c.y - y0 as f64 - th as f64 / 2.0).round() as i32,
+            );
+            let inner_x = (lx <= 0 && x0 > 0) || (lx >= rw - 1 && x0 + rw - 1 + tw < img.cols());
+            let inner_y = (ly <= 0 && y0 > 0) || (ly >= rh - 1 && y0 + rh - 1 + th < img.rows());
+            if !(inner_x || inner_y) || c == p {
+                break;
+            }
+            p = c;
+        }
+        Ok(found)
+    }
+
+    /// The template's best match in `gate` as [`Self::locate`] finds it, looked for coarse to
+    /// fine ([`Self::match_coarse_to_fine`] on the window `locate` would match, at its
+    /// resolution): a fraction of the cost on a wide gate, for a look that only asks whether
+    /// the target is there, matching strongly. Where `locate`'s best lies among the coarse
+    /// map's few best peaks (a strong match does), it is the same place and score (to the
+    /// float rounding of a smaller window's transform); a weaker best can be missed for a
+    /// lower one. [`Self::score_at`] and [`Self::best_away_from`] do not apply to it.
+    pub fn locate_coarse_first(&mut self, grey: &Mat, gate: &Gate) -> Result<Option<(Vector2<f64>, f64)>> {
+        if !self.is_seeded() {
+            return Ok(None);
+        }
+        let long = (self.base_w.max(self.base_h) * self.scale).max(1.0);
+        let f = (LOCATE_MAX_SIDE_PX / long).min(1.0);
+        let m = self.cfg.search_margin_px;
+        let (x0, y0, x1, y1, s) = if f >= 1.0 {
+            // match_at's own window.
+            let tw = ((self.base_w * self.scale).round() as i32).max(MIN_TEMPLATE_PX);
+            let th = ((self.base_h * self.scale).round() as i32).max(MIN_TEMPLATE_PX);
+            let lo_x = (gate.centre.x - gate.half.x - m - tw as f64 / 2.0).floor() as i32;
+            let hi_x = (gate.centre.x + gate.half.x + m - tw as f64 / 2.0).ceil() as i32;
+            let lo_y = (gate.centre.y - gate.half.y - m - th as f64 / 2.0).floor() as i32;
+            let hi_y = (gate.centre.y + gate.half.y + m - th as f64 / 2.0).ceil() as i32;
+            let (x0, y0) = (lo_x.max(0), lo_y.max(0));
+            let (x1, y1) = ((hi_x + tw).min(grey.cols()), (hi_y + th).min(grey.rows()));
+            if x1 - x0 < tw || y1 - y0 < th {
+                return Ok(None);
+            }
+            (x0, y0, x1, y1, self.scale)
+        } else {
+            // locate_shrunk's.
+            let (tw, th) = (self.base_w * self.scale, self.base_h * self.scale);
+            let x0 = ((gate.centre.x - gate.half.x - m - tw / 2.0).floor() as i32).max(0);
+            let y0 = ((gate.centre.y - gate.half.y - m - th / 2.0).floor() as i32).max(0);
+            let x1 = ((gate.centre.x + gate.half.x + m + tw / 2.0).ceil() as i32).min(grey.cols());
+            let y1 = ((gate.centre.y + gate.half.y + m + th / 2.0).ceil() as i32).min(grey.rows());
+            if x1 - x0 < tw as i32 || y1 - y0 < th as i32 {
+                return Ok(None);
+            }
+            (x0, y0, x1, y1, self.scale * f)
+        };
+        let roi = Mat::roi(grey, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("appearance: search window")?;
+        let mut window = std::mem::take(&mut self.small);
+        if f >= 1.0 {
+            roi.copy_to(&mut window).cv("appearance: search window")?;
+        } else {
+            let size = Size::new((((x1 - x0) as f64) * f).round() as i32, (((y1 - y0) as f64) * f).round() as i32);
+            self.area.resize(&roi, &mut window, size)?;
+        }
+        // The window is the whole search: no margin beyond it.
+        let saved = std::mem::replace(&mut self.cfg.search_margin_px, 0.0);
+        let found = self.match_coarse_to_fine(&window, s, REFINE_MOVES);
+        self.cfg.search_margin_px = saved;
+        self.small = window;
+        // score_at and best_away_from have no map of this look.
+        self.result = Mat::default();
+        let f = f.min(1.0);
+        Ok(found?.map(|(c, score)| (Vector2::new(x0 as f64 + c.x / f, y0 as f64 + c.y / f), score)))
     }
 
     /// Search the whole frame (re-acquisition); expensive, so only when lost.
@@ -428,6 +547,7 @@ impl Detector for Appearance {
         let mut t = Mat::default();
         Self::extract(input.grey, Vector2::new(cx, cy), w, h, &mut t)?;
         self.template = t;
+        self.generation += 1;
         self.base_w = w as f64;
         self.base_h = h as f64;
         self.scale = 1.0;
@@ -473,6 +593,49 @@ fn refine_scale(results: &[(f64, Vector2<f64>, f64)], best: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Config;
+    use crate::geometry::Affine2;
+    use crate::vision::testing::{texture, turned};
+
+    /// The coarse-first look stands for `locate`'s full map: on a textured scene moved by a
+    /// sub-pixel shift, over a gate several boxes wide, both find the same place and score, for
+    /// a template matched shrunk (120 × 80: its long side over `LOCATE_MAX_SIDE_PX`) and one
+    /// matched at full resolution (40 × 30), the gate's edge cut by the frame or not; both shrunk
+    /// again for the coarse stage (their long sides over `COARSE_SIDE_PX` / `COARSE_MAX_FACTOR`).
+    #[test]
+    fn the_coarse_first_look_finds_what_the_full_look_finds() {
+        let first = texture(480, 360, 7, 2.5);
+        let later = turned(&first, 0.0, (0.0, 0.0), (13.4, -8.7));
+        let mut bgr = Mat::default();
+        imgproc::cvt_color_def(&first, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        for (bbox, gate) in [
+            (
+                BBox::new(150.0, 120.0, 120.0, 80.0),
+                Gate { centre: Vector2::new(230.0, 150.0), half: Vector2::new(150.0, 110.0) },
+            ),
+            (
+                BBox::new(200.0, 160.0, 40.0, 30.0),
+                Gate { centre: Vector2::new(220.0, 160.0), half: Vector2::new(70.0, 50.0) },
+            ),
+            (
+                BBox::new(20.0, 30.0, 40.0, 30.0),
+                Gate { centre: Vector2::new(40.0, 30.0), half: Vector2::new(90.0, 60.0) },
+            ),
+        ] {
+            let mut a = Appearance::new(Config::default().detector);
+            let input =
+                DetectInput { bgr: &bgr, grey: &first, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+            a.seed(&input, &bbox).unwrap();
+            let (full_c, full_s) = a.locate(&later, &gate).unwrap().expect("a full look");
+            let (c, score) = a.locate_coarse_first(&later, &gate).unwrap().expect("a coarse-first look");
+            let (bx, by) = bbox.centre();
+            let truth = Vector2::new(bx + 13.4, by - 8.7);
+            assert!((full_c - truth).norm() < 1.0, "{bbox:?}: the full look finds the moved target: {full_c:?}");
+            assert!((c - full_c).norm() < 1e-3, "{bbox:?}: {c:?} against {full_c:?}");
+            assert!((score - full_s).abs() < 1e-4, "{bbox:?}: {score} against {full_s}");
+            assert!(a.score_at(c).is_none(), "no map of a coarse-first look to read");
+        }
+    }
 
     #[test]
     fn parabola_vertex_of_scale_scores() {
