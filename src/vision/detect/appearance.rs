@@ -123,19 +123,9 @@ impl Appearance {
     fn match_at(&mut self, grey: &Mat, gate: &Gate, s: f64) -> Result<Option<(Vector2<f64>, f64)>> {
         let tw = ((self.base_w * s).round() as i32).max(MIN_TEMPLATE_PX);
         let th = ((self.base_h * s).round() as i32).max(MIN_TEMPLATE_PX);
-        let m = self.cfg.search_margin_px;
-        // Template top-left positions whose centre lies in the gate (plus margin).
-        let lo_x = (gate.centre.x - gate.half.x - m - tw as f64 / 2.0).floor() as i32;
-        let hi_x = (gate.centre.x + gate.half.x + m - tw as f64 / 2.0).ceil() as i32;
-        let lo_y = (gate.centre.y - gate.half.y - m - th as f64 / 2.0).floor() as i32;
-        let hi_y = (gate.centre.y + gate.half.y + m - th as f64 / 2.0).ceil() as i32;
-        let x0 = lo_x.max(0);
-        let y0 = lo_y.max(0);
-        let x1 = (hi_x + tw).min(grey.cols());
-        let y1 = (hi_y + th).min(grey.rows());
-        if x1 - x0 < tw || y1 - y0 < th {
+        let Some((x0, y0, x1, y1)) = match_window(gate, self.cfg.search_margin_px, (tw, th), grey) else {
             return Ok(None);
-        }
+        };
         if self.scaled_for != Some((self.generation, tw, th)) {
             imgproc::resize(&self.template, &mut self.scaled, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_LINEAR)
                 .cv("appearance: scaling the template")?;
@@ -185,14 +175,9 @@ impl Appearance {
         }
         // The window of image px the full-size search would cover, shrunk by f.
         let (tw, th) = (self.base_w * self.scale, self.base_h * self.scale);
-        let m = self.cfg.search_margin_px;
-        let x0 = ((gate.centre.x - gate.half.x - m - tw / 2.0).floor() as i32).max(0);
-        let y0 = ((gate.centre.y - gate.half.y - m - th / 2.0).floor() as i32).max(0);
-        let x1 = ((gate.centre.x + gate.half.x + m + tw / 2.0).ceil() as i32).min(grey.cols());
-        let y1 = ((gate.centre.y + gate.half.y + m + th / 2.0).ceil() as i32).min(grey.rows());
-        if x1 - x0 < tw as i32 || y1 - y0 < th as i32 {
+        let Some((x0, y0, x1, y1)) = shrunk_window(gate, self.cfg.search_margin_px, (tw, th), grey) else {
             return Ok(None);
-        }
+        };
         let roi = Mat::roi(grey, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("appearance: search window")?;
         let size = Size::new((((x1 - x0) as f64) * f).round() as i32, (((y1 - y0) as f64) * f).round() as i32);
         // As imgproc::resize(…, INTER_AREA), bit for bit.
@@ -429,32 +414,15 @@ impl Appearance {
         let long = (self.base_w.max(self.base_h) * self.scale).max(1.0);
         let f = (LOCATE_MAX_SIDE_PX / long).min(1.0);
         let m = self.cfg.search_margin_px;
-        let (x0, y0, x1, y1, s) = if f >= 1.0 {
-            // match_at's own window.
+        // The window `locate` would match: match_at's own at full size, locate_shrunk's shrunk.
+        let (window, s) = if f >= 1.0 {
             let tw = ((self.base_w * self.scale).round() as i32).max(MIN_TEMPLATE_PX);
             let th = ((self.base_h * self.scale).round() as i32).max(MIN_TEMPLATE_PX);
-            let lo_x = (gate.centre.x - gate.half.x - m - tw as f64 / 2.0).floor() as i32;
-            let hi_x = (gate.centre.x + gate.half.x + m - tw as f64 / 2.0).ceil() as i32;
-            let lo_y = (gate.centre.y - gate.half.y - m - th as f64 / 2.0).floor() as i32;
-            let hi_y = (gate.centre.y + gate.half.y + m - th as f64 / 2.0).ceil() as i32;
-            let (x0, y0) = (lo_x.max(0), lo_y.max(0));
-            let (x1, y1) = ((hi_x + tw).min(grey.cols()), (hi_y + th).min(grey.rows()));
-            if x1 - x0 < tw || y1 - y0 < th {
-                return Ok(None);
-            }
-            (x0, y0, x1, y1, self.scale)
+            (match_window(gate, m, (tw, th), grey), self.scale)
         } else {
-            // locate_shrunk's.
-            let (tw, th) = (self.base_w * self.scale, self.base_h * self.scale);
-            let x0 = ((gate.centre.x - gate.half.x - m - tw / 2.0).floor() as i32).max(0);
-            let y0 = ((gate.centre.y - gate.half.y - m - th / 2.0).floor() as i32).max(0);
-            let x1 = ((gate.centre.x + gate.half.x + m + tw / 2.0).ceil() as i32).min(grey.cols());
-            let y1 = ((gate.centre.y + gate.half.y + m + th / 2.0).ceil() as i32).min(grey.rows());
-            if x1 - x0 < tw as i32 || y1 - y0 < th as i32 {
-                return Ok(None);
-            }
-            (x0, y0, x1, y1, self.scale * f)
+            (shrunk_window(gate, m, (self.base_w * self.scale, self.base_h * self.scale), grey), self.scale * f)
         };
+        let Some((x0, y0, x1, y1)) = window else { return Ok(None) };
         let roi = Mat::roi(grey, Rect::new(x0, y0, x1 - x0, y1 - y0)).cv("appearance: search window")?;
         let mut window = std::mem::take(&mut self.small);
         if f >= 1.0 {
@@ -566,6 +534,29 @@ impl Detector for Appearance {
         }
         self.blend(input.grey, det.centre)
     }
+}
+
+/// The image px a match of a `tw × th` template at every centre in `gate` (plus `margin`)
+/// covers, clipped to `img`: `(x0, y0, x1, y1)`, or `None` when the template no longer fits.
+fn match_window(gate: &Gate, margin: f64, (tw, th): (i32, i32), img: &Mat) -> Option<(i32, i32, i32, i32)> {
+    // Template top-left positions whose centre lies in the gate (plus margin).
+    let lo_x = (gate.centre.x - gate.half.x - margin - tw as f64 / 2.0).floor() as i32;
+    let hi_x = (gate.centre.x + gate.half.x + margin - tw as f64 / 2.0).ceil() as i32;
+    let lo_y = (gate.centre.y - gate.half.y - margin - th as f64 / 2.0).floor() as i32;
+    let hi_y = (gate.centre.y + gate.half.y + margin - th as f64 / 2.0).ceil() as i32;
+    let (x0, y0) = (lo_x.max(0), lo_y.max(0));
+    let (x1, y1) = ((hi_x + tw).min(img.cols()), (hi_y + th).min(img.rows()));
+    (x1 - x0 >= tw && y1 - y0 >= th).then_some((x0, y0, x1, y1))
+}
+
+/// [`match_window`] for a template of `tw × th` image px that is matched shrunk (its sides not
+/// rounded): the window of image px to shrink.
+fn shrunk_window(gate: &Gate, margin: f64, (tw, th): (f64, f64), img: &Mat) -> Option<(i32, i32, i32, i32)> {
+    let x0 = ((gate.centre.x - gate.half.x - margin - tw / 2.0).floor() as i32).max(0);
+    let y0 = ((gate.centre.y - gate.half.y - margin - th / 2.0).floor() as i32).max(0);
+    let x1 = ((gate.centre.x + gate.half.x + margin + tw / 2.0).ceil() as i32).min(img.cols());
+    let y1 = ((gate.centre.y + gate.half.y + margin + th / 2.0).ceil() as i32).min(img.rows());
+    (x1 - x0 >= tw as i32 && y1 - y0 >= th as i32).then_some((x0, y0, x1, y1))
 }
 
 /// Sub-step scale estimate: the vertex of the parabola through the scores at the best relative
