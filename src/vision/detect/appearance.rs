@@ -438,7 +438,6 @@ impl Appearance {
         self.small = window;
         // score_at and best_away_from have no map of this look.
         self.result = Mat::default();
-        let f = f.min(1.0);
         Ok(found?.map(|(c, score)| (Vector2::new(x0 as f64 + c.x / f, y0 as f64 + c.y / f), score)))
     }
 
