@@ -456,6 +456,13 @@ pub fn sym_eigenvalues<const N: usize>(M: &SMatrix<f64, N, N>) -> SVector<f64, N
     ev
 }
 
+/// Steps per side of the grid [`Ellipse2::within_box`] searches the pencil's weights on.
+const PENCIL_GRID: usize = 12;
+/// The pattern search's last step on the weights.
+const PENCIL_MIN_STEP: f64 = 1e-4;
+/// Relative inflation of the joint cut's shape (as the filter's `numeric_margin`).
+const PENCIL_MARGIN: f64 = 1e-9;
+
 /// A planar ellipse E(c, S) = {p : (p−c)ᵀ S⁻¹ (p−c) ≤ 1}, e.g. a position shadow in pixels.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Ellipse2 {
@@ -504,6 +511,121 @@ impl Ellipse2 {
     /// Image of the ellipse under an affine map (exact).
     pub fn transformed(&self, f: &super::Affine2) -> Ellipse2 {
         Ellipse2 { centre: f.apply(&self.centre), shape: symmetrise(f.m * self.shape * f.m.transpose()) }
+    }
+
+    /// An ellipse holding this ellipse's intersection with the axis-aligned box `z ± half` (a
+    /// position set cut by the strips of one measurement at once), never larger than this one:
+    /// the least-area member found of the pencil
+    /// {p : λ₀·(p−c)ᵀS⁻¹(p−c) + λ₁·((pₓ−zₓ)/a)² + λ₂·((p_y−z_y)/b)² ≤ 1}, λ on the simplex. Every
+    /// member holds the intersection (at a point of it each term is at most its λ), and λ₀ = 1 is
+    /// this ellipse. Cutting by the two strips one after the other, as the filter's update does,
+    /// loses up to √2 along the first strip's axis (the first cut's outer ellipse grows along the
+    /// other axis); the joint cut does not. `None` for a singular ellipse, a box without width, or
+    /// a box clear of the ellipse's extent (an empty intersection).
+    pub fn within_box(&self, z: &Vector2<f64>, half: &Vector2<f64>) -> Option<Ellipse2> {
+        let finite = |m: &[f64]| m.iter().all(|v| v.is_finite());
+        if !(finite(self.shape.as_slice())
+            && finite(self.centre.as_slice())
+            && finite(z.as_slice())
+            && finite(half.as_slice()))
+        {
+            return None;
+        }
+        let si = self.shape.try_inverse().filter(|si| finite(si.as_slice()))?;
+        if half.x <= 0.0 || half.y <= 0.0 {
+            return None;
+        }
+        // The box trimmed, axis by axis, to the extent of the ellipse within the other axis's
+        // range: the same intersection, and a strip no wider than it gives tighter members (as
+        // the filter's strips are trimmed to the set).
+        let (mut lo, mut hi) = (z - half, z + half);
+        for _ in 0..2 {
+            for i in 0..2 {
+                let (a, b) = self.extent_within(i, lo[1 - i], hi[1 - i])?;
+                lo[i] = lo[i].max(a);
+                hi[i] = hi[i].min(b);
+                if hi[i] <= lo[i] {
+                    return None;
+                }
+            }
+        }
+        let (z, half) = (&((lo + hi) * 0.5), (hi - lo) * 0.5);
+        // Coordinates about z, so the pencil's constants stay small.
+        let c = self.centre - z;
+        let (wx, wy, kc) = (1.0 / (half.x * half.x), 1.0 / (half.y * half.y), c.dot(&(si * c)));
+        let member = |l1: f64, l2: f64| -> Option<(f64, Vector2<f64>, Matrix2<f64>)> {
+            let l0 = 1.0 - l1 - l2;
+            if l0 < 0.0 || l1 < 0.0 || l2 < 0.0 {
+                return None;
+            }
+            let m = si * l0 + Matrix2::new(l1 * wx, 0.0, 0.0, l2 * wy);
+            let det = m.determinant();
+            if det.is_nan() || det <= 0.0 {
+                return None;
+            }
+            let mi = m.try_inverse()?;
+            let g = si * c * l0;
+            let centre = mi * g;
+            // (p−m)ᵀM(p−m) ≤ 1 − k + gᵀM⁻¹g: r ≤ 0 is an empty intersection.
+            let r = 1.0 - l0 * kc + g.dot(&centre);
+            (r > 0.0 && r.is_finite()).then(|| (std::f64::consts::PI * r / det.sqrt(), centre, mi * r))
+        };
+        let (mut best, mut at) = (member(0.0, 0.0)?, (0.0, 0.0));
+        let consider = |l1: f64, l2: f64, best: &mut (f64, Vector2<f64>, Matrix2<f64>), at: &mut (f64, f64)| {
+            if let Some(m) = member(l1, l2).filter(|m| m.0 < best.0) {
+                *best = m;
+                *at = (l1, l2);
+                true
+            } else {
+                false
+            }
+        };
+        // A grid over the simplex, then a pattern search about its best point.
+        for i in 0..=PENCIL_GRID {
+            for j in 0..=(PENCIL_GRID - i) {
+                consider(i as f64 / PENCIL_GRID as f64, j as f64 / PENCIL_GRID as f64, &mut best, &mut at);
+            }
+        }
+        let mut step = 0.5 / PENCIL_GRID as f64;
+        while step > PENCIL_MIN_STEP {
+            let moved = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, -1.0), (-1.0, 1.0)]
+                .iter()
+                .any(|(dx, dy)| consider(at.0 + dx * step, at.1 + dy * step, &mut best, &mut at));
+            if !moved {
+                step *= 0.5;
+            }
+        }
+        if at == (0.0, 0.0) {
+            return Some(*self);
+        }
+        // The bound's rounding: a point on the exact boundary stays inside.
+        let (_, centre, shape) = best;
+        Some(Ellipse2 { centre: centre + z, shape: symmetrise(shape * (1.0 + PENCIL_MARGIN)) })
+    }
+
+    /// The range of coordinate `i` (0 or 1) over the points of the ellipse whose other
+    /// coordinate lies in [lo, hi]; `None` when none does. At a fixed other coordinate t the
+    /// ellipse's chord is cᵢ + (Sᵢⱼ/Sⱼⱼ)(t − cⱼ) ± √(Sᵢᵢ − Sᵢⱼ²/Sⱼⱼ)·√(1 − (t − cⱼ)²/Sⱼⱼ): its upper
+    /// end is concave in t, the lower convex, so each is taken at its unconstrained extreme
+    /// (the ellipse's own extreme point, t = cⱼ ± Sᵢⱼ/√Sᵢᵢ) clamped to the range.
+    fn extent_within(&self, i: usize, lo: f64, hi: f64) -> Option<(f64, f64)> {
+        let j = 1 - i;
+        let (sii, sij, sjj) = (self.shape[(i, i)], self.shape[(i, j)], self.shape[(j, j)]);
+        if !(sii > 0.0 && sjj > 0.0) {
+            return None;
+        }
+        let (ci, cj, rj) = (self.centre[i], self.centre[j], sjj.sqrt());
+        let (lo, hi) = (lo.max(cj - rj), hi.min(cj + rj));
+        if hi < lo {
+            return None;
+        }
+        let cond = (sii - sij * sij / sjj).max(0.0).sqrt();
+        let end = |t: f64, sign: f64| {
+            let u = (t - cj) / rj;
+            ci + sij / sjj * (t - cj) + sign * cond * (1.0 - u * u).max(0.0).sqrt()
+        };
+        let peak = sij / sii.sqrt();
+        Some((end((cj - peak).clamp(lo, hi), -1.0), end((cj + peak).clamp(lo, hi), 1.0)))
     }
 
     /// Point on the boundary at parameter θ: c + a·cos θ·u + b·sin θ·v.
@@ -744,5 +866,80 @@ mod tests {
             assert!((e.mahalanobis2(&p) - 1.0).abs() < 1e-9);
         }
         assert!((e.area() - std::f64::consts::PI * 10.0).abs() < 1e-9);
+    }
+
+    /// By hand: a set far wider than the box leaves the box's own least-area ellipse, through
+    /// its corners (semi-axes √2·a and √2·b, area 2π·a·b), centred on the box.
+    #[test]
+    fn a_wide_set_cut_by_a_box_leaves_the_box_s_own_ellipse() {
+        let e = Ellipse2 { centre: Vector2::new(3.0, -2.0), shape: Matrix2::identity() * 1e8 };
+        let (z, half) = (Vector2::new(10.0, 20.0), Vector2::new(4.0, 1.5));
+        let out = e.within_box(&z, &half).unwrap();
+        let want = 2.0 * std::f64::consts::PI * half.x * half.y;
+        assert!((out.area() / want - 1.0).abs() < 1e-3, "area {} against {want}", out.area());
+        assert!((out.centre - z).norm() < 1e-3, "centre {:?}", out.centre);
+        let (a, b, _) = out.axes();
+        assert!((a - 2f64.sqrt() * half.x).abs() < 1e-2 && (b - 2f64.sqrt() * half.y).abs() < 1e-2, "{a} {b}");
+        // The box's corners lie on it (within the search's tolerance), so nothing of the box is cut.
+        for (sx, sy) in [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)] {
+            let corner = z + Vector2::new(sx * half.x, sy * half.y);
+            assert!(out.mahalanobis2(&corner) <= 1.0 + 1e-9, "corner {corner:?}");
+        }
+        // A box holding the whole set leaves the set as it is.
+        let small = Ellipse2 { centre: z, shape: Matrix2::new(4.0, 1.0, 1.0, 2.0) };
+        let same = small.within_box(&z, &Vector2::new(100.0, 100.0)).unwrap();
+        assert!((same.area() / small.area() - 1.0).abs() < 1e-6);
+    }
+
+    /// Sampled: every point of the ellipse inside the box lies in the joint cut, which is never
+    /// larger than the ellipse, and never larger than the filter's cut by the two strips one
+    /// after the other (that result is a member of the same pencil).
+    #[test]
+    fn the_joint_cut_holds_the_intersection_and_beats_two_cuts_in_turn() {
+        let mut r = rng();
+        let (mut sampled, mut tighter, mut empty_cuts) = (0, 0, 0);
+        for trial in 0..300 {
+            let Araw = Matrix2::from_fn(|_, _| r.gen_range(-3.0..3.0));
+            let S = Araw * Araw.transpose() + Matrix2::identity() * 0.05;
+            let e = Ellipsoid::new(Vector2::from_fn(|_, _| r.gen_range(-2.0..2.0)), S);
+            let flat = e.project2(0, 1);
+            let (ex, ey) = (S[(0, 0)].sqrt(), S[(1, 1)].sqrt());
+            let z = e.centre + Vector2::new(r.gen_range(-1.0..1.0) * ex, r.gen_range(-1.0..1.0) * ey);
+            let half = Vector2::new(r.gen_range(0.05..1.2) * ex, r.gen_range(0.05..1.2) * ey);
+            let in_box = |p: &Vector2<f64>| (p.x - z.x).abs() <= half.x && (p.y - z.y).abs() <= half.y;
+            let Some(out) = flat.within_box(&z, &half) else {
+                // An empty intersection (a tilted set misses the box's corner region).
+                empty_cuts += 1;
+                for _ in 0..2000 {
+                    assert!(!in_box(&sample_in(&e, &mut r, false)), "trial {trial}: a point of the intersection");
+                }
+                continue;
+            };
+            assert!(out.area() <= flat.area() * (1.0 + 1e-9), "trial {trial}");
+            for _ in 0..2000 {
+                let p = sample_in(&e, &mut r, false);
+                if in_box(&p) {
+                    sampled += 1;
+                    assert!(out.mahalanobis2(&p) <= 1.0 + 1e-9, "trial {trial}: {p:?} outside");
+                }
+            }
+            let mut turn = e;
+            let mut empty = false;
+            for (h, y, s) in [(Vector2::new(1.0, 0.0), z.x, half.x), (Vector2::new(0.0, 1.0), z.y, half.y)] {
+                match turn.intersect_strip(&h, y, s, SumCriterion::Volume).unwrap() {
+                    StripOutcome::Cut(next) => turn = next,
+                    StripOutcome::Unchanged => {}
+                    StripOutcome::Miss => empty = true,
+                }
+            }
+            if !empty {
+                let (joint, two) = (out.area(), turn.project2(0, 1).area());
+                assert!(joint <= two * (1.0 + 1e-6), "trial {trial}: joint {joint} against two cuts {two}");
+                tighter += (joint < two * 0.99) as usize;
+            }
+        }
+        assert!(sampled > 50_000, "too few samples of the intersection: {sampled}");
+        assert!(tighter > 30, "the joint cut was tighter on only {tighter} trials");
+        assert!(empty_cuts < 30, "{empty_cuts} empty intersections");
     }
 }
