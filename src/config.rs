@@ -75,6 +75,15 @@ pub struct FilterConfig {
     /// short side is at least this (px; the point flow's reach). An unverified update of a small
     /// box (a weak match: often a box on one end of a vehicle that grew) keeps the volume set.
     pub tight_ellipse_verified_min_side_px: f64,
+    /// …cut by the update's two strips at once (the least-area ellipse of the pencil of that set
+    /// and the box the strips make): the same premise, without the √2 that cutting by one strip
+    /// after the other loses. Off by default: it draws the set without the slack that has held
+    /// the truth where a strip did not (a box on one end of a car that grew).
+    pub tight_ellipse_joint_cut: bool,
+    /// …only while the size doubt D (the point flow's growth against the box's since the last
+    /// strong match) is within this of 1: a box whose size is in doubt may sit on one end of
+    /// its target, where the strips need not hold the true centre.
+    pub tight_ellipse_joint_max_doubt: f64,
 }
 
 impl Default for FilterConfig {
@@ -95,6 +104,8 @@ impl Default for FilterConfig {
             tight_ellipse: true,
             tight_ellipse_min_side_px: 16.0,
             tight_ellipse_verified_min_side_px: 8.0,
+            tight_ellipse_joint_cut: false,
+            tight_ellipse_joint_max_doubt: 0.0,
         }
     }
 }
@@ -688,7 +699,8 @@ impl FilterConfig {
         c.positive("filter.init_speed_bound_px_s", self.init_speed_bound_px_s)?;
         c.positive("filter.init_accel_bound_px_s2", self.init_accel_bound_px_s2)?;
         c.non_negative("filter.tight_ellipse_min_side_px", self.tight_ellipse_min_side_px)?;
-        c.non_negative("filter.tight_ellipse_verified_min_side_px", self.tight_ellipse_verified_min_side_px)
+        c.non_negative("filter.tight_ellipse_verified_min_side_px", self.tight_ellipse_verified_min_side_px)?;
+        c.non_negative("filter.tight_ellipse_joint_max_doubt", self.tight_ellipse_joint_max_doubt)
     }
 }
 

@@ -28,18 +28,24 @@ struct Track<const N: usize> {
     /// is drawn for (the verified reach after a verified update); reported when its position set
     /// is the smaller. The recursion goes on from `est`.
     tight: Option<(Estimate<N>, f64)>,
+    /// With `filter.tight_ellipse_joint_cut`: the last update's predicted position set, its
+    /// measured centre and its strips' half-widths (scene px), to cut the reported set by both
+    /// strips at once where [`Self::tight`] may be drawn.
+    cut: Option<(Ellipse2, Vector2<f64>, Vector2<f64>)>,
 }
 
-/// `filter.tight_ellipse_min_side_px` and `tight_ellipse_verified_min_side_px`.
+/// `filter.tight_ellipse_min_side_px`, `tight_ellipse_verified_min_side_px` and
+/// `tight_ellipse_joint_cut`.
 #[derive(Debug, Clone, Copy)]
 struct TightSides {
     any: f64,
     verified: f64,
+    joint: bool,
 }
 
 impl<const N: usize> Track<N> {
     fn new(filter: AnyFilter<N, 2>, tight_min_side: Option<TightSides>) -> Self {
-        Self { filter: TrackFilter::new(filter), est: None, predicted: None, tight_min_side, tight: None }
+        Self { filter: TrackFilter::new(filter), est: None, predicted: None, tight_min_side, tight: None, cut: None }
     }
 
     fn init(&mut self, centre_scene: Vector2<f64>, half_widths: SVector<f64, N>) {
@@ -49,6 +55,7 @@ impl<const N: usize> Track<N> {
         self.est = Some(self.filter.filter.initial(&Ellipsoid::from_box(c, half_widths)));
         self.predicted = None;
         self.tight = None;
+        self.cut = None;
         self.filter.restart();
     }
 
@@ -76,6 +83,7 @@ impl<const N: usize> Track<N> {
     /// `verified`: the memory vouched for the detection.
     fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>, verified: bool) -> Result<StepStatus> {
         self.tight = None;
+        self.cut = None;
         let Some(pred) = self.predicted.take() else {
             return Ok(StepStatus::Coast);
         };
@@ -93,6 +101,10 @@ impl<const N: usize> Track<N> {
                         .and_then(|r| r.ok())
                         .filter(|t| t.status == StepStatus::Update)
                         .map(|t| (t, reach));
+                    if m.joint {
+                        let shadow = self.filter.filter.region(&pred).project2(0, 1);
+                        self.cut = Some((shadow, Vector2::new(z[0].unwrap_or(0.0), z[1].unwrap_or(0.0)), sigma));
+                    }
                 }
                 next
             }
@@ -103,7 +115,9 @@ impl<const N: usize> Track<N> {
         Ok(status)
     }
 
-    fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64)) -> Option<TargetEstimate> {
+    /// The estimate drawn and reported; `joint`: the size doubt allows the joint cut
+    /// ([`Self::cut`]) of the last update's set.
+    fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64), joint: bool) -> Option<TargetEstimate> {
         let e = self.est.as_ref()?;
         let centre_scene = Vector2::new(e.centre[0], e.centre[1]);
         let centre_in_image = image_from_scene.apply(&centre_scene);
@@ -112,6 +126,14 @@ impl<const N: usize> Track<N> {
             let tight = self.filter.filter.region(t).project2(0, 1);
             if tight.area() < position.area() {
                 position = tight;
+            }
+            // Both the prediction and the reported set hold the state within the strips' box.
+            if let Some((predicted, z, half)) = self.cut.as_ref().filter(|_| joint) {
+                for set in [position, *predicted] {
+                    if let Some(cut) = set.within_box(z, half).filter(|c| c.area() < position.area()) {
+                        position = cut;
+                    }
+                }
             }
         }
         let ellipse_in_image = position.transformed(image_from_scene);
@@ -163,10 +185,13 @@ impl AnyTrack {
     fn new(cfg: &Config, kind: FilterKind, fps: f64) -> Result<Self> {
         let dt = 1.0 / fps;
         let f = &cfg.filter;
-        let tight = (f.tight_ellipse
-            && kind == FilterKind::SetMembership
-            && f.update_criterion != SumCriterion::Position)
-            .then_some(TightSides { any: f.tight_ellipse_min_side_px, verified: f.tight_ellipse_verified_min_side_px });
+        let tight =
+            (f.tight_ellipse && kind == FilterKind::SetMembership && f.update_criterion != SumCriterion::Position)
+                .then_some(TightSides {
+                    any: f.tight_ellipse_min_side_px,
+                    verified: f.tight_ellipse_verified_min_side_px,
+                    joint: f.tight_ellipse_joint_cut,
+                });
         Ok(match f.model {
             MotionModel::ConstantVelocity => AnyTrack::Cv(Track::new(filter_for(cfg, kind, cv_model(cfg, dt))?, tight)),
             MotionModel::ConstantAcceleration => {
@@ -197,7 +222,7 @@ impl AnyTrack {
         with_track!(self, t => t.est.is_some())
     }
     fn clear(&mut self) {
-        with_track!(self, t => { t.est = None; t.predicted = None; t.tight = None; })
+        with_track!(self, t => { t.est = None; t.predicted = None; t.tight = None; t.cut = None; })
     }
     fn predict(&mut self) -> Result<()> {
         with_track!(self, t => t.predict())
@@ -211,8 +236,8 @@ impl AnyTrack {
     fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>, verified: bool) -> Result<StepStatus> {
         with_track!(self, t => t.apply(z, sigma, verified))
     }
-    fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64)) -> Option<TargetEstimate> {
-        with_track!(self, t => t.estimate_in_image(image_from_scene, size))
+    fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64), joint: bool) -> Option<TargetEstimate> {
+        with_track!(self, t => t.estimate_in_image(image_from_scene, size, joint))
     }
 }
 
@@ -789,7 +814,7 @@ impl Lifecycle {
 
     /// True when the position set is larger than `lost_area_ratio` box areas (or there is none).
     fn too_large(&self, view: &View) -> bool {
-        let est = self.track.estimate_in_image(&view.image_from_scene, self.box_size);
+        let est = self.track.estimate_in_image(&view.image_from_scene, self.box_size, false);
         est.map(|e| e.ellipse_in_image.area() > self.cfg.tracking.lost_area_ratio * e.bbox.area().max(1.0))
             .unwrap_or(true)
     }
@@ -848,7 +873,7 @@ impl Lifecycle {
     /// `too_large_set = "lost"`), or its centre out of the frame.
     fn lost(&self, view: &View) -> bool {
         let too_long = self.misses >= self.cfg.tracking.lost_after_misses;
-        let est = self.track.estimate_in_image(&view.image_from_scene, self.box_size);
+        let est = self.track.estimate_in_image(&view.image_from_scene, self.box_size, false);
         let too_big = self.cfg.tracking.too_large_set == TooLargeSet::Lost && self.too_large(view);
         let outside = est
             .map(|e| {
@@ -864,9 +889,14 @@ impl Lifecycle {
         let estimate = if status == TrackStatus::Lost {
             None
         } else {
-            self.track.estimate_in_image(&view.image_from_scene, self.box_size)
+            // The joint cut draws the set without the slack of two cuts in turn: only while the
+            // box's size is not in doubt (a box on one end of a vehicle that grew has a strip
+            // the truth can lie outside of, and the slack has held it there).
+            let joint = (self.size_doubt - 1.0).abs() <= self.cfg.filter.tight_ellipse_joint_max_doubt;
+            self.track.estimate_in_image(&view.image_from_scene, self.box_size, joint)
         };
-        let compare = self.compare.as_ref().and_then(|c| c.estimate_in_image(&view.image_from_scene, self.box_size));
+        let compare =
+            self.compare.as_ref().and_then(|c| c.estimate_in_image(&view.image_from_scene, self.box_size, false));
         (estimate, compare)
     }
 }
@@ -1189,6 +1219,42 @@ mod tests {
         assert!(run(0.0).iter().any(|&inside| !inside), "without the doubt the drift must show");
     }
 
+    /// `filter.tight_ellipse_joint_max_doubt`: the growing car of
+    /// [`a_size_doubt_bounds_a_box_on_a_part`], its box stuck on the rear end, with a point
+    /// flow that measures only 40% of the growth (as it under-measured car16_1's). While the
+    /// doubt is off 1, the joint cut is not drawn: the reported ellipse is the one without it,
+    /// bit for bit, and it holds the true centre; drawn regardless of the doubt, the joint cut
+    /// loses it.
+    #[test]
+    fn the_joint_cut_waits_for_a_size_without_doubt() {
+        let run = |max_doubt: f64| -> Vec<(f64, bool)> {
+            let mut cfg = Config::default();
+            cfg.filter.tight_ellipse_joint_cut = max_doubt.is_finite();
+            cfg.filter.tight_ellipse_joint_max_doubt = if max_doubt.is_finite() { max_doubt } else { 0.0 };
+            let mut fe = Script { verify: true, score: Some(0.8), ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            let v = view(640.0);
+            (1..=30)
+                .map(|k| {
+                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+                    let len = W + k as f64;
+                    fe.score = Some(0.8 - 0.002 * k as f64);
+                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x - (len - W) / 2.0, truth.y)]);
+                    fe.doubt = Some(1.0 + 0.4 * ((len + 1.0) / W - 1.0));
+                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                    let e = lc.estimates(s.status, &v).0.unwrap();
+                    (e.ellipse_in_image.area(), e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9)
+                })
+                .collect()
+        };
+        let (off, gated, ungated) = (run(f64::NAN), run(0.0), run(10.0));
+        // The first frame has no doubt yet (D = 1): cut. From the second on, nothing may change.
+        assert!(gated[0].0 < 0.9 * off[0].0, "{:?} against {:?}", gated[0], off[0]);
+        assert_eq!(gated[1..], off[1..], "the doubt is off 1 from the second frame");
+        assert!(gated.iter().all(|&(_, inside)| inside), "{gated:?}");
+        assert!(ungated.iter().any(|&(_, inside)| !inside), "the joint cut drawn regardless must lose the truth");
+    }
+
     /// Detections off the truth by exactly σ (the worst case, signs alternating) of a target
     /// that speeds up and turns, for `frames` frames (verified or not) after a start: per frame,
     /// the status, the reported ellipse's area, the estimated centre and whether the ellipse
@@ -1234,6 +1300,30 @@ mod tests {
             smaller += (t.1 < 0.95 * p.1) as usize;
         }
         assert!(smaller >= 30, "only {smaller} of 60 frames at least 5% smaller");
+    }
+
+    /// `filter.tight_ellipse_joint_cut` ([`at_sigma`]: every detection on a corner of its
+    /// strips' box, the worst case the bounds allow). The reported ellipse holds the true centre
+    /// on every frame, is never larger than the tight ellipse and clearly smaller on most frames
+    /// (the √2 two cuts in turn lose), and the recursion is the same as without it.
+    #[test]
+    fn the_joint_cut_holds_the_truth_and_is_never_larger_than_the_tight_ellipse() {
+        let run = |joint: bool| {
+            let mut cfg = Config::default();
+            cfg.filter.tight_ellipse_min_side_px = 0.0;
+            cfg.filter.tight_ellipse_joint_cut = joint;
+            at_sigma(&cfg, true, 60)
+        };
+        let (joint, tight) = (run(true), run(false));
+        let mut smaller = 0;
+        for (k, (j, t)) in joint.iter().zip(&tight).enumerate() {
+            assert_eq!((j.0, t.0), (TrackStatus::Update, TrackStatus::Update), "frame {}", k + 1);
+            assert!(j.3, "frame {}: the truth outside the joint cut", k + 1);
+            assert!((j.2 - t.2).norm() < 1e-9, "frame {}: the recursion changed", k + 1);
+            assert!(j.1 <= t.1 * (1.0 + 1e-9), "frame {}: {} > {}", k + 1, j.1, t.1);
+            smaller += (j.1 < 0.9 * t.1) as usize;
+        }
+        assert!(smaller >= 30, "only {smaller} of 60 frames at least 10% smaller");
     }
 
     /// The strips an update applied, as reported (`--csv-extra`'s strip_x, strip_y), by hand: a
