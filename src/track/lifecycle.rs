@@ -1198,56 +1198,48 @@ mod tests {
         let run = |weight: f64| -> Vec<bool> {
             let mut cfg = Config::default();
             cfg.filter.sigma_size_doubt = weight;
-            let mut fe = Script { verify: true, score: Some(0.8), ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
-            let v = view(640.0);
-            (1..=30)
-                .map(|k| {
-                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
-                    let len = W + k as f64;
-                    fe.score = Some(0.8 - 0.002 * k as f64);
-                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x - (len - W) / 2.0, truth.y)]);
-                    // Measured on this frame's points, used from the next frame on.
-                    fe.doubt = Some((len + 1.0) / W);
-                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
-                    let e = lc.estimates(s.status, &v).0.unwrap();
-                    e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
-                })
-                .collect()
+            growing_car(&cfg, 1.0).into_iter().map(|(_, inside)| inside).collect()
         };
         assert!(run(1.0).iter().all(|&inside| inside), "{:?}", run(1.0));
         assert!(run(0.0).iter().any(|&inside| !inside), "without the doubt the drift must show");
     }
 
-    /// `filter.tight_ellipse_joint_max_doubt`: the growing car of
-    /// [`a_size_doubt_bounds_a_box_on_a_part`], its box stuck on the rear end, with a point
-    /// flow that measures only 40% of the growth (as it under-measured car16_1's). While the
-    /// doubt is off 1, the joint cut is not drawn: the reported ellipse is the one without it,
-    /// bit for bit, and it holds the true centre; drawn regardless of the doubt, the joint cut
-    /// loses it.
+    /// The growing car of [`a_size_doubt_bounds_a_box_on_a_part`] over 30 frames, its point flow
+    /// measuring the share `measured` of the car's growth: per frame, the reported ellipse's area
+    /// and whether it holds the true centre.
+    fn growing_car(cfg: &Config, measured: f64) -> Vec<(f64, bool)> {
+        let mut fe = Script { verify: true, score: Some(0.8), ..Default::default() };
+        let mut lc = started(cfg, &mut fe, 100.0, 100.0);
+        let v = view(640.0);
+        (1..=30)
+            .map(|k| {
+                let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+                let len = W + k as f64;
+                fe.score = Some(0.8 - 0.002 * k as f64);
+                let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x - (len - W) / 2.0, truth.y)]);
+                // Measured on this frame's points, used from the next frame on.
+                fe.doubt = Some(1.0 + measured * ((len + 1.0) / W - 1.0));
+                assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                let e = lc.estimates(s.status, &v).0.unwrap();
+                (e.ellipse_in_image.area(), e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9)
+            })
+            .collect()
+    }
+
+    /// `filter.tight_ellipse_joint_max_doubt`: the growing car ([`growing_car`]), its box stuck on
+    /// the rear end, with a point flow that measures only 40% of the growth (as it under-measured
+    /// car16_1's). While the doubt is off 1, the joint cut is not drawn: the reported ellipse is
+    /// the one without it, bit for bit, and it holds the true centre; drawn regardless of the
+    /// doubt, the joint cut loses it.
     #[test]
     fn the_joint_cut_waits_for_a_size_without_doubt() {
-        let run = |max_doubt: f64| -> Vec<(f64, bool)> {
+        let run = |joint_max_doubt: Option<f64>| {
             let mut cfg = Config::default();
-            cfg.filter.tight_ellipse_joint_cut = max_doubt.is_finite();
-            cfg.filter.tight_ellipse_joint_max_doubt = if max_doubt.is_finite() { max_doubt } else { 0.0 };
-            let mut fe = Script { verify: true, score: Some(0.8), ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
-            let v = view(640.0);
-            (1..=30)
-                .map(|k| {
-                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
-                    let len = W + k as f64;
-                    fe.score = Some(0.8 - 0.002 * k as f64);
-                    let s = frame(&mut lc, &mut fe, &v, vec![det(truth.x - (len - W) / 2.0, truth.y)]);
-                    fe.doubt = Some(1.0 + 0.4 * ((len + 1.0) / W - 1.0));
-                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
-                    let e = lc.estimates(s.status, &v).0.unwrap();
-                    (e.ellipse_in_image.area(), e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9)
-                })
-                .collect()
+            cfg.filter.tight_ellipse_joint_cut = joint_max_doubt.is_some();
+            cfg.filter.tight_ellipse_joint_max_doubt = joint_max_doubt.unwrap_or(0.0);
+            growing_car(&cfg, 0.4)
         };
-        let (off, gated, ungated) = (run(f64::NAN), run(0.0), run(10.0));
+        let (off, gated, ungated) = (run(None), run(Some(0.0)), run(Some(10.0)));
         // The first frame has no doubt yet (D = 1): cut. From the second on, nothing may change.
         assert!(gated[0].0 < 0.9 * off[0].0, "{:?} against {:?}", gated[0], off[0]);
         assert_eq!(gated[1..], off[1..], "the doubt is off 1 from the second frame");
