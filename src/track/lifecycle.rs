@@ -88,8 +88,8 @@ impl<const N: usize> Track<N> {
             return Ok(StepStatus::Coast);
         };
         let next = match z {
-            Some(z) => {
-                let z = [Some(z.x), Some(z.y)];
+            Some(centre) => {
+                let z = [Some(centre.x), Some(centre.y)];
                 let next = self.filter.filter.update_within(&pred, &z, &sigma)?;
                 if let (Some(m), StepStatus::Update) = (self.tight_min_side, next.status) {
                     let reach = if verified { m.any.min(m.verified) } else { m.any };
@@ -103,7 +103,7 @@ impl<const N: usize> Track<N> {
                         .map(|t| (t, reach));
                     if m.joint {
                         let shadow = self.filter.filter.region(&pred).project2(0, 1);
-                        self.cut = Some((shadow, Vector2::new(z[0].unwrap_or(0.0), z[1].unwrap_or(0.0)), sigma));
+                        self.cut = Some((shadow, centre, sigma));
                     }
                 }
                 next
