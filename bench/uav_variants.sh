@@ -15,7 +15,12 @@
 # frame's centre, as UAVDT's turning views) and one that zooms (-z: in to 1.5x and out again every
 # 300 frames, as a helicopter's), made by bench/warp.rs with the ground truth mapped by the same
 # warp (~8 more minutes of encoding once).
-#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
+# With UAV_DEGRADE=1, 32 more through a poorer camera or link, the ground truth as it is: heavy
+# compression (-q: H.264 at CRF 38, blocks and smeared texture, as a weak downlink), sensor noise
+# (-n: ±24 grey levels, new every frame), defocus (-g: a Gaussian blur of 2 px) and an exposure
+# that pumps (-e: brightness ±0.12 and contrast ±20% on periods of 3 and 4.3 s, as an automatic
+# exposure hunting); ~10 more minutes of encoding once, 1.4 GB (the noisy clips are most of it).
+#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] [UAV_DEGRADE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
 # CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
 # once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
 set -euo pipefail
@@ -41,9 +46,9 @@ if [ "${UAV_WARP:-0}" = 1 ]; then
   cargo build --release --quiet --example warp
   WARP=target/release/examples/warp
 fi
-encode() { # in out filter: re-encode the frames the select filter keeps, written atomically
+encode() { # in out filter [crf]: re-encode the frames the select filter keeps, written atomically
   [ -s "$2" ] && return 0
-  ffmpeg -loglevel error -y -i "$1" -vf "$3" -vsync 0 -c:v libx264 -crf 12 -pix_fmt yuv420p "$2.part.mp4"
+  ffmpeg -loglevel error -y -i "$1" -vf "$3" -vsync 0 -c:v libx264 -crf "${4:-12}" -pix_fmt yuv420p "$2.part.mp4"
   mv "$2.part.mp4" "$2"
 }
 warped() { # name clip gt tag roll_deg_per_frame zoom_amp zoom_period (appends the name)
@@ -92,6 +97,16 @@ make_variants() { # name clip gt (appends the variants' names to names)
     encode "$clip" "$CLIPS/$name-d.mp4" "fps=fps=2*($rate)"
     awk '{ print; print }' "$gt" > "$CLIPS/$name-d.txt"
     names+=("$name-d")
+  fi
+  if [ "${UAV_DEGRADE:-0}" = 1 ]; then
+    local tag filter crf
+    for spec in "q|null|38" "n|noise=alls=24:allf=t+u|12" "g|gblur=sigma=2|12" \
+      "e|eq=eval=frame:brightness=0.12*sin(2*PI*t/3):contrast=1+0.2*sin(2*PI*t/4.3)|12"; do
+      IFS='|' read -r tag filter crf <<< "$spec"
+      encode "$clip" "$CLIPS/$name-$tag.mp4" "$filter" "$crf"
+      cp "$gt" "$CLIPS/$name-$tag.txt"
+      names+=("$name-$tag")
+    done
   fi
   if [ "${UAV_WARP:-0}" = 1 ]; then
     warped "$name" "$clip" "$gt" r 0.25 0 0
