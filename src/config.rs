@@ -428,6 +428,14 @@ pub struct TrackingConfig {
     /// the detection, the update uses the smallest strip holding both the detection ± σ and the
     /// extent's centre ± σ of its sides (premise::hull).
     pub extent_check: bool,
+    /// The anchor disputes a detection the learning template vouched for when its peak scores
+    /// `anchor_dispute_min_score` or more, `anchor_dispute_margin` or more above its score at
+    /// the detection, and lies beyond `verify_agree_sigmas`·σ: the update's strip then also
+    /// holds the anchor's peak ± σ where the set allows it, and the learning template learns at
+    /// its own peak (premise::anchor_disputes). NCC scores differ by at most 2, so a margin above
+    /// 2 (say 3) never disputes.
+    pub anchor_dispute_min_score: f64,
+    pub anchor_dispute_margin: f64,
     /// A clear extent larger than the tracked box says the box may be on a part of the target:
     /// its sides' excess widens the bound (as the size doubt does) on up to this many following
     /// detections without a clear extent, until a strong match (0: only on the extent's own frame).
@@ -470,6 +478,8 @@ impl Default for TrackingConfig {
             colour_veto_coasts: false,
             colour_veto_sigma_factor: 1.0,
             extent_check: true,
+            anchor_dispute_min_score: 0.4,
+            anchor_dispute_margin: 0.2,
             extent_hold_frames: 3,
             anchor_turn_step_deg: 15.0,
             anchor_turn_every: 3,
@@ -798,6 +808,8 @@ impl TrackingConfig {
         c.within("tracking.verify_min_score", self.verify_min_score, -1.0, 1.0, "-1…1")?;
         c.positive("tracking.verify_agree_sigmas", self.verify_agree_sigmas)?;
         c.non_negative("tracking.verify_margin", self.verify_margin)?;
+        c.non_negative("tracking.anchor_dispute_margin", self.anchor_dispute_margin)?;
+        c.within("tracking.anchor_dispute_min_score", self.anchor_dispute_min_score, -1.0, 1.0, "-1…1")?;
         c.positive("tracking.verify_search_sigmas", self.verify_search_sigmas)?;
         if !(self.unverified_sigma_factor.is_finite() && self.unverified_sigma_factor >= 1.0) {
             return Err(c.bad(

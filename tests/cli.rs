@@ -460,6 +460,8 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "strip_x",
         "strip_y",
         "size_doubt",
+        "anchor_dx",
+        "anchor_dy",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);

@@ -42,9 +42,11 @@ pub const CSV_HEADER: [&str; 20] = [
 /// since the previous frame (image px), and the premise check of the frame's chosen detection
 /// (`verified` or its failed checks joined by `+`, the memory's scores near and at it, its peak's
 /// offset, the box's colour distance from the first frame's; empty when none was judged), the
-/// half-widths of the strips the update applied (scene px; empty when none was) and the size
-/// doubt after the frame (empty without an active track).
-pub const CSV_EXTRA: [&str; 13] = [
+/// half-widths of the strips the update applied (scene px; empty when none was), the size
+/// doubt after the frame (empty without an active track), and where the anchor placed the
+/// target when it disputed a verified detection and the strip took that place in (image px
+/// from the detection's centre; empty otherwise).
+pub const CSV_EXTRA: [&str; 15] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -58,6 +60,8 @@ pub const CSV_EXTRA: [&str; 13] = [
     "strip_x",
     "strip_y",
     "size_doubt",
+    "anchor_dx",
+    "anchor_dy",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -131,6 +135,8 @@ impl ResultSink for CsvSink {
             rec.push(opt(r.strip.map(|s| s.x), 3));
             rec.push(opt(r.strip.map(|s| s.y), 3));
             rec.push(opt(r.size_doubt, 4));
+            rec.push(opt(p.and_then(|p| p.anchor_dispute.map(|a| a.x)), 2));
+            rec.push(opt(p.and_then(|p| p.anchor_dispute.map(|a| a.y)), 2));
         }
         self.inner.write_record(&rec)?;
         Ok(())

@@ -614,6 +614,18 @@ impl Lifecycle {
                         self.forget_extent();
                     }
                 }
+                // The learning template vouched, the first frame's disputes: either may be the
+                // one taken along by a drifting detector (premise::anchor_disputes). Not where
+                // the set rules the anchor's place out: it held the truth while the premise did.
+                let anchor = e.and_then(|e| e.anchor_dispute).filter(|&a| {
+                    u.verified && self.track.consistent(view.scene_from_image.apply(&(d.centre + a)), sigma)
+                });
+                if let Some(a) = anchor {
+                    (u.shift, u.bound) = premise::hull_around(u.shift, u.bound, a, sigma);
+                    if let Some(r) = self.report.as_mut() {
+                        r.anchor_dispute = Some(a);
+                    }
+                }
                 if u.coast {
                     // Vetoed by the colour check: a miss, as if the detector had found nothing.
                     self.unmeasured(false, sigma)?
@@ -939,6 +951,9 @@ mod tests {
         peak: Option<Vector2<f64>>,
         /// The size doubt the front end reports (None: 1).
         doubt: Option<f64>,
+        /// When set, the anchor disputes every detection it has evidence for, placing the
+        /// target here (image px).
+        anchor: Option<Vector2<f64>>,
         /// The anchor's best score a box or more from a detection (None: no look-alike), and
         /// the windows it was asked about.
         rival: Option<f64>,
@@ -957,6 +972,7 @@ mod tests {
                     offset: p - d.centre,
                     colour_distance: None,
                     extent: None,
+                    anchor_dispute: self.anchor.map(|a| a - d.centre),
                 }));
             }
             let verify = self.verify_at.map(|c| (d.centre - c).norm() < 1e-9).unwrap_or(self.verify);
@@ -967,6 +983,7 @@ mod tests {
                 offset: Vector2::zeros(),
                 colour_distance: self.colour,
                 extent: self.extent,
+                anchor_dispute: self.anchor.map(|a| a - d.centre),
             }))
         }
         fn start(&mut self, b: &BBox, status: TrackStatus, _box_size: (f64, f64)) -> Result<()> {
@@ -1111,6 +1128,51 @@ mod tests {
         let held = run(Config::default().tracking.extent_hold_frames);
         assert!(held.iter().all(|&inside| inside), "{held:?}");
         assert!(run(0).iter().any(|&inside| !inside), "without holding the extent the drift must show");
+    }
+
+    /// The same car and stuck box, the learning template vouching at the detection (a template
+    /// taken along by the detector) and the anchor placing the car where it is
+    /// (premise::anchor_disputes): the strip holds both places, and the set holds the true
+    /// centre on every frame. Without the anchor's dispute the truth leaves the set (the test can
+    /// fail).
+    #[test]
+    fn an_anchor_disputing_a_detector_stuck_on_one_end_keeps_the_truth_in_the_set() {
+        let run = |dispute: bool| -> Vec<bool> {
+            stuck_on_the_rear(&Config::default(), 30, |_, fe, truth, _, _| fe.anchor = dispute.then_some(truth))
+        };
+        assert!(run(true).iter().all(|&inside| inside), "{:?}", run(true));
+        assert!(run(false).iter().any(|&inside| !inside), "without the dispute the drift must show");
+    }
+
+    /// The anchor's place is taken in only where the set allows it. Exact detections of a car
+    /// moving 2 px a frame, verified: an anchor placing the car 3 px below each detection widens
+    /// the strips (and the report says so); one placing it 200 px away, where the set (a few px
+    /// wide) rules it out, leaves the strips as they are without an anchor.
+    #[test]
+    fn the_anchor_is_taken_in_only_where_the_set_allows_its_place() {
+        let strips = |anchor: Option<Vector2<f64>>| -> Vec<(Vector2<f64>, Option<Vector2<f64>>)> {
+            let cfg = Config::default();
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            let v = view(640.0);
+            (1..=10)
+                .map(|k| {
+                    let d = det(100.0 + 2.0 * k as f64, 100.0);
+                    fe.anchor = anchor.map(|a| d.centre + a);
+                    assert_eq!(frame(&mut lc, &mut fe, &v, vec![d]).status, TrackStatus::Update, "frame {k}");
+                    (lc.take_strip().expect("an update"), lc.take_report().and_then(|r| r.anchor_dispute))
+                })
+                .collect()
+        };
+        let none = strips(None);
+        let near = strips(Some(Vector2::new(0.0, 3.0)));
+        let far = strips(Some(Vector2::new(0.0, 200.0)));
+        assert!(none.iter().all(|(_, a)| a.is_none()));
+        for k in 0..10 {
+            assert_eq!(near[k].1, Some(Vector2::new(0.0, 3.0)), "frame {}", k + 1);
+            assert!(near[k].0.y > none[k].0.y + 1.0, "frame {}: {:?} against {:?}", k + 1, near[k].0, none[k].0);
+            assert_eq!(far[k], none[k], "frame {}", k + 1);
+        }
     }
 
     /// The held extent by hand for a 20 × 10 px box: a clear extent of 30 × 8 px (r = 1.5, 0.8)

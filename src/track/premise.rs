@@ -33,6 +33,10 @@ pub struct Evidence {
     pub colour_distance: Option<f64>,
     /// Where the target's colours say its box is (vision::extent), when they are clear.
     pub extent: Option<ExtentEvidence>,
+    /// Where the anchor (the first frame's template) places the target, relative to the
+    /// detection's centre, when it disputes a detection the learning template vouched for
+    /// ([`anchor_disputes`]); None when it agrees, is unsure, or is itself the evidence.
+    pub anchor_dispute: Option<Vector2<f64>>,
 }
 
 /// The box the target's colours fill around a detection.
@@ -55,9 +59,39 @@ pub struct ExtentEvidence {
 /// shadow, cones of the car's colour). A strip holding both stays a bound as long as either
 /// premise holds, at the price of the disagreement's width.
 pub fn hull(bound: Vector2<f64>, offset: Vector2<f64>, extent_sigma: Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
-    let lo = (-bound).zip_map(&(offset - extent_sigma), f64::min);
-    let hi = bound.zip_map(&(offset + extent_sigma), f64::max);
+    hull_around(Vector2::zeros(), bound, offset, extent_sigma)
+}
+
+/// [`hull`] of a measurement already moved: per axis the smallest interval holding both
+/// `centre ± bound` and `offset ± sigma` (all relative to the detection's centre). Returns the
+/// interval's centre and half-width.
+pub fn hull_around(
+    centre: Vector2<f64>,
+    bound: Vector2<f64>,
+    offset: Vector2<f64>,
+    sigma: Vector2<f64>,
+) -> (Vector2<f64>, Vector2<f64>) {
+    let lo = (centre - bound).zip_map(&(offset - sigma), f64::min);
+    let hi = (centre + bound).zip_map(&(offset + sigma), f64::max);
     ((lo + hi) / 2.0, (hi - lo) / 2.0)
+}
+
+/// True when the anchor (the first frame's template, which never learns appearance) disputes a
+/// detection that the learning template vouches for: the anchor's peak scores at least
+/// `anchor_dispute_min_score`, `anchor_dispute_margin` or more above its own score at the
+/// detection, and lies beyond `verify_agree_sigmas`·σ on an axis.
+///
+/// The learning template blends in the patch at each verified detection, so a detector that
+/// slides off the target a fraction of a pixel a frame takes it along, and it keeps vouching
+/// (on a noisy, compressed or blurred view the two peaks are flat enough to walk off together).
+/// The anchor is not taken along. It often matches a turned or changed target only weakly, so
+/// its dispute does not veto: the update's strip holds both places ([`hull_around`]), and stays
+/// a bound as long as either premise holds.
+pub fn anchor_disputes(cfg: &TrackingConfig, anchor: &Evidence, sigma: Vector2<f64>) -> bool {
+    let beyond = (0..2).any(|i| anchor.offset[i].abs() > cfg.verify_agree_sigmas * sigma[i]);
+    anchor.score >= cfg.anchor_dispute_min_score
+        && anchor.score - anchor.score_at_detection >= cfg.anchor_dispute_margin
+        && beyond
 }
 
 /// True when `evidence` supports a detection whose centre error bound is `sigma` (per axis):
@@ -104,6 +138,7 @@ pub fn report(
         offset: evidence.map(|e| e.offset),
         colour_distance: evidence.and_then(|e| e.colour_distance),
         findings,
+        anchor_dispute: None,
     }
 }
 
@@ -285,7 +320,14 @@ mod tests {
     use super::*;
 
     fn ev(score: f64, at: f64, dx: f64, dy: f64) -> Evidence {
-        Evidence { score, score_at_detection: at, offset: Vector2::new(dx, dy), colour_distance: None, extent: None }
+        Evidence {
+            score,
+            score_at_detection: at,
+            offset: Vector2::new(dx, dy),
+            colour_distance: None,
+            extent: None,
+            anchor_dispute: None,
+        }
     }
 
     #[test]
@@ -491,6 +533,31 @@ mod tests {
         assert!(!disputed(&cfg, None, z, b), "no evidence: nothing disputes");
     }
 
+    /// The anchor's dispute by hand (σ = 4 px, min score 0.4, agree 1σ, margin 0.2), and the
+    /// strip holding a moved measurement and the anchor's place.
+    #[test]
+    fn the_anchor_disputes_a_clear_match_beyond_sigma_by_hand() {
+        let cfg = TrackingConfig::default();
+        let bars = (cfg.anchor_dispute_min_score, cfg.verify_agree_sigmas, cfg.anchor_dispute_margin);
+        assert_eq!(bars, (0.4, 1.0, 0.2));
+        let s = Vector2::new(4.0, 4.0);
+        assert!(anchor_disputes(&cfg, &ev(0.6, 0.3, 6.0, 0.0), s), "a match 6 px off, 0.3 better");
+        assert!(anchor_disputes(&cfg, &ev(0.45, 0.2, 0.0, -4.5), s), "beyond σ on y alone, 0.25 better");
+        assert!(!anchor_disputes(&cfg, &ev(0.35, 0.0, 6.0, 0.0), s), "below the min score: no match");
+        assert!(!anchor_disputes(&cfg, &ev(0.6, 0.45, 6.0, 0.0), s), "0.15 better: not clearly");
+        assert!(!anchor_disputes(&cfg, &ev(0.9, 0.2, 4.0, 3.9), s), "within σ on both axes");
+        let off = TrackingConfig { anchor_dispute_margin: 3.0, ..cfg.clone() };
+        assert!(!anchor_disputes(&off, &ev(1.0, -1.0, 9.0, 9.0), s), "3: never");
+        // x: [1 − 3, 1 + 3] ∪ [−8 − 4, −8 + 4] = [−12, 4] → centre −4, half 8; y: [0 − 2, 0 + 2]
+        // ∪ [1 − 4, 1 + 4] = [−3, 5] → centre 1, half 4.
+        let (c, h) = hull_around(Vector2::new(1.0, 0.0), Vector2::new(3.0, 2.0), Vector2::new(-8.0, 1.0), s);
+        assert_eq!((c, h), (Vector2::new(-4.0, 1.0), Vector2::new(8.0, 4.0)));
+        assert_eq!(
+            hull(Vector2::new(3.0, 2.0), Vector2::new(-8.0, 1.0), s),
+            hull_around(Vector2::zeros(), Vector2::new(3.0, 2.0), Vector2::new(-8.0, 1.0), s)
+        );
+    }
+
     #[test]
     fn uncertain_after_the_configured_misses_until_verified() {
         let cfg = TrackingConfig { uncertain_after_misses: 3, ..Default::default() };
@@ -541,6 +608,7 @@ mod tests {
                 offset: t - det,
                 colour_distance: None,
                 extent: None,
+                anchor_dispute: None,
             };
             let u = p.judge(&cfg, Some(&e), sigma);
             if u.verified {

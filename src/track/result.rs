@@ -123,6 +123,10 @@ pub struct PremiseReport {
     pub colour_distance: Option<f64>,
     /// The failed checks, in [`PremiseFinding::ALL`]'s order; empty when verified.
     pub findings: Vec<PremiseFinding>,
+    /// Where the anchor placed the target, relative to the detection's centre (image px), when
+    /// it disputed a verified detection and the update's strip took that place in
+    /// (premise::anchor_disputes).
+    pub anchor_dispute: Option<Vector2<f64>>,
 }
 
 impl PremiseReport {

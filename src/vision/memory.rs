@@ -4,7 +4,7 @@
 //! matcher (`appearance_model = "ncc"`), its template is the learning one, and only the anchor
 //! gives a second opinion.
 
-use crate::config::{Config, DetectorConfig};
+use crate::config::{Config, DetectorConfig, TrackingConfig};
 use crate::error::Result;
 use crate::geometry::BBox;
 use crate::track::premise::{self, Evidence, ExtentEvidence};
@@ -23,6 +23,9 @@ const EXTENT_MAX_LEAK: f64 = 0.5;
 /// tracked box's, the first time): an extent that jumps in size is not one thing seen twice.
 const EXTENT_STEP: f64 = 1.25;
 const EXTENT_FIRST: f64 = 1.5;
+/// Disputed detections kept until the memory learns (a frame judges one, or a few while
+/// `uncertain`; the latest last).
+const DISPUTED_KEPT: usize = 8;
 
 pub struct Memory {
     own: Appearance,
@@ -41,6 +44,12 @@ pub struct Memory {
     reacquire_min_score: f64,
     /// `tracking.verify_max_colour_distance`: the colour bar of a re-acquisition.
     max_colour_distance: f64,
+    /// The premise's settings, for the anchor's dispute ([`premise::anchor_disputes`]).
+    premise: TrackingConfig,
+    /// The detections the anchor disputed since the memory last learned, each with where the
+    /// learning template's own peak was around it: the template learns there, not at the
+    /// detection.
+    disputed: Vec<(Vector2<f64>, Vector2<f64>)>,
 }
 
 impl Memory {
@@ -58,6 +67,8 @@ impl Memory {
             search_sigmas: t.verify_search_sigmas,
             reacquire_min_score: d.reacquire_min_score,
             max_colour_distance: t.verify_max_colour_distance,
+            premise: t.clone(),
+            disputed: Vec::new(),
         }
     }
 
@@ -84,6 +95,7 @@ impl Memory {
         status: TrackStatus,
         box_size: (f64, f64),
     ) -> Result<()> {
+        self.disputed.clear();
         if detector.template().is_none() {
             self.own.seed(input, b)?;
         }
@@ -121,20 +133,32 @@ impl Memory {
                     offset: c - d.centre,
                     colour_distance: None,
                     extent: None,
+                    anchor_dispute: None,
                 })
             }))
         };
-        let mut best = look(&mut self.anchor)?;
+        let anchor = look(&mut self.anchor)?;
+        let mut best = anchor;
+        let mut anchor_dispute = None;
         if detector.template().is_none() {
             if let Some(m) = look(&mut self.own)? {
                 if best.map(|b| m.score_at_detection > b.score_at_detection).unwrap_or(true) {
                     best = Some(m);
+                    // The learning template vouches: the anchor may still dispute.
+                    anchor_dispute =
+                        anchor.filter(|a| premise::anchor_disputes(&self.premise, a, sigma)).map(|a| a.offset);
+                    if anchor_dispute.is_some() {
+                        if self.disputed.len() == DISPUTED_KEPT {
+                            self.disputed.remove(0);
+                        }
+                        self.disputed.push((d.centre, d.centre + m.offset));
+                    }
                 }
             }
         }
         let colour = self.colour.distance(input.bgr, &d.bbox)?;
         let extent = if self.use_extent { self.extent(input, d, box_size)? } else { None };
-        Ok(best.map(|e| Evidence { colour_distance: colour, extent, ..e }))
+        Ok(best.map(|e| Evidence { colour_distance: colour, extent, anchor_dispute, ..e }))
     }
 
     /// The learning template's own strong match in the gate, as a candidate beside the
@@ -232,8 +256,14 @@ impl Memory {
         box_size: (f64, f64),
     ) -> Result<()> {
         if detector.learned_appearance() {
-            self.own.follow(input, d.centre, box_size)?;
+            // At a detection the anchor disputed, the learning template learns at its own peak:
+            // learnt at the detection, it would be taken along by a detector sliding off the
+            // target, and vouch for it (premise::anchor_disputes). Not everywhere: a template
+            // always aligned to itself drifts on a target that turns.
+            let at = self.disputed.iter().find(|(c, _)| *c == d.centre).map_or(d.centre, |&(_, peak)| peak);
+            self.own.follow(input, at, box_size)?;
         }
+        self.disputed.clear();
         self.extent.follow(input.bgr, &BBox::from_centre(d.centre.x, d.centre.y, box_size.0, box_size.1))?;
         self.anchor.follow(input, d.centre, box_size)?;
         self.poses.follow(&mut self.anchor, input.grey, d.centre, box_size)
@@ -270,6 +300,7 @@ impl Memory {
 
     /// An unverified detection taught the detector: the memory only follows the size.
     pub fn unverified(&mut self, input: &DetectInput<'_>, d: &Detection, box_size: (f64, f64)) -> Result<()> {
+        self.disputed.clear();
         self.own.follow_size(box_size);
         self.anchor.follow(input, d.centre, box_size)
     }
@@ -330,5 +361,92 @@ mod tests {
         assert!((same.centre - Vector2::new(110.0, 70.0)).norm() < 1.0, "at the square: {:?}", same.centre);
         assert!(same.score >= cfg.detector.reacquire_min_score, "a strong match: {}", same.score);
         assert!(look(green.0, green.1).is_none(), "same shading, other colours");
+    }
+
+    /// A detector whose appearance model learns from every verified detection, and nothing else.
+    struct Learner;
+
+    impl Detector for Learner {
+        fn name(&self) -> &'static str {
+            "learner"
+        }
+        fn detect(&mut self, _: &DetectInput<'_>, _: Option<&Gate>) -> Result<Vec<Detection>> {
+            Ok(Vec::new())
+        }
+        fn seed(&mut self, _: &DetectInput<'_>, _: &BBox) -> Result<()> {
+            Ok(())
+        }
+        fn accepted(&mut self, _: &DetectInput<'_>, _: &Detection) -> Result<()> {
+            Ok(())
+        }
+        fn learned_appearance(&self) -> bool {
+            true
+        }
+    }
+
+    /// One frame of [`slide_off`]: the anchor's dispute, and where the target lies from the
+    /// detection.
+    type Seen = (Option<Vector2<f64>>, Vector2<f64>);
+
+    /// A detector slides off its target a third of a pixel a frame, every detection verified and
+    /// learned from, for 30 frames (10 px, half the target's side); σ = 3 px. Returns, per frame,
+    /// the anchor's dispute and where the target lies from the detection, and at the end where
+    /// the learning template's peak lies from the target.
+    fn slide_off(cfg: &Config) -> (Vec<Seen>, Vector2<f64>) {
+        let mut detector = Learner;
+        let mut memory = Memory::new(cfg);
+        let (body, stripe) = ((40.0, 90.0, 220.0), (20.0, 40.0, 110.0));
+        let at = |x: i32| {
+            let f = frame(x, 40, body, stripe);
+            let g = grey(&f);
+            (f, g)
+        };
+        let size = (20.0, 20.0);
+        let sigma = Vector2::new(3.0, 3.0);
+        let (f, g) = at(30);
+        let input = DetectInput { bgr: &f, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+        memory.start(&mut detector, &input, &BBox::new(30.0, 40.0, 20.0, 20.0), TrackStatus::Init, size).unwrap();
+        let mut seen = Vec::new();
+        let mut truth = Vector2::new(40.0, 50.0);
+        for k in 1..=30 {
+            // The target moves a pixel a frame to the right; the detection runs ahead of it.
+            let (f, g) = at(30 + k);
+            let input = DetectInput { bgr: &f, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+            truth = Vector2::new(40.0 + k as f64, 50.0);
+            let centre = truth + Vector2::new(k as f64 / 3.0, 0.0);
+            let d = Detection { bbox: BBox::from_centre(centre.x, centre.y, 20.0, 20.0), centre, score: 1.0 };
+            let e = memory.evidence(&mut detector, &input, &d, sigma, size).unwrap().expect("a match");
+            memory.accepted(&mut detector, &input, &d, size).unwrap();
+            seen.push((e.anchor_dispute, truth - centre));
+        }
+        let gate = Gate { centre: truth, half: Vector2::new(15.0, 15.0) };
+        let (_, g) = at(60);
+        let (peak, _) = memory.own.locate(&g, &gate).unwrap().expect("the template matches");
+        (seen, peak - truth)
+    }
+
+    /// The anchor (the first frame's template, which never learns appearance) disputes the
+    /// sliding detection once it is past σ and clearly worse than the anchor's peak, and places
+    /// the target where it is; and from then on the learning template learns at its own peak,
+    /// so it ends nearer the target than a template that learnt at every detection (the
+    /// dispute turned off: `anchor_dispute_margin = 2`), which the detector took along.
+    #[test]
+    fn the_anchor_disputes_a_detector_sliding_off_and_the_learning_template_stays() {
+        let cfg = Config::default();
+        let (seen, with) = slide_off(&cfg);
+        for (k, (dispute, to_truth)) in seen.iter().enumerate() {
+            if let Some(a) = dispute {
+                assert!(to_truth.x.abs() > 3.0, "frame {}: a dispute within σ", k + 1);
+                assert!((a - to_truth).norm() < 1.0, "frame {}: the anchor at {a:?}, the target {to_truth:?}", k + 1);
+            }
+        }
+        let disputed = seen.iter().filter(|(d, _)| d.is_some()).count();
+        assert!(disputed >= 15, "only {disputed} of the frames past σ disputed: {seen:?}");
+        let mut off = Config::default();
+        off.tracking.anchor_dispute_margin = 3.0;
+        let (seen_off, without) = slide_off(&off);
+        assert!(seen_off.iter().all(|(d, _)| d.is_none()));
+        assert!(with.norm() < 1.0, "the template's peak {with:?} from the target, with the dispute");
+        assert!(without.norm() > 2.0, "the template's peak {without:?} from the target, without: taken along");
     }
 }
