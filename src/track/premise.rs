@@ -88,10 +88,15 @@ pub fn hull_around(
 /// its dispute does not veto: the update's strip holds both places ([`hull_around`]), and stays
 /// a bound as long as either premise holds.
 pub fn anchor_disputes(cfg: &TrackingConfig, anchor: &Evidence, sigma: Vector2<f64>) -> bool {
-    let beyond = (0..2).any(|i| anchor.offset[i].abs() > cfg.verify_agree_sigmas * sigma[i]);
     anchor.score >= cfg.anchor_dispute_min_score
         && anchor.score - anchor.score_at_detection >= cfg.anchor_dispute_margin
-        && beyond
+        && !peak_agrees(cfg, anchor.offset, sigma)
+}
+
+/// True when a memory's peak at `offset` from the detection lies within `verify_agree_sigmas`·σ
+/// of it on both axes.
+fn peak_agrees(cfg: &TrackingConfig, offset: Vector2<f64>, sigma: Vector2<f64>) -> bool {
+    (0..2).all(|i| offset[i].abs() <= cfg.verify_agree_sigmas * sigma[i])
 }
 
 /// True when `evidence` supports a detection whose centre error bound is `sigma` (per axis):
@@ -115,8 +120,7 @@ pub fn findings(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector
     if !colour_agrees(cfg, e.colour_distance) {
         out.push(PremiseFinding::Colour);
     }
-    let agrees = (0..2).all(|i| e.offset[i].abs() <= cfg.verify_agree_sigmas * sigma[i]);
-    if !(agrees || e.score - e.score_at_detection <= cfg.verify_margin) {
+    if !(peak_agrees(cfg, e.offset, sigma) || e.score - e.score_at_detection <= cfg.verify_margin) {
         out.push(PremiseFinding::Elsewhere);
     }
     out
@@ -161,12 +165,7 @@ pub fn weak_factor(cfg: &TrackingConfig, full: f64, evidence: Option<&Evidence>)
 /// `verify_max_colour_distance`, or unknown (no colour model, a box outside the frame: no
 /// veto). NaN never agrees.
 pub fn colour_agrees(cfg: &TrackingConfig, distance: Option<f64>) -> bool {
-    colour_within(cfg.verify_max_colour_distance, distance)
-}
-
-/// [`colour_agrees`] with the bar `max` (`verify_max_colour_distance`) given alone.
-pub fn colour_within(max: f64, distance: Option<f64>) -> bool {
-    distance.is_none_or(|c| c <= max)
+    distance.is_none_or(|c| c <= cfg.verify_max_colour_distance)
 }
 
 /// True when a restart would be a coin toss: the anchor's best match away from the detection

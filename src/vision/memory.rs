@@ -40,12 +40,11 @@ pub struct Memory {
     last_extent: Option<BBox>,
     /// The anchor turned in the image plane (its pose follows a turning target).
     poses: AnchorPoses,
-    search_sigmas: f64,
     reacquire_min_score: f64,
-    /// `tracking.verify_max_colour_distance`: the colour bar of a re-acquisition.
-    max_colour_distance: f64,
-    /// The premise's settings, for the anchor's dispute ([`premise::anchor_disputes`]).
-    premise: TrackingConfig,
+    /// The premise's settings: the memory's search (`verify_search_sigmas`), the colour bar of
+    /// a re-acquisition (`verify_max_colour_distance`), the anchor's dispute
+    /// ([`premise::anchor_disputes`]).
+    tracking: TrackingConfig,
     /// The detections the anchor disputed since the memory last learned, each with where the
     /// learning template's own peak was around it: the template learns there, not at the
     /// detection.
@@ -64,10 +63,8 @@ impl Memory {
             use_extent: t.extent_check,
             last_extent: None,
             poses: AnchorPoses::new(d, t.anchor_turn_step_deg, t.anchor_turn_every),
-            search_sigmas: t.verify_search_sigmas,
             reacquire_min_score: d.reacquire_min_score,
-            max_colour_distance: t.verify_max_colour_distance,
-            premise: t.clone(),
+            tracking: t.clone(),
             disputed: Vec::new(),
         }
     }
@@ -114,7 +111,7 @@ impl Memory {
     }
 
     /// What the memory sees around a detection: the best of the anchor and (unless it is the
-    /// detector itself) the learning template, searched `search_sigmas`·σ around its centre,
+    /// detector itself) the learning template, searched `verify_search_sigmas`·σ around its centre,
     /// and the first frame's colours against the detection's box.
     pub fn evidence(
         &mut self,
@@ -124,7 +121,7 @@ impl Memory {
         sigma: Vector2<f64>,
         box_size: (f64, f64),
     ) -> Result<Option<Evidence>> {
-        let gate = Gate { centre: d.centre, half: sigma * self.search_sigmas };
+        let gate = Gate { centre: d.centre, half: sigma * self.tracking.verify_search_sigmas };
         let look = |m: &mut Appearance| -> Result<Option<Evidence>> {
             Ok(m.locate(input.grey, &gate)?.and_then(|(c, score)| {
                 m.score_at(d.centre).map(|at| Evidence {
@@ -146,7 +143,7 @@ impl Memory {
                     best = Some(m);
                     // The learning template vouches: the anchor may still dispute.
                     anchor_dispute =
-                        anchor.filter(|a| premise::anchor_disputes(&self.premise, a, sigma)).map(|a| a.offset);
+                        anchor.filter(|a| premise::anchor_disputes(&self.tracking, a, sigma)).map(|a| a.offset);
                     if anchor_dispute.is_some() {
                         if self.disputed.len() == DISPUTED_KEPT {
                             self.disputed.remove(0);
@@ -238,7 +235,7 @@ impl Memory {
     /// `verify_max_colour_distance`, or unknown (as [`premise::colour_agrees`]). The bar of every
     /// re-acquisition.
     pub fn has_first_colours(&mut self, input: &DetectInput<'_>, b: &BBox) -> Result<bool> {
-        Ok(premise::colour_within(self.max_colour_distance, self.colour.distance(input.bgr, b)?))
+        Ok(premise::colour_agrees(&self.tracking, self.colour.distance(input.bgr, b)?))
     }
 
     /// A whole-frame search with the learning template (re-acquisition after a loss).
