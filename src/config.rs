@@ -371,6 +371,10 @@ pub struct TrackingConfig {
     pub too_large_set: TooLargeSet,
     /// While lost, the whole-frame re-acquisition search runs every this many frames.
     pub reacquire_every: u32,
+    /// A lost track restarts on a whole-frame find only once this many searches in a row found
+    /// it, each within a box of the one before (1: on the first find). Out of sight, the best
+    /// match anywhere can be a patch of road that scores as well once.
+    pub reacquire_finds: u32,
     /// A restart (`reset`) on a detection needs the first frame's template to match there
     /// better, by `verify_margin`, than anywhere else in the window the target could be in (the
     /// gate widened by the box while the set is vouched for; the whole frame once it is not:
@@ -462,6 +466,7 @@ impl Default for TrackingConfig {
             lost_area_ratio: 25.0,
             too_large_set: TooLargeSet::Uncertain,
             reacquire_every: 3,
+            reacquire_finds: 2,
             restart_unique: true,
             restart_within_set: false,
             min_visible_fraction: 0.75,
@@ -805,6 +810,7 @@ impl TrackingConfig {
         c.positive("tracking.lost_area_ratio", self.lost_area_ratio)?;
         c.within("tracking.min_visible_fraction", self.min_visible_fraction, 0.0, 1.0, "0…1")?;
         c.at_least_one("tracking.reacquire_every", self.reacquire_every)?;
+        c.at_least_one("tracking.reacquire_finds", self.reacquire_finds)?;
         c.within("tracking.verify_min_score", self.verify_min_score, -1.0, 1.0, "-1…1")?;
         c.positive("tracking.verify_agree_sigmas", self.verify_agree_sigmas)?;
         c.non_negative("tracking.verify_margin", self.verify_margin)?;

@@ -490,3 +490,54 @@ fn the_best_match_a_box_away_is_the_look_alike() {
     assert!(away[1] < 0.9 && away[1] > away[2], "a noisy copy: {} (background alone {})", away[1], away[2]);
     assert!(away[2] < 0.8, "no copy: the background's best is {}", away[2]);
 }
+
+/// A whole-frame search's rival (a re-acquisition after a loss): the template seeded on one
+/// car and searched for over the whole frame, which holds it and a copy of it to the right.
+/// The best place the search saw a box or more from its find is the copy, scoring as the car
+/// does when exact, clearly lower under heavy noise, and with no copy only the background.
+/// Both ways the search runs: matched at full resolution alone (a 24 × 16 px car on a
+/// 320 × 240 frame) and coarse to fine (a 48 × 32 px car).
+#[test]
+fn a_whole_frame_search_sees_the_look_alike_it_did_not_take() {
+    use opencv::core::{Rect, Scalar};
+    use opencv::prelude::*;
+    for (w, h) in [(24, 16), (48, 32)] {
+        let car = blob_texture(31, w, h, 1.5);
+        let mut away = Vec::new();
+        for copy in ["exact", "noisy", "none"] {
+            let mut grey = blob_texture(32, 320, 240, 2.5);
+            let mut bright = Mat::default();
+            car.convert_to(&mut bright, -1, 1.0, 50.0).unwrap();
+            bright.copy_to(&mut Mat::roi_mut(&mut grey, Rect::new(60, 100, w, h)).unwrap()).unwrap();
+            if copy != "none" {
+                let mut twin = bright.clone();
+                if copy == "noisy" {
+                    let mut noise =
+                        Mat::new_rows_cols_with_default(h, w, opencv::core::CV_16SC1, Scalar::all(0.0)).unwrap();
+                    opencv::core::set_rng_seed(5).unwrap();
+                    opencv::core::randn(&mut noise, &Scalar::all(0.0), &Scalar::all(40.0)).unwrap();
+                    opencv::core::add(&bright, &noise, &mut twin, &opencv::core::no_array(), opencv::core::CV_8U)
+                        .unwrap();
+                }
+                twin.copy_to(&mut Mat::roi_mut(&mut grey, Rect::new(140 + w, 100, w, h)).unwrap()).unwrap();
+            }
+            let mut bgr = Mat::default();
+            imgproc::cvt_color(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR, 0).unwrap();
+            let still = ellitrack::geometry::Affine2::identity();
+            let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: still, roll_from_prev: 0.0 };
+            let mut a = Appearance::new(DetectorConfig::default());
+            a.seed(&input, &BBox::new(60.0, 100.0, w as f64, h as f64)).unwrap();
+            let found = a.detect(&input, None).unwrap();
+            let d = found.first().unwrap_or_else(|| panic!("{w}x{h} {copy}: the car is found"));
+            let car_centre = Vector2::new(60.0 + w as f64 / 2.0, 100.0 + h as f64 / 2.0);
+            if copy != "exact" {
+                assert!((d.centre - car_centre).norm() < 1.0, "{w}x{h} {copy}: found at {:?}", d.centre);
+            }
+            assert!(d.score > 0.99, "{w}x{h} {copy}: the find scores {}", d.score);
+            away.push(a.best_found_away_from(d.centre, (w as f64, h as f64)).unwrap_or(-1.0));
+        }
+        assert!(away[0] > 0.99, "{w}x{h}: an exact copy a box away: {}", away[0]);
+        assert!(away[1] < 0.9 && away[1] > away[2], "{w}x{h}: a noisy copy {} (background alone {})", away[1], away[2]);
+        assert!(away[2] < 0.8, "{w}x{h}: no copy: the background's best is {}", away[2]);
+    }
+}

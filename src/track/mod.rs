@@ -57,6 +57,11 @@ pub struct Tracker {
     last_box: Option<BBox>,
     acquire_history: Vec<Detection>,
     frames_seen: usize,
+    /// Whole-frame searches after a loss, counted; the last one's find that passed every check
+    /// (its search's number, the find, and how many searches in a row found it, each within a
+    /// box of the one before: `tracking.reacquire_finds`), forgotten while a track runs.
+    searches: u64,
+    last_find: Option<(u64, Detection, u32)>,
 }
 
 /// A blob must stay within this share of its short side (at least 4 px) between frames to
@@ -88,6 +93,8 @@ impl Tracker {
             diff: Mat::default(),
             last_box: None,
             acquire_history: Vec::new(),
+            searches: 0,
+            last_find: None,
             frames_seen: 0,
         })
     }
@@ -218,6 +225,8 @@ impl Tracker {
     /// A running track: predict, detect in the gate (and let the memory look when evidence has
     /// been missing), then the lifecycle's step. Returns it and the predicted ellipse (image px).
     fn track_frame(&mut self, input: &DetectInput<'_>, view: &View) -> Result<(Step, crate::geometry::Ellipse2)> {
+        // A find made before the track ran again is no evidence for the next loss.
+        self.last_find = None;
         self.life.set_box_angle(self.detector.box_angle());
         let (pred_img, gate) = self.life.predict(view)?;
         let mut candidates = self.detector.detect(input, Some(&gate))?;
@@ -277,17 +286,7 @@ impl Tracker {
             if !self.life.reacquire_due() {
                 return Ok(None);
             }
-            // The target must also have its first frame's colours (the premise's colour check),
-            // and, as for any restart with `restart_unique`, no look-alike as good: lost, the
-            // window the target could be in is the whole frame.
-            let found = self.memory.search_frame(self.detector.as_mut(), input)?;
-            let clear = |d: &Detection| restarts_clear_of_edge(&d.bbox, w, h);
-            for d in found.into_iter().filter(|d| d.score >= self.cfg.detector.reacquire_min_score && clear(d)) {
-                if self.memory.has_first_colours(input, &d.bbox)? {
-                    return Ok((!self.rivalled_in_frame(input, &d)?).then_some(d));
-                }
-            }
-            return Ok(None);
+            return self.search_frame(input);
         }
         let mut found = match self.acquirer.as_mut() {
             Some(a) => a.detect(input, None)?,
@@ -314,18 +313,62 @@ impl Tracker {
         }
     }
 
-    /// With `restart_unique`: whether the anchor matches somewhere in the frame a box or more
-    /// away from `d` within `verify_margin` of how well it matches at `d` (the lifecycle's
-    /// rival check, over the whole frame).
+    /// The learning template's whole-frame search after a loss. Its find must score at least
+    /// `reacquire_min_score`, lie clear of the frame's edge, have the first frame's colours (the
+    /// premise's colour check) and, with `restart_unique`, no look-alike as good
+    /// ([`Self::rivalled_in_frame`]): lost, the window the target could be in is the whole
+    /// frame. And it must be found again: `reacquire_finds` searches in a row (one every
+    /// `reacquire_every` frames) found it, each within a box of the one before. With the target
+    /// out of sight, the best match anywhere can be a patch of road that scores as well, once;
+    /// the target, seen, is found where it went.
+    fn search_frame(&mut self, input: &DetectInput<'_>) -> Result<Option<Detection>> {
+        let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
+        self.searches += 1;
+        let found = self.memory.search_frame(self.detector.as_mut(), input)?;
+        let clear = |d: &Detection| restarts_clear_of_edge(&d.bbox, w, h);
+        let mut find = None;
+        for d in found.into_iter().filter(|d| d.score >= self.cfg.detector.reacquire_min_score && clear(d)) {
+            if self.memory.has_first_colours(input, &d.bbox)? {
+                find = (!self.rivalled_in_frame(input, &d)?).then_some(d);
+                break;
+            }
+        }
+        let before = self.last_find.take();
+        let Some(d) = find else { return Ok(None) };
+        let streak = match before {
+            Some((at, p, n))
+                if at + 1 == self.searches && (p.centre - d.centre).abs().max() <= p.bbox.w.max(p.bbox.h) =>
+            {
+                n + 1
+            }
+            _ => 1,
+        };
+        self.last_find = Some((self.searches, d, streak));
+        Ok((streak >= self.cfg.tracking.reacquire_finds).then_some(d))
+    }
+
+    /// With `restart_unique`: whether a re-acquisition on `d`, a find of the whole-frame search,
+    /// is ambiguous. The learning template found it: it is when that search saw a place a box or
+    /// more away within `verify_margin` of `d`'s score. The anchor is asked too (the lifecycle's
+    /// rival check, over the whole frame) where it recognises `d` as strongly as a
+    /// re-acquisition needs (`detector.reacquire_min_score`): a first frame's template that
+    /// matches the target weakly (it has since changed, shrunk, or turned) matches the road
+    /// about as well, and its map then says nothing about `d` (Car1 after a loss: the anchor
+    /// at 0.50–0.78 on the car, 0.68–0.82 on the road).
     fn rivalled_in_frame(&mut self, input: &DetectInput<'_>, d: &Detection) -> Result<bool> {
         let t = &self.cfg.tracking;
         if !t.restart_unique {
             return Ok(false);
         }
+        let own = self.memory.search_frame_rival(self.detector.as_mut(), d);
+        if premise::ambiguous(t, own.map(|away| (d.score, away))) {
+            return Ok(true);
+        }
         let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
         let frame = Gate { centre: Vector2::new(w / 2.0, h / 2.0), half: Vector2::new(w / 2.0, h / 2.0) };
-        let size = (d.bbox.w, d.bbox.h);
-        Ok(premise::ambiguous(t, self.memory.rival(input, d, &frame, size)?))
+        let anchor = self.memory.rival(input, d, &frame, (d.bbox.w, d.bbox.h))?;
+        let recognised = anchor.is_some_and(|(at, _)| at >= self.cfg.detector.reacquire_min_score);
+        Ok(recognised && premise::ambiguous(t, anchor))
     }
 
     fn end_frame(&mut self, input: &DetectInput<'_>) -> Result<()> {

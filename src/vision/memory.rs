@@ -243,6 +243,13 @@ impl Memory {
         self.template(detector).detect(input, None)
     }
 
+    /// The last [`Self::search_frame`]'s best score a box or more away from `d`, one of its
+    /// finds: the look-alike the learning template, which found `d`, could as well have taken.
+    /// `None` when it saw no other place.
+    pub fn search_frame_rival(&mut self, detector: &mut dyn Detector, d: &Detection) -> Option<f64> {
+        self.template(detector).best_found_away_from(d.centre, (d.bbox.w, d.bbox.h))
+    }
+
     /// A verified detection was learned by the detector: the learning template follows when the
     /// detector's appearance model learned, the anchor follows the size.
     pub fn accepted(

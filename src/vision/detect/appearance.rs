@@ -70,6 +70,9 @@ pub struct Appearance {
     area: AreaResizer,
     /// Frames matched since seeding (for `scale_search_every`).
     frames: u64,
+    /// The last whole-frame search's places and scores, at every scale it matched: the best
+    /// few peaks, at full resolution ([`Self::best_found_away_from`]).
+    whole_peaks: Vec<(Vector2<f64>, f64)>,
 }
 
 impl Appearance {
@@ -96,6 +99,7 @@ impl Appearance {
             coarse: Mat::default(),
             area: AreaResizer::default(),
             frames: 0,
+            whole_peaks: Vec::new(),
         }
     }
 
@@ -305,8 +309,53 @@ impl Appearance {
 
     /// Best match of the template at relative scale `s` anywhere in the frame, coarse to fine
     /// ([`Self::match_coarse_to_fine`]; the search margin around each coarse peak).
+    /// A whole-frame search's best place at relative scale `s`; its best few peaks are kept
+    /// ([`Self::best_found_away_from`]).
     fn match_whole(&mut self, grey: &Mat, s: f64) -> Result<Option<(Vector2<f64>, f64)>> {
-        self.match_coarse_to_fine(grey, s, 0)
+        let mut peaks = std::mem::take(&mut self.whole_peaks);
+        let found = self.match_coarse_to_fine_peaks(grey, s, 0, &mut peaks);
+        self.whole_peaks = peaks;
+        found
+    }
+
+    /// The best score of the last whole-frame search ([`Detector::detect`] without a gate) at a
+    /// place at least `apart` px from `centre` on one axis (x or y), among the best few peaks it
+    /// matched at full resolution at each scale: the best look-alike it saw. `None` when it saw
+    /// none there.
+    pub fn best_found_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Option<f64> {
+        self.whole_peaks
+            .iter()
+            .filter(|(c, _)| (c.x - centre.x).abs() >= apart.0 || (c.y - centre.y).abs() >= apart.1)
+            .map(|&(_, score)| score)
+            .max_by(f64::total_cmp)
+    }
+
+    /// The `n` best peaks of the result map (image px of the matched window, `f` its shrink),
+    /// each suppressing a template's size around it; the map is left suppressed.
+    fn take_peaks(&mut self, f: f64, n: usize) -> Result<Vec<(Vector2<f64>, f64)>> {
+        let (fx, fy, ftw, fth) = self.last_window;
+        let mut peaks = Vec::with_capacity(n);
+        for _ in 0..n {
+            let (mut val, mut loc) = (0.0, core::Point::default());
+            core::min_max_loc(&self.result, None, Some(&mut val), None, Some(&mut loc), &core::no_array())
+                .cv("appearance: peak")?;
+            if !val.is_finite() || val <= -1.0 {
+                break;
+            }
+            peaks.push((
+                Vector2::new(
+                    (fx as f64 + loc.x as f64 + ftw as f64 / 2.0) / f,
+                    (fy as f64 + loc.y as f64 + fth as f64 / 2.0) / f,
+                ),
+                val,
+            ));
+            let r = Rect::new(loc.x - ftw / 2, loc.y - fth / 2, ftw + 1, fth + 1)
+                & Rect::new(0, 0, self.result.cols(), self.result.rows());
+            Mat::roi_mut(&mut self.result, r)
+                .and_then(|mut m| m.set_to(&core::Scalar::all(-2.0), &core::no_array()).map(|_| ()))
+                .cv("appearance: peak")?;
+        }
+        Ok(peaks)
     }
 
     /// Best match of the template at relative scale `s` anywhere in `img`, coarse to fine:
@@ -318,12 +367,31 @@ impl Appearance {
     /// times ([`Self::refine_at`]). When shrinking would gain little, the plain match over all
     /// of `img`.
     fn match_coarse_to_fine(&mut self, img: &Mat, s: f64, moves: usize) -> Result<Option<(Vector2<f64>, f64)>> {
+        self.match_coarse_to_fine_peaks(img, s, moves, &mut Vec::new())
+    }
+
+    /// [`Self::match_coarse_to_fine`], adding the refined peaks (or, matched at full resolution
+    /// alone, the map's best few) with their scores to `peaks_out`.
+    fn match_coarse_to_fine_peaks(
+        &mut self,
+        img: &Mat,
+        s: f64,
+        moves: usize,
+        peaks_out: &mut Vec<(Vector2<f64>, f64)>,
+    ) -> Result<Option<(Vector2<f64>, f64)>> {
         let (tw, th) = (self.base_w * s, self.base_h * s);
         let f = (COARSE_SIDE_PX / tw.max(th)).max(COARSE_MIN_SHORT_PX / tw.min(th));
         let size = Size::new((img.cols() as f64 * f).round() as i32, (img.rows() as f64 * f).round() as i32);
         let (stw, sth) = ((tw * f).round() as i32, (th * f).round() as i32);
         if f > COARSE_MAX_FACTOR || stw.min(sth) < MIN_TEMPLATE_PX || size.width < stw || size.height < sth {
-            return self.match_at(img, &Self::full_frame_gate(img), s);
+            let found = self.match_at(img, &Self::full_frame_gate(img), s)?;
+            if found.is_some() {
+                // The map's best few (on a copy: score_at and best_away_from read the map).
+                let map = self.result.clone();
+                peaks_out.extend(self.take_peaks(1.0, COARSE_PEAKS)?);
+                self.result = map;
+            }
+            return Ok(found);
         }
         // `img` shrunk as imgproc::resize(…, INTER_AREA), bit for bit; match_at scales the
         // template (as locate_shrunk does).
@@ -337,29 +405,12 @@ impl Appearance {
             return Ok(None);
         }
         // The best peaks of the coarse map, each suppressing a template's size around it.
-        let (fx, fy, ftw, fth) = self.last_window;
-        let mut peaks = Vec::with_capacity(COARSE_PEAKS);
-        for _ in 0..COARSE_PEAKS {
-            let (mut val, mut loc) = (0.0, core::Point::default());
-            core::min_max_loc(&self.result, None, Some(&mut val), None, Some(&mut loc), &core::no_array())
-                .cv("appearance: coarse peak")?;
-            if !val.is_finite() || val <= -1.0 {
-                break;
-            }
-            peaks.push(Vector2::new(
-                (fx as f64 + loc.x as f64 + ftw as f64 / 2.0) / f,
-                (fy as f64 + loc.y as f64 + fth as f64 / 2.0) / f,
-            ));
-            let r = Rect::new(loc.x - ftw / 2, loc.y - fth / 2, ftw + 1, fth + 1)
-                & Rect::new(0, 0, self.result.cols(), self.result.rows());
-            Mat::roi_mut(&mut self.result, r)
-                .and_then(|mut m| m.set_to(&core::Scalar::all(-2.0), &core::no_array()).map(|_| ()))
-                .cv("appearance: coarse peak")?;
-        }
+        let peaks = self.take_peaks(f, COARSE_PEAKS)?;
         let half = Vector2::new(1.0 / f + 1.0, 1.0 / f + 1.0);
         let mut best: Option<(Vector2<f64>, f64)> = None;
-        for p in peaks {
+        for (p, _) in peaks {
             if let Some((c, score)) = self.refine_at(img, p, half, s, moves)? {
+                peaks_out.push((c, score));
                 if best.is_none_or(|b| score > b.1) {
                     best = Some((c, score));
                 }
@@ -481,6 +532,7 @@ impl Detector for Appearance {
         let search_scales = self.frames.is_multiple_of(self.cfg.scale_search_every as u64);
         self.frames += 1;
         let n_scales = if search_scales { self.cfg.scales.len() } else { 1 };
+        self.whole_peaks.clear();
         for i in 0..n_scales {
             let rel = if search_scales { self.cfg.scales[i] } else { 1.0 };
             let found = if whole {
