@@ -20,7 +20,10 @@
 # (-n: ±24 grey levels, new every frame), defocus (-g: a Gaussian blur of 2 px) and an exposure
 # that pumps (-e: brightness ±0.12 and contrast ±20% on periods of 3 and 4.3 s, as an automatic
 # exposure hunting); ~10 more minutes of encoding once, 1.4 GB (the noisy clips are most of it).
-#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] [UAV_DEGRADE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
+# With UAV_OCCLUDE=1, 8 more: a solid grey occluder over the target's path for one second from
+# the middle of the clip (-c: a sign, a bridge, a tree), the truth behind it kept (~3 more
+# minutes of encoding once).
+#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] [UAV_DEGRADE=1] [UAV_OCCLUDE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
 # CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
 # once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
 set -euo pipefail
@@ -107,6 +110,26 @@ make_variants() { # name clip gt (appends the variants' names to names)
       cp "$gt" "$CLIPS/$name-$tag.txt"
       names+=("$name-$tag")
     done
+  fi
+  if [ "${UAV_OCCLUDE:-0}" = 1 ]; then
+    # A solid grey occluder for one second from the middle of the clip, over all the target
+    # passes in that second (the union of its boxes, 15% larger); the truth behind it is kept.
+    local rate box
+    rate=$(ffprobe -v error -select_streams v:0 -show_entries stream=r_frame_rate -of csv=p=0 "$clip")
+    box=$(awk -F'[,\t ]+' -v n="$(wc -l < "$gt")" -v len="$(awk "BEGIN { printf \"%d\", $rate + 0.5 }")" '
+      BEGIN { a = int(n / 2) }
+      NR > a && $1 !~ /nan/ && !started { started = 1; a = NR - 1 }
+      started && NR <= a + len && $1 !~ /nan/ {
+        if (!seen || $1 < x0) x0 = $1; if (!seen || $2 < y0) y0 = $2
+        if (!seen || $1 + $3 > x1) x1 = $1 + $3; if (!seen || $2 + $4 > y1) y1 = $2 + $4; seen = 1 }
+      END { mx = 0.075 * (x1 - x0); my = 0.075 * (y1 - y0); x = int(x0 - mx); y = int(y0 - my)
+        if (x < 0) x = 0; if (y < 0) y = 0
+        printf "%d %d %d %d %d %d", x, y, int(x1 - x0 + 2 * mx) + 1, int(y1 - y0 + 2 * my) + 1, a, a + len - 1 }' "$gt")
+    read -r bx by bw bh fa fb <<< "$box"
+    encode "$clip" "$CLIPS/$name-c.mp4" \
+      "drawbox=x=$bx:y=$by:w=$bw:h=$bh:color=0x808080:t=fill:enable='between(n\,$fa\,$fb)'"
+    cp "$gt" "$CLIPS/$name-c.txt"
+    names+=("$name-c")
   fi
   if [ "${UAV_WARP:-0}" = 1 ]; then
     warped "$name" "$clip" "$gt" r 0.25 0 0
