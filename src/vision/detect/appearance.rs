@@ -308,9 +308,8 @@ impl Appearance {
     }
 
     /// Best match of the template at relative scale `s` anywhere in the frame, coarse to fine
-    /// ([`Self::match_coarse_to_fine`]; the search margin around each coarse peak).
-    /// A whole-frame search's best place at relative scale `s`; its best few peaks are kept
-    /// ([`Self::best_found_away_from`]).
+    /// ([`Self::match_coarse_to_fine`]; the search margin around each coarse peak). The best few
+    /// peaks it matched at full resolution are kept for [`Self::best_found_away_from`].
     fn match_whole(&mut self, grey: &Mat, s: f64) -> Result<Option<(Vector2<f64>, f64)>> {
         let mut peaks = std::mem::take(&mut self.whole_peaks);
         let found = self.match_coarse_to_fine_peaks(grey, s, 0, &mut peaks);
