@@ -70,8 +70,8 @@ pub struct Appearance {
     area: AreaResizer,
     /// Frames matched since seeding (for `scale_search_every`).
     frames: u64,
-    /// The last whole-frame search's places and scores, at every scale it matched: the best
-    /// few peaks, at full resolution ([`Self::best_found_away_from`]).
+    /// The last match's whole-frame places and scores, at every scale it matched: the best few
+    /// peaks, at full resolution ([`Self::best_found_away_from`]); empty after a gated match.
     whole_peaks: Vec<(Vector2<f64>, f64)>,
 }
 
@@ -317,10 +317,10 @@ impl Appearance {
         found
     }
 
-    /// The best score of the last whole-frame search ([`Detector::detect`] without a gate) at a
-    /// place at least `apart` px from `centre` on one axis (x or y), among the best few peaks it
-    /// matched at full resolution at each scale: the best look-alike it saw. `None` when it saw
-    /// none there.
+    /// The best score of the last [`Detector::detect`], when it searched the whole frame (no
+    /// gate), at a place at least `apart` px from `centre` on one axis (x or y), among the best
+    /// few peaks it matched at full resolution at each scale: the best look-alike it saw. `None`
+    /// when it saw none there, or the last match was gated.
     pub fn best_found_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Option<f64> {
         self.whole_peaks
             .iter()
