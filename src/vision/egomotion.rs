@@ -7,7 +7,8 @@
 //!    the correlation window, so the followed vehicle — nearly still in the image — does not pull
 //!    the estimate to zero;
 //! 2. **fine**: the most textured background patches of the previous full-resolution frame,
-//!    away from the target, are found again by normalised cross-correlation within a few pixels
+//!    away from the target, are found again by normalised cross-correlation (computed directly
+//!    on the 8-bit pixels, exactly: [`match_grey`]) within a few pixels
 //!    of the coarse shift, with a parabolic sub-pixel peak; the median of their shifts is the
 //!    motion (robust to a lamp post or a passing object covering a few patches).
 //!
@@ -24,6 +25,7 @@ use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::{Affine2, BBox, CameraMotion};
 use crate::vision::area::AreaResizer;
+use crate::vision::ncc::{match_grey, ncc_peak_in, GreyRect};
 use crate::vision::phasecorr::PhaseCorrelation;
 use opencv::core::{self, Mat, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
@@ -62,9 +64,8 @@ const ROLL_MIN_RAD: f64 = 0.1 * std::f64::consts::PI / 180.0;
 pub struct EgoMotion {
     cfg: EgoMotionConfig,
     prev_full: Mat,
-    patch_f: Mat,
-    search_f: Mat,
-    ncc: Mat,
+    /// The fine stage's NCC map of one patch.
+    ncc: Vec<f64>,
     scale: f64,
     prev: Mat,
     cur: Mat,
@@ -86,9 +87,7 @@ impl EgoMotion {
         Self {
             cfg,
             prev_full: Mat::default(),
-            patch_f: Mat::default(),
-            search_f: Mat::default(),
-            ncc: Mat::default(),
+            ncc: Vec::new(),
             scale: 1.0,
             prev: Mat::default(),
             cur: Mat::default(),
@@ -105,8 +104,9 @@ impl EgoMotion {
         }
     }
 
-    /// Measures the motion from the previous frame to `grey` (8-bit), leaving out `exclude`
-    /// (image px of this frame). The first frame gives the identity.
+    /// Measures the motion from the previous frame to `grey` (a continuous 8-bit grey frame, as
+    /// `cvt_color` makes it), leaving out `exclude` (image px of this frame). The first frame
+    /// gives the identity.
     pub fn update(&mut self, grey: &Mat, exclude: Option<&BBox>) -> Result<CameraMotion> {
         if !self.cfg.enabled {
             return Ok(CameraMotion::identity());
@@ -304,24 +304,10 @@ impl EgoMotion {
     fn patch_shift(&mut self, grey: &Mat, rect: Rect, g: &PatchGrid) -> Result<Option<(f64, f64)>> {
         let (p, r, (cx, cy)) = (g.p, g.r, g.c);
         let search = Rect::new(rect.x + cx - r, rect.y + cy - r, p + 2 * r, p + 2 * r);
-        Mat::roi(&self.prev_full, rect)
-            .cv("ego-motion: patch")?
-            .convert_to(&mut self.patch_f, CV_32F, 1.0, 0.0)
-            .cv("ego-motion: patch")?;
-        Mat::roi(grey, search)
-            .cv("ego-motion: search")?
-            .convert_to(&mut self.search_f, CV_32F, 1.0, 0.0)
-            .cv("ego-motion: search")?;
-        imgproc::match_template(
-            &self.search_f,
-            &self.patch_f,
-            &mut self.ncc,
-            imgproc::TM_CCOEFF_NORMED,
-            &core::no_array(),
-        )
-        .cv("ego-motion: matching")?;
-        let Some((loc, best, fx, fy)) = crate::vision::ncc::ncc_peak(&self.ncc)? else { return Ok(None) };
-        let (rw, rh) = (self.ncc.cols(), self.ncc.rows());
+        let patch = GreyRect::of(&self.prev_full, rect)?;
+        let (rw, rh) = match_grey(&GreyRect::of(grey, search)?, &patch, &mut self.ncc);
+        let Some((loc, best, fx, fy)) = ncc_peak_in(&self.ncc, rw, rh) else { return Ok(None) };
+        let (rw, rh) = (rw as i32, rh as i32);
         // a peak on the search window's edge may be cut off: not trusted
         if best < self.cfg.min_patch_score || loc.x <= 0 || loc.y <= 0 || loc.x >= rw - 1 || loc.y >= rh - 1 {
             return Ok(None);

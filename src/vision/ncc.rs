@@ -245,6 +245,115 @@ pub fn parabola_vertex(l: f64, c: f64, r: f64) -> f64 {
     }
 }
 
+/// A rectangle of an 8-bit single-channel image, read in place row by row.
+pub struct GreyRect<'a> {
+    data: &'a [u8],
+    stride: usize,
+    w: usize,
+    h: usize,
+}
+
+impl<'a> GreyRect<'a> {
+    /// `rect` of the continuous 8-bit grey `m`; an error when `m` is of another kind or `rect`
+    /// does not lie inside it.
+    pub fn of(m: &'a Mat, rect: opencv::core::Rect) -> Result<Self> {
+        let inside = rect.x >= 0
+            && rect.y >= 0
+            && rect.width > 0
+            && rect.height > 0
+            && rect.x + rect.width <= m.cols()
+            && rect.y + rect.height <= m.rows();
+        if m.typ() != opencv::core::CV_8UC1 || !m.is_continuous() || !inside {
+            return Err(crate::error::Error::Internal(format!(
+                "NCC: {rect:?} is not inside a continuous 8-bit grey image"
+            )));
+        }
+        let stride = m.cols() as usize;
+        let data = &m.data_bytes().cv("NCC: image")?[rect.y as usize * stride + rect.x as usize..];
+        Ok(Self { data, stride, w: rect.width as usize, h: rect.height as usize })
+    }
+
+    fn row(&self, y: usize) -> &'a [u8] {
+        &self.data[y * self.stride..y * self.stride + self.w]
+    }
+}
+
+/// `TM_CCOEFF_NORMED` of the 8-bit template `t` at every place it fits in the 8-bit image
+/// `img`, computed directly: every sum is an exact integer and each score one division in f64,
+/// where `imgproc::match_template` transforms both (and allocates) on each call, its cost
+/// dominated by that on the small patches of the camera motion's fine stage (a dozen to
+/// four dozen 12–32 px templates a frame, searched a few px around). A flat template or window
+/// scores 0, as OpenCV's rounding rules give for an exact zero (a constant template is not
+/// matched here: OpenCV scores it 1 everywhere). The scores go into `out`, row-major, and the
+/// map's size `(w − tw + 1, h − th + 1)` is returned; a template larger than the image gives
+/// an empty map.
+pub fn match_grey(img: &GreyRect<'_>, t: &GreyRect<'_>, out: &mut Vec<f64>) -> (usize, usize) {
+    out.clear();
+    if t.w > img.w || t.h > img.h {
+        return (0, 0);
+    }
+    let (mw, mh) = (img.w - t.w + 1, img.h - t.h + 1);
+    let n = (t.w * t.h) as i64;
+    let (mut st, mut stt) = (0i64, 0i64);
+    for y in 0..t.h {
+        for &v in t.row(y) {
+            st += v as i64;
+            stt += v as i64 * v as i64;
+        }
+    }
+    let var_t = (n * stt - st * st) as f64;
+    // The windows' sums and sums of squares from integral images of the image, `(w + 1)²`.
+    let iw = img.w + 1;
+    let (mut sum, mut sq) = (vec![0i64; iw * (img.h + 1)], vec![0i64; iw * (img.h + 1)]);
+    for y in 0..img.h {
+        let (mut rs, mut rq) = (0i64, 0i64);
+        for (x, &v) in img.row(y).iter().enumerate() {
+            rs += v as i64;
+            rq += v as i64 * v as i64;
+            let i = (y + 1) * iw + x + 1;
+            sum[i] = sum[i - iw] + rs;
+            sq[i] = sq[i - iw] + rq;
+        }
+    }
+    let (tw, th) = (t.w, t.h);
+    let window = |t: &[i64], u: usize, v: usize| {
+        let (x1, y1) = (u + tw, v + th);
+        t[y1 * iw + x1] - t[v * iw + x1] - t[y1 * iw + u] + t[v * iw + u]
+    };
+    for v in 0..mh {
+        for u in 0..mw {
+            let mut stw = 0i64;
+            for y in 0..th {
+                // 255² × a row of up to 66,000 px fits a u32.
+                let row: u32 = img.row(v + y)[u..u + tw].iter().zip(t.row(y)).map(|(&a, &b)| a as u32 * b as u32).sum();
+                stw += row as i64;
+            }
+            let (sw, sww) = (window(&sum, u, v), window(&sq, u, v));
+            let num = (n * stw - st * sw) as f64;
+            let den = (var_t * (n * sww - sw * sw) as f64).sqrt();
+            out.push(if den > 0.0 { (num / den).clamp(-1.0, 1.0) } else { 0.0 });
+        }
+    }
+    (mw, mh)
+}
+
+/// [`ncc_peak`] of a map held as a slice (`w × h`, row-major): the first best place in
+/// row-major order, as `core::min_max_loc` finds it.
+pub fn ncc_peak_in(map: &[f64], w: usize, h: usize) -> Option<(opencv::core::Point, f64, f64, f64)> {
+    let (mut k, mut best) = (None, f64::NEG_INFINITY);
+    for (i, &v) in map.iter().enumerate().take(w * h) {
+        if v > best {
+            (k, best) = (Some(i), v);
+        }
+    }
+    let k = k?;
+    let (x, y) = (k % w, k / w);
+    let at = |x: usize, y: usize| map[y * w + x];
+    let dx = if x > 0 && x + 1 < w { parabola_vertex(at(x - 1, y), best, at(x + 1, y)) } else { 0.0 };
+    let dy = if y > 0 && y + 1 < h { parabola_vertex(at(x, y - 1), best, at(x, y + 1)) } else { 0.0 };
+    Some((opencv::core::Point::new(x as i32, y as i32), best, dx, dy))
+}
+
 /// The best match in an NCC result map: its location, its score, and the parabolic sub-pixel
 /// offset of the peak in x and y (±0.5 px at most; 0 on the map's edge, where a neighbour is
 /// missing). `None` for an empty or non-finite map.
@@ -373,6 +482,67 @@ mod tests {
         assert!(rf.at_row::<f32>(0).unwrap().iter().all(|&v| v == 1.0));
         // A template larger than the image is refused.
         assert!(ncc.match_two(&image(41, 5, |x, _| x as f32), &mut r, None).is_err());
+    }
+
+    /// The 8-bit direct match (the camera motion's patches) against OpenCV's on the same pixels:
+    /// random textures and sizes from 4 px to the whole image, a copy cut from the image found at
+    /// its place with a score of 1 (exactly: its sums are integers), and the peak as OpenCV's
+    /// `min_max_loc` with the same sub-pixel offsets.
+    #[test]
+    fn the_direct_8_bit_match_scores_as_opencv_does() {
+        use super::{match_grey, ncc_peak, ncc_peak_in, GreyRect};
+        let mut s: u64 = 0x2545f4914f6cdd1d;
+        let mut next = |n: i32| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s % n as u64) as i32
+        };
+        let mut map = Vec::new();
+        for case in 0..300 {
+            let (w, h) = (4 + next(45), 4 + next(45));
+            let img = crate::vision::testing::texture(w, h, case, 0.5 + next(3) as f64);
+            let (tw, th) = (4 + next(w - 3), 4 + next(h - 3));
+            let (tx, ty) = (next(w - tw + 1), next(h - th + 1));
+            let what = format!("case {case}: {w}x{h}, template {tw}x{th} at ({tx}, {ty})");
+            let t = img.roi(Rect::new(tx, ty, tw, th)).unwrap().try_clone().unwrap();
+            let whole = Rect::new(0, 0, w, h);
+            let (mw, mh) = match_grey(
+                &GreyRect::of(&img, whole).unwrap(),
+                &GreyRect::of(&t, Rect::new(0, 0, tw, th)).unwrap(),
+                &mut map,
+            );
+            assert_eq!((mw, mh), ((w - tw + 1) as usize, (h - th + 1) as usize), "{what}");
+            let (mut imf, mut tf) = (Mat::default(), Mat::default());
+            img.convert_to(&mut imf, CV_32F, 1.0, 0.0).unwrap();
+            t.convert_to(&mut tf, CV_32F, 1.0, 0.0).unwrap();
+            let theirs = opencv_map(&imf, &tf);
+            for y in 0..mh {
+                for x in 0..mw {
+                    let d = (map[y * mw + x] - *theirs.at_2d::<f32>(y as i32, x as i32).unwrap() as f64).abs();
+                    assert!(d < 1e-4, "{what}: ({x}, {y}) differs by {d}");
+                }
+            }
+            let (loc, best, dx, dy) = ncc_peak_in(&map, mw, mh).unwrap();
+            assert!((best - 1.0).abs() < 1e-12, "{what}: the copy scores {best}");
+            assert_eq!((loc.x, loc.y), (tx, ty), "{what}");
+            let (l2, b2, dx2, dy2) = ncc_peak(&theirs).unwrap().unwrap();
+            assert_eq!((l2.x, l2.y), (tx, ty), "{what}: OpenCV's peak");
+            assert!((b2 - best).abs() < 1e-4 && (dx2 - dx).abs() < 1e-3 && (dy2 - dy).abs() < 1e-3, "{what}");
+        }
+        // A flat window scores 0; a template larger than the image gives no map.
+        let img = image(20, 10, |x, y| if x < 10 { 50.0 } else { (x * 3 + y * 7) as f32 });
+        let mut img8 = Mat::default();
+        img.convert_to(&mut img8, opencv::core::CV_8U, 1.0, 0.0).unwrap();
+        let t8 = img8.roi(Rect::new(12, 2, 5, 5)).unwrap().try_clone().unwrap();
+        let t = GreyRect::of(&t8, Rect::new(0, 0, 5, 5)).unwrap();
+        assert_eq!(match_grey(&GreyRect::of(&img8, Rect::new(0, 0, 20, 10)).unwrap(), &t, &mut map), (16, 6));
+        assert_eq!(map[0], 0.0);
+        assert_eq!(match_grey(&GreyRect::of(&img8, Rect::new(0, 0, 4, 10)).unwrap(), &t, &mut map), (0, 0));
+        assert!(map.is_empty() && ncc_peak_in(&map, 0, 0).is_none());
+        // A rectangle outside the image, or of another kind, is refused.
+        assert!(GreyRect::of(&img8, Rect::new(16, 0, 5, 5)).is_err());
+        assert!(GreyRect::of(&img, Rect::new(0, 0, 5, 5)).is_err());
     }
 
     #[test]
