@@ -400,6 +400,17 @@ mod tests {
         })
     }
 
+    /// Draws in 0 … n − 1 from a xorshift generator seeded with `s` (sizes and places of the
+    /// random cases).
+    fn draws(mut s: u64) -> impl FnMut(i32) -> i32 {
+        move |n: i32| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s % n as u64) as i32
+        }
+    }
+
     fn opencv_map(img: &Mat, t: &Mat) -> Mat {
         let mut r = Mat::default();
         opencv::imgproc::match_template(img, t, &mut r, opencv::imgproc::TM_CCOEFF_NORMED, &opencv::core::no_array())
@@ -443,13 +454,7 @@ mod tests {
     fn every_size_of_image_and_template_scores_as_opencv_does() {
         // Images from 4 px to 90 px a side (fast FFT lengths and not), templates from 4 px (the
         // smallest the pose search uses) to the whole image.
-        let mut s: u64 = 0x9e3779b97f4a7c15;
-        let mut next = |n: i32| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s % n as u64) as i32
-        };
+        let mut next = draws(0x9e3779b97f4a7c15);
         let mut ncc = Ncc::default();
         for case in 0..200 {
             let (w, h) = (4 + next(87), 4 + next(57));
@@ -491,13 +496,7 @@ mod tests {
     #[test]
     fn the_direct_8_bit_match_scores_as_opencv_does() {
         use super::{match_grey, ncc_peak, ncc_peak_in, GreyRect};
-        let mut s: u64 = 0x2545f4914f6cdd1d;
-        let mut next = |n: i32| {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            (s % n as u64) as i32
-        };
+        let mut next = draws(0x2545f4914f6cdd1d);
         let mut map = Vec::new();
         for case in 0..300 {
             let (w, h) = (4 + next(45), 4 + next(45));
