@@ -25,7 +25,7 @@ use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::{Affine2, BBox, CameraMotion};
 use crate::vision::area::AreaResizer;
-use crate::vision::ncc::{match_grey, ncc_peak_in, GreyRect};
+use crate::vision::ncc::{match_grey, ncc_peak_in, GreyMatch, GreyRect};
 use crate::vision::phasecorr::PhaseCorrelation;
 use opencv::core::{self, Mat, Rect, Scalar, Size, CV_32F};
 use opencv::imgproc;
@@ -64,8 +64,8 @@ const ROLL_MIN_RAD: f64 = 0.1 * std::f64::consts::PI / 180.0;
 pub struct EgoMotion {
     cfg: EgoMotionConfig,
     prev_full: Mat,
-    /// The fine stage's NCC map of one patch.
-    ncc: Vec<f64>,
+    /// The fine stage's NCC map of one patch, with its buffers.
+    ncc: GreyMatch,
     scale: f64,
     prev: Mat,
     cur: Mat,
@@ -87,7 +87,7 @@ impl EgoMotion {
         Self {
             cfg,
             prev_full: Mat::default(),
-            ncc: Vec::new(),
+            ncc: GreyMatch::default(),
             scale: 1.0,
             prev: Mat::default(),
             cur: Mat::default(),
@@ -306,7 +306,7 @@ impl EgoMotion {
         let search = Rect::new(rect.x + cx - r, rect.y + cy - r, p + 2 * r, p + 2 * r);
         let patch = GreyRect::of(&self.prev_full, rect)?;
         let (rw, rh) = match_grey(&GreyRect::of(grey, search)?, &patch, &mut self.ncc);
-        let Some((loc, best, fx, fy)) = ncc_peak_in(&self.ncc, rw, rh) else { return Ok(None) };
+        let Some((loc, best, fx, fy)) = ncc_peak_in(&self.ncc.scores, rw, rh) else { return Ok(None) };
         let (rw, rh) = (rw as i32, rh as i32);
         // a peak on the search window's edge may be cut off: not trusted
         if best < self.cfg.min_patch_score || loc.x <= 0 || loc.y <= 0 || loc.x >= rw - 1 || loc.y >= rh - 1 {

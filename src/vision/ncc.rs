@@ -278,16 +278,26 @@ impl<'a> GreyRect<'a> {
     }
 }
 
+/// The scores of a [`match_grey`] and the integral images it builds, kept from one match to the
+/// next (the camera motion matches dozens of patches a frame).
+#[derive(Default)]
+pub struct GreyMatch {
+    pub scores: Vec<f64>,
+    sum: Vec<i64>,
+    sq: Vec<i64>,
+}
+
 /// `TM_CCOEFF_NORMED` of the 8-bit template `t` at every place it fits in the 8-bit image
 /// `img`, computed directly: every sum is an exact integer and each score one division in f64,
 /// where `imgproc::match_template` transforms both (and allocates) on each call, its cost
 /// dominated by that on the small patches of the camera motion's fine stage (a dozen to
 /// four dozen 12–32 px templates a frame, searched a few px around). A flat template or window
 /// scores 0, as OpenCV's rounding rules give for an exact zero (a constant template is not
-/// matched here: OpenCV scores it 1 everywhere). The scores go into `out`, row-major, and the
-/// map's size `(w − tw + 1, h − th + 1)` is returned; a template larger than the image gives
-/// an empty map.
-pub fn match_grey(img: &GreyRect<'_>, t: &GreyRect<'_>, out: &mut Vec<f64>) -> (usize, usize) {
+/// matched here: OpenCV scores it 1 everywhere). The scores go into `out.scores`, row-major,
+/// and the map's size `(w − tw + 1, h − th + 1)` is returned; a template larger than the image
+/// gives an empty map.
+pub fn match_grey(img: &GreyRect<'_>, t: &GreyRect<'_>, out: &mut GreyMatch) -> (usize, usize) {
+    let GreyMatch { scores: out, sum, sq } = out;
     out.clear();
     if t.w > img.w || t.h > img.h {
         return (0, 0);
@@ -304,7 +314,10 @@ pub fn match_grey(img: &GreyRect<'_>, t: &GreyRect<'_>, out: &mut Vec<f64>) -> (
     let var_t = (n * stt - st * st) as f64;
     // The windows' sums and sums of squares from integral images of the image, `(w + 1)²`.
     let iw = img.w + 1;
-    let (mut sum, mut sq) = (vec![0i64; iw * (img.h + 1)], vec![0i64; iw * (img.h + 1)]);
+    for t in [&mut *sum, &mut *sq] {
+        t.clear();
+        t.resize(iw * (img.h + 1), 0);
+    }
     for y in 0..img.h {
         let (mut rs, mut rq) = (0i64, 0i64);
         for (x, &v) in img.row(y).iter().enumerate() {
@@ -328,7 +341,7 @@ pub fn match_grey(img: &GreyRect<'_>, t: &GreyRect<'_>, out: &mut Vec<f64>) -> (
                 let row: u32 = img.row(v + y)[u..u + tw].iter().zip(t.row(y)).map(|(&a, &b)| a as u32 * b as u32).sum();
                 stw += row as i64;
             }
-            let (sw, sww) = (window(&sum, u, v), window(&sq, u, v));
+            let (sw, sww) = (window(sum, u, v), window(sq, u, v));
             let num = (n * stw - st * sw) as f64;
             let den = (var_t * (n * sww - sw * sw) as f64).sqrt();
             out.push(if den > 0.0 { (num / den).clamp(-1.0, 1.0) } else { 0.0 });
@@ -495,9 +508,9 @@ mod tests {
     /// `min_max_loc` with the same sub-pixel offsets.
     #[test]
     fn the_direct_8_bit_match_scores_as_opencv_does() {
-        use super::{match_grey, ncc_peak, ncc_peak_in, GreyRect};
+        use super::{match_grey, ncc_peak, ncc_peak_in, GreyMatch, GreyRect};
         let mut next = draws(0x2545f4914f6cdd1d);
-        let mut map = Vec::new();
+        let mut m = GreyMatch::default();
         for case in 0..300 {
             let (w, h) = (4 + next(45), 4 + next(45));
             let img = crate::vision::testing::texture(w, h, case, 0.5 + next(3) as f64);
@@ -509,7 +522,7 @@ mod tests {
             let (mw, mh) = match_grey(
                 &GreyRect::of(&img, whole).unwrap(),
                 &GreyRect::of(&t, Rect::new(0, 0, tw, th)).unwrap(),
-                &mut map,
+                &mut m,
             );
             assert_eq!((mw, mh), ((w - tw + 1) as usize, (h - th + 1) as usize), "{what}");
             let (mut imf, mut tf) = (Mat::default(), Mat::default());
@@ -518,11 +531,11 @@ mod tests {
             let theirs = opencv_map(&imf, &tf);
             for y in 0..mh {
                 for x in 0..mw {
-                    let d = (map[y * mw + x] - *theirs.at_2d::<f32>(y as i32, x as i32).unwrap() as f64).abs();
+                    let d = (m.scores[y * mw + x] - *theirs.at_2d::<f32>(y as i32, x as i32).unwrap() as f64).abs();
                     assert!(d < 1e-4, "{what}: ({x}, {y}) differs by {d}");
                 }
             }
-            let (loc, best, dx, dy) = ncc_peak_in(&map, mw, mh).unwrap();
+            let (loc, best, dx, dy) = ncc_peak_in(&m.scores, mw, mh).unwrap();
             assert!((best - 1.0).abs() < 1e-12, "{what}: the copy scores {best}");
             assert_eq!((loc.x, loc.y), (tx, ty), "{what}");
             let (l2, b2, dx2, dy2) = ncc_peak(&theirs).unwrap().unwrap();
@@ -535,10 +548,10 @@ mod tests {
         img.convert_to(&mut img8, opencv::core::CV_8U, 1.0, 0.0).unwrap();
         let t8 = img8.roi(Rect::new(12, 2, 5, 5)).unwrap().try_clone().unwrap();
         let t = GreyRect::of(&t8, Rect::new(0, 0, 5, 5)).unwrap();
-        assert_eq!(match_grey(&GreyRect::of(&img8, Rect::new(0, 0, 20, 10)).unwrap(), &t, &mut map), (16, 6));
-        assert_eq!(map[0], 0.0);
-        assert_eq!(match_grey(&GreyRect::of(&img8, Rect::new(0, 0, 4, 10)).unwrap(), &t, &mut map), (0, 0));
-        assert!(map.is_empty() && ncc_peak_in(&map, 0, 0).is_none());
+        assert_eq!(match_grey(&GreyRect::of(&img8, Rect::new(0, 0, 20, 10)).unwrap(), &t, &mut m), (16, 6));
+        assert_eq!(m.scores[0], 0.0);
+        assert_eq!(match_grey(&GreyRect::of(&img8, Rect::new(0, 0, 4, 10)).unwrap(), &t, &mut m), (0, 0));
+        assert!(m.scores.is_empty() && ncc_peak_in(&m.scores, 0, 0).is_none());
         // A rectangle outside the image, or of another kind, is refused.
         assert!(GreyRect::of(&img8, Rect::new(16, 0, 5, 5)).is_err());
         assert!(GreyRect::of(&img, Rect::new(0, 0, 5, 5)).is_err());
