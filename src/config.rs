@@ -324,7 +324,8 @@ impl Default for EgoMotionConfig {
     }
 }
 
-/// What an unverified detection the memory disputes does (`tracking.disputed`).
+/// What an unverified detection the memory disputes does (`tracking.disputed`), and one the
+/// colour check vetoes (`tracking.colour_vetoed`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Disputed {
@@ -428,6 +429,12 @@ pub struct TrackingConfig {
     /// When `colour_veto_coasts` is off, a vetoed detection updates the set with σ × this (≥ 1),
     /// or × the widening its match's score calls for (`weak_sigma_factor`) when that is larger.
     pub colour_veto_sigma_factor: f64,
+    /// What the claim does when a detection the colour check vetoes updates the set (with
+    /// `colour_veto_coasts` off): the colours are evidence of being off the vehicle, so the
+    /// update may have followed the detector off it. `withhold` (the default): the set is not
+    /// vouched for (`uncertain`) until a verified detection updates it again; `update`: vouched
+    /// for as any unverified detection (the release before); `give_up`: until a restart.
+    pub colour_vetoed: Disputed,
     /// The colour extent (vision::extent): when the target's colours clearly fill a box around
     /// the detection, the update uses the smallest strip holding both the detection ± σ and the
     /// extent's centre ± σ of its sides (premise::hull).
@@ -482,6 +489,7 @@ impl Default for TrackingConfig {
             verify_max_colour_distance: 0.5,
             colour_veto_coasts: false,
             colour_veto_sigma_factor: 1.0,
+            colour_vetoed: Disputed::Withhold,
             extent_check: true,
             anchor_dispute_min_score: 0.4,
             anchor_dispute_margin: 0.2,

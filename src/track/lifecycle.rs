@@ -630,10 +630,19 @@ impl Lifecycle {
                     // Vetoed by the colour check: a miss, as if the detector had found nothing.
                     self.unmeasured(false, sigma)?
                 } else {
-                    let disputed = !u.verified && premise::disputed(&self.cfg.tracking, e.as_ref(), u.shift, u.bound);
+                    let t = &self.cfg.tracking;
+                    // Evidence against the detection: the memory's clearly better peak outside
+                    // the strip, or colours off the vehicle's (the memory disputes first).
+                    let against = if !u.verified && premise::disputed(t, e.as_ref(), u.shift, u.bound) {
+                        Some(t.disputed)
+                    } else if !u.verified && premise::vetoed_by_colour(t, e.as_ref()) {
+                        Some(t.colour_vetoed)
+                    } else {
+                        None
+                    };
                     let step = self.measured(fe, view, d, u)?;
-                    if disputed && step.status == TrackStatus::Update {
-                        match self.cfg.tracking.disputed {
+                    if let (Some(rule), TrackStatus::Update) = (against, step.status) {
+                        match rule {
                             Disputed::Update => {}
                             Disputed::Withhold => self.withheld = true,
                             Disputed::GiveUp => self.premise.give_up(&self.cfg.tracking),
@@ -1784,7 +1793,8 @@ mod tests {
         fe.colour = Some(0.7);
         let (st, r) = look(&mut lc, &mut fe, vec![det(100.0, 200.0)]);
         let r = r.unwrap();
-        assert_eq!((st, r.findings.as_slice(), r.colour_distance), (TrackStatus::Update, &[Colour][..], Some(0.7)));
+        // Used (colour_vetoed = "withhold"), but not vouched for.
+        assert_eq!((st, r.findings.as_slice(), r.colour_distance), (TrackStatus::Uncertain, &[Colour][..], Some(0.7)));
         fe.colour = None;
         fe.score = Some(0.3);
         let (_, r) = look(&mut lc, &mut fe, vec![det(100.0, 200.0)]);
@@ -1844,7 +1854,8 @@ mod tests {
 
     /// A detection the colour check vetoes is a miss under `colour_veto_coasts`: the set is the
     /// prediction (coast, still vouched for), nothing learns, and it counts towards `uncertain`;
-    /// a verified one updates. Without the key the vetoed one updates as unverified.
+    /// a verified one updates. Without the key the vetoed one updates as unverified, and claims
+    /// nothing until a verified one.
     #[test]
     fn a_colour_vetoed_detection_coasts_and_a_verified_one_updates() {
         for coasts in [true, false] {
@@ -1873,7 +1884,8 @@ mod tests {
                     assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(104.0, 200.0)]).status, want);
                 }
             } else {
-                assert_eq!(s.status, TrackStatus::Update);
+                // Used, and the claim withheld (colour_vetoed = "withhold") until verified.
+                assert_eq!(s.status, TrackStatus::Uncertain);
                 assert!(after.ellipse_in_image.area() < pred.area(), "the detection cut the set");
                 assert_eq!((fe.accepted, fe.unverified), (1, 1));
             }
@@ -1883,6 +1895,63 @@ mod tests {
             assert_eq!(s.status, if coasts { TrackStatus::Reset } else { TrackStatus::Update });
             assert_eq!(s.accepted, Some(det(102.0, 200.0)));
         }
+    }
+
+    /// A detector sliding 2.5 px a frame off a car that stands still, onto road whose colours
+    /// are not the car's (the colour check vetoes it from the third frame), while its template
+    /// still matches there (the memory would vouch): each vetoed detection updates the set.
+    /// With `colour_vetoed = "update"` a frame vouches for a set that has lost the car (the test
+    /// can fail); with `"withhold"` none does from the first veto on, the track itself the same
+    /// (the same sets, the same learning), and once colours and memory agree with the detector
+    /// again a verified detection claims the set without a restart; with `"give_up"` only a
+    /// restart does.
+    #[test]
+    fn a_detection_the_colours_veto_is_not_vouched_for() {
+        use TrackStatus::*;
+        let car = Vector2::new(100.0, 200.0);
+        let run = |rule: Disputed| {
+            let mut cfg = Config::default();
+            cfg.tracking.colour_vetoed = rule;
+            cfg.tracking.lost_area_ratio = 1e12;
+            let mut fe = Script { verify: true, colour: Some(0.2), ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, car.x, car.y);
+            let v = view(640.0);
+            let mut out = Vec::new();
+            for k in 1..=8 {
+                fe.colour = Some(if k >= 3 { 0.9 } else { 0.2 });
+                let s = frame(&mut lc, &mut fe, &v, vec![det(car.x + 2.5 * k as f64, car.y)]);
+                let (est, _) = lc.estimates(s.status, &v);
+                let e = est.expect("a set every frame");
+                out.push((s.status, e.ellipse_in_image.mahalanobis2(&car) <= 1.0, e.ellipse_in_image.centre));
+            }
+            // The road again, its colours still not the car's but the memory unsure (no
+            // evidence): not verified, so a withheld claim stays withheld.
+            fe.verify = false;
+            let unsure = frame(&mut lc, &mut fe, &v, vec![det(car.x + 22.5, car.y)]).status;
+            // Colours and memory agree with the detector again (the car was there after all).
+            fe.verify = true;
+            fe.colour = Some(0.2);
+            let back = frame(&mut lc, &mut fe, &v, vec![det(car.x + 22.5, car.y)]).status;
+            (out, unsure, back, fe.starts.len(), fe.accepted, fe.unverified)
+        };
+        let (update, unsure, back, starts, accepted, unverified) = run(Disputed::Update);
+        assert!(update.iter().any(|&(st, held, _)| st.vouches() && !held), "the slide is claimed: {update:?}");
+        assert_eq!((unsure, back, starts), (Update, Update, 1));
+        let (withhold, unsure, back, starts_w, accepted_w, unverified_w) = run(Disputed::Withhold);
+        assert_eq!(withhold[..2].iter().map(|p| p.0).collect::<Vec<_>>(), [Update, Update], "verified");
+        assert!(withhold[2..].iter().all(|p| p.0 == Uncertain), "withheld from the first veto: {withhold:?}");
+        assert!(withhold.iter().all(|&(st, held, _)| !st.vouches() || held), "no claim misses: {withhold:?}");
+        assert_eq!(unsure, Uncertain, "withheld until a verified detection");
+        let same = update.iter().zip(&withhold).all(|(a, b)| (a.2 - b.2).norm() < 1e-9);
+        assert!(same, "withholding the claim leaves the sets as they were");
+        assert_eq!(
+            (back, starts_w, accepted_w, unverified_w),
+            (Update, 1, accepted, unverified),
+            "claimed again without a restart"
+        );
+        let (give_up, _, back, starts, ..) = run(Disputed::GiveUp);
+        assert!(give_up[2..].iter().all(|p| p.0 == Uncertain), "{give_up:?}");
+        assert_eq!((back, starts), (Reset, 2), "given up: only a restart claims it again");
     }
 
     /// Once uncertain, the set no longer tells the target from a detector that drifted: the
