@@ -331,9 +331,9 @@ impl Default for EgoMotionConfig {
 pub enum Disputed {
     /// Used and vouched for as any unverified detection (the release before).
     Update,
-    /// Used, but the set is not vouched for (`uncertain`) until a verified detection updates it
-    /// again: the set may have followed the detector off the target, and only the memory's
-    /// agreement says it did not. The premise's own count (`uncertain_after_misses`) goes on
+    /// Used, but the set is not vouched for (`uncertain`) until verified detections update it
+    /// again (`withhold_verified_frames` in a row): the set may have followed the detector off
+    /// the target, and only the memory's agreement says it did not. The premise's own count (`uncertain_after_misses`) goes on
     /// as before, and no restart is needed.
     #[default]
     Withhold,
@@ -432,9 +432,13 @@ pub struct TrackingConfig {
     /// What the claim does when a detection the colour check vetoes updates the set (with
     /// `colour_veto_coasts` off): the colours are evidence of being off the vehicle, so the
     /// update may have followed the detector off it. `withhold` (the default): the set is not
-    /// vouched for (`uncertain`) until a verified detection updates it again; `update`: vouched
+    /// vouched for (`uncertain`) until verified detections update it again
+    /// (`withhold_verified_frames` in a row); `update`: vouched
     /// for as any unverified detection (the release before); `give_up`: until a restart.
     pub colour_vetoed: Disputed,
+    /// A withheld claim (`disputed` or `colour_vetoed` = "withhold") resumes once this many
+    /// verified detections in a row have updated the set (at least 1: the first).
+    pub withhold_verified_frames: u32,
     /// The colour extent (vision::extent): when the target's colours clearly fill a box around
     /// the detection, the update uses the smallest strip holding both the detection ± σ and the
     /// extent's centre ± σ of its sides (premise::hull).
@@ -490,6 +494,7 @@ impl Default for TrackingConfig {
             colour_veto_coasts: false,
             colour_veto_sigma_factor: 1.0,
             colour_vetoed: Disputed::Withhold,
+            withhold_verified_frames: 2,
             extent_check: true,
             anchor_dispute_min_score: 0.4,
             anchor_dispute_margin: 0.2,
@@ -872,6 +877,7 @@ impl TrackingConfig {
         if let Some(bad) = self.uncertain_search_scales.iter().find(|s| !(s.is_finite() && **s > 0.0 && **s <= 10.0)) {
             return Err(c.bad("tracking.uncertain_search_scales", format!("must be in (0, 10], got {bad}")));
         }
+        c.at_least_one("tracking.withhold_verified_frames", self.withhold_verified_frames)?;
         c.at_least_one("tracking.uncertain_after_misses", self.uncertain_after_misses)
     }
 }

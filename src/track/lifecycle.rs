@@ -299,9 +299,11 @@ pub struct Lifecycle {
     /// The set grew past `lost_area_ratio` box areas (`too_large_set = "uncertain"`): uncertain
     /// until a restart, which needs a re-acquisition's evidence.
     adrift: bool,
-    /// A disputed detection updated the set (`tracking.disputed = "withhold"`): nothing is
-    /// vouched for until a verified detection updates it again, or a restart.
-    withheld: bool,
+    /// A disputed or colour-vetoed detection updated the set (`tracking.disputed`,
+    /// `tracking.colour_vetoed` = "withhold"): nothing is vouched for until
+    /// `withhold_verified_frames` verified detections in a row update it again, or a restart.
+    /// Holds how many have so far.
+    withheld: Option<u32>,
     /// This frame's gate (image px), from [`Self::predict`].
     gate: Option<Gate>,
     /// The detector's box axes against the image's ([`Self::set_box_angle`]).
@@ -348,7 +350,7 @@ impl Lifecycle {
             misses: 0,
             outliers: 0,
             adrift: false,
-            withheld: false,
+            withheld: None,
             gate: None,
             box_angle: 0.0,
             box_size: (0.0, 0.0),
@@ -491,7 +493,7 @@ impl Lifecycle {
         let z = view.scene_from_image.apply(&Vector2::new(cx, cy));
         self.box_size = (b.w, b.h);
         self.adrift = false;
-        self.withheld = false;
+        self.withheld = None;
         fe.start(b, status, self.box_size)?;
         // A reset keeps the doubt (the detector carries it to the new box): a re-found part of
         // the target is no evidence of its size.
@@ -548,7 +550,7 @@ impl Lifecycle {
             c.apply(None, sigma, false)?;
         }
         self.give_up_if_too_large(view);
-        let mut status = if self.premise.uncertain(&self.cfg.tracking) || self.withheld {
+        let mut status = if self.premise.uncertain(&self.cfg.tracking) || self.withheld.is_some() {
             TrackStatus::Uncertain
         } else {
             TrackStatus::Coast
@@ -644,7 +646,7 @@ impl Lifecycle {
                     if let (Some(rule), TrackStatus::Update) = (against, step.status) {
                         match rule {
                             Disputed::Update => {}
-                            Disputed::Withhold => self.withheld = true,
+                            Disputed::Withhold => self.withheld = Some(0),
                             Disputed::GiveUp => self.premise.give_up(&self.cfg.tracking),
                         }
                     }
@@ -673,7 +675,7 @@ impl Lifecycle {
         if step.status != TrackStatus::Reset && self.premise.uncertain(&self.cfg.tracking) {
             step.status = TrackStatus::Uncertain;
         }
-        if self.withheld && step.status.vouches() {
+        if self.withheld.is_some() && step.status.vouches() {
             step.status = TrackStatus::Uncertain;
         }
         if matches!(step.status, TrackStatus::Coast | TrackStatus::Outlier | TrackStatus::Uncertain) && self.lost(view)
@@ -761,10 +763,14 @@ impl Lifecycle {
         if u.verified {
             self.box_size = fe.accepted(&d, self.box_size)?;
             self.premise.verified();
-            self.withheld = false;
+            // One verified frame between vetoes can be a box on the road beside the target
+            // whose colours pass the bar on that frame: the claim resumes after a run of them.
+            self.withheld = self.withheld.map(|n| n + 1).filter(|&n| n < self.cfg.tracking.withhold_verified_frames);
         } else {
             self.box_size = fe.unverified(&d, self.box_size)?;
             self.premise.missed();
+            // In a row: an unverified update starts the count again.
+            self.withheld = self.withheld.map(|_| 0);
         }
         self.outliers = 0;
         self.misses = 0;
@@ -1719,22 +1725,23 @@ mod tests {
             // The memory now agrees with the detector (the car was there after all).
             let d = det(car.x + 27.5, car.y);
             fe.peak = Some(d.centre);
-            let back = frame(&mut lc, &mut fe, &v, vec![d]).status;
+            // Twice (withhold_verified_frames = 2: the claim resumes on the second).
+            let back = [(); 2].map(|_| frame(&mut lc, &mut fe, &v, vec![d]).status);
             (out, frozen, back, fe.starts.len())
         };
         let (update, frozen, back, starts) = run(Disputed::Update);
         assert!(update.iter().any(|&(st, held)| st.vouches() && !held), "the drift is claimed: {update:?}");
-        assert_eq!((frozen, back, starts), (Coast, Update, 1));
+        assert_eq!((frozen, back, starts), (Coast, [Update; 2], 1));
         let (withhold, frozen, back, starts) = run(Disputed::Withhold);
         assert_eq!(frozen, Uncertain);
         assert_eq!(withhold[0], (Update, true), "verified");
         let first = withhold.iter().position(|&(st, _)| st == Uncertain).expect("a dispute");
         assert!(withhold[first..].iter().all(|&(st, _)| st == Uncertain), "withheld until verified: {withhold:?}");
         assert!(withhold.iter().all(|&(st, held)| !st.vouches() || held), "no claim misses: {withhold:?}");
-        assert_eq!((back, starts), (Update, 1), "verified again: claimed without a restart");
+        assert_eq!((back, starts), ([Uncertain, Update], 1), "verified again: claimed without a restart");
         let (give_up, _, back, starts) = run(Disputed::GiveUp);
         assert_eq!(give_up.iter().map(|p| p.0).collect::<Vec<_>>(), withhold.iter().map(|p| p.0).collect::<Vec<_>>());
-        assert_eq!((back, starts), (Reset, 2), "given up: only a restart claims it again");
+        assert_eq!((back, starts), ([Reset, Update], 2), "given up: only a restart claims it again");
     }
 
     /// A restart claims the set again on one detection: with a look-alike elsewhere in the window
@@ -1855,7 +1862,7 @@ mod tests {
     /// A detection the colour check vetoes is a miss under `colour_veto_coasts`: the set is the
     /// prediction (coast, still vouched for), nothing learns, and it counts towards `uncertain`;
     /// a verified one updates. Without the key the vetoed one updates as unverified, and claims
-    /// nothing until a verified one.
+    /// nothing until two verified ones in a row.
     #[test]
     fn a_colour_vetoed_detection_coasts_and_a_verified_one_updates() {
         for coasts in [true, false] {
@@ -1889,11 +1896,13 @@ mod tests {
                 assert!(after.ellipse_in_image.area() < pred.area(), "the detection cut the set");
                 assert_eq!((fe.accepted, fe.unverified), (1, 1));
             }
-            // Colours back: verified, and (after uncertain) a restart on it, else an update.
+            // Colours back: verified, and (after uncertain) a restart on it, else an update
+            // whose claim is still withheld (withhold_verified_frames = 2), then one that claims.
             fe.colour = Some(0.2);
             let s = frame(&mut lc, &mut fe, &v, vec![det(102.0, 200.0)]);
-            assert_eq!(s.status, if coasts { TrackStatus::Reset } else { TrackStatus::Update });
+            assert_eq!(s.status, if coasts { TrackStatus::Reset } else { TrackStatus::Uncertain });
             assert_eq!(s.accepted, Some(det(102.0, 200.0)));
+            assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(102.0, 200.0)]).status, TrackStatus::Update);
         }
     }
 
@@ -1909,9 +1918,12 @@ mod tests {
     fn a_detection_the_colours_veto_is_not_vouched_for() {
         use TrackStatus::*;
         let car = Vector2::new(100.0, 200.0);
-        let run = |rule: Disputed| {
+        // `then`: after the slide, frames where the memory does (true) or does not (false)
+        // vouch for the detector, with the car's colours.
+        let run = |rule: Disputed, k: u32, then: &[bool]| {
             let mut cfg = Config::default();
             cfg.tracking.colour_vetoed = rule;
+            cfg.tracking.withhold_verified_frames = k;
             cfg.tracking.lost_area_ratio = 1e12;
             let mut fe = Script { verify: true, colour: Some(0.2), ..Default::default() };
             let mut lc = started(&cfg, &mut fe, car.x, car.y);
@@ -1928,30 +1940,40 @@ mod tests {
             // evidence): not verified, so a withheld claim stays withheld.
             fe.verify = false;
             let unsure = frame(&mut lc, &mut fe, &v, vec![det(car.x + 22.5, car.y)]).status;
-            // Colours and memory agree with the detector again (the car was there after all).
-            fe.verify = true;
+            // The colours agree with the detector again (the car was there after all).
             fe.colour = Some(0.2);
-            let back = frame(&mut lc, &mut fe, &v, vec![det(car.x + 22.5, car.y)]).status;
+            let back: Vec<_> = then
+                .iter()
+                .map(|&verified| {
+                    fe.verify = verified;
+                    frame(&mut lc, &mut fe, &v, vec![det(car.x + 22.5, car.y)]).status
+                })
+                .collect();
             (out, unsure, back, fe.starts.len(), fe.accepted, fe.unverified)
         };
-        let (update, unsure, back, starts, accepted, unverified) = run(Disputed::Update);
+        let (update, unsure, back, starts, accepted, unverified) = run(Disputed::Update, 2, &[true, true]);
         assert!(update.iter().any(|&(st, held, _)| st.vouches() && !held), "the slide is claimed: {update:?}");
-        assert_eq!((unsure, back, starts), (Update, Update, 1));
-        let (withhold, unsure, back, starts_w, accepted_w, unverified_w) = run(Disputed::Withhold);
+        assert_eq!((unsure, back, starts), (Update, vec![Update, Update], 1));
+        let (withhold, unsure, back, starts_w, accepted_w, unverified_w) = run(Disputed::Withhold, 2, &[true, true]);
         assert_eq!(withhold[..2].iter().map(|p| p.0).collect::<Vec<_>>(), [Update, Update], "verified");
         assert!(withhold[2..].iter().all(|p| p.0 == Uncertain), "withheld from the first veto: {withhold:?}");
         assert!(withhold.iter().all(|&(st, held, _)| !st.vouches() || held), "no claim misses: {withhold:?}");
-        assert_eq!(unsure, Uncertain, "withheld until a verified detection");
+        assert_eq!(unsure, Uncertain, "withheld until verified detections");
         let same = update.iter().zip(&withhold).all(|(a, b)| (a.2 - b.2).norm() < 1e-9);
         assert!(same, "withholding the claim leaves the sets as they were");
         assert_eq!(
             (back, starts_w, accepted_w, unverified_w),
-            (Update, 1, accepted, unverified),
-            "claimed again without a restart"
+            (vec![Uncertain, Update], 1, accepted, unverified),
+            "claimed again on the second verified detection in a row, without a restart"
         );
-        let (give_up, _, back, starts, ..) = run(Disputed::GiveUp);
+        // One verified detection is enough with withhold_verified_frames = 1; three are needed
+        // with 3; an unverified one between starts the count again.
+        assert_eq!(run(Disputed::Withhold, 1, &[true]).2, [Update]);
+        assert_eq!(run(Disputed::Withhold, 3, &[true, true, true]).2, [Uncertain, Uncertain, Update]);
+        assert_eq!(run(Disputed::Withhold, 2, &[true, false, true, true]).2, [Uncertain, Uncertain, Uncertain, Update]);
+        let (give_up, _, back, starts, ..) = run(Disputed::GiveUp, 2, &[true]);
         assert!(give_up[2..].iter().all(|p| p.0 == Uncertain), "{give_up:?}");
-        assert_eq!((back, starts), (Reset, 2), "given up: only a restart claims it again");
+        assert_eq!((back, starts), (vec![Reset], 2), "given up: only a restart claims it again");
     }
 
     /// Once uncertain, the set no longer tells the target from a detector that drifted: the
