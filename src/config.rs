@@ -333,8 +333,8 @@ pub enum Disputed {
     Update,
     /// Used, but the set is not vouched for (`uncertain`) until verified detections update it
     /// again (`withhold_verified_frames` in a row): the set may have followed the detector off
-    /// the target, and only the memory's agreement says it did not. The premise's own count (`uncertain_after_misses`) goes on
-    /// as before, and no restart is needed.
+    /// the target, and only the memory's agreement says it did not. The premise's own count
+    /// (`uncertain_after_misses`) goes on as before, and no restart is needed.
     #[default]
     Withhold,
     /// The set is given up: `uncertain` until a restart (`reset`).
@@ -433,8 +433,8 @@ pub struct TrackingConfig {
     /// `colour_veto_coasts` off): the colours are evidence of being off the vehicle, so the
     /// update may have followed the detector off it. `withhold` (the default): the set is not
     /// vouched for (`uncertain`) until verified detections update it again
-    /// (`withhold_verified_frames` in a row); `update`: vouched
-    /// for as any unverified detection (the release before); `give_up`: until a restart.
+    /// (`withhold_verified_frames` in a row); `update`: vouched for as any unverified detection
+    /// (the release before); `give_up`: until a restart.
     pub colour_vetoed: Disputed,
     /// A withheld claim (`disputed` or `colour_vetoed` = "withhold") resumes once this many
     /// verified detections in a row have updated the set (at least 1: the first).

@@ -1701,8 +1701,9 @@ mod tests {
     /// (the peak scores 0.1 or more above the detection, outside the strip the update uses).
     /// With `disputed = "update"` a frame still vouches for a set that has lost the car (the
     /// test can fail); with `"withhold"` no frame does from the first dispute on, and once the
-    /// memory agrees with the detector again a verified detection claims the set without a
-    /// restart; with `"give_up"` only a restart does.
+    /// memory agrees with the detector again two verified detections in a row
+    /// (`withhold_verified_frames`) claim the set without a restart; with `"give_up"` only a
+    /// restart does.
     #[test]
     fn a_detection_the_memory_disputes_is_not_vouched_for() {
         use TrackStatus::*;
@@ -1912,7 +1913,8 @@ mod tests {
     /// With `colour_vetoed = "update"` a frame vouches for a set that has lost the car (the test
     /// can fail); with `"withhold"` none does from the first veto on, the track itself the same
     /// (the same sets, the same learning), and once colours and memory agree with the detector
-    /// again a verified detection claims the set without a restart; with `"give_up"` only a
+    /// again two verified detections in a row (`withhold_verified_frames`) claim the set
+    /// without a restart, and a different count as configured; with `"give_up"` only a
     /// restart does.
     #[test]
     fn a_detection_the_colours_veto_is_not_vouched_for() {
