@@ -678,6 +678,9 @@ impl Lifecycle {
         if self.withheld.is_some() && step.status.vouches() {
             step.status = TrackStatus::Uncertain;
         }
+        if let (Some(n), Some(r)) = (self.withheld, self.report.as_mut()) {
+            r.withheld = Some((n, self.cfg.tracking.withhold_verified_frames));
+        }
         if matches!(step.status, TrackStatus::Coast | TrackStatus::Outlier | TrackStatus::Uncertain) && self.lost(view)
         {
             self.track.clear();
@@ -1944,19 +1947,24 @@ mod tests {
             let unsure = frame(&mut lc, &mut fe, &v, vec![det(car.x + 22.5, car.y)]).status;
             // The colours agree with the detector again (the car was there after all).
             fe.colour = Some(0.2);
+            let mut reported = Vec::new();
             let back: Vec<_> = then
                 .iter()
                 .map(|&verified| {
                     fe.verify = verified;
-                    frame(&mut lc, &mut fe, &v, vec![det(car.x + 22.5, car.y)]).status
+                    let status = frame(&mut lc, &mut fe, &v, vec![det(car.x + 22.5, car.y)]).status;
+                    reported.push(lc.take_report().and_then(|r| r.withheld));
+                    status
                 })
                 .collect();
-            (out, unsure, back, fe.starts.len(), fe.accepted, fe.unverified)
+            (out, unsure, back, fe.starts.len(), fe.accepted, fe.unverified, reported)
         };
-        let (update, unsure, back, starts, accepted, unverified) = run(Disputed::Update, 2, &[true, true]);
+        let (update, unsure, back, starts, accepted, unverified, _) = run(Disputed::Update, 2, &[true, true]);
         assert!(update.iter().any(|&(st, held, _)| st.vouches() && !held), "the slide is claimed: {update:?}");
         assert_eq!((unsure, back, starts), (Update, vec![Update, Update], 1));
-        let (withhold, unsure, back, starts_w, accepted_w, unverified_w) = run(Disputed::Withhold, 2, &[true, true]);
+        let (withhold, unsure, back, starts_w, accepted_w, unverified_w, reported) =
+            run(Disputed::Withhold, 2, &[true, true]);
+        assert_eq!(reported, [Some((1, 2)), None], "the report says how far the claim is from resuming");
         assert_eq!(withhold[..2].iter().map(|p| p.0).collect::<Vec<_>>(), [Update, Update], "verified");
         assert!(withhold[2..].iter().all(|p| p.0 == Uncertain), "withheld from the first veto: {withhold:?}");
         assert!(withhold.iter().all(|&(st, held, _)| !st.vouches() || held), "no claim misses: {withhold:?}");

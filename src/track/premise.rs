@@ -143,6 +143,7 @@ pub fn report(
         colour_distance: evidence.and_then(|e| e.colour_distance),
         findings,
         anchor_dispute: None,
+        withheld: None,
     }
 }
 

@@ -280,6 +280,9 @@ fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> Result<
     // Why the memory did not vouch for the chosen detection (the premise check's findings).
     if let Some(p) = r.premise.as_ref().filter(|p| !p.verified()) {
         groups.push(vec![format!("not verified: {}", p.summary())]);
+    } else if let Some((n, k)) = r.premise.as_ref().and_then(|p| p.withheld) {
+        // Verified, but the claim withheld since a disputed or vetoed detection.
+        groups.push(vec![format!("verified {n} of {k} in a row to claim")]);
     }
     match &r.estimate {
         Some(e) => {
@@ -546,7 +549,8 @@ mod tests {
     }
 
     /// An unverified detection's findings get a line of their own below the status; a verified
-    /// one, or none judged, adds nothing.
+    /// one adds nothing, unless the claim is withheld (then how far it is from resuming); none
+    /// judged adds nothing.
     #[test]
     fn the_hud_says_why_a_detection_was_not_verified() {
         use crate::track::result::{PremiseFinding, PremiseReport};
@@ -561,6 +565,11 @@ mod tests {
         let lines = hud_lines(&r, 600, &mut chars).unwrap();
         assert_eq!(lines.len(), plain.len() + 1);
         assert_eq!(lines[1], ("not verified: weak+colour".to_string(), false), "{lines:?}");
+        // Verified while the claim is withheld: how far it is from being claimed again.
+        r.premise = Some(PremiseReport { withheld: Some((1, 2)), ..Default::default() });
+        let lines = hud_lines(&r, 600, &mut chars).unwrap();
+        assert_eq!(lines.len(), plain.len() + 1);
+        assert_eq!(lines[1], ("verified 1 of 2 in a row to claim".to_string(), false), "{lines:?}");
     }
 
     /// The HUD's panel dims the frame top left, unless the target is there: then bottom left,
