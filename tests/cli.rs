@@ -462,6 +462,7 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "size_doubt",
         "anchor_dx",
         "anchor_dy",
+        "cam_stage",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);
@@ -491,6 +492,9 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
             "update" => assert!(strip.0.is_some_and(|x| x >= 1.0) && strip.1.is_some_and(|y| y >= 1.0), "{r:?}"),
             _ => assert_eq!(strip, (None, None), "{r:?}"),
         }
+        // The camera motion's stage: the synthetic pan's textured background is always measured
+        // by the fine stage (the first frame has nothing to measure).
+        assert_eq!(&r[35], "fine", "{r:?}");
         // The size doubt, a positive ratio on every frame with a track, none without one.
         match &r[2] {
             "lost" => assert_eq!(&r[32], "", "{r:?}"),

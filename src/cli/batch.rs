@@ -67,7 +67,8 @@ pub struct BatchArgs {
     pub png_frames: bool,
     /// Append det_score, cam_dx, cam_dy, cam_roll_deg and the premise check (premise, mem_score,
     /// mem_score_at, mem_dx, mem_dy, colour_dist), the update's strip half-widths (strip_x,
-    /// strip_y) and the size doubt (size_doubt) to each CSV (after the contract's columns).
+    /// strip_y), the size doubt (size_doubt), the anchor's dispute (anchor_dx, anchor_dy)
+    /// and the camera motion's stage (cam_stage) to each CSV (after the contract's columns).
     #[arg(long)]
     pub csv_extra: bool,
     /// First box for the clips whose manifest row gives none, as X,Y,W,H in pixels.

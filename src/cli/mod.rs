@@ -104,7 +104,8 @@ pub struct TrackArgs {
     pub csv: Option<PathBuf>,
     /// Append det_score, cam_dx, cam_dy, cam_roll_deg and the premise check (premise, mem_score,
     /// mem_score_at, mem_dx, mem_dy, colour_dist), the update's strip half-widths (strip_x,
-    /// strip_y) and the size doubt (size_doubt) to the CSV (after the contract's columns).
+    /// strip_y), the size doubt (size_doubt), the anchor's dispute (anchor_dx, anchor_dy)
+    /// and the camera motion's stage (cam_stage) to the CSV (after the contract's columns).
     #[arg(long)]
     pub csv_extra: bool,
     /// Write every annotated frame as PNG into this folder (frame_000001.png, …).

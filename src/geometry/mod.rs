@@ -9,4 +9,4 @@ pub mod transform;
 
 pub use bbox::BBox;
 pub use ellipsoid::{Ellipse2, Ellipsoid, GeometryError, StripOutcome, SumCriterion};
-pub use transform::{Affine2, CameraMotion};
+pub use transform::{Affine2, CameraMotion, MotionStage};

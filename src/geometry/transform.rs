@@ -55,12 +55,52 @@ pub struct CameraMotion {
     /// is the motion where the target is, so it holds the roll's effect on the target's position;
     /// this is what the roll does to its appearance (0 when not clearly measured).
     pub roll_rad: f64,
+    /// Which stage measured `image_from_prev`: only the fine stage's is held to the stated
+    /// camera-motion bound (`filter.ego_bound_px`).
+    pub stage: MotionStage,
 }
 
 impl CameraMotion {
     /// No motion, the scene being this frame.
     pub fn identity() -> Self {
-        Self { image_from_prev: Affine2::identity(), scene_from_image: Affine2::identity(), roll_rad: 0.0 }
+        Self {
+            image_from_prev: Affine2::identity(),
+            scene_from_image: Affine2::identity(),
+            roll_rad: 0.0,
+            stage: MotionStage::Fine,
+        }
+    }
+}
+
+/// How a frame's camera motion was measured (`cam_stage` in `--csv-extra`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MotionStage {
+    /// The fine stage's background patches agreed on it, or there is nothing to measure (the
+    /// first frame, a camera stated still): held to `filter.ego_bound_px`.
+    #[default]
+    Fine,
+    /// The fine stage found too few patches; the coarse stage's phase correlation alone, on the
+    /// shrunk frame. Where both stages ran on the aerial clips, it differed from the fine one by
+    /// 0.5–3 px (median) and up to 8.5 px; on the frames it was used alone, a wider fine search
+    /// placed it 12–16 px off (median) and up to 28 px: far beyond the stated bound.
+    Coarse,
+    /// Neither stage measured it (the phase correlation's peak too weak): the previous frame's
+    /// motion, held.
+    Held,
+}
+
+impl MotionStage {
+    /// True when the motion is held to the stated bound.
+    pub fn measured(self) -> bool {
+        self == MotionStage::Fine
+    }
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MotionStage::Fine => "fine",
+            MotionStage::Coarse => "coarse",
+            MotionStage::Held => "held",
+        }
     }
 }
 

@@ -43,10 +43,11 @@ pub const CSV_HEADER: [&str; 20] = [
 /// (`verified` or its failed checks joined by `+`, the memory's scores near and at it, its peak's
 /// offset, the box's colour distance from the first frame's; empty when none was judged), the
 /// half-widths of the strips the update applied (scene px; empty when none was), the size
-/// doubt after the frame (empty without an active track), and where the anchor placed the
+/// doubt after the frame (empty without an active track), where the anchor placed the
 /// target when it disputed a verified detection and the strip took that place in (image px
-/// from the detection's centre; empty otherwise).
-pub const CSV_EXTRA: [&str; 15] = [
+/// from the detection's centre; empty otherwise), and which stage measured the camera's motion
+/// (`fine`, `coarse` or `held`: [`crate::geometry::MotionStage`]).
+pub const CSV_EXTRA: [&str; 16] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -62,6 +63,7 @@ pub const CSV_EXTRA: [&str; 15] = [
     "size_doubt",
     "anchor_dx",
     "anchor_dy",
+    "cam_stage",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -137,6 +139,7 @@ impl ResultSink for CsvSink {
             rec.push(opt(r.size_doubt, 4));
             rec.push(opt(p.and_then(|p| p.anchor_dispute.map(|a| a.x)), 2));
             rec.push(opt(p.and_then(|p| p.anchor_dispute.map(|a| a.y)), 2));
+            rec.push(r.camera.stage.as_str().to_string());
         }
         self.inner.write_record(&rec)?;
         Ok(())

@@ -23,7 +23,7 @@
 
 use crate::config::EgoMotionConfig;
 use crate::error::{CvContext, Result};
-use crate::geometry::{Affine2, BBox, CameraMotion};
+use crate::geometry::{Affine2, BBox, CameraMotion, MotionStage};
 use crate::vision::area::AreaResizer;
 use crate::vision::ncc::{match_grey, ncc_peak_in, GreyMatch, GreyRect};
 use crate::vision::phasecorr::PhaseCorrelation;
@@ -122,13 +122,18 @@ impl EgoMotion {
             grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
             return Ok(CameraMotion { scene_from_image: self.scene_from_image, ..CameraMotion::identity() });
         }
-        let coarse = self.coarse_shift(&small, exclude)?;
+        let (coarse, coarse_ok) = self.coarse_shift(&small, exclude)?;
         // A coarse estimate off by more than the fine stage's reach (a repetitive texture, a
         // blurred frame) gets a second, wider search before the coarse value is used alone.
         let r = self.cfg.refine_radius_px;
         let fine = match self.refine(grey, coarse, exclude, r)? {
             Some(f) => Some(f),
             None => self.refine(grey, coarse, exclude, WIDE_REFINE_FACTOR * r)?,
+        };
+        let stage = match (&fine, coarse_ok) {
+            (Some(_), _) => MotionStage::Fine,
+            (None, true) => MotionStage::Coarse,
+            (None, false) => MotionStage::Held,
         };
         let ((dx, dy), roll_rad) = fine.unwrap_or((coarse, 0.0));
         grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
@@ -137,7 +142,7 @@ impl EgoMotion {
         let image_from_prev = Affine2::translation(dx, dy);
         // A pixel p of this frame was at p − d in the previous one.
         self.scene_from_image = self.scene_from_image.compose(&image_from_prev.inverse().unwrap_or_default());
-        Ok(CameraMotion { image_from_prev, scene_from_image: self.scene_from_image, roll_rad })
+        Ok(CameraMotion { image_from_prev, scene_from_image: self.scene_from_image, roll_rad, stage })
     }
 
     /// Shrinks `grey` by powers of two to at most `max_width_px` (even sizes keep the FFT fast)
@@ -161,9 +166,9 @@ impl EgoMotion {
         Ok(Shrunk { scale, size: Size::new(sw, sh), sx: sw as f64 / w as f64, sy: sh as f64 / h as f64 })
     }
 
-    /// Coarse stage: phase correlation of the shrunk frames, in full-resolution px; the
-    /// previous shift when the peak is too weak to trust.
-    fn coarse_shift(&mut self, small: &Shrunk, exclude: Option<&BBox>) -> Result<(f64, f64)> {
+    /// Coarse stage: phase correlation of the shrunk frames, in full-resolution px, and whether
+    /// its peak was strong enough to trust; the previous shift when it was not.
+    fn coarse_shift(&mut self, small: &Shrunk, exclude: Option<&BBox>) -> Result<((f64, f64), bool)> {
         let holed = match exclude {
             Some(b) => self.punch_hole(b, small)?,
             None => false,
@@ -186,7 +191,7 @@ impl EgoMotion {
         weigh(&self.cur, &mut self.weighted.1)?;
         let ((sx, sy), response) = self.phase.run(&self.weighted.0, &self.weighted.1, w, h);
         let coarse_ok = response.is_finite() && response >= self.cfg.min_response;
-        Ok(if coarse_ok { (sx / small.sx, sy / small.sy) } else { self.last_shift })
+        Ok(if coarse_ok { ((sx / small.sx, sy / small.sy), true) } else { (self.last_shift, false) })
     }
 
     /// Correlation window: Hann × (1 − smooth hole over the target `b` and its margin), into
@@ -554,6 +559,41 @@ mod tests {
         assert_eq!(roll_patch_count(&off, 240), 12);
         let wide = EgoMotionConfig { roll_patches: 48, ..EgoMotionConfig::default() };
         assert_eq!((roll_patch_count(&wide, 720), roll_patch_count(&wide, 240)), (48, 48));
+    }
+
+    /// Which stage measured the motion is said: the fine stage's patches on a shifted texture;
+    /// the coarse stage alone when the fine one finds nothing (here: it is off, and on a frame of
+    /// fresh noise, whose patches match nowhere); neither when the phase correlation's peak is
+    /// below the bar too (here: a bar no peak reaches), the previous motion held.
+    #[test]
+    fn the_stage_that_measured_the_motion_is_said() {
+        use crate::vision::testing::{texture, turned};
+        let a = texture(320, 240, 5, 2.0);
+        let b = turned(&a, 0.0, (160.0, 120.0), (3.0, -2.0));
+        let target = BBox::from_centre(200.0, 110.0, 30.0, 20.0);
+        let measure = |cfg: EgoMotionConfig, frames: &[&Mat]| -> Vec<CameraMotion> {
+            let mut ego = EgoMotion::new(cfg);
+            frames.iter().map(|f| ego.update(f, Some(&target)).unwrap()).collect()
+        };
+        let shift = |m: &CameraMotion| m.image_from_prev.apply(&nalgebra::Vector2::zeros());
+        let fine = measure(EgoMotionConfig::default(), &[&a, &b]);
+        assert_eq!(
+            (fine[0].stage, fine[1].stage),
+            (MotionStage::Fine, MotionStage::Fine),
+            "nothing to measure, then the patches"
+        );
+        assert!((shift(&fine[1]) - nalgebra::Vector2::new(3.0, -2.0)).norm() < 0.2, "{:?}", shift(&fine[1]));
+        let coarse = measure(EgoMotionConfig { refine_patches: 0, ..EgoMotionConfig::default() }, &[&a, &b]);
+        assert_eq!(coarse[1].stage, MotionStage::Coarse);
+        assert!((shift(&coarse[1]) - nalgebra::Vector2::new(3.0, -2.0)).norm() < 1.0, "{:?}", shift(&coarse[1]));
+        let unrelated = texture(320, 240, 6, 0.5);
+        assert_eq!(measure(EgoMotionConfig::default(), &[&a, &unrelated])[1].stage, MotionStage::Coarse);
+        // No peak trusted and no patch: the previous shift (the first frame's none) held.
+        let neither = EgoMotionConfig { refine_patches: 0, min_response: 1.1, ..EgoMotionConfig::default() };
+        let held = measure(neither, &[&a, &b, &a]);
+        assert_eq!((held[1].stage, held[2].stage), (MotionStage::Held, MotionStage::Held));
+        assert_eq!(shift(&held[2]), nalgebra::Vector2::zeros(), "the previous motion, held");
+        assert!(held.iter().map(|m| m.stage.measured()).eq([true, false, false]));
     }
 
     /// The roll of a view turned by a known angle is found, with its sign, near the target;

@@ -11,7 +11,7 @@
 
 use crate::config::OverlayConfig;
 use crate::error::{CvContext, Result};
-use crate::geometry::{BBox, Ellipse2};
+use crate::geometry::{BBox, Ellipse2, MotionStage};
 use crate::track::result::{FrameResult, TrackStatus};
 use nalgebra::Vector2;
 use opencv::core::{self, Mat, Point, Rect, Scalar, Size};
@@ -283,6 +283,12 @@ fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> Result<
     } else if let Some((n, k)) = r.premise.as_ref().and_then(|p| p.withheld) {
         // Verified, but the claim withheld since a disputed or vetoed detection.
         groups.push(vec![format!("verified {n} of {k} in a row to claim")]);
+    }
+    // A camera motion the fine stage did not measure is not held to the set's bound.
+    match r.camera.stage {
+        MotionStage::Fine => {}
+        MotionStage::Coarse => groups.push(vec!["camera motion: coarse stage only".to_string()]),
+        MotionStage::Held => groups.push(vec!["camera motion: not measured".to_string()]),
     }
     match &r.estimate {
         Some(e) => {
@@ -570,6 +576,17 @@ mod tests {
         let lines = hud_lines(&r, 600, &mut chars).unwrap();
         assert_eq!(lines.len(), plain.len() + 1);
         assert_eq!(lines[1], ("verified 1 of 2 in a row to claim".to_string(), false), "{lines:?}");
+        // A camera motion the fine stage did not measure says so, on a line of its own.
+        r.premise = Some(PremiseReport::default());
+        for (stage, line) in [
+            (MotionStage::Coarse, "camera motion: coarse stage only"),
+            (MotionStage::Held, "camera motion: not measured"),
+        ] {
+            r.camera.stage = stage;
+            let lines = hud_lines(&r, 600, &mut chars).unwrap();
+            assert_eq!(lines.len(), plain.len() + 1);
+            assert_eq!(lines[1], (line.to_string(), false), "{lines:?}");
+        }
     }
 
     /// The HUD's panel dims the frame top left, unless the target is there: then bottom left,
