@@ -436,8 +436,17 @@ pub struct TrackingConfig {
     /// (`withhold_verified_frames` in a row); `update`: vouched for as any unverified detection
     /// (the release before); `give_up`: until a restart.
     pub colour_vetoed: Disputed,
-    /// A withheld claim (`disputed` or `colour_vetoed` = "withhold") resumes once this many
-    /// verified detections in a row have updated the set (at least 1: the first).
+    /// What the claim does on a frame whose camera motion only the coarse stage measured, or
+    /// neither ([`crate::geometry::MotionStage`]): the set's bound holds the camera motion's
+    /// error to `filter.ego_bound_px`, and only the fine stage's estimate is held to it.
+    /// `withhold` (the default): the set is not vouched for (`uncertain`) from that frame until
+    /// verified detections update it again (`withhold_verified_frames` in a row); `update`:
+    /// vouched for as any other frame (the release before); `give_up`: until a restart. A
+    /// restart on such a frame starts the set in its own frame's coordinates and is vouched for.
+    pub unmeasured_camera: Disputed,
+    /// A withheld claim (`disputed`, `colour_vetoed` or `unmeasured_camera` = "withhold")
+    /// resumes once this many verified detections in a row have updated the set (at least 1:
+    /// the first).
     pub withhold_verified_frames: u32,
     /// The colour extent (vision::extent): when the target's colours clearly fill a box around
     /// the detection, the update uses the smallest strip holding both the detection ± σ and the
@@ -494,6 +503,7 @@ impl Default for TrackingConfig {
             colour_veto_coasts: false,
             colour_veto_sigma_factor: 1.0,
             colour_vetoed: Disputed::Withhold,
+            unmeasured_camera: Disputed::Withhold,
             withhold_verified_frames: 2,
             extent_check: true,
             anchor_dispute_min_score: 0.4,

@@ -299,11 +299,14 @@ pub struct Lifecycle {
     /// The set grew past `lost_area_ratio` box areas (`too_large_set = "uncertain"`): uncertain
     /// until a restart, which needs a re-acquisition's evidence.
     adrift: bool,
-    /// A disputed or colour-vetoed detection updated the set (`tracking.disputed`,
-    /// `tracking.colour_vetoed` = "withhold"): nothing is vouched for until
-    /// `withhold_verified_frames` verified detections in a row update it again, or a restart.
-    /// Holds how many have so far.
+    /// A disputed or colour-vetoed detection updated the set, or a frame's camera motion was not
+    /// measured to its bound (`tracking.disputed`, `colour_vetoed`, `unmeasured_camera` =
+    /// "withhold"): nothing is vouched for until `withhold_verified_frames` verified detections
+    /// in a row update it again, or a restart. Holds how many have so far.
     withheld: Option<u32>,
+    /// Whether this frame's camera motion is held to `filter.ego_bound_px`
+    /// ([`Self::set_camera_measured`]).
+    camera_measured: bool,
     /// This frame's gate (image px), from [`Self::predict`].
     gate: Option<Gate>,
     /// The detector's box axes against the image's ([`Self::set_box_angle`]).
@@ -351,6 +354,7 @@ impl Lifecycle {
             outliers: 0,
             adrift: false,
             withheld: None,
+            camera_measured: true,
             gate: None,
             box_angle: 0.0,
             box_size: (0.0, 0.0),
@@ -550,6 +554,7 @@ impl Lifecycle {
             c.apply(None, sigma, false)?;
         }
         self.give_up_if_too_large(view);
+        self.unmeasured_camera(TrackStatus::Coast);
         let mut status = if self.premise.uncertain(&self.cfg.tracking) || self.withheld.is_some() {
             TrackStatus::Uncertain
         } else {
@@ -660,6 +665,7 @@ impl Lifecycle {
                 step = s;
             }
         }
+        self.unmeasured_camera(step.status);
         // The detector's doubt after this frame (a ratio; `doubt` above is its bound in px).
         let reported = fe.size_doubt();
         if strong {
@@ -690,6 +696,26 @@ impl Lifecycle {
             step.status = TrackStatus::Lost;
         }
         Ok(step)
+    }
+
+    /// Whether the frame about to be stepped has its camera motion held to the stated bound
+    /// (`filter.ego_bound_px`): only the fine stage's estimate is ([`crate::geometry::MotionStage`]).
+    pub fn set_camera_measured(&mut self, measured: bool) {
+        self.camera_measured = measured;
+    }
+
+    /// On a frame whose camera motion was not measured to its bound, after the step's `status`:
+    /// the set, carried into this frame by that motion, may have left the target by its error
+    /// (`tracking.unmeasured_camera`). A restart starts a new set in this frame's coordinates.
+    fn unmeasured_camera(&mut self, status: TrackStatus) {
+        if self.camera_measured || !self.active() || matches!(status, TrackStatus::Reset | TrackStatus::Init) {
+            return;
+        }
+        match self.cfg.tracking.unmeasured_camera {
+            Disputed::Update => {}
+            Disputed::Withhold => self.withheld = Some(0),
+            Disputed::GiveUp => self.premise.give_up(&self.cfg.tracking),
+        }
     }
 
     /// A clear colour extent of `size` (px) was seen: its sides over the tracked box's are held
@@ -1984,6 +2010,81 @@ mod tests {
         let (give_up, _, back, starts, ..) = run(Disputed::GiveUp, 2, &[true]);
         assert!(give_up[2..].iter().all(|p| p.0 == Uncertain), "{give_up:?}");
         assert_eq!((back, starts), (vec![Reset], 2), "given up: only a restart claims it again");
+    }
+
+    /// A camera motion the fine stage did not measure carries its error into the set: the
+    /// camera pans 5 px a frame past a standing car, and on frame 25 the measured motion is 30 px
+    /// off (the coarse stage alone was up to 28 px off on the aerial clips), so from then on the
+    /// car appears 30 px from where the set, settled on a car standing still, has it (a 15 px
+    /// error the set's slack still absorbs). Under `"update"`
+    /// the set cannot follow a jump the process bound rules out, and claims the old place, which
+    /// misses the car, until the outliers restart it. Under `"withhold"` (the default) nothing is
+    /// claimed from that frame until a restart or two verified updates in a row; the sets are
+    /// the same. Under `"give_up"` only a restart claims again. A restart on an unmeasured frame
+    /// is a new set, and is claimed.
+    #[test]
+    fn a_frame_whose_camera_motion_was_not_measured_is_not_vouched_for() {
+        use TrackStatus::*;
+        const FRAMES: u32 = 40;
+        const BAD: u32 = 25;
+        let car = Vector2::new(300.0, 200.0);
+        // `error` px of camera-motion error from frame BAD on; `unmeasured`: the frames whose
+        // motion the fine stage did not measure.
+        let run = |rule: Disputed, error: f64, unmeasured: &[u32]| {
+            let mut cfg = Config::default();
+            cfg.tracking.unmeasured_camera = rule;
+            let mut fe = Script { verify: true, colour: Some(0.2), ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, car.x, car.y);
+            let mut out = Vec::new();
+            for k in 1..=FRAMES {
+                let pan = 5.0 * k as f64;
+                let off = if k >= BAD { error } else { 0.0 };
+                let v = View::new(Affine2::translation(pan + off, 0.0), 640.0, 480.0);
+                let seen = Vector2::new(car.x - pan, car.y);
+                lc.set_camera_measured(!unmeasured.contains(&k));
+                let s = frame(&mut lc, &mut fe, &v, vec![det(seen.x, seen.y)]);
+                let (est, _) = lc.estimates(s.status, &v);
+                let e = est.expect("a set every frame");
+                let held = e.ellipse_in_image.radial_distance_outside(&seen) <= 1e-6;
+                out.push((s.status, held, e.ellipse_in_image.centre));
+            }
+            out
+        };
+        type Run = [(TrackStatus, bool, Vector2<f64>)];
+        let claims = |o: &Run| o.iter().map(|p| p.0.vouches()).collect::<Vec<_>>();
+        let missed = |o: &Run| o.iter().any(|&(st, held, _)| st.vouches() && !held);
+        let bad = BAD as usize - 1;
+        // Taken as measured to the bound, 30 px off: a frame vouches for a set that misses the car.
+        let update = run(Disputed::Update, 30.0, &[BAD]);
+        assert!(!missed(&update[..bad]), "{update:?}");
+        assert!(missed(&update), "the error is claimed: {update:?}");
+        let restart = update.iter().position(|p| p.0 == Reset).expect("the outliers restart the set");
+        assert!(restart > bad, "{update:?}");
+        let withhold = run(Disputed::Withhold, 30.0, &[BAD]);
+        assert!(!missed(&withhold), "nothing claimed misses the car: {withhold:?}");
+        assert_eq!(withhold.iter().position(|p| p.0 == Reset), Some(restart), "{withhold:?}");
+        assert!(withhold[bad..restart].iter().all(|p| p.0 == Uncertain), "{withhold:?}");
+        assert!(withhold[restart..].iter().all(|p| p.0.vouches()), "a restart is a new set: {withhold:?}");
+        let same = update.iter().zip(&withhold).all(|(a, b)| (a.2 - b.2).norm() < 1e-9);
+        assert!(same, "withholding the claim leaves the sets as they were");
+        // No error at all: withheld on the unmeasured frame and on the first verified update
+        // after it, claimed on the second; with every frame measured, claimed throughout.
+        let mut expected = vec![true; FRAMES as usize];
+        expected[bad] = false;
+        expected[bad + 1] = false;
+        assert_eq!(claims(&run(Disputed::Withhold, 0.0, &[BAD])), expected);
+        assert_eq!(claims(&run(Disputed::Withhold, 0.0, &[])), vec![true; FRAMES as usize]);
+        assert_eq!(claims(&run(Disputed::Update, 0.0, &[BAD])), vec![true; FRAMES as usize]);
+        // Unmeasured again before the claim resumed: the count starts again.
+        let twice = claims(&run(Disputed::Withhold, 0.0, &[BAD, BAD + 1]));
+        assert_eq!(twice[bad..bad + 4], [false, false, false, true]);
+        // Given up: claimed again only once a restart starts a new set.
+        let give_up = run(Disputed::GiveUp, 30.0, &[BAD]);
+        assert!(give_up[bad..restart].iter().all(|p| p.0 == Uncertain), "{give_up:?}");
+        assert_eq!(give_up[restart].0, Reset, "{give_up:?}");
+        // A restart on an unmeasured frame is claimed.
+        let on_restart = run(Disputed::Withhold, 30.0, &[BAD, restart as u32 + 1]);
+        assert_eq!(on_restart[restart].0, Reset, "{on_restart:?}");
     }
 
     /// Once uncertain, the set no longer tells the target from a detector that drifted: the
