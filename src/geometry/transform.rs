@@ -75,14 +75,16 @@ impl CameraMotion {
 /// How a frame's camera motion was measured (`cam_stage` in `--csv-extra`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum MotionStage {
-    /// The fine stage's background patches agreed on it, or there is nothing to measure (the
-    /// first frame, a camera stated still): held to `filter.ego_bound_px`.
+    /// The median shift of at least three background patches the fine stage found again at
+    /// full resolution, or nothing to measure (the first frame, a camera stated still): held to
+    /// `filter.ego_bound_px`.
     #[default]
     Fine,
     /// The fine stage found too few patches; the coarse stage's phase correlation alone, on the
     /// shrunk frame. Where both stages ran on the aerial clips, it differed from the fine one by
-    /// 0.5–3 px (median) and up to 8.5 px; on the frames it was used alone, a wider fine search
-    /// placed it 12–16 px off (median) and up to 28 px: far beyond the stated bound.
+    /// 0.5–2.8 px (median per run) and up to 8.5 px; on the frames it was used alone, a wider
+    /// fine search placed it 12–16 px off (median, clean clips) and up to 28 px: far beyond the
+    /// stated bound (README, "A frame whose camera motion was not measured").
     Coarse,
     /// Neither stage measured it (the phase correlation's peak too weak): the previous frame's
     /// motion, held.
@@ -95,6 +97,7 @@ impl MotionStage {
         self == MotionStage::Fine
     }
 
+    /// Its word in `--csv-extra`'s `cam_stage`.
     pub fn as_str(self) -> &'static str {
         match self {
             MotionStage::Fine => "fine",

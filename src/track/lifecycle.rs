@@ -554,6 +554,7 @@ impl Lifecycle {
             c.apply(None, sigma, false)?;
         }
         self.give_up_if_too_large(view);
+        // A repeated frame never restarts the track: the rule applies as on a coast.
         self.unmeasured_camera(TrackStatus::Coast);
         let mut status = if self.premise.uncertain(&self.cfg.tracking) || self.withheld.is_some() {
             TrackStatus::Uncertain
@@ -2016,12 +2017,12 @@ mod tests {
     /// camera pans 5 px a frame past a standing car, and on frame 25 the measured motion is 30 px
     /// off (the coarse stage alone was up to 28 px off on the aerial clips), so from then on the
     /// car appears 30 px from where the set, settled on a car standing still, has it (a 15 px
-    /// error the set's slack still absorbs). Under `"update"`
-    /// the set cannot follow a jump the process bound rules out, and claims the old place, which
-    /// misses the car, until the outliers restart it. Under `"withhold"` (the default) nothing is
-    /// claimed from that frame until a restart or two verified updates in a row; the sets are
-    /// the same. Under `"give_up"` only a restart claims again. A restart on an unmeasured frame
-    /// is a new set, and is claimed.
+    /// error the set's slack still absorbs). Under `"update"` the set cannot follow a jump the
+    /// process bound rules out, and claims the old place, which misses the car, until the
+    /// outliers restart it. Under `"withhold"` (the default) nothing is claimed from that frame
+    /// until a restart or two verified updates in a row; the sets are the same. Under
+    /// `"give_up"` only a restart claims again. A restart on an unmeasured frame is a new set,
+    /// and is claimed.
     #[test]
     fn a_frame_whose_camera_motion_was_not_measured_is_not_vouched_for() {
         use TrackStatus::*;
