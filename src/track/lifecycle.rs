@@ -265,18 +265,33 @@ pub trait FrontEnd {
     }
 }
 
-/// The frame the lifecycle works in: its size and the camera's map to the scene.
+/// The frame the lifecycle works in: its size, the camera's map to the scene, and whether that
+/// map's step into this frame is held to the stated bound (`filter.ego_bound_px`: only the fine
+/// stage's estimate is, [`crate::geometry::MotionStage`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct View {
     pub scene_from_image: Affine2,
     pub image_from_scene: Affine2,
     pub width: f64,
     pub height: f64,
+    pub camera_measured: bool,
 }
 
 impl View {
+    /// A frame whose camera motion was measured to its bound.
     pub fn new(scene_from_image: Affine2, width: f64, height: f64) -> Self {
-        Self { scene_from_image, image_from_scene: scene_from_image.inverse().unwrap_or_default(), width, height }
+        Self {
+            scene_from_image,
+            image_from_scene: scene_from_image.inverse().unwrap_or_default(),
+            width,
+            height,
+            camera_measured: true,
+        }
+    }
+
+    /// The same frame, its camera motion measured to its bound or not.
+    pub fn with_camera_measured(self, camera_measured: bool) -> Self {
+        Self { camera_measured, ..self }
     }
 }
 
@@ -304,9 +319,6 @@ pub struct Lifecycle {
     /// "withhold"): nothing is vouched for until `withhold_verified_frames` verified detections
     /// in a row update it again, or a restart. Holds how many have so far.
     withheld: Option<u32>,
-    /// Whether this frame's camera motion is held to `filter.ego_bound_px`
-    /// ([`Self::set_camera_measured`]).
-    camera_measured: bool,
     /// This frame's gate (image px), from [`Self::predict`].
     gate: Option<Gate>,
     /// The detector's box axes against the image's ([`Self::set_box_angle`]).
@@ -354,7 +366,6 @@ impl Lifecycle {
             outliers: 0,
             adrift: false,
             withheld: None,
-            camera_measured: true,
             gate: None,
             box_angle: 0.0,
             box_size: (0.0, 0.0),
@@ -555,7 +566,7 @@ impl Lifecycle {
         }
         self.give_up_if_too_large(view);
         // A repeated frame never restarts the track: the rule applies as on a coast.
-        self.unmeasured_camera(TrackStatus::Coast);
+        self.unmeasured_camera(view, TrackStatus::Coast);
         let mut status = if self.premise.uncertain(&self.cfg.tracking) || self.withheld.is_some() {
             TrackStatus::Uncertain
         } else {
@@ -650,11 +661,7 @@ impl Lifecycle {
                     };
                     let step = self.measured(fe, view, d, u)?;
                     if let (Some(rule), TrackStatus::Update) = (against, step.status) {
-                        match rule {
-                            Disputed::Update => {}
-                            Disputed::Withhold => self.withheld = Some(0),
-                            Disputed::GiveUp => self.premise.give_up(&self.cfg.tracking),
-                        }
+                        self.doubt_the_claim(rule);
                     }
                     step
                 }
@@ -666,7 +673,7 @@ impl Lifecycle {
                 step = s;
             }
         }
-        self.unmeasured_camera(step.status);
+        self.unmeasured_camera(view, step.status);
         // The detector's doubt after this frame (a ratio; `doubt` above is its bound in px).
         let reported = fe.size_doubt();
         if strong {
@@ -699,24 +706,25 @@ impl Lifecycle {
         Ok(step)
     }
 
-    /// Whether the frame about to be stepped has its camera motion held to the stated bound
-    /// (`filter.ego_bound_px`): only the fine stage's estimate is ([`crate::geometry::MotionStage`]).
-    pub fn set_camera_measured(&mut self, measured: bool) {
-        self.camera_measured = measured;
+    /// What evidence against the claim does to it (`tracking.disputed`, `colour_vetoed`,
+    /// `unmeasured_camera`): nothing, withheld until verified updates in a row, or the set given
+    /// up until a restart.
+    fn doubt_the_claim(&mut self, rule: Disputed) {
+        match rule {
+            Disputed::Update => {}
+            Disputed::Withhold => self.withheld = Some(0),
+            Disputed::GiveUp => self.premise.give_up(&self.cfg.tracking),
+        }
     }
 
     /// On a frame whose camera motion was not measured to its bound, after the step's `status`:
     /// the set, carried into this frame by that motion, may have left the target by its error
     /// (`tracking.unmeasured_camera`). A restart starts a new set in this frame's coordinates.
-    fn unmeasured_camera(&mut self, status: TrackStatus) {
-        if self.camera_measured || !self.active() || matches!(status, TrackStatus::Reset | TrackStatus::Init) {
+    fn unmeasured_camera(&mut self, view: &View, status: TrackStatus) {
+        if view.camera_measured || !self.active() || matches!(status, TrackStatus::Reset | TrackStatus::Init) {
             return;
         }
-        match self.cfg.tracking.unmeasured_camera {
-            Disputed::Update => {}
-            Disputed::Withhold => self.withheld = Some(0),
-            Disputed::GiveUp => self.premise.give_up(&self.cfg.tracking),
-        }
+        self.doubt_the_claim(self.cfg.tracking.unmeasured_camera);
     }
 
     /// A clear colour extent of `size` (px) was seen: its sides over the tracked box's are held
@@ -2040,9 +2048,9 @@ mod tests {
             for k in 1..=FRAMES {
                 let pan = 5.0 * k as f64;
                 let off = if k >= BAD { error } else { 0.0 };
-                let v = View::new(Affine2::translation(pan + off, 0.0), 640.0, 480.0);
+                let v = View::new(Affine2::translation(pan + off, 0.0), 640.0, 480.0)
+                    .with_camera_measured(!unmeasured.contains(&k));
                 let seen = Vector2::new(car.x - pan, car.y);
-                lc.set_camera_measured(!unmeasured.contains(&k));
                 let s = frame(&mut lc, &mut fe, &v, vec![det(seen.x, seen.y)]);
                 let (est, _) = lc.estimates(s.status, &v);
                 let e = est.expect("a set every frame");

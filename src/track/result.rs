@@ -127,8 +127,9 @@ pub struct PremiseReport {
     /// it disputed a verified detection and the update's strip took that place in
     /// (premise::anchor_disputes).
     pub anchor_dispute: Option<Vector2<f64>>,
-    /// The claim is withheld after a disputed or colour-vetoed detection updated the set: the
-    /// verified updates in a row since, and how many resume it (`withhold_verified_frames`).
+    /// The claim is withheld after a disputed or colour-vetoed detection updated the set, or a
+    /// frame's camera motion was not measured to its bound: the verified updates in a row since,
+    /// and how many resume it (`withhold_verified_frames`).
     pub withheld: Option<(u32, u32)>,
 }
 

@@ -281,7 +281,8 @@ fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> Result<
     if let Some(p) = r.premise.as_ref().filter(|p| !p.verified()) {
         groups.push(vec![format!("not verified: {}", p.summary())]);
     } else if let Some((n, k)) = r.premise.as_ref().and_then(|p| p.withheld) {
-        // Verified, but the claim withheld since a disputed or vetoed detection.
+        // Verified, but the claim withheld since a disputed or vetoed detection, or a camera
+        // motion the fine stage did not measure.
         groups.push(vec![format!("verified {n} of {k} in a row to claim")]);
     }
     // A camera motion the fine stage did not measure is not held to the set's bound.
