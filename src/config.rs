@@ -305,6 +305,11 @@ pub struct EgoMotionConfig {
     pub roll_reference_px: u32,
     /// The most patches the roll is fitted to on a small frame (the cost of a match each).
     pub roll_patches_max: u32,
+    /// The fine stage's own bound on its error at the target: how far its shift is from the
+    /// similarity fitted to all its patches, evaluated at the target, plus this many standard
+    /// errors of that value. The process bound takes the larger of it and `filter.ego_bound_px`
+    /// on each frame. 0 = off (the stated bound alone, the release before).
+    pub bound_sigmas: f64,
 }
 
 impl Default for EgoMotionConfig {
@@ -320,6 +325,7 @@ impl Default for EgoMotionConfig {
             roll_patches: 12,
             roll_reference_px: 480,
             roll_patches_max: 48,
+            bound_sigmas: 3.0,
         }
     }
 }
@@ -804,6 +810,7 @@ impl EgoMotionConfig {
         c.non_negative("egomotion.target_margin_px", self.target_margin_px)?;
         c.positive("egomotion.refine_radius_px", self.refine_radius_px)?;
         c.within("egomotion.min_patch_score", self.min_patch_score, -1.0, 1.0, "-1…1")?;
+        c.non_negative("egomotion.bound_sigmas", self.bound_sigmas)?;
         if self.max_width_px < 32 {
             return Err(c.bad("egomotion.max_width_px", "must be at least 32".into()));
         }

@@ -463,6 +463,7 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "anchor_dx",
         "anchor_dy",
         "cam_stage",
+        "cam_bound_px",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);
@@ -495,6 +496,9 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         // The camera motion's stage: the synthetic pan's textured background is always measured
         // by the fine stage (the first frame has nothing to measure).
         assert_eq!(&r[35], "fine", "{r:?}");
+        // Its own bound: the pan moves the whole synthetic background alike, so the patches
+        // agree to well under the stated 0.5 px.
+        assert!(num(&r[36]).is_some_and(|b| (0.0..0.5).contains(&b)), "{r:?}");
         // The size doubt, a positive ratio on every frame with a track, none without one.
         match &r[2] {
             "lost" => assert_eq!(&r[32], "", "{r:?}"),

@@ -275,4 +275,11 @@ impl<const N: usize, const M: usize> TrackFilter<N, M> {
         self.filter.set_dynamics(from);
         self.restart();
     }
+
+    /// Replaces the process bound alone (`from`'s Q; A must be the model's own): a coast goes
+    /// on, its accumulated noise holding each step's own bound.
+    pub fn set_process_noise(&mut self, from: &LinearModel<N, M>) {
+        debug_assert_eq!(self.filter.model().A, from.A, "the same dynamics");
+        self.filter.inner_mut().model_mut().Q = from.Q;
+    }
 }

@@ -58,6 +58,10 @@ pub struct CameraMotion {
     /// Which stage measured `image_from_prev`: only the fine stage's is held to the stated
     /// camera-motion bound (`filter.ego_bound_px`).
     pub stage: MotionStage,
+    /// The fine stage's own bound on the error of `image_from_prev` at the target, px per axis,
+    /// from its patches' agreement (`egomotion.bound_sigmas`; 0 when not measured or not asked
+    /// for). The filter's process bound takes the larger of it and `filter.ego_bound_px`.
+    pub bound_px: f64,
 }
 
 impl CameraMotion {
@@ -68,6 +72,7 @@ impl CameraMotion {
             scene_from_image: Affine2::identity(),
             roll_rad: 0.0,
             stage: MotionStage::Fine,
+            bound_px: 0.0,
         }
     }
 }

@@ -46,8 +46,9 @@ pub const CSV_HEADER: [&str; 20] = [
 /// doubt after the frame (empty without an active track), where the anchor placed the
 /// target when it disputed a verified detection and the strip took that place in (image px
 /// from the detection's centre; empty otherwise), and which stage measured the camera's motion
-/// (`fine`, `coarse` or `held`: [`crate::geometry::MotionStage`]).
-pub const CSV_EXTRA: [&str; 16] = [
+/// (`fine`, `coarse` or `held`: [`crate::geometry::MotionStage`]) and the fine stage's own bound
+/// on its error at the target (px; 0 when not measured: [`crate::geometry::CameraMotion::bound_px`]).
+pub const CSV_EXTRA: [&str; 17] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -64,6 +65,7 @@ pub const CSV_EXTRA: [&str; 16] = [
     "anchor_dx",
     "anchor_dy",
     "cam_stage",
+    "cam_bound_px",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -140,6 +142,7 @@ impl ResultSink for CsvSink {
             rec.push(opt(p.and_then(|p| p.anchor_dispute.map(|a| a.x)), 2));
             rec.push(opt(p.and_then(|p| p.anchor_dispute.map(|a| a.y)), 2));
             rec.push(r.camera.stage.as_str().to_string());
+            rec.push(num(r.camera.bound_px, 3));
         }
         self.inner.write_record(&rec)?;
         Ok(())

@@ -165,14 +165,15 @@ macro_rules! with_track {
 }
 
 /// The constant-velocity and constant-acceleration models for a time step of `dt` s.
-fn cv_model(cfg: &Config, dt: f64) -> LinearModel<4, 2> {
+/// The camera motion's error is held to `ego_px` (at least `filter.ego_bound_px`).
+fn cv_model(cfg: &Config, dt: f64, ego_px: f64) -> LinearModel<4, 2> {
     let f = &cfg.filter;
-    model::constant_velocity_2d(dt, f.accel_bound_px_s2, f.ego_bound_px, f.sigma_px)
+    model::constant_velocity_2d(dt, f.accel_bound_px_s2, ego_px, f.sigma_px)
 }
 
-fn ca_model(cfg: &Config, dt: f64) -> LinearModel<6, 2> {
+fn ca_model(cfg: &Config, dt: f64, ego_px: f64) -> LinearModel<6, 2> {
     let f = &cfg.filter;
-    model::constant_acceleration_2d(dt, f.jerk_bound_px_s3, f.ego_bound_px, f.sigma_px)
+    model::constant_acceleration_2d(dt, f.jerk_bound_px_s3, ego_px, f.sigma_px)
 }
 
 /// The configured filter of `kind` for a model, which must be valid.
@@ -192,19 +193,31 @@ impl AnyTrack {
                     verified: f.tight_ellipse_verified_min_side_px,
                     joint: f.tight_ellipse_joint_cut,
                 });
+        let ego = f.ego_bound_px;
         Ok(match f.model {
-            MotionModel::ConstantVelocity => AnyTrack::Cv(Track::new(filter_for(cfg, kind, cv_model(cfg, dt))?, tight)),
+            MotionModel::ConstantVelocity => {
+                AnyTrack::Cv(Track::new(filter_for(cfg, kind, cv_model(cfg, dt, ego))?, tight))
+            }
             MotionModel::ConstantAcceleration => {
-                AnyTrack::Ca(Track::new(filter_for(cfg, kind, ca_model(cfg, dt))?, tight))
+                AnyTrack::Ca(Track::new(filter_for(cfg, kind, ca_model(cfg, dt, ego))?, tight))
             }
         })
     }
 
     /// Replaces the dynamics for a time step of `dt` s (a variable-frame-rate source).
-    fn set_dt(&mut self, cfg: &Config, dt: f64) {
+    fn set_dt(&mut self, cfg: &Config, dt: f64, ego_px: f64) {
         match self {
-            AnyTrack::Cv(t) => t.filter.set_dynamics(&cv_model(cfg, dt)),
-            AnyTrack::Ca(t) => t.filter.set_dynamics(&ca_model(cfg, dt)),
+            AnyTrack::Cv(t) => t.filter.set_dynamics(&cv_model(cfg, dt, ego_px)),
+            AnyTrack::Ca(t) => t.filter.set_dynamics(&ca_model(cfg, dt, ego_px)),
+        }
+    }
+
+    /// Replaces the process bound for this frame's camera-motion bound `ego_px`, the time step
+    /// kept (a coast goes on: its accumulated noise holds each step's own bound).
+    fn set_ego_bound(&mut self, cfg: &Config, dt: f64, ego_px: f64) {
+        match self {
+            AnyTrack::Cv(t) => t.filter.set_process_noise(&cv_model(cfg, dt, ego_px)),
+            AnyTrack::Ca(t) => t.filter.set_process_noise(&ca_model(cfg, dt, ego_px)),
         }
     }
 
@@ -275,6 +288,9 @@ pub struct View {
     pub width: f64,
     pub height: f64,
     pub camera_measured: bool,
+    /// The camera motion's own error bound for this frame, px per axis (0: none measured; the
+    /// process bound takes the larger of it and `filter.ego_bound_px`).
+    pub camera_bound_px: f64,
 }
 
 impl View {
@@ -286,12 +302,18 @@ impl View {
             width,
             height,
             camera_measured: true,
+            camera_bound_px: 0.0,
         }
     }
 
     /// The same frame, its camera motion measured to its bound or not.
     pub fn with_camera_measured(self, camera_measured: bool) -> Self {
         Self { camera_measured, ..self }
+    }
+
+    /// The same frame, its camera motion's own error bound `px` (per axis).
+    pub fn with_camera_bound(self, px: f64) -> Self {
+        Self { camera_bound_px: px, ..self }
     }
 }
 
@@ -344,6 +366,9 @@ pub struct Lifecycle {
     /// The previous frame's time and the time step the model is built for, s.
     last_time_s: Option<f64>,
     dt: f64,
+    /// The camera motion's error bound the process bound is built for, px: the larger of
+    /// `filter.ego_bound_px` and the frame's own ([`View::camera_bound_px`]).
+    ego_px: f64,
     /// This frame's predicted position set (scene px), between `predict` and `step`.
     predicted_scene: Option<Ellipse2>,
 }
@@ -379,6 +404,7 @@ impl Lifecycle {
             strip: None,
             last_time_s: None,
             dt: 1.0 / fps,
+            ego_px: cfg.filter.ego_bound_px,
             predicted_scene: None,
         })
     }
@@ -449,9 +475,9 @@ impl Lifecycle {
         let Some(dt) = prev.map(|p| time_s - p).filter(|d| d.is_finite() && *d > 0.0) else { return };
         if (dt - self.dt).abs() > 0.01 * self.dt {
             self.dt = dt;
-            self.track.set_dt(&self.cfg, dt);
+            self.track.set_dt(&self.cfg, dt, self.ego_px);
             if let Some(c) = self.compare.as_mut() {
-                c.set_dt(&self.cfg, dt);
+                c.set_dt(&self.cfg, dt, self.ego_px);
             }
         }
     }
@@ -536,6 +562,14 @@ impl Lifecycle {
     /// where a detection can be consistent with it.
     pub fn predict(&mut self, view: &View) -> Result<(Ellipse2, Gate)> {
         let sigma = self.sigma();
+        let ego = self.cfg.filter.ego_bound_px.max(view.camera_bound_px);
+        if ego != self.ego_px {
+            self.ego_px = ego;
+            self.track.set_ego_bound(&self.cfg, self.dt, ego);
+            if let Some(c) = self.compare.as_mut() {
+                c.set_ego_bound(&self.cfg, self.dt, ego);
+            }
+        }
         self.track.predict()?;
         if let Some(c) = self.compare.as_mut() {
             c.predict()?;
@@ -2094,6 +2128,49 @@ mod tests {
         // A restart on an unmeasured frame is claimed.
         let on_restart = run(Disputed::Withhold, 30.0, &[BAD, restart as u32 + 1]);
         assert_eq!(on_restart[restart].0, Reset, "{on_restart:?}");
+    }
+
+    /// A camera-motion error within the frame's own bound keeps the guarantee. A camera pans
+    /// 5 px a frame past a standing car, seen every frame; on frame 20 the measured motion is
+    /// 16 px off. Held to the stated 0.5 px alone, that frame's set vouches for a place the car
+    /// is not (the detection lands at the predicted set's edge, 12 px gives a set that still
+    /// holds it, 20 px an outlier); with the frame's own bound of 16 px, every set holds the car,
+    /// and the frames before (own bound 0) are as without it.
+    #[test]
+    fn a_camera_error_within_the_frames_own_bound_is_held() {
+        const FRAMES: u32 = 30;
+        const BAD: u32 = 20;
+        const ERROR: f64 = 16.0;
+        let car = Vector2::new(300.0, 200.0);
+        let run = |own_bound: f64| {
+            let cfg = Config::default();
+            let mut fe = Script { verify: true, colour: Some(0.2), ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, car.x, car.y);
+            let mut out = Vec::new();
+            for k in 1..=FRAMES {
+                let pan = 5.0 * k as f64;
+                let (error, bound) = match k.cmp(&BAD) {
+                    std::cmp::Ordering::Less => (0.0, 0.0),
+                    std::cmp::Ordering::Equal => (ERROR, own_bound),
+                    std::cmp::Ordering::Greater => (ERROR, 0.0),
+                };
+                let v = View::new(Affine2::translation(pan + error, 0.0), 640.0, 480.0).with_camera_bound(bound);
+                let seen = Vector2::new(car.x - pan, car.y);
+                let s = frame(&mut lc, &mut fe, &v, vec![det(seen.x, seen.y)]);
+                let (est, _) = lc.estimates(s.status, &v);
+                let e = est.expect("a set every frame");
+                let held = e.ellipse_in_image.radial_distance_outside(&seen) <= 1e-6;
+                out.push((s.status, held, e.ellipse_in_image.centre));
+            }
+            out
+        };
+        let bad = BAD as usize - 1;
+        let stated = run(0.0);
+        let own = run(ERROR);
+        assert!(stated[bad].0.vouches() && !stated[bad].1, "the error is claimed: {stated:?}");
+        assert!(own.iter().all(|&(st, held, _)| !st.vouches() || held), "{own:?}");
+        assert_eq!(own[bad].0, TrackStatus::Update, "still claimed: {own:?}");
+        assert_eq!(stated[..bad], own[..bad], "the frames before are unchanged");
     }
 
     /// Once uncertain, the set no longer tells the target from a detector that drifted: the

@@ -117,8 +117,9 @@ impl Tracker {
 
         // Camera motion, leaving out where the target is expected.
         let camera: CameraMotion = self.ego.update(&self.grey, self.last_box.as_ref())?;
-        let view =
-            View::new(camera.scene_from_image, fw as f64, fh as f64).with_camera_measured(camera.stage.measured());
+        let view = View::new(camera.scene_from_image, fw as f64, fh as f64)
+            .with_camera_measured(camera.stage.measured())
+            .with_camera_bound(camera.bound_px);
         let grey = std::mem::take(&mut self.grey);
         let input = DetectInput {
             bgr: img,

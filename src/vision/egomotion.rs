@@ -135,14 +135,15 @@ impl EgoMotion {
             (None, true) => MotionStage::Coarse,
             (None, false) => MotionStage::Held,
         };
-        let ((dx, dy), roll_rad) = fine.unwrap_or((coarse, 0.0));
+        let Fine { shift: (dx, dy), roll_rad, bound_px } =
+            fine.unwrap_or(Fine { shift: coarse, roll_rad: 0.0, bound_px: 0.0 });
         grey.copy_to(&mut self.prev_full).cv("ego-motion: remembering the frame")?;
         self.last_shift = (dx, dy);
         std::mem::swap(&mut self.prev, &mut self.cur);
         let image_from_prev = Affine2::translation(dx, dy);
         // A pixel p of this frame was at p − d in the previous one.
         self.scene_from_image = self.scene_from_image.compose(&image_from_prev.inverse().unwrap_or_default());
-        Ok(CameraMotion { image_from_prev, scene_from_image: self.scene_from_image, roll_rad, stage })
+        Ok(CameraMotion { image_from_prev, scene_from_image: self.scene_from_image, roll_rad, stage, bound_px })
     }
 
     /// Shrinks `grey` by powers of two to at most `max_width_px` (even sizes keep the FFT fast)
@@ -232,13 +233,7 @@ impl EgoMotion {
     /// Fine stage: median shift of the most textured background patches, found again by NCC
     /// within `refine_radius_px` of `coarse`, and the roll their shifts show ([`roll`]). `None`
     /// when fewer than three patches agree.
-    fn refine(
-        &mut self,
-        grey: &Mat,
-        coarse: (f64, f64),
-        exclude: Option<&BBox>,
-        radius: f64,
-    ) -> Result<Option<((f64, f64), f64)>> {
+    fn refine(&mut self, grey: &Mat, coarse: (f64, f64), exclude: Option<&BBox>, radius: f64) -> Result<Option<Fine>> {
         let n_patches = self.cfg.refine_patches as usize;
         if n_patches == 0 || self.prev_full.empty() {
             return Ok(None);
@@ -271,8 +266,15 @@ impl EgoMotion {
         if shifts_x.len() < MIN_AGREEING_PATCHES {
             return Ok(None);
         }
-        let roll = roll(&moved);
-        Ok(Some(((median(&mut shifts_x), median(&mut shifts_y)), roll)))
+        let sim = Similarity::fit(&moved);
+        let shift = (median(&mut shifts_x), median(&mut shifts_y));
+        let bound_px = match exclude {
+            Some(b) if self.cfg.bound_sigmas > 0.0 => {
+                motion_bound(sim.as_ref(), shift, b.centre(), &shifts_x, &shifts_y, self.cfg.bound_sigmas)
+            }
+            _ => 0.0,
+        };
+        Ok(Some(Fine { shift, roll_rad: roll(sim.as_ref()), bound_px }))
     }
 
     /// Candidate patches of the previous frame on a grid, inside the frame in both images at
@@ -318,6 +320,43 @@ impl EgoMotion {
             return Ok(None);
         }
         Ok(Some(((cx - r + loc.x) as f64 + fx, (cy - r + loc.y) as f64 + fy)))
+    }
+}
+
+/// The fine stage's measurement: the shift where the target is, the roll, and the bound on the
+/// shift's error it shows (px per axis; 0 when not asked for).
+struct Fine {
+    shift: (f64, f64),
+    roll_rad: f64,
+    bound_px: f64,
+}
+
+/// How far the camera motion `shift` (the median of the patches nearest the target, at
+/// `target`) may be from the ground's true motion at the target, by the patches' own evidence:
+/// its distance from the similarity fitted to all of them, evaluated at the target (a roll, a
+/// zoom or a perspective the patches' median does not follow), plus `sigmas` standard errors of
+/// that fitted value (the patches' scatter about the fit, and how far the target is from their
+/// centre). Without a fit (too few patches), `sigmas` standard errors of the median of the
+/// nearest ones (1.2533 × their spread about it ÷ √n). Per axis, the larger.
+fn motion_bound(
+    sim: Option<&Similarity>,
+    shift: (f64, f64),
+    target: (f64, f64),
+    xs: &[f64],
+    ys: &[f64],
+    sigmas: f64,
+) -> f64 {
+    match sim {
+        Some(s) => {
+            let ((fx, fy), se) = s.shift_at(target);
+            (shift.0 - fx).abs().max((shift.1 - fy).abs()) + sigmas * se
+        }
+        None => {
+            let n = xs.len() as f64;
+            let ss: f64 = xs.iter().zip(ys).map(|(x, y)| (x - shift.0).powi(2) + (y - shift.1).powi(2)).sum();
+            let spread = (ss / (2.0 * n - 2.0).max(1.0)).max(ROLL_MIN_SPREAD_PX.powi(2)).sqrt();
+            sigmas * 1.2533 * spread / n.sqrt()
+        }
     }
 }
 
@@ -390,8 +429,8 @@ fn rank_candidates(cands: &mut Vec<(f64, Rect)>, exclude: Option<&BBox>) {
     }
 }
 
-/// The image's roll (radians, from +x towards +y) shown by patches found again at `(centre,
-/// shift)`: a similarity (turn, scale, translation) fitted to their shifts by iteratively
+/// The image's roll (radians, from +x towards +y) shown by the similarity fitted to the patches
+/// found again ([`Similarity::fit`]): a similarity (turn, scale, translation) fitted to their shifts by iteratively
 /// reweighted least squares (Tukey's biweight, starting from the median shift, so a few patches
 /// on a moving object or a fixed screen inset carry no weight), in its linear form
 /// `shift = t + a·u + b·u⊥` about the weighted centre (`u` a patch's offset from it, `u⊥` that
@@ -399,55 +438,93 @@ fn rank_candidates(cands: &mut Vec<(f64, Rect)>, exclude: Option<&BBox>) {
 /// not a turn. 0 unless clearly measured: at least `ROLL_MIN_PATCHES` patches with weight, `b`
 /// at least `ROLL_SIGNIFICANCE` standard errors from 0 (the weighted residuals' spread over the
 /// patches' spread), and a roll of at least `ROLL_MIN_RAD`.
-fn roll(moved: &[Moved]) -> f64 {
-    let mut xs: Vec<f64> = moved.iter().map(|m| m.shift.0).collect();
-    let mut ys: Vec<f64> = moved.iter().map(|m| m.shift.1).collect();
-    let t0 = (median(&mut xs), median(&mut ys));
-    let residual = |m: &Moved, fit: &Fit| {
-        let (ux, uy) = (m.at.0 - fit.cx, m.at.1 - fit.cy);
-        let (px, py) = (fit.t.0 + fit.a * ux - fit.b * uy, fit.t.1 + fit.b * ux + fit.a * uy);
-        (m.shift.0 - px).hypot(m.shift.1 - py)
-    };
-    let mut fit = Fit { cx: 0.0, cy: 0.0, t: t0, a: 0.0, b: 0.0 };
-    let mut w = vec![1.0; moved.len()];
-    let mut se_b = f64::INFINITY;
-    for _ in 0..ROLL_ITERATIONS {
-        let r: Vec<f64> = moved.iter().map(|m| residual(m, &fit)).collect();
-        let spread = (1.4826 * median(&mut r.clone())).max(ROLL_MIN_SPREAD_PX);
-        let c = TUKEY_C * spread;
-        for (wi, ri) in w.iter_mut().zip(&r) {
-            *wi = if *ri < c { (1.0 - (*ri / c).powi(2)).powi(2) } else { 0.0 };
+fn roll(sim: Option<&Similarity>) -> f64 {
+    match sim {
+        Some(s) if s.fit.b.abs() >= ROLL_SIGNIFICANCE * s.se_b() => {
+            let phi = s.fit.b.atan2(1.0 + s.fit.a);
+            if phi.abs() >= ROLL_MIN_RAD {
+                phi
+            } else {
+                0.0
+            }
         }
-        let sw: f64 = w.iter().sum();
-        if w.iter().filter(|&&v| v > 0.0).count() < ROLL_MIN_PATCHES || sw <= 0.0 {
-            return 0.0;
-        }
-        let mean = |f: fn(&Moved) -> f64| moved.iter().zip(&w).map(|(m, wi)| wi * f(m)).sum::<f64>() / sw;
-        let (cx, cy) = (mean(|m| m.at.0), mean(|m| m.at.1));
-        // About the weighted centre, t is the weighted mean shift and (a, b) decouple from it.
-        let (tx, ty) = (mean(|m| m.shift.0), mean(|m| m.shift.1));
-        let (mut suu, mut sa, mut sb) = (0.0, 0.0, 0.0);
-        for (m, wi) in moved.iter().zip(&w) {
-            let (ux, uy) = (m.at.0 - cx, m.at.1 - cy);
-            let (ex, ey) = (m.shift.0 - tx, m.shift.1 - ty);
-            suu += wi * (ux * ux + uy * uy);
-            sa += wi * (ux * ex + uy * ey);
-            sb += wi * (ux * ey - uy * ex);
-        }
-        if suu <= 0.0 {
-            return 0.0;
-        }
-        fit = Fit { cx, cy, t: (tx, ty), a: sa / suu, b: sb / suu };
-        // Residual variance per coordinate (4 parameters fitted), weighted.
-        let rss: f64 = moved.iter().zip(&w).map(|(m, wi)| wi * residual(m, &fit).powi(2)).sum();
-        let dof = (2.0 * sw - 4.0).max(1.0);
-        se_b = (rss / dof).max(ROLL_MIN_SPREAD_PX.powi(2)).sqrt() / suu.sqrt();
+        _ => 0.0,
     }
-    let phi = fit.b.atan2(1.0 + fit.a);
-    if fit.b.abs() >= ROLL_SIGNIFICANCE * se_b && phi.abs() >= ROLL_MIN_RAD {
-        phi
-    } else {
-        0.0
+}
+
+/// A similarity fitted to the patches' shifts (see [`roll`]), with what its standard errors need.
+struct Similarity {
+    fit: Fit,
+    /// The weighted residuals' spread per coordinate, px (at least `ROLL_MIN_SPREAD_PX`).
+    spread: f64,
+    /// The weights' sum and Σ w·|u|² about the weighted centre.
+    sw: f64,
+    suu: f64,
+}
+
+impl Similarity {
+    /// The fit by iteratively reweighted least squares; `None` when fewer than
+    /// `ROLL_MIN_PATCHES` patches keep a weight, or they all sit at one point.
+    fn fit(moved: &[Moved]) -> Option<Similarity> {
+        let mut xs: Vec<f64> = moved.iter().map(|m| m.shift.0).collect();
+        let mut ys: Vec<f64> = moved.iter().map(|m| m.shift.1).collect();
+        if moved.is_empty() {
+            return None;
+        }
+        let t0 = (median(&mut xs), median(&mut ys));
+        let mut fit = Fit { cx: 0.0, cy: 0.0, t: t0, a: 0.0, b: 0.0 };
+        let mut w = vec![1.0; moved.len()];
+        let mut out = None;
+        for _ in 0..ROLL_ITERATIONS {
+            let r: Vec<f64> = moved.iter().map(|m| fit.residual(m)).collect();
+            let spread = (1.4826 * median(&mut r.clone())).max(ROLL_MIN_SPREAD_PX);
+            let c = TUKEY_C * spread;
+            for (wi, ri) in w.iter_mut().zip(&r) {
+                *wi = if *ri < c { (1.0 - (*ri / c).powi(2)).powi(2) } else { 0.0 };
+            }
+            let sw: f64 = w.iter().sum();
+            if w.iter().filter(|&&v| v > 0.0).count() < ROLL_MIN_PATCHES || sw <= 0.0 {
+                return None;
+            }
+            let mean = |f: fn(&Moved) -> f64| moved.iter().zip(&w).map(|(m, wi)| wi * f(m)).sum::<f64>() / sw;
+            let (cx, cy) = (mean(|m| m.at.0), mean(|m| m.at.1));
+            // About the weighted centre, t is the weighted mean shift and (a, b) decouple from it.
+            let (tx, ty) = (mean(|m| m.shift.0), mean(|m| m.shift.1));
+            let (mut suu, mut sa, mut sb) = (0.0, 0.0, 0.0);
+            for (m, wi) in moved.iter().zip(&w) {
+                let (ux, uy) = (m.at.0 - cx, m.at.1 - cy);
+                let (ex, ey) = (m.shift.0 - tx, m.shift.1 - ty);
+                suu += wi * (ux * ux + uy * uy);
+                sa += wi * (ux * ex + uy * ey);
+                sb += wi * (ux * ey - uy * ex);
+            }
+            if suu <= 0.0 {
+                return None;
+            }
+            fit = Fit { cx, cy, t: (tx, ty), a: sa / suu, b: sb / suu };
+            // Residual variance per coordinate (4 parameters fitted), weighted.
+            let rss: f64 = moved.iter().zip(&w).map(|(m, wi)| wi * fit.residual(m).powi(2)).sum();
+            let dof = (2.0 * sw - 4.0).max(1.0);
+            let spread = (rss / dof).max(ROLL_MIN_SPREAD_PX.powi(2)).sqrt();
+            out = Some((spread, sw, suu));
+        }
+        let (spread, sw, suu) = out?;
+        Some(Similarity { fit, spread, sw, suu })
+    }
+
+    /// The standard error of the turn's coefficient `b`.
+    fn se_b(&self) -> f64 {
+        self.spread / self.suu.sqrt()
+    }
+
+    /// The fitted shift at `p` (previous frame's px) and its standard error per coordinate: the
+    /// centred parameters are uncorrelated, var t = s²/Σw per coordinate and var a = var b =
+    /// s²/Σw|u|², so var = s²·(1/Σw + |u_p|²/Σw|u|²).
+    fn shift_at(&self, p: (f64, f64)) -> ((f64, f64), f64) {
+        let f = &self.fit;
+        let (ux, uy) = (p.0 - f.cx, p.1 - f.cy);
+        let shift = (f.t.0 + f.a * ux - f.b * uy, f.t.1 + f.b * ux + f.a * uy);
+        (shift, self.spread * (1.0 / self.sw + (ux * ux + uy * uy) / self.suu).sqrt())
     }
 }
 
@@ -477,6 +554,15 @@ struct Fit {
     t: (f64, f64),
     a: f64,
     b: f64,
+}
+
+impl Fit {
+    /// How far the patch's shift is from the fitted one, px.
+    fn residual(&self, m: &Moved) -> f64 {
+        let (ux, uy) = (m.at.0 - self.cx, m.at.1 - self.cy);
+        let (px, py) = (self.t.0 + self.a * ux - self.b * uy, self.t.1 + self.b * ux + self.a * uy);
+        (m.shift.0 - px).hypot(m.shift.1 - py)
+    }
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -615,5 +701,42 @@ mod tests {
                 assert!((got - deg).abs() < 0.1 * deg.abs(), "turned {deg}°: measured {got}°");
             }
         }
+    }
+
+    /// The fine stage's own bound covers what its median misses. A view turned by 1° about its
+    /// top-left corner, the target in the bottom-right corner: the patches nearest it lie on one
+    /// side, so their median is not the motion at the target (by the turn's geometry,
+    /// q − p = R(p − c) + c + t − p), and here it is off by more than the stated 0.5 px; the
+    /// bound holds that error. A view only shifted gets a bound well under the stated one.
+    #[test]
+    fn the_motion_bound_holds_what_the_median_misses() {
+        use crate::vision::testing::{texture, turned};
+        let a = texture(320, 240, 11, 2.0);
+        let target = BBox::from_centre(290.0, 212.0, 24.0, 16.0);
+        let measure = |b: &Mat| {
+            let mut ego = EgoMotion::new(EgoMotionConfig::default());
+            ego.update(&a, Some(&target)).unwrap();
+            ego.update(b, Some(&target)).unwrap()
+        };
+        let (deg, c, t) = (1.0f64, (0.0, 0.0), (1.0, -1.0));
+        let m = measure(&turned(&a, deg, c, t));
+        assert_eq!(m.stage, MotionStage::Fine);
+        let (sn, cs) = deg.to_radians().sin_cos();
+        let p = target.centre();
+        let truth = (
+            cs * (p.0 - c.0) - sn * (p.1 - c.1) + c.0 + t.0 - p.0,
+            sn * (p.0 - c.0) + cs * (p.1 - c.1) + c.1 + t.1 - p.1,
+        );
+        let got = (m.image_from_prev.t.x, m.image_from_prev.t.y);
+        let error = (got.0 - truth.0).abs().max((got.1 - truth.1).abs());
+        assert!(error > 0.5, "the median is off by more than the stated bound: {error} px");
+        assert!(m.bound_px >= error, "bound {} px, error {error} px", m.bound_px);
+        assert!(m.bound_px < 4.0 * error, "and not far above it: {} px for {error} px", m.bound_px);
+        let shifted = measure(&turned(&a, 0.0, c, (2.0, 1.0)));
+        assert!(shifted.bound_px < 0.25, "a shift: {} px", shifted.bound_px);
+        let off = EgoMotion::new(EgoMotionConfig { bound_sigmas: 0.0, ..EgoMotionConfig::default() });
+        let mut off = off;
+        off.update(&a, Some(&target)).unwrap();
+        assert_eq!(off.update(&turned(&a, deg, c, t), Some(&target)).unwrap().bound_px, 0.0, "off");
     }
 }
