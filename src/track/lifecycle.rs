@@ -1134,6 +1134,29 @@ mod tests {
         lc.step(fe, v, candidates).unwrap()
     }
 
+    /// Per frame of a pan: the status, whether the set holds the car, and the set's centre.
+    type Panned = Vec<(TrackStatus, bool, Vector2<f64>)>;
+
+    /// A camera panning 5 px a frame past a car standing at (300, 200), detected (verified)
+    /// where it is seen on each of frames 1…`frames`; `view(k, pan)` is frame k's view (the
+    /// camera's map as measured, its true pan being `pan`).
+    fn pan_past_a_standing_car(cfg: &Config, frames: u32, view: impl Fn(u32, f64) -> View) -> Panned {
+        let car = Vector2::new(300.0, 200.0);
+        let mut fe = Script { verify: true, colour: Some(0.2), ..Default::default() };
+        let mut lc = started(cfg, &mut fe, car.x, car.y);
+        (1..=frames)
+            .map(|k| {
+                let pan = 5.0 * k as f64;
+                let v = view(k, pan);
+                let seen = Vector2::new(car.x - pan, car.y);
+                let s = frame(&mut lc, &mut fe, &v, vec![det(seen.x, seen.y)]);
+                let (est, _) = lc.estimates(s.status, &v);
+                let e = est.expect("a set every frame");
+                (s.status, e.ellipse_in_image.radial_distance_outside(&seen) <= 1e-6, e.ellipse_in_image.centre)
+            })
+            .collect()
+    }
+
     /// A car moving 2 px a frame and growing 1 px longer a frame from the box's W, the detector's
     /// W-wide box stuck on its rear end, verified: on frame k (1…`frames`) `script(k, fe, truth,
     /// length, detection)` sets the evidence first. Every frame must update; returns, per frame,
@@ -2070,28 +2093,16 @@ mod tests {
         use TrackStatus::*;
         const FRAMES: u32 = 40;
         const BAD: u32 = 25;
-        let car = Vector2::new(300.0, 200.0);
         // `error` px of camera-motion error from frame BAD on; `unmeasured`: the frames whose
         // motion the fine stage did not measure.
         let run = |rule: Disputed, error: f64, unmeasured: &[u32]| {
             let mut cfg = Config::default();
             cfg.tracking.unmeasured_camera = rule;
-            let mut fe = Script { verify: true, colour: Some(0.2), ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, car.x, car.y);
-            let mut out = Vec::new();
-            for k in 1..=FRAMES {
-                let pan = 5.0 * k as f64;
+            pan_past_a_standing_car(&cfg, FRAMES, |k, pan| {
                 let off = if k >= BAD { error } else { 0.0 };
-                let v = View::new(Affine2::translation(pan + off, 0.0), 640.0, 480.0)
-                    .with_camera_measured(!unmeasured.contains(&k));
-                let seen = Vector2::new(car.x - pan, car.y);
-                let s = frame(&mut lc, &mut fe, &v, vec![det(seen.x, seen.y)]);
-                let (est, _) = lc.estimates(s.status, &v);
-                let e = est.expect("a set every frame");
-                let held = e.ellipse_in_image.radial_distance_outside(&seen) <= 1e-6;
-                out.push((s.status, held, e.ellipse_in_image.centre));
-            }
-            out
+                View::new(Affine2::translation(pan + off, 0.0), 640.0, 480.0)
+                    .with_camera_measured(!unmeasured.contains(&k))
+            })
         };
         type Run = [(TrackStatus, bool, Vector2<f64>)];
         let claims = |o: &Run| o.iter().map(|p| p.0.vouches()).collect::<Vec<_>>();
@@ -2141,28 +2152,15 @@ mod tests {
         const FRAMES: u32 = 30;
         const BAD: u32 = 20;
         const ERROR: f64 = 16.0;
-        let car = Vector2::new(300.0, 200.0);
         let run = |own_bound: f64| {
-            let cfg = Config::default();
-            let mut fe = Script { verify: true, colour: Some(0.2), ..Default::default() };
-            let mut lc = started(&cfg, &mut fe, car.x, car.y);
-            let mut out = Vec::new();
-            for k in 1..=FRAMES {
-                let pan = 5.0 * k as f64;
+            pan_past_a_standing_car(&Config::default(), FRAMES, |k, pan| {
                 let (error, bound) = match k.cmp(&BAD) {
                     std::cmp::Ordering::Less => (0.0, 0.0),
                     std::cmp::Ordering::Equal => (ERROR, own_bound),
                     std::cmp::Ordering::Greater => (ERROR, 0.0),
                 };
-                let v = View::new(Affine2::translation(pan + error, 0.0), 640.0, 480.0).with_camera_bound(bound);
-                let seen = Vector2::new(car.x - pan, car.y);
-                let s = frame(&mut lc, &mut fe, &v, vec![det(seen.x, seen.y)]);
-                let (est, _) = lc.estimates(s.status, &v);
-                let e = est.expect("a set every frame");
-                let held = e.ellipse_in_image.radial_distance_outside(&seen) <= 1e-6;
-                out.push((s.status, held, e.ellipse_in_image.centre));
-            }
-            out
+                View::new(Affine2::translation(pan + error, 0.0), 640.0, 480.0).with_camera_bound(bound)
+            })
         };
         let bad = BAD as usize - 1;
         let stated = run(0.0);

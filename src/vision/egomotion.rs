@@ -231,8 +231,9 @@ impl EgoMotion {
     }
 
     /// Fine stage: median shift of the most textured background patches, found again by NCC
-    /// within `refine_radius_px` of `coarse`, and the roll their shifts show ([`roll`]). `None`
-    /// when fewer than three patches agree.
+    /// within `refine_radius_px` of `coarse`, the roll their shifts show ([`roll`]), and the
+    /// bound on the shift's error at the target they show ([`motion_bound`]). `None` when fewer
+    /// than three patches are found.
     fn refine(&mut self, grey: &Mat, coarse: (f64, f64), exclude: Option<&BBox>, radius: f64) -> Result<Option<Fine>> {
         let n_patches = self.cfg.refine_patches as usize;
         if n_patches == 0 || self.prev_full.empty() {
@@ -738,5 +739,32 @@ mod tests {
         let mut off = off;
         off.update(&a, Some(&target)).unwrap();
         assert_eq!(off.update(&turned(&a, deg, c, t), Some(&target)).unwrap().bound_px, 0.0, "off");
+    }
+
+    /// The bound by hand. Eight patches on a ring of radius 10 about (100, 100), all moved by
+    /// exactly (1, 1): the fit is exact, so its spread is the floor (0.05 px), Σw = 8 and
+    /// Σw|u|² = 800; at a target 20 px from the centre the standard error is
+    /// 0.05·√(1/8 + 400/800) = 0.0395 px, and with the median at (1.3, 1) the bound is
+    /// 0.3 + 3 × 0.0395. Without a fit (three patches at x shifts 1, 2, 3): the spread is
+    /// √((1 + 1)/(2·3 − 2)) = 0.7071, and three standard errors of the median 3 × 1.2533 ×
+    /// 0.7071 / √3 = 1.535 px.
+    #[test]
+    fn the_motion_bound_by_hand() {
+        let ring: Vec<Moved> = (0..8)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::FRAC_PI_4;
+                Moved { at: (100.0 + 10.0 * a.cos(), 100.0 + 10.0 * a.sin()), shift: (1.0, 1.0) }
+            })
+            .collect();
+        let sim = Similarity::fit(&ring).expect("eight patches fit");
+        let se = 0.05 * (1.0f64 / 8.0 + 400.0 / 800.0).sqrt();
+        let ((fx, fy), got_se) = sim.shift_at((120.0, 100.0));
+        assert!((fx - 1.0).abs() < 1e-12 && (fy - 1.0).abs() < 1e-12, "({fx}, {fy})");
+        assert!((got_se - se).abs() < 1e-12, "{got_se} against {se}");
+        let b = motion_bound(Some(&sim), (1.3, 1.0), (120.0, 100.0), &[], &[], 3.0);
+        assert!((b - (0.3 + 3.0 * se)).abs() < 1e-12, "{b}");
+        let b = motion_bound(None, (2.0, 0.0), (0.0, 0.0), &[1.0, 2.0, 3.0], &[0.0, 0.0, 0.0], 3.0);
+        assert!((b - 3.0 * 1.2533 * 0.5f64.sqrt() / 3.0f64.sqrt()).abs() < 1e-12, "{b}");
+        assert!((b - 1.535).abs() < 1e-3, "{b}");
     }
 }
