@@ -2,7 +2,7 @@
 """Replay the claims of tracked runs under another `tracking.withhold_verified_frames`.
 
 Withholding a claim changes only the `status` column: the boxes, sets and learning are the same
-(README, "A detection the colour check vetoes withholds the claim"). So the claims a rule would
+(docs/aerial-record.md, "A detection the colour check vetoes withholds the claim"). So the claims a rule would
 make can be replayed from one set of per-frame CSVs written with `--csv-extra` (bench/uav_variants.sh
 with `-- --csv-extra`, or bench/uav_reference.sh), without tracking again. For each K the replay
 withholds an `update` row from a colour veto (a `colour` finding) until K verified updates in a

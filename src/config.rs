@@ -391,7 +391,7 @@ pub struct TrackingConfig {
     /// While `uncertain` (the set not given up for its size), a restart needs its detection
     /// consistent with the set (its strip meets the predicted set, as an update's must). Off by
     /// default: a set that followed a drifted detector (parked on a pole) would then keep the
-    /// target from restarting it (README, "A restart inside the unvouched set, an option").
+    /// target from restarting it (docs/aerial-record.md, "A restart inside the unvouched set, an option").
     pub restart_within_set: bool,
     /// A detection whose box has less than this share of its area inside the frame is not used
     /// (the target is leaving the view; its centre error is no longer bounded by σ).

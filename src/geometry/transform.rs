@@ -89,7 +89,7 @@ pub enum MotionStage {
     /// shrunk frame. Where both stages ran on the aerial clips, it differed from the fine one by
     /// 0.5–2.8 px (median per run) and up to 8.5 px; on the frames it was used alone, a wider
     /// fine search placed it 12–16 px off (median, clean clips) and up to 28 px: far beyond the
-    /// stated bound (README, "A frame whose camera motion was not measured").
+    /// stated bound (docs/aerial-record.md, "A frame whose camera motion was not measured").
     Coarse,
     /// Neither stage measured it (the phase correlation's peak too weak): the previous frame's
     /// motion, held.

@@ -32,7 +32,7 @@
 //!   width-to-height ratio differs by `dcf_aspect_step^i` at a constant area, run after the scale
 //!   filter at the size it found: the box follows a car turning from its side to its rear part
 //!   of the way (it lags as the scale filter does). Over the aerial stand-ins it made more
-//!   claims miss than it mended (README, "Real aerial footage"), so the box keeps the seed's
+//!   claims miss than it mended (docs/aerial-record.md, "An aspect filter, left off"), so the box keeps the seed's
 //!   aspect unless asked.
 //! - **Size doubt.** The scale filter learns at the sizes it estimated, so once behind it keeps
 //!   preferring the size it lags at (a car approaching fast keeps a box on its front half). The
