@@ -5,7 +5,7 @@
 use crate::config::Config;
 use crate::error::{CvContext, Error, Result};
 use crate::eval::{Metrics, MetricsAcc};
-use crate::geometry::BBox;
+use crate::geometry::{BBox, MotionStage};
 use crate::io::sinks::{CsvSink, JsonSummarySink, MotSink, ResultSink};
 use crate::io::video::{Frame, FrameSink, FrameSource, PngDirSink, VideoSink};
 use crate::track::{Tracker, TrackerOptions};
@@ -58,6 +58,8 @@ pub struct RunSummary {
     /// Frames per premise outcome of the chosen detection (`verified`, or each check it failed;
     /// as `--csv-extra`'s `premise` column), over all frames.
     pub premise: BTreeMap<String, usize>,
+    /// How the camera's motion into each frame was measured, and the fine stage's own bound.
+    pub camera: CameraSummary,
     pub interrupted: bool,
     pub filter: String,
     pub detector: String,
@@ -65,6 +67,41 @@ pub struct RunSummary {
     /// OTB metrics, when ground truth was given.
     pub metrics: Option<Metrics>,
     pub config: Config,
+}
+
+/// How the camera's motion was measured over a run (`--csv-extra`'s `cam_stage` and
+/// `cam_bound_px`, summed up): frames per stage, and the fine stage's own bound on its error at
+/// the target on its frames (px), beside the stated one (`filter.ego_bound_px`).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct CameraSummary {
+    pub fine: usize,
+    pub coarse: usize,
+    pub held: usize,
+    /// Fine-stage frames whose own bound was above the stated one: the set grew by it.
+    pub fine_above_stated: usize,
+    /// The own bound's median, 90th percentile and largest value over the fine-stage frames
+    /// (`None` without any).
+    pub bound_median_px: Option<f64>,
+    pub bound_p90_px: Option<f64>,
+    pub bound_max_px: Option<f64>,
+}
+
+impl CameraSummary {
+    /// From the stage of each frame's motion and the fine frames' bounds (px), against the
+    /// stated bound. Percentiles are the nearest rank's value.
+    fn new(stages: [usize; 3], mut bounds: Vec<f64>, stated_px: f64) -> Self {
+        bounds.sort_by(f64::total_cmp);
+        let rank = |q: f64| bounds.get(((q * bounds.len() as f64).ceil() as usize).saturating_sub(1)).copied();
+        Self {
+            fine: stages[0],
+            coarse: stages[1],
+            held: stages[2],
+            fine_above_stated: bounds.iter().filter(|&&b| b > stated_px).count(),
+            bound_median_px: rank(0.5),
+            bound_p90_px: rank(0.9),
+            bound_max_px: bounds.last().copied(),
+        }
+    }
 }
 
 /// Opens a frame sink once the frame size is known (on the first annotated frame).
@@ -161,6 +198,8 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         results,
         statuses: BTreeMap::new(),
         premise: BTreeMap::new(),
+        camera_stages: [0; 3],
+        camera_bounds: Vec::new(),
         size: None,
         frames: 0,
         frames_done,
@@ -169,7 +208,18 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
     let start = std::time::Instant::now();
     let (clip_codec, interrupted) = three_stages(source, frames, &mut stage, &bar, interrupt)?;
     bar.finish_and_clear();
-    let TrackStage { input, metrics, mut results, statuses, premise, size, frames: n, .. } = stage;
+    let TrackStage {
+        input,
+        metrics,
+        mut results,
+        statuses,
+        premise,
+        camera_stages,
+        camera_bounds,
+        size,
+        frames: n,
+        ..
+    } = stage;
     let Some((width, height)) = size.filter(|_| n > 0) else {
         return Err(Error::input(&input, "no frames could be read"));
     };
@@ -191,6 +241,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         elapsed_s: elapsed,
         statuses,
         premise,
+        camera: CameraSummary::new(camera_stages, camera_bounds, cfg.filter.ego_bound_px),
         interrupted,
         filter: cfg.filter.kind.name().to_string(),
         detector: format!("{:?}", cfg.detector.kind).to_lowercase(),
@@ -216,6 +267,10 @@ struct TrackStage {
     results: Vec<Box<dyn ResultSink>>,
     statuses: BTreeMap<String, usize>,
     premise: BTreeMap<String, usize>,
+    /// Frames whose camera motion the fine stage, the coarse stage alone, or neither measured,
+    /// and the fine stage's own bound on each of its frames.
+    camera_stages: [usize; 3],
+    camera_bounds: Vec<f64>,
     /// The first frame's size.
     size: Option<(i32, i32)>,
     frames: usize,
@@ -232,6 +287,14 @@ impl TrackStage {
             for word in p.outcomes() {
                 *self.premise.entry(word.to_string()).or_insert(0) += 1;
             }
+        }
+        match r.camera.stage {
+            MotionStage::Fine => {
+                self.camera_stages[0] += 1;
+                self.camera_bounds.push(r.camera.bound_px);
+            }
+            MotionStage::Coarse => self.camera_stages[1] += 1,
+            MotionStage::Held => self.camera_stages[2] += 1,
         }
         if let (Some(m), Some(g)) = (self.metrics.as_mut(), self.gt.as_ref()) {
             m.add(g.get(r.index).copied().flatten().as_ref(), &crate::eval::row_from_result(&r));
@@ -468,6 +531,18 @@ pub fn progress_bar(len: Option<usize>, enabled: bool) -> indicatif::ProgressBar
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// By hand: fine-stage bounds 0.2, 0.7, 0.4 px against a stated 0.5 px: one above it, the
+    /// median the 2nd of 3 (0.4), the 90th percentile the 3rd (⌈2.7⌉: 0.7); no fine frame, no
+    /// figures.
+    #[test]
+    fn the_camera_summary_by_hand() {
+        let c = CameraSummary::new([3, 1, 2], vec![0.2, 0.7, 0.4], 0.5);
+        assert_eq!((c.fine, c.coarse, c.held, c.fine_above_stated), (3, 1, 2, 1));
+        assert_eq!((c.bound_median_px, c.bound_p90_px, c.bound_max_px), (Some(0.4), Some(0.7), Some(0.7)));
+        let none = CameraSummary::new([0, 4, 0], vec![], 0.5);
+        assert_eq!((none.bound_median_px, none.bound_max_px, none.fine_above_stated), (None, None, 0));
+    }
 
     #[test]
     fn init_box_is_clipped_when_mostly_inside_and_refused_otherwise() {

@@ -436,13 +436,23 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
     small_clip(dir.path(), 40, 3);
     let gt = std::fs::read_to_string(dir.path().join("groundtruth_rect.txt")).unwrap();
     let csv = dir.path().join("est.csv");
+    let summary = dir.path().join("summary.json");
     ellitrack()
         .arg("track")
         .arg(dir.path().join("clip.avi"))
         .args(["--init-box", gt.lines().next().unwrap(), "--no-progress", "-q", "--csv-extra", "--csv"])
         .arg(&csv)
+        .arg("--summary-json")
+        .arg(&summary)
         .assert()
         .success();
+    // The summary sums the camera columns up: every frame measured by the fine stage, its own
+    // bound under the stated 0.5 px on each (the synthetic pan moves the background alike).
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary).unwrap()).unwrap();
+    let cam = &s["camera"];
+    assert_eq!((cam["fine"].as_u64(), cam["coarse"].as_u64(), cam["held"].as_u64()), (Some(40), Some(0), Some(0)));
+    assert_eq!(cam["fine_above_stated"].as_u64(), Some(0), "{cam}");
+    assert!(cam["bound_max_px"].as_f64().is_some_and(|b| (0.0..0.5).contains(&b)), "{cam}");
     let mut reader = csv::Reader::from_path(&csv).unwrap();
     let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_string).collect();
     assert_eq!(header[..20], ellitrack::io::sinks::CSV_HEADER.map(String::from)[..], "the contract's columns first");
