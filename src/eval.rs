@@ -339,6 +339,13 @@ impl MetricsAcc {
     }
 }
 
+/// The nearest-rank `q` quantile (0 < q ≤ 1) of the ascending `sorted`: its ⌈q·n⌉-th value;
+/// `None` when it is empty.
+pub fn nearest_rank(sorted: &[f64], q: f64) -> Option<f64> {
+    let n = sorted.len();
+    (n > 0).then(|| sorted[((q * n as f64).ceil() as usize).clamp(1, n) - 1])
+}
+
 fn detector_error(e: &[[f64; 4]]) -> Option<DetectorError> {
     if e.is_empty() {
         return None;
@@ -346,8 +353,7 @@ fn detector_error(e: &[[f64; 4]]) -> Option<DetectorError> {
     let stats = |axis: usize| {
         let mut v: Vec<f64> = e.iter().map(|r| r[axis]).collect();
         v.sort_by(|a, b| a.total_cmp(b));
-        // Nearest-rank 95th percentile.
-        let p95 = v[((0.95 * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1];
+        let p95 = nearest_rank(&v, 0.95).expect("not empty");
         let rel = e.iter().map(|r| r[axis] / r[axis + 2].max(1.0)).fold(0.0, f64::max);
         (p95, v[v.len() - 1], rel)
     };

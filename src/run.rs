@@ -91,7 +91,7 @@ impl CameraSummary {
     /// stated bound. Percentiles are the nearest rank's value.
     fn new(stages: [usize; 3], mut bounds: Vec<f64>, stated_px: f64) -> Self {
         bounds.sort_by(f64::total_cmp);
-        let rank = |q: f64| bounds.get(((q * bounds.len() as f64).ceil() as usize).saturating_sub(1)).copied();
+        let rank = |q: f64| crate::eval::nearest_rank(&bounds, q);
         Self {
             fine: stages[0],
             coarse: stages[1],
