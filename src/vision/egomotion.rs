@@ -467,17 +467,17 @@ impl Similarity {
     /// The fit by iteratively reweighted least squares; `None` when fewer than
     /// `ROLL_MIN_PATCHES` patches keep a weight, or they all sit at one point.
     fn fit(moved: &[Moved]) -> Option<Similarity> {
-        let mut xs: Vec<f64> = moved.iter().map(|m| m.shift.0).collect();
-        let mut ys: Vec<f64> = moved.iter().map(|m| m.shift.1).collect();
         if moved.is_empty() {
             return None;
         }
+        let mut xs: Vec<f64> = moved.iter().map(|m| m.shift.0).collect();
+        let mut ys: Vec<f64> = moved.iter().map(|m| m.shift.1).collect();
         let t0 = (median(&mut xs), median(&mut ys));
-        let mut fit = Fit { cx: 0.0, cy: 0.0, t: t0, a: 0.0, b: 0.0 };
+        // Each round refits from the last one's residuals (the first: the median shift's).
+        let mut s = Similarity { fit: Fit { cx: 0.0, cy: 0.0, t: t0, a: 0.0, b: 0.0 }, spread: 0.0, sw: 0.0, suu: 0.0 };
         let mut w = vec![1.0; moved.len()];
-        let mut out = None;
         for _ in 0..ROLL_ITERATIONS {
-            let r: Vec<f64> = moved.iter().map(|m| fit.residual(m)).collect();
+            let r: Vec<f64> = moved.iter().map(|m| s.fit.residual(m)).collect();
             let spread = (1.4826 * median(&mut r.clone())).max(ROLL_MIN_SPREAD_PX);
             let c = TUKEY_C * spread;
             for (wi, ri) in w.iter_mut().zip(&r) {
@@ -502,15 +502,14 @@ impl Similarity {
             if suu <= 0.0 {
                 return None;
             }
-            fit = Fit { cx, cy, t: (tx, ty), a: sa / suu, b: sb / suu };
+            let fit = Fit { cx, cy, t: (tx, ty), a: sa / suu, b: sb / suu };
             // Residual variance per coordinate (4 parameters fitted), weighted.
             let rss: f64 = moved.iter().zip(&w).map(|(m, wi)| wi * fit.residual(m).powi(2)).sum();
             let dof = (2.0 * sw - 4.0).max(1.0);
             let spread = (rss / dof).max(ROLL_MIN_SPREAD_PX.powi(2)).sqrt();
-            out = Some((spread, sw, suu));
+            s = Similarity { fit, spread, sw, suu };
         }
-        let (spread, sw, suu) = out?;
-        Some(Similarity { fit, spread, sw, suu })
+        Some(s)
     }
 
     /// The standard error of the turn's coefficient `b`.
