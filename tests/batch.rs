@@ -153,8 +153,9 @@ fn a_second_run_skips_what_is_done_and_redoes_what_changed() {
     // the contract's 20 columns, then det_score, cam_dx, cam_dy, cam_roll_deg and the premise
     // check's six (premise, mem_score, mem_score_at, mem_dx, mem_dy, colour_dist), then the
     // update's strips (strip_x, strip_y), the size doubt, the anchor's dispute (anchor_dx,
-    // anchor_dy), the camera motion's stage (cam_stage) and its own bound (cam_bound_px)
-    assert_eq!(csv_rows(&out.join("c1/estimates.csv"))[0].len(), 37);
+    // anchor_dy), the camera motion's stage (cam_stage) and its own bound (cam_bound_px), the
+    // anchor's own match (anchor_score, anchor_score_at, anchor_peak_dx, anchor_peak_dy)
+    assert_eq!(csv_rows(&out.join("c1/estimates.csv"))[0].len(), 41);
 }
 
 #[test]

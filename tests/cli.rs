@@ -474,6 +474,10 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "anchor_dy",
         "cam_stage",
         "cam_bound_px",
+        "anchor_score",
+        "anchor_score_at",
+        "anchor_peak_dx",
+        "anchor_peak_dy",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);
@@ -482,7 +486,7 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
     assert_eq!(&rows[0][32], "1.0000", "a start is the size doubt's reference");
     let words = ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set"];
     let num = |s: &str| s.parse::<f64>().ok();
-    let mut verified = 0;
+    let (mut verified, mut anchored) = (0, 0);
     for r in &rows[1..] {
         let premise = &r[24];
         assert!(premise.is_empty() || premise.split('+').all(|w| words.contains(&w)), "{premise}");
@@ -509,6 +513,21 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         // Its own bound: the pan moves the whole synthetic background alike, so the patches
         // agree to well under the stated 0.5 px.
         assert!(num(&r[36]).is_some_and(|b| (0.0..0.5).contains(&b)), "{r:?}");
+        // The anchor's own match, on judged rows only: NCC scores, its best in the window at
+        // least its score at the detection (which lies in the window), its peak within the
+        // window (verify_search_sigmas = 3 times σ = 1 + 0.12 × the side, with half a pixel for
+        // the box's change over the frame).
+        let anchor = [37, 38, 39, 40].map(|i| num(&r[i]));
+        if premise.is_empty() {
+            assert_eq!(anchor, [None; 4], "{r:?}");
+        }
+        if let [Some(best), Some(at), Some(dx), Some(dy)] = anchor {
+            assert!((-1.0..=1.0).contains(&best) && (-1.0..=1.0).contains(&at), "{r:?}");
+            assert!(best >= at - 1e-3, "{r:?}");
+            let half = |side: &str| 3.0 * (1.0 + 0.12 * num(side).unwrap()) + 0.5;
+            assert!(dx.abs() <= half(&r[13]) && dy.abs() <= half(&r[14]), "{r:?}");
+            anchored += 1;
+        }
         // The size doubt, a positive ratio on every frame with a track, none without one.
         match &r[2] {
             "lost" => assert_eq!(&r[32], "", "{r:?}"),
@@ -516,4 +535,5 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         }
     }
     assert!(verified > 20, "the synthetic vehicle is verified on most frames: {verified} of 39");
+    assert!(anchored >= verified, "the anchor looks at every verified detection: {anchored} of {verified}");
 }

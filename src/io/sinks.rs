@@ -47,8 +47,11 @@ pub const CSV_HEADER: [&str; 20] = [
 /// target when it disputed a verified detection and the strip took that place in (image px
 /// from the detection's centre; empty otherwise), and which stage measured the camera's motion
 /// (`fine`, `coarse` or `held`: [`crate::geometry::MotionStage`]) and the fine stage's own bound
-/// on its error at the target (px; 0 when not measured: [`crate::geometry::CameraMotion::bound_px`]).
-pub const CSV_EXTRA: [&str; 17] = [
+/// on its error at the target (px; 0 when not measured: [`crate::geometry::CameraMotion::bound_px`]),
+/// then the anchor's own match around the chosen detection whether or not it was the evidence
+/// (its best score in the window, its score at the detection, its peak's offset from the
+/// detection's centre in image px; empty when none: [`crate::track::result::AnchorMatch`]).
+pub const CSV_EXTRA: [&str; 21] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -66,6 +69,10 @@ pub const CSV_EXTRA: [&str; 17] = [
     "anchor_dy",
     "cam_stage",
     "cam_bound_px",
+    "anchor_score",
+    "anchor_score_at",
+    "anchor_peak_dx",
+    "anchor_peak_dy",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -143,6 +150,11 @@ impl ResultSink for CsvSink {
             rec.push(opt(p.and_then(|p| p.anchor_dispute.map(|a| a.y)), 2));
             rec.push(r.camera.stage.as_str().to_string());
             rec.push(num(r.camera.bound_px, 3));
+            let anchor = p.and_then(|p| p.anchor);
+            rec.push(opt(anchor.map(|a| a.score), 4));
+            rec.push(opt(anchor.map(|a| a.score_at_detection), 4));
+            rec.push(opt(anchor.map(|a| a.offset.x), 2));
+            rec.push(opt(anchor.map(|a| a.offset.y), 2));
         }
         self.inner.write_record(&rec)?;
         Ok(())

@@ -1060,6 +1060,7 @@ mod tests {
                     colour_distance: None,
                     extent: None,
                     anchor_dispute: self.anchor.map(|a| a - d.centre),
+                    anchor: None,
                 }));
             }
             let verify = self.verify_at.map(|c| (d.centre - c).norm() < 1e-9).unwrap_or(self.verify);
@@ -1071,6 +1072,7 @@ mod tests {
                 colour_distance: self.colour,
                 extent: self.extent,
                 anchor_dispute: self.anchor.map(|a| a - d.centre),
+                anchor: None,
             }))
         }
         fn start(&mut self, b: &BBox, status: TrackStatus, _box_size: (f64, f64)) -> Result<()> {

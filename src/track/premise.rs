@@ -16,7 +16,7 @@
 //!   by the lifecycle.
 
 use crate::config::TrackingConfig;
-use crate::track::result::{PremiseFinding, PremiseReport};
+use crate::track::result::{AnchorMatch, PremiseFinding, PremiseReport};
 use nalgebra::Vector2;
 
 /// What the long-term memory saw around one detection.
@@ -37,6 +37,10 @@ pub struct Evidence {
     /// detection's centre, when it disputes a detection the learning template vouched for
     /// ([`anchor_disputes`]); None when it agrees, is unsure, or is itself the evidence.
     pub anchor_dispute: Option<Vector2<f64>>,
+    /// The anchor's own match around the detection, whether or not it is the evidence (None:
+    /// no anchor, or no match in the window): what the anchor says apart from the learning
+    /// template.
+    pub anchor: Option<AnchorMatch>,
 }
 
 /// The box the target's colours fill around a detection.
@@ -143,6 +147,7 @@ pub fn report(
         colour_distance: evidence.and_then(|e| e.colour_distance),
         findings,
         anchor_dispute: None,
+        anchor: evidence.and_then(|e| e.anchor),
         withheld: None,
     }
 }
@@ -327,6 +332,7 @@ mod tests {
             colour_distance: None,
             extent: None,
             anchor_dispute: None,
+            anchor: None,
         }
     }
 
@@ -609,6 +615,7 @@ mod tests {
                 colour_distance: None,
                 extent: None,
                 anchor_dispute: None,
+                anchor: None,
             };
             let u = p.judge(&cfg, Some(&e), sigma);
             if u.verified {

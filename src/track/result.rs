@@ -110,6 +110,18 @@ impl PremiseFinding {
     }
 }
 
+/// The anchor's (the first frame's template, which never learns appearance) match around one
+/// detection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnchorMatch {
+    /// Its best NCC score in the window (−1…1).
+    pub score: f64,
+    /// Its NCC score at the detection itself.
+    pub score_at_detection: f64,
+    /// Where its peak lies relative to the detection's centre (image px).
+    pub offset: Vector2<f64>,
+}
+
 /// What the premise check saw of the frame's chosen detection: the memory's evidence (absent
 /// parts `None`) and every check that failed (none: verified).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -127,6 +139,9 @@ pub struct PremiseReport {
     /// it disputed a verified detection and the update's strip took that place in
     /// (premise::anchor_disputes).
     pub anchor_dispute: Option<Vector2<f64>>,
+    /// The anchor's own match around the detection ([`AnchorMatch`]), whether or not it
+    /// was the evidence; None without one.
+    pub anchor: Option<AnchorMatch>,
     /// The claim is withheld after a disputed or colour-vetoed detection updated the set, or a
     /// frame's camera motion was not measured to its bound: the verified updates in a row since,
     /// and how many resume it (`withhold_verified_frames`).

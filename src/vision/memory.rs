@@ -8,7 +8,7 @@ use crate::config::{Config, DetectorConfig, TrackingConfig};
 use crate::error::Result;
 use crate::geometry::BBox;
 use crate::track::premise::{self, Evidence, ExtentEvidence};
-use crate::track::result::{Detection, Gate, TrackStatus};
+use crate::track::result::{AnchorMatch, Detection, Gate, TrackStatus};
 use crate::vision::colour::ColourModel;
 use crate::vision::detect::{Appearance, DetectInput, Detector};
 use crate::vision::extent::ExtentModel;
@@ -131,6 +131,7 @@ impl Memory {
                     colour_distance: None,
                     extent: None,
                     anchor_dispute: None,
+                    anchor: None,
                 })
             }))
         };
@@ -155,7 +156,9 @@ impl Memory {
         }
         let colour = self.colour.distance(input.bgr, &d.bbox)?;
         let extent = if self.use_extent { self.extent(input, d, box_size)? } else { None };
-        Ok(best.map(|e| Evidence { colour_distance: colour, extent, anchor_dispute, ..e }))
+        let anchor =
+            anchor.map(|a| AnchorMatch { score: a.score, score_at_detection: a.score_at_detection, offset: a.offset });
+        Ok(best.map(|e| Evidence { colour_distance: colour, extent, anchor_dispute, anchor, ..e }))
     }
 
     /// The learning template's own strong match in the gate, as a candidate beside the
