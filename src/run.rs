@@ -86,20 +86,57 @@ pub struct CameraSummary {
     pub bound_max_px: Option<f64>,
 }
 
+/// The fine stage's own bounds over a run, in memory that does not grow with its length (a live
+/// camera runs for days): the count above the stated bound and the largest value exactly, the
+/// quantiles from a histogram to two significant digits (HdrHistogram, at 0.001 px: within 1%
+/// of the nearest rank's value, and never below it).
+struct BoundTally {
+    stated_px: f64,
+    above: usize,
+    max: Option<f64>,
+    hist: hdrhistogram::Histogram<u64>,
+}
+
+/// The histogram's unit, px.
+const BOUND_UNIT_PX: f64 = 0.001;
+
+impl BoundTally {
+    fn new(stated_px: f64) -> Self {
+        // 0.001 px to 100 km of image: a larger value is counted at the top and still the max.
+        let hist = hdrhistogram::Histogram::new_with_bounds(1, 100_000_000, 2).expect("valid bounds");
+        Self { stated_px, above: 0, max: None, hist }
+    }
+
+    /// One fine-stage frame's bound (px; a non-finite one is not counted).
+    fn add(&mut self, bound_px: f64) {
+        if !bound_px.is_finite() {
+            return;
+        }
+        self.above += (bound_px > self.stated_px) as usize;
+        self.max = Some(self.max.map_or(bound_px, |m| m.max(bound_px)));
+        // Rounded up, so a quantile read back is never below the value.
+        self.hist.saturating_record((bound_px.max(0.0) / BOUND_UNIT_PX).ceil() as u64);
+    }
+
+    /// The nearest rank's value for quantile `q` to the histogram's precision (at most the
+    /// largest value); None without any.
+    fn quantile(&self, q: f64) -> Option<f64> {
+        let max = self.max?;
+        Some((self.hist.value_at_quantile(q) as f64 * BOUND_UNIT_PX).min(max))
+    }
+}
+
 impl CameraSummary {
-    /// From the stage of each frame's motion and the fine frames' bounds (px), against the
-    /// stated bound. Percentiles are the nearest rank's value.
-    fn new(stages: [usize; 3], mut bounds: Vec<f64>, stated_px: f64) -> Self {
-        bounds.sort_by(f64::total_cmp);
-        let rank = |q: f64| crate::eval::nearest_rank(&bounds, q);
+    /// From the stage of each frame's motion and the fine frames' bounds.
+    fn new(stages: [usize; 3], bounds: &BoundTally) -> Self {
         Self {
             fine: stages[0],
             coarse: stages[1],
             held: stages[2],
-            fine_above_stated: bounds.iter().filter(|&&b| b > stated_px).count(),
-            bound_median_px: rank(0.5),
-            bound_p90_px: rank(0.9),
-            bound_max_px: bounds.last().copied(),
+            fine_above_stated: bounds.above,
+            bound_median_px: bounds.quantile(0.5),
+            bound_p90_px: bounds.quantile(0.9),
+            bound_max_px: bounds.max,
         }
     }
 }
@@ -199,7 +236,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         statuses: BTreeMap::new(),
         premise: BTreeMap::new(),
         camera_stages: [0; 3],
-        camera_bounds: Vec::new(),
+        camera_bounds: BoundTally::new(cfg.filter.ego_bound_px),
         size: None,
         frames: 0,
         frames_done,
@@ -241,7 +278,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         elapsed_s: elapsed,
         statuses,
         premise,
-        camera: CameraSummary::new(camera_stages, camera_bounds, cfg.filter.ego_bound_px),
+        camera: CameraSummary::new(camera_stages, &camera_bounds),
         interrupted,
         filter: cfg.filter.kind.name().to_string(),
         detector: format!("{:?}", cfg.detector.kind).to_lowercase(),
@@ -270,7 +307,7 @@ struct TrackStage {
     /// Frames whose camera motion the fine stage, the coarse stage alone, or neither measured,
     /// and the fine stage's own bound on each of its frames.
     camera_stages: [usize; 3],
-    camera_bounds: Vec<f64>,
+    camera_bounds: BoundTally,
     /// The first frame's size.
     size: Option<(i32, i32)>,
     frames: usize,
@@ -291,7 +328,7 @@ impl TrackStage {
         match r.camera.stage {
             MotionStage::Fine => {
                 self.camera_stages[0] += 1;
-                self.camera_bounds.push(r.camera.bound_px);
+                self.camera_bounds.add(r.camera.bound_px);
             }
             MotionStage::Coarse => self.camera_stages[1] += 1,
             MotionStage::Held => self.camera_stages[2] += 1,
@@ -537,11 +574,46 @@ mod tests {
     /// figures.
     #[test]
     fn the_camera_summary_by_hand() {
-        let c = CameraSummary::new([3, 1, 2], vec![0.2, 0.7, 0.4], 0.5);
+        let tally = |bounds: &[f64]| {
+            let mut t = BoundTally::new(0.5);
+            bounds.iter().for_each(|&b| t.add(b));
+            t
+        };
+        let c = CameraSummary::new([3, 1, 2], &tally(&[0.2, 0.7, 0.4]));
         assert_eq!((c.fine, c.coarse, c.held, c.fine_above_stated), (3, 1, 2, 1));
-        assert_eq!((c.bound_median_px, c.bound_p90_px, c.bound_max_px), (Some(0.4), Some(0.7), Some(0.7)));
-        let none = CameraSummary::new([0, 4, 0], vec![], 0.5);
+        // Nearest rank: the median is the second of three (0.4), the p90 the third (0.7); read
+        // back to two significant digits, never below, at most 1% above (and at most the max).
+        let near = |got: Option<f64>, want: f64| got.is_some_and(|g| g >= want && g <= want * 1.01);
+        assert!(near(c.bound_median_px, 0.4) && near(c.bound_p90_px, 0.7), "{c:?}");
+        assert_eq!(c.bound_max_px, Some(0.7));
+        let none = CameraSummary::new([0, 4, 0], &tally(&[]));
         assert_eq!((none.bound_median_px, none.bound_max_px, none.fine_above_stated), (None, None, 0));
+        // A non-finite bound is not counted; one past the histogram's top is still the max.
+        let odd = CameraSummary::new([3, 0, 0], &tally(&[f64::NAN, 2.0e6, 0.0]));
+        assert_eq!((odd.fine_above_stated, odd.bound_max_px, odd.bound_median_px), (1, Some(2.0e6), Some(0.0)));
+    }
+
+    /// Over many frames the tally's quantiles stay within 1% of the exact nearest rank's
+    /// (sorting every value, as the summary did before it stopped keeping them), in a fixed
+    /// amount of memory.
+    #[test]
+    fn the_bound_tally_keeps_its_quantiles_to_one_percent() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let values: Vec<f64> = (0..200_000).map(|_| 10f64.powf(rng.gen_range(-2.5..1.5))).collect();
+        let mut t = BoundTally::new(0.5);
+        let size = t.hist.distinct_values();
+        values.iter().for_each(|&v| t.add(v));
+        assert_eq!(t.hist.distinct_values(), size, "the histogram does not grow");
+        let mut sorted = values.clone();
+        sorted.sort_by(f64::total_cmp);
+        for q in [0.1, 0.5, 0.9, 0.99] {
+            let exact = crate::eval::nearest_rank(&sorted, q).unwrap();
+            let got = t.quantile(q).unwrap();
+            assert!(got >= exact && got <= exact * 1.01 + BOUND_UNIT_PX, "q {q}: {got} against {exact}");
+        }
+        assert_eq!(t.above, values.iter().filter(|&&v| v > 0.5).count());
+        assert_eq!(t.max, sorted.last().copied());
     }
 
     #[test]
