@@ -305,7 +305,7 @@ struct TrackStage {
     statuses: BTreeMap<String, usize>,
     premise: BTreeMap<String, usize>,
     /// Frames whose camera motion the fine stage, the coarse stage alone, or neither measured,
-    /// and the fine stage's own bound on each of its frames.
+    /// and the tally of the fine stage's own bounds on its frames.
     camera_stages: [usize; 3],
     camera_bounds: BoundTally,
     /// The first frame's size.

@@ -535,5 +535,6 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         }
     }
     assert!(verified > 20, "the synthetic vehicle is verified on most frames: {verified} of 39");
-    assert!(anchored >= verified, "the anchor looks at every verified detection: {anchored} of {verified}");
+    // On this clip the anchor matches in the window at every verified detection.
+    assert!(anchored >= verified, "anchor figures on {anchored} rows, {verified} verified");
 }
