@@ -393,3 +393,37 @@ fn filter_failure_names_the_step_and_leaves_no_output() {
         .collect();
     assert!(left.is_empty(), "{left:?}");
 }
+
+/// `eval` on estimates that cover fewer frames than the ground truth (an interrupted run writes
+/// the frames it did) or more: it scores them, and says on stderr which frames are not covered.
+/// The missing frames count as frames without an estimate: of three true boxes, the one frame
+/// estimated exactly counts once and the others not at all (an exact box's IoU of 1 passes 20 of
+/// the success curve's 21 thresholds, IoU > 0, 0.05, …, 1: AUC 20/21 ÷ 3), with 2 frames
+/// without an estimate.
+#[test]
+fn eval_says_when_the_estimates_and_the_truth_differ_in_length() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("gt.txt"), "0,0,10,10\n0,0,10,10\n0,0,10,10\n").unwrap();
+    let head = "frame,status,box_x,box_y,box_w,box_h,ell_cx,ell_cy,ell_sxx,ell_sxy,ell_syy\n";
+    let row = |k: usize| format!("{k},update,0,0,10,10,5,5,1,0,1\n");
+    std::fs::write(d.join("short.csv"), format!("{head}{}", row(1))).unwrap();
+    let out =
+        ellitrack().current_dir(d).args(["eval", "--json", "--gt", "gt.txt", "--est", "short.csv"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("short.csv has 1 frames") && err.contains("frames 2–3 are scored as having no estimate"),
+        "{err}"
+    );
+    let m: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((m["success_auc"].as_f64().unwrap() - 20.0 / 21.0 / 3.0).abs() < 1e-9, "{m}");
+    assert_eq!(m["no_estimate"].as_u64(), Some(2), "{m}");
+    std::fs::write(d.join("long.csv"), format!("{head}{}{}{}{}", row(1), row(2), row(3), row(4))).unwrap();
+    let out = ellitrack().current_dir(d).args(["eval", "--gt", "gt.txt", "--est", "long.csv"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && err.contains("frames 4–4 are not scored"), "{err}");
+    std::fs::write(d.join("even.csv"), format!("{head}{}{}{}", row(1), row(2), row(3))).unwrap();
+    let out = ellitrack().current_dir(d).args(["eval", "--gt", "gt.txt", "--est", "even.csv"]).output().unwrap();
+    assert!(out.status.success() && out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+}

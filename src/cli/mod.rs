@@ -461,6 +461,18 @@ fn eval(a: EvalArgs) -> Result<()> {
                 gt.len(),
                 gt.len() + 1
             );
+        } else if last < gt.len() {
+            // An interrupted or cut-short run writes the frames it did: scored, the rest count as
+            // frames without an estimate, which lowers every share.
+            eprintln!(
+                "warning: {} has {last} frames but {} has {} lines: frames {}–{} are scored as having no estimate \
+                 (an interrupted or cut-short run?)",
+                p.display(),
+                a.gt.display(),
+                gt.len(),
+                last + 1,
+                gt.len()
+            );
         }
         runs.push((name, est));
     }
