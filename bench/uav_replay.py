@@ -29,33 +29,11 @@ import os
 import signal
 import sys
 
-SEVEN = ["car16_1", "car16_2", "truck4_1", "truck4_2", "S1301", "DriftCar1", "vot13_car"]
-DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data")
+# The ground truth's files, its reader and eval's per-frame judgement, as withhold_replay.py has them.
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from withhold_replay import SEVEN, holds, truth, truth_file  # noqa: E402
+
 VERIFY_MARGIN = 0.1
-
-
-def truth_file(name, clips):
-    for path in (
-        os.path.join(clips, name + ".txt"),
-        os.path.join(DATA, "uav", name, "groundtruth_rect.txt"),
-        os.path.join(DATA, "otb-car1", "groundtruth_rect.txt") if name == "car1" else "",
-    ):
-        if path and os.path.exists(path):
-            return path
-    return None
-
-
-def truth(path):
-    """Per frame: (x, y, w, h), or None for a row without a box (NaN)."""
-    out = []
-    for line in open(path):
-        v = line.strip().replace("\t", ",").split(",")
-        try:
-            box = [float(x) for x in v[:4]]
-        except ValueError:
-            box = None
-        out.append(box if box and all(math.isfinite(x) for x in box) else None)
-    return out
 
 
 def num(s):
@@ -65,18 +43,16 @@ def num(s):
         return None
 
 
+def true_box(gt, k):
+    """Frame k's true box (x, y, w, h), or None past the file's end or on a row without one."""
+    box = gt[k] if k < len(gt) else None
+    return box if box and all(math.isfinite(v) for v in box) else None
+
+
 def judged(row, box):
     """(misses, useful) of a row with an ellipse, against the true box."""
-    cx, cy = box[0] + box[2] / 2, box[1] + box[3] / 2
-    ex, ey = float(row["ell_cx"]), float(row["ell_cy"])
-    a, b, c = float(row["ell_sxx"]), float(row["ell_sxy"]), float(row["ell_syy"])
-    det = a * c - b * b
-    dx, dy = cx - ex, cy - ey
-    m = (c * dx * dx - 2 * b * dx * dy + a * dy * dy) / det
-    d = math.hypot(dx, dy)
-    outside = m > 1 and d * (1 - 1 / math.sqrt(m)) > 2
-    small = math.pi * math.sqrt(max(det, 0.0)) <= box[2] * box[3]
-    return outside, (not outside) and small
+    within, tight = holds(row, box)
+    return not within, within and tight
 
 
 def runs(runs_dir, clips):
@@ -114,7 +90,7 @@ def restart(n, bar, runs_dir, clips):
                 if held >= n:
                     held = None
             vouches = status not in ("uncertain", "lost")
-            box = gt[k] if k < len(gt) else None
+            box = true_box(gt, k)
             if box is None or not r["ell_cx"] or not vouches:
                 continue
             outside, useful = judged(r, box)
@@ -148,8 +124,7 @@ def box_cap(cap, runs_dir, clips):
     for name, rows, gt in runs(runs_dir, clips):
         before, after, last = [], [], None
         for r in rows:
-            k = int(r["frame"]) - 1
-            box = gt[k] if k < len(gt) else None
+            box = true_box(gt, int(r["frame"]) - 1)
             if box is None:
                 continue
             if not r["box_w"]:
