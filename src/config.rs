@@ -482,6 +482,21 @@ pub struct TrackingConfig {
     /// a match of at least `detector.reacquire_min_score` with the first frame's colours is a
     /// candidate, which the turned anchor then vouches for (empty: no search).
     pub uncertain_search_scales: Vec<f64>,
+    /// Motion on the camera-compensated frames, evidence with a failure mode of its own: a
+    /// detector that slid off a moving vehicle onto the road sits on background that moves as
+    /// the camera does. The previous frame is moved onto this one by the camera motion and
+    /// their difference averaged over boxes of the detection's size (vision::moving); the
+    /// motion disputes the detection when the largest average within a box and a half of it
+    /// lies within a box of it and beyond `verify_agree_sigmas`·σ on an axis, is at least
+    /// `motion_dispute_min_ratio` times the window's median difference (something moves), and
+    /// the detection's own is at most `motion_dispute_max_share` of it. The claim is then withheld (`motion_disputed`); the
+    /// detection is used as the other checks decide, so the track does not change. 0: never
+    /// measured.
+    pub motion_dispute_min_ratio: f64,
+    pub motion_dispute_max_share: f64,
+    /// What the claim does when a detection the motion disputes updates the set: as
+    /// `colour_vetoed`.
+    pub motion_disputed: Disputed,
 }
 
 impl Default for TrackingConfig {
@@ -518,6 +533,9 @@ impl Default for TrackingConfig {
             anchor_turn_step_deg: 15.0,
             anchor_turn_every: 3,
             uncertain_search_scales: vec![0.8, 1.0, 1.25],
+            motion_dispute_min_ratio: 3.0,
+            motion_dispute_max_share: 0.5,
+            motion_disputed: Disputed::Withhold,
         }
     }
 }
@@ -895,6 +913,8 @@ impl TrackingConfig {
             return Err(c.bad("tracking.uncertain_search_scales", format!("must be in (0, 10], got {bad}")));
         }
         c.at_least_one("tracking.withhold_verified_frames", self.withhold_verified_frames)?;
+        c.non_negative("tracking.motion_dispute_min_ratio", self.motion_dispute_min_ratio)?;
+        c.within("tracking.motion_dispute_max_share", self.motion_dispute_max_share, 0.0, 1.0, "[0, 1]")?;
         c.at_least_one("tracking.uncertain_after_misses", self.uncertain_after_misses)
     }
 }

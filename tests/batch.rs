@@ -154,8 +154,9 @@ fn a_second_run_skips_what_is_done_and_redoes_what_changed() {
     // check's six (premise, mem_score, mem_score_at, mem_dx, mem_dy, colour_dist), then the
     // update's strips (strip_x, strip_y), the size doubt, the anchor's dispute (anchor_dx,
     // anchor_dy), the camera motion's stage (cam_stage) and its own bound (cam_bound_px), the
-    // anchor's own match (anchor_score, anchor_score_at, anchor_peak_dx, anchor_peak_dy)
-    assert_eq!(csv_rows(&out.join("c1/estimates.csv"))[0].len(), 41);
+    // anchor's own match (anchor_score, anchor_score_at, anchor_peak_dx, anchor_peak_dy), what
+    // moves around the detection (motion_peak, motion_at, motion_floor, motion_dx, motion_dy)
+    assert_eq!(csv_rows(&out.join("c1/estimates.csv"))[0].len(), 46);
 }
 
 #[test]
@@ -305,7 +306,9 @@ fn report_metrics_agree_with_eval_on_each_clip() {
         assert_eq!(counted, 30, "every frame has one status");
         // Each premise outcome's count is the number of the clip's CSV rows naming it.
         let est = csv_rows(&out.join(format!("c{}/estimates.csv", i + 1)));
-        for k in ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set"] {
+        for k in
+            ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set", "motion"]
+        {
             let named = est.iter().filter(|r| r[24].split('+').any(|w| w == k)).count();
             assert_eq!(row[col(&format!("premise_{k}"))], named.to_string(), "c{} {k}", i + 1);
         }

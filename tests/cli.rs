@@ -478,15 +478,21 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "anchor_score_at",
         "anchor_peak_dx",
         "anchor_peak_dy",
+        "motion_peak",
+        "motion_at",
+        "motion_floor",
+        "motion_dx",
+        "motion_dy",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);
     assert_eq!(rows.len(), 40);
     assert_eq!((&rows[0][2], &rows[0][24]), ("init", ""), "a start judges nothing");
     assert_eq!(&rows[0][32], "1.0000", "a start is the size doubt's reference");
-    let words = ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set"];
+    let words =
+        ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set", "motion"];
     let num = |s: &str| s.parse::<f64>().ok();
-    let (mut verified, mut anchored) = (0, 0);
+    let (mut verified, mut anchored, mut moving_at) = (0, 0, 0);
     for r in &rows[1..] {
         let premise = &r[24];
         assert!(premise.is_empty() || premise.split('+').all(|w| words.contains(&w)), "{premise}");
@@ -528,6 +534,25 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
             assert!(dx.abs() <= half(&r[13]) && dy.abs() <= half(&r[14]), "{r:?}");
             anchored += 1;
         }
+        // What moves on the compensated frames, on judged rows only (every verified one): the
+        // floor at least one grey level, the peak (over an area holding the detection) at least
+        // the detection's own average, and within a box and a half of it (plus the half pixel).
+        let motion = [41, 42, 43, 44, 45].map(|i| num(&r[i]));
+        if premise.is_empty() {
+            assert_eq!(motion, [None; 5], "{r:?}");
+        }
+        if premise == "verified" {
+            assert!(motion.iter().all(Option::is_some), "{r:?}");
+        }
+        if let [Some(peak), Some(at), Some(floor), Some(dx), Some(dy)] = motion {
+            assert!(floor >= 1.0 && peak >= at - 1e-3 && at >= 0.0, "{r:?}");
+            let reach = |side: &str| 1.5 * num(side).unwrap() + 0.5;
+            assert!(dx.abs() <= reach(&r[5]) && dy.abs() <= reach(&r[6]), "{r:?}");
+            if premise.split('+').any(|w| w == "motion") {
+                assert!(peak >= 3.0 * floor - 1e-3 && at <= 0.5 * peak + 1e-3, "{r:?}");
+            }
+            moving_at += usize::from(at >= 0.5 * peak);
+        }
         // The size doubt, a positive ratio on every frame with a track, none without one.
         match &r[2] {
             "lost" => assert_eq!(&r[32], "", "{r:?}"),
@@ -537,4 +562,6 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
     assert!(verified > 20, "the synthetic vehicle is verified on most frames: {verified} of 39");
     // On this clip the anchor matches in the window at every verified detection.
     assert!(anchored >= verified, "anchor figures on {anchored} rows, {verified} verified");
+    // The synthetic vehicle drives against the panned background: what moves is where it is.
+    assert!(moving_at >= verified, "the motion at the detection on {moving_at} rows, {verified} verified");
 }

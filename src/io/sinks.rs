@@ -50,8 +50,11 @@ pub const CSV_HEADER: [&str; 20] = [
 /// on its error at the target (px; 0 when not measured: [`crate::geometry::CameraMotion::bound_px`]),
 /// then the anchor's own match around the chosen detection whether or not it was the evidence
 /// (its best score in the window, its score at the detection, its peak's offset from the
-/// detection's centre in image px; empty when none: [`crate::track::result::AnchorMatch`]).
-pub const CSV_EXTRA: [&str; 21] = [
+/// detection's centre in image px; empty when none: [`crate::track::result::AnchorMatch`]),
+/// then what moves around it on the camera-compensated frames (the peak box average of the
+/// difference within a box and a half of it, that at the detection, the window's floor, in grey levels,
+/// and the peak's offset in image px; empty when not measured: [`crate::track::result::MotionMatch`]).
+pub const CSV_EXTRA: [&str; 26] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -73,6 +76,11 @@ pub const CSV_EXTRA: [&str; 21] = [
     "anchor_score_at",
     "anchor_peak_dx",
     "anchor_peak_dy",
+    "motion_peak",
+    "motion_at",
+    "motion_floor",
+    "motion_dx",
+    "motion_dy",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -155,6 +163,12 @@ impl ResultSink for CsvSink {
             rec.push(opt(anchor.map(|a| a.score_at_detection), 4));
             rec.push(opt(anchor.map(|a| a.offset.x), 2));
             rec.push(opt(anchor.map(|a| a.offset.y), 2));
+            let motion = p.and_then(|p| p.motion);
+            rec.push(opt(motion.map(|m| m.peak), 3));
+            rec.push(opt(motion.map(|m| m.at_detection), 3));
+            rec.push(opt(motion.map(|m| m.floor), 1));
+            rec.push(opt(motion.map(|m| m.offset.x), 2));
+            rec.push(opt(motion.map(|m| m.offset.y), 2));
         }
         self.inner.write_record(&rec)?;
         Ok(())

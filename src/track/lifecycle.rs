@@ -685,11 +685,16 @@ impl Lifecycle {
                 } else {
                     let t = &self.cfg.tracking;
                     // Evidence against the detection: the memory's clearly better peak outside
-                    // the strip, or colours off the vehicle's (the memory disputes first).
+                    // the strip, colours off the vehicle's, or motion beside it, not at it (the
+                    // memory disputes first).
                     let against = if !u.verified && premise::disputed(t, e.as_ref(), u.shift, u.bound) {
                         Some(t.disputed)
                     } else if !u.verified && premise::vetoed_by_colour(t, e.as_ref()) {
                         Some(t.colour_vetoed)
+                    } else if e.and_then(|e| e.motion).is_some_and(|m| premise::motion_disputes(t, &m, sigma)) {
+                        // Motion beside the detection, not at it: the detection is used as the
+                        // checks above decided (the track unchanged), its claim withheld.
+                        Some(t.motion_disputed)
                     } else {
                         None
                     };
@@ -1019,6 +1024,7 @@ mod tests {
     //! The lifecycle alone, on scripted detections and a scripted memory.
     use super::*;
     use crate::track::premise::ExtentEvidence;
+    use crate::track::result::MotionMatch;
 
     /// A front end whose memory says what the script says, and which records what it was told.
     #[derive(Default)]
@@ -1045,6 +1051,10 @@ mod tests {
         /// the windows it was asked about.
         rival: Option<f64>,
         rival_windows: Vec<Gate>,
+        /// When set, something moves here on the compensated frames (image px): the motion
+        /// evidence peaks there (6 grey levels on a floor of 1), and at a detection more than a
+        /// pixel from it is the floor.
+        moving: Option<Vector2<f64>>,
         starts: Vec<(BBox, TrackStatus)>,
         accepted: usize,
         unverified: usize,
@@ -1061,10 +1071,18 @@ mod tests {
                     extent: None,
                     anchor_dispute: self.anchor.map(|a| a - d.centre),
                     anchor: None,
+                    motion: None,
                 }));
             }
             let verify = self.verify_at.map(|c| (d.centre - c).norm() < 1e-9).unwrap_or(self.verify);
             let at = self.score.unwrap_or(0.9);
+            let motion = self.moving.map(|p| MotionMatch {
+                peak: 6.0,
+                at_detection: if (p - d.centre).norm() <= 1.0 { 6.0 } else { 1.0 },
+                floor: 1.0,
+                offset: p - d.centre,
+                beside: Vector2::new(d.bbox.w, d.bbox.h),
+            });
             Ok(verify.then_some(Evidence {
                 score: at,
                 score_at_detection: at,
@@ -1073,6 +1091,7 @@ mod tests {
                 extent: self.extent,
                 anchor_dispute: self.anchor.map(|a| a - d.centre),
                 anchor: None,
+                motion,
             }))
         }
         fn start(&mut self, b: &BBox, status: TrackStatus, _box_size: (f64, f64)) -> Result<()> {
@@ -2078,6 +2097,74 @@ mod tests {
         let (give_up, _, back, starts, ..) = run(Disputed::GiveUp, 2, &[true]);
         assert!(give_up[2..].iter().all(|p| p.0 == Uncertain), "{give_up:?}");
         assert_eq!((back, starts), (vec![Reset], 2), "given up: only a restart claims it again");
+    }
+
+    /// A detector that stays on the road while the car it was on drives off at 2 px a frame (a
+    /// defocused small truck's template matches the road: the memory still vouches), and the
+    /// motion on the compensated frames is at the car, beside the detection. With
+    /// `motion_disputed = "update"` a frame vouches for a set that has lost the car (the test can
+    /// fail); with `"withhold"` none does from the first dispute on (the car 4 px away, beyond
+    /// σ = 3.4 px; at 2 px it is not disputed), and once nothing moves beside the detection
+    /// again, two verified detections in a row claim the set; with the check off
+    /// (`motion_dispute_min_ratio = 0`) nothing is disputed. Either way every detection is used
+    /// as verified: the sets are the same, only the claim differs.
+    #[test]
+    fn motion_beside_the_detection_withholds_the_claim() {
+        use TrackStatus::*;
+        let run = |rule: Disputed, ratio: f64| {
+            let mut cfg = Config::default();
+            cfg.tracking.motion_disputed = rule;
+            cfg.tracking.motion_dispute_min_ratio = ratio;
+            cfg.tracking.lost_area_ratio = 1e12;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+            let v = view(640.0);
+            let mut out = Vec::new();
+            let mut findings = Vec::new();
+            for k in 1..=8 {
+                let car = Vector2::new(100.0 + 2.0 * k as f64, 200.0);
+                fe.moving = Some(car);
+                let s = frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+                findings.push(lc.take_report().map(|r| r.summary()).unwrap_or_default());
+                let e = lc.estimates(s.status, &v).0.expect("a set every frame");
+                out.push((s.status, e.ellipse_in_image.mahalanobis2(&car) <= 1.0, e.ellipse_in_image.centre));
+            }
+            fe.moving = None;
+            let back: Vec<_> = (0..2).map(|_| frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status).collect();
+            (out, findings, back, fe.unverified)
+        };
+        let (update, findings, back, unverified) = run(Disputed::Update, 3.0);
+        assert!(update.iter().any(|&(st, held, _)| st.vouches() && !held), "the drift is claimed: {update:?}");
+        assert_eq!(findings[0], "verified");
+        assert!(findings[1..].iter().all(|f| f == "motion"), "{findings:?}");
+        assert_eq!((back, unverified), (vec![Update, Update], 0), "the detections are used as verified");
+        let (withhold, _, back, unverified) = run(Disputed::Withhold, 3.0);
+        assert_eq!(withhold[0].0, Update, "2 px: within σ");
+        assert!(withhold[1..].iter().all(|p| p.0 == Uncertain), "withheld from the first dispute: {withhold:?}");
+        assert!(withhold.iter().all(|&(st, held, _)| !st.vouches() || held), "no claim misses: {withhold:?}");
+        assert_eq!((back, unverified), (vec![Uncertain, Update], 0), "claimed again on the second in a row");
+        let (off, findings, back, unverified) = run(Disputed::Withhold, 0.0);
+        assert!(off.iter().all(|p| p.0 == Update) && findings.iter().all(|f| f == "verified"), "{off:?}");
+        assert_eq!((back, unverified), (vec![Update, Update], 0));
+        let same = off.iter().zip(&withhold).all(|(a, b)| (a.2 - b.2).norm() < 1e-9);
+        assert!(same, "withholding the claim leaves the sets as they were");
+        // The motion three times the floor, or the detection at half the peak, still disputes
+        // at the configured bars; a peak beyond the box (another vehicle passing) does not.
+        let cfg = Config::default().tracking;
+        let m = |peak: f64, at: f64, dx: f64| MotionMatch {
+            peak,
+            at_detection: at,
+            floor: 2.0,
+            offset: Vector2::new(dx, 0.0),
+            beside: Vector2::new(20.0, 10.0),
+        };
+        let sigma = Vector2::new(3.4, 2.2);
+        assert!(premise::motion_disputes(&cfg, &m(6.0, 3.0, 10.0), sigma));
+        assert!(!premise::motion_disputes(&cfg, &m(5.9, 2.0, 10.0), sigma), "not clearly motion");
+        assert!(!premise::motion_disputes(&cfg, &m(6.0, 3.1, 10.0), sigma), "the detection moves too");
+        assert!(!premise::motion_disputes(&cfg, &m(6.0, 2.0, 3.4), sigma), "within σ");
+        assert!(!premise::motion_disputes(&cfg, &m(6.0, 2.0, 20.5), sigma), "beyond the box");
+        assert!(premise::motion_disputes(&cfg, &m(6.0, 2.0, -20.0), sigma), "a box away, either side");
     }
 
     /// A camera motion the fine stage did not measure carries its error into the set: the

@@ -19,6 +19,7 @@ use crate::io::video::Frame;
 use crate::vision::detect::{self, DetectInput, Detector};
 use crate::vision::egomotion::EgoMotion;
 use crate::vision::memory::Memory;
+use crate::vision::moving::MotionCheck;
 use lifecycle::{restarts_clear_of_edge, FrontEnd, Lifecycle, Step, View};
 use nalgebra::Vector2;
 use opencv::core::Mat;
@@ -53,6 +54,8 @@ pub struct Tracker {
     /// The previous frame's grey image (a frame that repeats it brings no new information).
     prev_grey: Mat,
     diff: Mat,
+    /// The premise's motion check on the camera-compensated frames.
+    motion: MotionCheck,
     /// The last estimated box, kept out of the camera-motion estimate.
     last_box: Option<BBox>,
     acquire_history: Vec<Detection>,
@@ -91,6 +94,7 @@ impl Tracker {
             grey: Mat::default(),
             prev_grey: Mat::default(),
             diff: Mat::default(),
+            motion: MotionCheck::default(),
             last_box: None,
             acquire_history: Vec::new(),
             searches: 0,
@@ -219,7 +223,8 @@ impl Tracker {
                 (d.bbox, st, d)
             }
         };
-        let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
+        let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg)
+            .with_motion(&self.prev_grey, &mut self.motion);
         self.life.start(&mut eyes, view, &b, status)?;
         Ok(Step { status, accepted: Some(accepted) })
     }
@@ -246,7 +251,8 @@ impl Tracker {
                 candidates.push(d);
             }
         }
-        let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg);
+        let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg)
+            .with_motion(&self.prev_grey, &mut self.motion);
         Ok((self.life.step(&mut eyes, view, candidates)?, pred_img))
     }
 
@@ -392,6 +398,9 @@ struct Eyes<'a, 'f> {
     memory: &'a mut Memory,
     acquire_history: &'a mut Vec<Detection>,
     scale_smoothing: f64,
+    /// The previous frame's grey image and the motion check, when the check is on.
+    motion: Option<(&'a Mat, &'a mut MotionCheck)>,
+    motion_on: bool,
 }
 
 impl<'a, 'f> Eyes<'a, 'f> {
@@ -403,13 +412,26 @@ impl<'a, 'f> Eyes<'a, 'f> {
         cfg: &Config,
     ) -> Self {
         let scale_smoothing = cfg.detector.scale_smoothing;
-        Self { input, detector: detector.as_mut(), memory, acquire_history, scale_smoothing }
+        let motion_on = cfg.tracking.motion_dispute_min_ratio > 0.0;
+        Self { input, detector: detector.as_mut(), memory, acquire_history, scale_smoothing, motion: None, motion_on }
+    }
+
+    /// The premise's motion check against `prev_grey` (the previous frame), when it is on.
+    fn with_motion(mut self, prev_grey: &'a Mat, check: &'a mut MotionCheck) -> Self {
+        if self.motion_on {
+            self.motion = Some((prev_grey, check));
+        }
+        self
     }
 }
 
 impl FrontEnd for Eyes<'_, '_> {
     fn evidence(&mut self, d: &Detection, sigma: Vector2<f64>, box_size: (f64, f64)) -> Result<Option<Evidence>> {
-        self.memory.evidence(self.detector, self.input, d, sigma, box_size)
+        let Some(mut e) = self.memory.evidence(self.detector, self.input, d, sigma, box_size)? else { return Ok(None) };
+        if let Some((prev, check)) = self.motion.as_mut() {
+            e.motion = check.measure(prev, self.input.grey, &self.input.image_from_prev, &d.bbox)?;
+        }
+        Ok(Some(e))
     }
 
     fn rival(&mut self, d: &Detection, window: &Gate, box_size: (f64, f64)) -> Result<Option<(f64, f64)>> {

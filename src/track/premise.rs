@@ -16,7 +16,7 @@
 //!   by the lifecycle.
 
 use crate::config::TrackingConfig;
-use crate::track::result::{AnchorMatch, PremiseFinding, PremiseReport};
+use crate::track::result::{AnchorMatch, MotionMatch, PremiseFinding, PremiseReport};
 use nalgebra::Vector2;
 
 /// What the long-term memory saw around one detection.
@@ -41,6 +41,8 @@ pub struct Evidence {
     /// no anchor, or no match in the window): what the anchor says apart from the learning
     /// template.
     pub anchor: Option<AnchorMatch>,
+    /// What moves around the detection on the camera-compensated frames (None: not measured).
+    pub motion: Option<MotionMatch>,
 }
 
 /// The box the target's colours fill around a detection.
@@ -114,7 +116,9 @@ pub fn supports(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector
 
 /// Every check of [`supports`] that `evidence` fails, in [`PremiseFinding::ALL`]'s order (none:
 /// it supports the detection): no match at all, a weak score at the detection, the colours, a
-/// clearly better peak beyond `verify_agree_sigmas`·σ.
+/// clearly better peak beyond `verify_agree_sigmas`·σ. (Motion beside the detection,
+/// [`motion_disputes`], withholds the claim without touching the track, so it is not among
+/// them: [`report`] names it.)
 pub fn findings(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector2<f64>) -> Vec<PremiseFinding> {
     let Some(e) = evidence else { return vec![PremiseFinding::NoMatch] };
     let mut out = Vec::new();
@@ -130,8 +134,23 @@ pub fn findings(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector
     out
 }
 
+/// True when what moves on the camera-compensated frames disputes the detection: the strongest
+/// motion around it lies beside it (within a box on both axes, [`MotionMatch::beside`], and
+/// beyond `verify_agree_sigmas`·σ on one), is clearly motion (at least
+/// `motion_dispute_min_ratio` times the window's floor), and the detection's own average is at
+/// most `motion_dispute_max_share` of it. Off when the ratio is 0.
+pub fn motion_disputes(cfg: &TrackingConfig, m: &MotionMatch, sigma: Vector2<f64>) -> bool {
+    cfg.motion_dispute_min_ratio > 0.0
+        && m.peak >= cfg.motion_dispute_min_ratio * m.floor
+        && m.at_detection <= cfg.motion_dispute_max_share * m.peak
+        && (0..2).all(|i| m.offset[i].abs() <= m.beside[i])
+        && !peak_agrees(cfg, m.offset, sigma)
+}
+
 /// The report of the premise check on one detection: `evidence`'s figures and its
-/// [`findings`], then `veto` (a refused restart), if any.
+/// [`findings`], then `veto` (a refused restart), if any, then `motion` when what moves on the
+/// compensated frames disputes it ([`motion_disputes`]: the claim is withheld, the detection
+/// used as the other checks decide).
 pub fn report(
     cfg: &TrackingConfig,
     evidence: Option<&Evidence>,
@@ -140,6 +159,9 @@ pub fn report(
 ) -> PremiseReport {
     let mut findings = findings(cfg, evidence, sigma);
     findings.extend(veto);
+    if evidence.and_then(|e| e.motion).is_some_and(|m| motion_disputes(cfg, &m, sigma)) {
+        findings.push(PremiseFinding::Motion);
+    }
     PremiseReport {
         score: evidence.map(|e| e.score),
         score_at_detection: evidence.map(|e| e.score_at_detection),
@@ -148,6 +170,7 @@ pub fn report(
         findings,
         anchor_dispute: None,
         anchor: evidence.and_then(|e| e.anchor),
+        motion: evidence.and_then(|e| e.motion),
         withheld: None,
     }
 }
@@ -333,6 +356,7 @@ mod tests {
             extent: None,
             anchor_dispute: None,
             anchor: None,
+            motion: None,
         }
     }
 
@@ -616,6 +640,7 @@ mod tests {
                 extent: None,
                 anchor_dispute: None,
                 anchor: None,
+                motion: None,
             };
             let u = p.judge(&cfg, Some(&e), sigma);
             if u.verified {

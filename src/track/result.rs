@@ -82,10 +82,13 @@ pub enum PremiseFinding {
     Rival,
     /// A restart while uncertain needs its detection in the set (`restart_within_set`).
     OutsideSet,
+    /// What moves on the camera-compensated frames moves beside the detection, not at it
+    /// ([`MotionMatch`]; `motion_dispute_min_ratio`).
+    Motion,
 }
 
 impl PremiseFinding {
-    pub const ALL: [PremiseFinding; 8] = [
+    pub const ALL: [PremiseFinding; 9] = [
         PremiseFinding::NoMatch,
         PremiseFinding::Weak,
         PremiseFinding::Colour,
@@ -94,6 +97,7 @@ impl PremiseFinding {
         PremiseFinding::Edge,
         PremiseFinding::Rival,
         PremiseFinding::OutsideSet,
+        PremiseFinding::Motion,
     ];
 
     pub fn as_str(&self) -> &'static str {
@@ -106,6 +110,7 @@ impl PremiseFinding {
             PremiseFinding::Edge => "edge",
             PremiseFinding::Rival => "rival",
             PremiseFinding::OutsideSet => "outside_set",
+            PremiseFinding::Motion => "motion",
         }
     }
 }
@@ -122,6 +127,26 @@ pub struct AnchorMatch {
     pub offset: Vector2<f64>,
 }
 
+/// What moves around one detection once the camera's motion is taken out: the previous frame
+/// moved onto this one by the camera motion, their absolute difference averaged over boxes of
+/// the detection's size (grey levels). A detector that slid off a moving vehicle onto the road
+/// sits on background that moves as the camera does, where the difference is the noise floor;
+/// the vehicle beside it still differs (vision::moving).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionMatch {
+    /// The largest box average with its centre within a box and a half of the detection's.
+    pub peak: f64,
+    /// The box average at the detection itself.
+    pub at_detection: f64,
+    /// The median difference over the window: the noise floor (at least one grey level).
+    pub floor: f64,
+    /// Where the peak lies relative to the detection's centre (image px).
+    pub offset: Vector2<f64>,
+    /// How far from the detection's centre a peak is beside it, per axis (a box side, image
+    /// px): one farther out is motion that goes on past the box beside the detection.
+    pub beside: Vector2<f64>,
+}
+
 /// What the premise check saw of the frame's chosen detection: the memory's evidence (absent
 /// parts `None`) and every check that failed (none: verified).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -133,7 +158,8 @@ pub struct PremiseReport {
     pub offset: Option<Vector2<f64>>,
     /// The Bhattacharyya distance (0…1) of the box's colours from the first frame's.
     pub colour_distance: Option<f64>,
-    /// The failed checks, in [`PremiseFinding::ALL`]'s order; empty when verified.
+    /// The failed checks, in [`PremiseFinding::ALL`]'s order; empty when verified. `Motion`
+    /// withholds the claim only: a report naming it alone was used as verified.
     pub findings: Vec<PremiseFinding>,
     /// Where the anchor placed the target, relative to the detection's centre (image px), when
     /// it disputed a verified detection and the update's strip took that place in
@@ -142,6 +168,9 @@ pub struct PremiseReport {
     /// The anchor's own match around the detection ([`AnchorMatch`]), whether or not it
     /// was the evidence; None without one.
     pub anchor: Option<AnchorMatch>,
+    /// What moves around the detection on the compensated frames ([`MotionMatch`]); None when
+    /// not measured (the check off, no previous frame, or no memory match).
+    pub motion: Option<MotionMatch>,
     /// The claim is withheld after a disputed or colour-vetoed detection updated the set, or a
     /// frame's camera motion was not measured to its bound: the verified updates in a row since,
     /// and how many resume it (`withhold_verified_frames`).

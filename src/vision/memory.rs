@@ -132,6 +132,7 @@ impl Memory {
                     extent: None,
                     anchor_dispute: None,
                     anchor: None,
+                    motion: None,
                 })
             }))
         };

@@ -9,6 +9,7 @@ pub mod extent;
 pub mod fft;
 pub mod flowscale;
 pub mod memory;
+pub mod moving;
 pub mod ncc;
 pub mod overlay;
 pub mod phasecorr;

@@ -12,7 +12,7 @@
 use crate::config::OverlayConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::{BBox, Ellipse2, MotionStage};
-use crate::track::result::{FrameResult, TrackStatus};
+use crate::track::result::{FrameResult, PremiseFinding, TrackStatus};
 use nalgebra::Vector2;
 use opencv::core::{self, Mat, Point, Rect, Scalar, Size};
 use opencv::imgproc;
@@ -279,7 +279,13 @@ fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> Result<
     let mut groups = vec![status];
     // Why the memory did not vouch for the chosen detection (the premise check's findings).
     if let Some(p) = r.premise.as_ref().filter(|p| !p.verified()) {
-        groups.push(vec![format!("not verified: {}", p.summary())]);
+        // Motion beside the detection withholds the claim only (the detection was used).
+        let text = if p.findings == [PremiseFinding::Motion] {
+            "claim withheld: motion beside it".to_string()
+        } else {
+            format!("not verified: {}", p.summary())
+        };
+        groups.push(vec![text]);
     } else if let Some((n, k)) = r.premise.as_ref().and_then(|p| p.withheld) {
         // Verified, but the claim withheld since a disputed or vetoed detection, or a camera
         // motion the fine stage did not measure.
@@ -560,7 +566,7 @@ mod tests {
     /// judged adds nothing.
     #[test]
     fn the_hud_says_why_a_detection_was_not_verified() {
-        use crate::track::result::{PremiseFinding, PremiseReport};
+        use crate::track::result::PremiseReport;
         let e = Ellipse2 { centre: Vector2::new(100.0, 100.0), shape: Matrix2::new(25.0, 0.0, 0.0, 16.0) };
         let mut r = result(BBox::from_centre(100.0, 100.0, 20.0, 10.0), e);
         let mut chars = |t: &str| Ok(7 * t.chars().count() as i32);
@@ -572,6 +578,14 @@ mod tests {
         let lines = hud_lines(&r, 600, &mut chars).unwrap();
         assert_eq!(lines.len(), plain.len() + 1);
         assert_eq!(lines[1], ("not verified: weak+colour".to_string(), false), "{lines:?}");
+        // Motion beside a detection used as verified withholds only the claim, and says so.
+        r.premise = Some(PremiseReport { findings: vec![PremiseFinding::Motion], ..Default::default() });
+        let lines = hud_lines(&r, 600, &mut chars).unwrap();
+        assert_eq!(lines[1], ("claim withheld: motion beside it".to_string(), false), "{lines:?}");
+        r.premise =
+            Some(PremiseReport { findings: vec![PremiseFinding::Weak, PremiseFinding::Motion], ..Default::default() });
+        let lines = hud_lines(&r, 600, &mut chars).unwrap();
+        assert_eq!(lines[1], ("not verified: weak+motion".to_string(), false), "{lines:?}");
         // Verified while the claim is withheld: how far it is from being claimed again.
         r.premise = Some(PremiseReport { withheld: Some((1, 2)), ..Default::default() });
         let lines = hud_lines(&r, 600, &mut chars).unwrap();
