@@ -691,7 +691,7 @@ impl Lifecycle {
                         Some(t.disputed)
                     } else if !u.verified && premise::vetoed_by_colour(t, e.as_ref()) {
                         Some(t.colour_vetoed)
-                    } else if e.and_then(|e| e.motion).is_some_and(|m| premise::motion_disputes(t, &m, sigma)) {
+                    } else if self.report.as_ref().is_some_and(|r| r.findings.contains(&PremiseFinding::Motion)) {
                         // Motion beside the detection, not at it: the detection is used as the
                         // checks above decided (the track unchanged), its claim withheld.
                         Some(t.motion_disputed)

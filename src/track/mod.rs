@@ -54,8 +54,9 @@ pub struct Tracker {
     /// The previous frame's grey image (a frame that repeats it brings no new information).
     prev_grey: Mat,
     diff: Mat,
-    /// The premise's motion check on the camera-compensated frames.
-    motion: MotionCheck,
+    /// The premise's motion check on the camera-compensated frames (None when it is off:
+    /// `tracking.motion_dispute_min_ratio` = 0).
+    motion: Option<MotionCheck>,
     /// The last estimated box, kept out of the camera-motion estimate.
     last_box: Option<BBox>,
     acquire_history: Vec<Detection>,
@@ -83,6 +84,7 @@ impl Tracker {
         cfg.validate("configuration")?;
         let detector = detect::build(detect::detector_name(&cfg.detector), &cfg.detector)?;
         let acquirer = if detector.acquires() { None } else { Some(detect::build("motion", &cfg.detector)?) };
+        let motion = (cfg.tracking.motion_dispute_min_ratio > 0.0).then(MotionCheck::default);
         Ok(Self {
             life: Lifecycle::new(&cfg, opts.compare, opts.fps)?,
             ego: EgoMotion::new(cfg.egomotion.clone()),
@@ -94,7 +96,7 @@ impl Tracker {
             grey: Mat::default(),
             prev_grey: Mat::default(),
             diff: Mat::default(),
-            motion: MotionCheck::default(),
+            motion,
             last_box: None,
             acquire_history: Vec::new(),
             searches: 0,
@@ -224,7 +226,7 @@ impl Tracker {
             }
         };
         let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg)
-            .with_motion(&self.prev_grey, &mut self.motion);
+            .with_motion(&self.prev_grey, self.motion.as_mut());
         self.life.start(&mut eyes, view, &b, status)?;
         Ok(Step { status, accepted: Some(accepted) })
     }
@@ -252,7 +254,7 @@ impl Tracker {
             }
         }
         let mut eyes = Eyes::new(input, &mut self.detector, &mut self.memory, &mut self.acquire_history, &self.cfg)
-            .with_motion(&self.prev_grey, &mut self.motion);
+            .with_motion(&self.prev_grey, self.motion.as_mut());
         Ok((self.life.step(&mut eyes, view, candidates)?, pred_img))
     }
 
@@ -400,7 +402,6 @@ struct Eyes<'a, 'f> {
     scale_smoothing: f64,
     /// The previous frame's grey image and the motion check, when the check is on.
     motion: Option<(&'a Mat, &'a mut MotionCheck)>,
-    motion_on: bool,
 }
 
 impl<'a, 'f> Eyes<'a, 'f> {
@@ -412,15 +413,12 @@ impl<'a, 'f> Eyes<'a, 'f> {
         cfg: &Config,
     ) -> Self {
         let scale_smoothing = cfg.detector.scale_smoothing;
-        let motion_on = cfg.tracking.motion_dispute_min_ratio > 0.0;
-        Self { input, detector: detector.as_mut(), memory, acquire_history, scale_smoothing, motion: None, motion_on }
+        Self { input, detector: detector.as_mut(), memory, acquire_history, scale_smoothing, motion: None }
     }
 
     /// The premise's motion check against `prev_grey` (the previous frame), when it is on.
-    fn with_motion(mut self, prev_grey: &'a Mat, check: &'a mut MotionCheck) -> Self {
-        if self.motion_on {
-            self.motion = Some((prev_grey, check));
-        }
+    fn with_motion(mut self, prev_grey: &'a Mat, check: Option<&'a mut MotionCheck>) -> Self {
+        self.motion = check.map(|c| (prev_grey, c));
         self
     }
 }

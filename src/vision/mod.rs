@@ -17,8 +17,14 @@ pub mod pose;
 #[cfg(test)]
 pub(crate) mod testing;
 
-use crate::geometry::BBox;
-use opencv::core::Rect;
+use crate::error::{CvContext, Result};
+use crate::geometry::{Affine2, BBox};
+use opencv::core::{Mat, Rect};
+
+/// `a` as OpenCV's 2 × 3 matrix for `warp_affine` (`what` names the step in an error).
+pub fn affine_mat(a: &Affine2, what: &str) -> Result<Mat> {
+    Mat::from_slice_2d(&[[a.m[(0, 0)], a.m[(0, 1)], a.t.x], [a.m[(1, 0)], a.m[(1, 1)], a.t.y]]).cv(what)
+}
 
 /// The whole pixels `b` covers, clipped to a `w × h` frame; None when nothing is left.
 pub fn pixel_rect(b: &BBox, w: i32, h: i32) -> Option<Rect> {

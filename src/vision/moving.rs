@@ -47,11 +47,6 @@ pub struct MotionCheck {
     boxed: Mat,
 }
 
-/// An OpenCV 2 × 3 matrix of `a` (destination to source, for `WARP_INVERSE_MAP`).
-fn warp_mat(a: &Affine2) -> Result<Mat> {
-    Mat::from_slice_2d(&[[a.m[(0, 0)], a.m[(0, 1)], a.t.x], [a.m[(1, 0)], a.m[(1, 1)], a.t.y]]).cv("motion check: warp")
-}
-
 impl MotionCheck {
     /// What moves around `det` in `grey` once `prev` (the previous frame's grey image) is moved
     /// onto it by `image_from_prev`; None without a previous frame of the same size, or when the
@@ -87,10 +82,10 @@ impl MotionCheck {
         let size = Size::new(ow, oh);
         let flags = imgproc::INTER_LINEAR | imgproc::WARP_INVERSE_MAP;
         let border = opencv::core::BORDER_REPLICATE;
-        let cur_m = warp_mat(&image_from_grid)?;
+        let cur_m = super::affine_mat(&image_from_grid, "motion check: window")?;
         imgproc::warp_affine(grey, &mut self.cur, &cur_m, size, flags, border, Scalar::default())
             .cv("motion check: window")?;
-        let prev_m = warp_mat(&prev_from_image.compose(&image_from_grid))?;
+        let prev_m = super::affine_mat(&prev_from_image.compose(&image_from_grid), "motion check: previous window")?;
         imgproc::warp_affine(prev, &mut self.prev, &prev_m, size, flags, border, Scalar::default())
             .cv("motion check: previous window")?;
         opencv::core::absdiff(&self.cur, &self.prev, &mut self.diff).cv("motion check: difference")?;

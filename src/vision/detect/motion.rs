@@ -119,8 +119,7 @@ impl Detector for MotionBlobs {
             return Ok(Vec::new());
         }
         let t = input.image_from_prev;
-        let m = Mat::from_slice_2d(&[[t.m[(0, 0)], t.m[(0, 1)], t.t.x], [t.m[(1, 0)], t.m[(1, 1)], t.t.y]])
-            .cv("motion: warp")?;
+        let m = crate::vision::affine_mat(&t, "motion: warp")?;
         let size = input.grey.size().cv("size")?;
         imgproc::warp_affine(
             &self.prev,
