@@ -202,6 +202,22 @@ impl<const N: usize, const M: usize> AnyFilter<N, M> {
         }
     }
 
+    /// The set-membership filter's cut of `est` by one more strip ([`SetMembership::cut_by`]);
+    /// `None` for the other filters.
+    pub fn cut_by(
+        &self,
+        est: &Estimate<N>,
+        h: &SVector<f64, N>,
+        y: f64,
+        sigma: f64,
+        criterion: SumCriterion,
+    ) -> Option<Result<Option<Estimate<N>>>> {
+        match self {
+            AnyFilter::SetMembership(f) => Some(f.cut_by(est, h, y, sigma, criterion)),
+            _ => None,
+        }
+    }
+
     /// Replaces the model's dynamics (A, Q and the process centre) for the following steps, e.g.
     /// when the time step changes; σ and C stay.
     pub fn set_dynamics(&mut self, from: &LinearModel<N, M>) {

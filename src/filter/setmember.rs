@@ -25,6 +25,27 @@ pub struct SetMembership<const N: usize, const M: usize> {
 }
 
 impl<const N: usize, const M: usize> SetMembership<N, M> {
+    /// The estimate cut by one more strip {x : |y − hᵀx| ≤ σ} (any direction `h` of the state
+    /// space, e.g. across a target's travel), the weight chosen by `criterion`: the set holds
+    /// every state of `est`'s that the strip holds. `None` when the strip misses the set (the
+    /// premise it stands for contradicts the set's).
+    pub fn cut_by(
+        &self,
+        est: &Estimate<N>,
+        h: &SVector<f64, N>,
+        y: f64,
+        sigma: f64,
+        criterion: SumCriterion,
+    ) -> Result<Option<Estimate<N>>> {
+        let mut set = match est.as_set().intersect_strip(h, y, sigma, criterion)? {
+            StripOutcome::Cut(next) => next,
+            StripOutcome::Unchanged => return Ok(Some(*est)),
+            StripOutcome::Miss => return Ok(None),
+        };
+        set.shape *= 1.0 + self.numeric_margin;
+        Ok(Some(Estimate::from_set(&set, est.status)))
+    }
+
     pub fn new(model: LinearModel<N, M>) -> Self {
         Self {
             model,
@@ -219,6 +240,56 @@ mod tests {
             // little more than that, but its major semi-axis should stay within 2.5σ after updates.
             assert!(tight as f64 >= 0.95 * updates as f64, "{crit:?}: {tight} of {updates}");
         }
+    }
+
+    /// One more strip in any direction of the state (across a target's travel): every sampled
+    /// state of the set that the strip holds is in the cut set, which is smaller; a strip that
+    /// misses the set gives `None`, one wider than the set leaves it as it is.
+    #[test]
+    fn a_cut_by_one_more_strip_holds_what_the_strip_holds() {
+        let f = SetMembership::new(constant_velocity_2d(0.04, 300.0, 0.0, 3.0));
+        let shape = nalgebra::Matrix4::new(
+            40.0, 12.0, 5.0, 0.0, 12.0, 25.0, 0.0, 3.0, 5.0, 0.0, 900.0, 50.0, 0.0, 3.0, 50.0, 700.0,
+        );
+        let est = Estimate { centre: Vector4::new(10.0, 20.0, 30.0, -5.0), shape, status: StepStatus::Update };
+        let set = est.as_set();
+        // Across a travel at 30° in position space: |n·p − y| ≤ 2.
+        let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let h = Vector4::new(-s, c, 0.0, 0.0);
+        let y = h.dot(&est.centre) + 1.5;
+        let mut areas = Vec::new();
+        for crit in [SumCriterion::Volume, SumCriterion::Position] {
+            let cut = f.cut_by(&est, &h, y, 2.0, crit).unwrap().expect("the strip meets the set");
+            assert_eq!(cut.status, StepStatus::Update);
+            let cut_set = cut.as_set();
+            let chol = set.shape.cholesky().unwrap();
+            let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+            let mut held = 0;
+            for _ in 0..20_000 {
+                let u = Vector4::from_fn(|_, _| r.gen_range(-1.0..1.0));
+                if u.norm() > 1.0 {
+                    continue;
+                }
+                let x = est.centre + chol.l() * u;
+                if (h.dot(&x) - y).abs() <= 2.0 {
+                    held += 1;
+                    assert!(cut_set.contains(&x, 1e-9), "{crit:?}: {x:?} in the set and the strip, not in the cut");
+                }
+            }
+            assert!(held > 500, "{held} samples in the strip");
+            if crit == SumCriterion::Volume {
+                assert!(cut_set.log_volume().unwrap() < set.log_volume().unwrap(), "no smaller");
+            }
+            areas.push(cut_set.project2(0, 1).area());
+        }
+        // The position criterion draws the least area of the two, well under the set's.
+        let area = set.project2(0, 1).area();
+        assert!(areas[1] <= areas[0] + 1e-9 && areas[1] < 0.8 * area, "{areas:?} against {area}");
+        // Beyond the set's reach along h (its extent there is √(hᵀPh) ≈ 4.3): no intersection.
+        let far = h.dot(&est.centre) + 20.0;
+        assert_eq!(f.cut_by(&est, &h, far, 2.0, SumCriterion::Volume).unwrap(), None);
+        // A strip holding the whole set changes nothing.
+        assert_eq!(f.cut_by(&est, &h, y, 100.0, SumCriterion::Volume).unwrap(), Some(est));
     }
 
     /// Coasting: the anchored prediction contains every state reachable under the bounds and is
