@@ -421,6 +421,17 @@ pub struct TrackingConfig {
     /// more, 8% at 0.8–0.9, 21% at 0.7–0.8, 52% at 0.5–0.6). 1 turns the widening off.
     pub verify_full_score: f64,
     pub weak_sigma_factor: f64,
+    /// The widening across the target's travel: a weak match is a part of a vehicle, and a
+    /// vehicle is long along its travel, so its centre error runs along it. On the aerial
+    /// stand-ins' weakly matched updates (the set moving half a pixel a frame or more) the error
+    /// was past the widened σ on 11% of them along an image axis, and on 1% across the travel
+    /// at half the widening. While the set moves at least `across_track_min_speed_px` a frame,
+    /// the drawn set (`filter.tight_ellipse`) is also cut by a strip across the travel, as wide
+    /// as the σ box across it × (1 + `across_track_share` × (the widening − 1)) plus the size
+    /// doubt's, holding every other place the strips hold (the colour extent's, the anchor's).
+    /// The recursion is not cut: the track is the same. 1 (or a speed of 0) turns the cut off.
+    pub across_track_share: f64,
+    pub across_track_min_speed_px: f64,
     /// Consecutive frames without a verified detection after which the set is no longer vouched
     /// for (status `uncertain`) and the track re-acquires on the next verified detection.
     pub uncertain_after_misses: u32,
@@ -519,6 +530,8 @@ impl Default for TrackingConfig {
             disputed: Disputed::Withhold,
             verify_full_score: 0.85,
             weak_sigma_factor: 3.0,
+            across_track_share: 0.5,
+            across_track_min_speed_px: 0.5,
             uncertain_after_misses: 10,
             verify_max_colour_distance: 0.5,
             colour_veto_coasts: false,
@@ -888,6 +901,8 @@ impl TrackingConfig {
                 c.bad("tracking.weak_sigma_factor", format!("must be at least 1, got {}", self.weak_sigma_factor))
             );
         }
+        c.within("tracking.across_track_share", self.across_track_share, 0.0, 1.0, "[0, 1]")?;
+        c.non_negative("tracking.across_track_min_speed_px", self.across_track_min_speed_px)?;
         if self.verify_search_sigmas < self.verify_agree_sigmas {
             return Err(c.bad(
                 "tracking.verify_search_sigmas",

@@ -483,6 +483,7 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "motion_floor",
         "motion_dx",
         "motion_dy",
+        "strip_across",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);
@@ -552,6 +553,13 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
                 assert!(peak >= 3.0 * floor - 1e-3 && at <= 0.5 * peak + 1e-3, "{r:?}");
             }
             moving_at += usize::from(at >= 0.5 * peak);
+        }
+        // The strip across the travel, on update rows only, narrower than the strips reach
+        // across any direction (their box's half-diagonal) and at least σ's floor.
+        if let Some(across) = num(&r[46]) {
+            assert_eq!(&r[2], "update", "{r:?}");
+            let (x, y) = (num(&r[30]).unwrap(), num(&r[31]).unwrap());
+            assert!(across >= 1.0 && across < x.hypot(y), "{r:?}");
         }
         // The size doubt, a positive ratio on every frame with a track, none without one.
         match &r[2] {

@@ -53,8 +53,10 @@ pub const CSV_HEADER: [&str; 20] = [
 /// detection's centre in image px; empty when none: [`crate::track::result::AnchorMatch`]),
 /// then what moves around it on the camera-compensated frames (the peak box average of the
 /// difference within a box and a half of it, that at the detection, the window's floor, in grey levels,
-/// and the peak's offset in image px; empty when not measured: [`crate::track::result::MotionMatch`]).
-pub const CSV_EXTRA: [&str; 26] = [
+/// and the peak's offset in image px; empty when not measured: [`crate::track::result::MotionMatch`]),
+/// then the half-width of the strip across the target's travel the drawn set was also cut by
+/// (scene px; empty when it was not: `tracking.across_track_share`).
+pub const CSV_EXTRA: [&str; 27] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -81,6 +83,7 @@ pub const CSV_EXTRA: [&str; 26] = [
     "motion_floor",
     "motion_dx",
     "motion_dy",
+    "strip_across",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -169,6 +172,7 @@ impl ResultSink for CsvSink {
             rec.push(opt(motion.map(|m| m.floor), 1));
             rec.push(opt(motion.map(|m| m.offset.x), 2));
             rec.push(opt(motion.map(|m| m.offset.y), 2));
+            rec.push(opt(r.strip_across, 3));
         }
         self.inner.write_record(&rec)?;
         Ok(())

@@ -10,7 +10,7 @@ use crate::config::{Disputed, MotionModel, TooLargeSet};
 use crate::error::Result;
 use crate::filter::{model, AnyFilter, Estimate, FilterKind, LinearModel, StateFilter, StepStatus, TrackFilter};
 use crate::geometry::{Affine2, BBox, Ellipse2, Ellipsoid, SumCriterion};
-use crate::track::premise::{self, Evidence, Premise, Use};
+use crate::track::premise::{self, AcrossStrip, Evidence, Premise, Use};
 use crate::track::result::{Detection, Gate, PremiseFinding, PremiseReport, TargetEstimate, TrackStatus};
 use nalgebra::{SVector, Vector2};
 
@@ -32,6 +32,8 @@ struct Track<const N: usize> {
     /// measured centre and its strips' half-widths (scene px), to cut the reported set by both
     /// strips at once where [`Self::tight`] may be drawn.
     cut: Option<(Ellipse2, Vector2<f64>, Vector2<f64>)>,
+    /// The half-width of the strip across the travel the last update's drawn set was cut by.
+    across_cut: Option<f64>,
 }
 
 /// `filter.tight_ellipse_min_side_px`, `tight_ellipse_verified_min_side_px` and
@@ -45,7 +47,15 @@ struct TightSides {
 
 impl<const N: usize> Track<N> {
     fn new(filter: AnyFilter<N, 2>, tight_min_side: Option<TightSides>) -> Self {
-        Self { filter: TrackFilter::new(filter), est: None, predicted: None, tight_min_side, tight: None, cut: None }
+        Self {
+            filter: TrackFilter::new(filter),
+            est: None,
+            predicted: None,
+            tight_min_side,
+            tight: None,
+            cut: None,
+            across_cut: None,
+        }
     }
 
     fn init(&mut self, centre_scene: Vector2<f64>, half_widths: SVector<f64, N>) {
@@ -56,6 +66,7 @@ impl<const N: usize> Track<N> {
         self.predicted = None;
         self.tight = None;
         self.cut = None;
+        self.across_cut = None;
         self.filter.restart();
     }
 
@@ -79,30 +90,53 @@ impl<const N: usize> Track<N> {
             .is_some_and(|p| self.filter.filter.consistent(p, &[Some(z_scene.x), Some(z_scene.y)], &sigma))
     }
 
+    /// The predicted set's velocity centre (scene px/s).
+    fn predicted_velocity(&self) -> Option<Vector2<f64>> {
+        self.predicted.as_ref().map(|p| Vector2::new(p.centre[2], p.centre[3]))
+    }
+
     /// Applies the measured centre bounded by `sigma` (or none: the prediction stands);
-    /// `verified`: the memory vouched for the detection.
-    fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>, verified: bool) -> Result<StepStatus> {
+    /// `verified`: the memory vouched for the detection. The set drawn after an update
+    /// ([`Self::tight`]) is also cut by `across` when given (scene px: a unit normal `n`, and
+    /// |n·p − y| ≤ half, the strip across the target's travel): the least-area set holding what
+    /// it and that strip hold. The recursion goes on from the set the axes' strips made.
+    fn apply(
+        &mut self,
+        z: Option<Vector2<f64>>,
+        sigma: Vector2<f64>,
+        verified: bool,
+        across: Option<(Vector2<f64>, f64, f64)>,
+    ) -> Result<StepStatus> {
         self.tight = None;
         self.cut = None;
+        self.across_cut = None;
         let Some(pred) = self.predicted.take() else {
             return Ok(StepStatus::Coast);
         };
         let next = match z {
             Some(centre) => {
                 let z = [Some(centre.x), Some(centre.y)];
-                let next = self.filter.filter.update_within(&pred, &z, &sigma)?;
+                let f = &self.filter.filter;
+                let next = f.update_within(&pred, &z, &sigma)?;
                 if let (Some(m), StepStatus::Update) = (self.tight_min_side, next.status) {
                     let reach = if verified { m.any.min(m.verified) } else { m.any };
                     // A numerical failure of the second bound only leaves the first one drawn.
-                    self.tight = self
-                        .filter
-                        .filter
+                    let mut drawn = f
                         .update_by(&pred, &z, &sigma, SumCriterion::Position)
                         .and_then(|r| r.ok())
-                        .filter(|t| t.status == StepStatus::Update)
-                        .map(|t| (t, reach));
+                        .filter(|t| t.status == StepStatus::Update);
+                    if let (Some(t), Some((n, y, half))) = (drawn.as_mut(), across) {
+                        let mut h = SVector::<f64, N>::zeros();
+                        (h[0], h[1]) = (n.x, n.y);
+                        // A strip that misses the drawn set, or a numerical failure, leaves it.
+                        if let Some(Ok(Some(c))) = f.cut_by(t, &h, y, half, SumCriterion::Position) {
+                            *t = c;
+                            self.across_cut = Some(half);
+                        }
+                    }
+                    self.tight = drawn.map(|t| (t, reach));
                     if m.joint {
-                        let shadow = self.filter.filter.region(&pred).project2(0, 1);
+                        let shadow = f.region(&pred).project2(0, 1);
                         self.cut = Some((shadow, centre, sigma));
                     }
                 }
@@ -235,7 +269,7 @@ impl AnyTrack {
         with_track!(self, t => t.est.is_some())
     }
     fn clear(&mut self) {
-        with_track!(self, t => { t.est = None; t.predicted = None; t.tight = None; t.cut = None; })
+        with_track!(self, t => { t.est = None; t.predicted = None; t.tight = None; t.cut = None; t.across_cut = None; })
     }
     fn predict(&mut self) -> Result<()> {
         with_track!(self, t => t.predict())
@@ -246,8 +280,20 @@ impl AnyTrack {
     fn consistent(&self, z: Vector2<f64>, sigma: Vector2<f64>) -> bool {
         with_track!(self, t => t.consistent(z, sigma))
     }
-    fn apply(&mut self, z: Option<Vector2<f64>>, sigma: Vector2<f64>, verified: bool) -> Result<StepStatus> {
-        with_track!(self, t => t.apply(z, sigma, verified))
+    fn predicted_velocity(&self) -> Option<Vector2<f64>> {
+        with_track!(self, t => t.predicted_velocity())
+    }
+    fn across_cut(&self) -> Option<f64> {
+        with_track!(self, t => t.across_cut)
+    }
+    fn apply(
+        &mut self,
+        z: Option<Vector2<f64>>,
+        sigma: Vector2<f64>,
+        verified: bool,
+        across: Option<(Vector2<f64>, f64, f64)>,
+    ) -> Result<StepStatus> {
+        with_track!(self, t => t.apply(z, sigma, verified, across))
     }
     fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64), joint: bool) -> Option<TargetEstimate> {
         with_track!(self, t => t.estimate_in_image(image_from_scene, size, joint))
@@ -363,6 +409,8 @@ pub struct Lifecycle {
     report: Option<PremiseReport>,
     /// The strips' half-widths of this frame's update (none applied: `None`).
     strip: Option<Vector2<f64>>,
+    /// The half-width of the strip across the travel this frame's drawn set was also cut by.
+    strip_across: Option<f64>,
     /// The previous frame's time and the time step the model is built for, s.
     last_time_s: Option<f64>,
     dt: f64,
@@ -402,6 +450,7 @@ impl Lifecycle {
             uncertain_frames: 0,
             report: None,
             strip: None,
+            strip_across: None,
             last_time_s: None,
             dt: 1.0 / fps,
             ego_px: cfg.filter.ego_bound_px,
@@ -517,6 +566,25 @@ impl Lifecycle {
         self.strip.take()
     }
 
+    /// The half-width of the strip across the target's travel the last [`Self::step`] also cut
+    /// the drawn set by, if it did (scene px).
+    pub fn take_strip_across(&mut self) -> Option<f64> {
+        self.strip_across.take()
+    }
+
+    /// The unit normal (image px) of the target's travel, the set's predicted velocity turned
+    /// a quarter, when that velocity is at least `across_track_min_speed_px` a frame and the
+    /// strip across it is on (`across_track_share` below 1).
+    fn travel_normal(&self, view: &View) -> Option<Vector2<f64>> {
+        let t = &self.cfg.tracking;
+        if t.across_track_share >= 1.0 || t.across_track_min_speed_px <= 0.0 {
+            return None;
+        }
+        let v = view.image_from_scene.m * self.track.predicted_velocity()?;
+        let speed = v.norm();
+        (speed.is_finite() && speed * self.dt >= t.across_track_min_speed_px).then(|| Vector2::new(-v.y, v.x) / speed)
+    }
+
     /// While uncertain: true on the frames the memory's wider search is due (the first
     /// uncertain frame, then every `reacquire_every`-th); false otherwise.
     pub fn uncertain_search_due(&mut self) -> bool {
@@ -594,9 +662,9 @@ impl Lifecycle {
     pub fn step_frozen(&mut self, view: &View) -> Result<Step> {
         self.predicted_scene.take().expect("step follows predict");
         let sigma = self.sigma();
-        self.track.apply(None, sigma, false)?;
+        self.track.apply(None, sigma, false, None)?;
         if let Some(c) = self.compare.as_mut() {
-            c.apply(None, sigma, false)?;
+            c.apply(None, sigma, false, None)?;
         }
         self.give_up_if_too_large(view);
         // A repeated frame never restarts the track: the rule applies as on a coast.
@@ -622,6 +690,7 @@ impl Lifecycle {
         let pred_scene = self.predicted_scene.take().expect("step follows predict");
         self.report = None;
         self.strip = None;
+        self.strip_across = None;
         let sigma = self.sigma();
         let doubt = self.doubt_px();
         let min_visible = self.cfg.tracking.min_visible_fraction;
@@ -651,9 +720,17 @@ impl Lifecycle {
                 if u.verified && !u.coast {
                     self.premise.observe(e.as_ref());
                 }
+                // Each other place the strips hold besides the detection's own (its centre and
+                // bound, image px), and the doubt the detection's own bound takes: for the strip
+                // across the travel.
+                let mut others = Vec::new();
+                let own_doubt;
                 if let Some(x) = e.and_then(|e| e.extent) {
                     u.bound += doubt;
-                    (u.shift, u.bound) = premise::hull(u.bound, x.offset, self.sigma_for(x.size.x, x.size.y));
+                    own_doubt = doubt;
+                    let extent_sigma = self.sigma_for(x.size.x, x.size.y);
+                    others.push((x.offset, extent_sigma));
+                    (u.shift, u.bound) = premise::hull(u.bound, x.offset, extent_sigma);
                     self.hold_extent(x.size);
                 } else {
                     // One frame without a clear extent is the extent's own gap, not evidence
@@ -662,7 +739,8 @@ impl Lifecycle {
                     if self.since_extent > self.cfg.tracking.extent_hold_frames {
                         self.forget_extent();
                     }
-                    u.bound += self.held_doubt_px();
+                    own_doubt = self.held_doubt_px();
+                    u.bound += own_doubt;
                     if strong {
                         self.forget_extent();
                     }
@@ -674,6 +752,7 @@ impl Lifecycle {
                     u.verified && self.track.consistent(view.scene_from_image.apply(&(d.centre + a)), sigma)
                 });
                 if let Some(a) = anchor {
+                    others.push((a, sigma));
                     (u.shift, u.bound) = premise::hull_around(u.shift, u.bound, a, sigma);
                     if let Some(r) = self.report.as_mut() {
                         r.anchor_dispute = Some(a);
@@ -698,7 +777,11 @@ impl Lifecycle {
                     } else {
                         None
                     };
-                    let step = self.measured(fe, view, d, u)?;
+                    let across = self.travel_normal(view).and_then(|n| {
+                        let g = premise::across_factor(&self.cfg.tracking, u.factor);
+                        premise::across_strip(n, sigma, g, own_doubt, &others, (u.shift, u.bound))
+                    });
+                    let step = self.measured(fe, view, d, u, across)?;
                     if let (Some(rule), TrackStatus::Update) = (against, step.status) {
                         self.doubt_the_claim(rule);
                     }
@@ -822,16 +905,30 @@ impl Lifecycle {
     /// after too long without; else an update bounded by σ (verified: the detector and the
     /// memory learn) or by `u.bound` (unverified: the detector learns, so it follows appearance
     /// the memory has not seen; the frame counts towards `uncertain`).
-    fn measured(&mut self, fe: &mut dyn FrontEnd, view: &View, d: Detection, u: Use) -> Result<Step> {
+    /// `across`: the strip across the target's travel the drawn set is also cut by (image px).
+    fn measured(
+        &mut self,
+        fe: &mut dyn FrontEnd,
+        view: &View,
+        d: Detection,
+        u: Use,
+        across: Option<AcrossStrip>,
+    ) -> Result<Step> {
         if u.restart {
             self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
             self.box_size = fe.accepted(&d, self.box_size)?;
             return Ok(Step { status: TrackStatus::Reset, accepted: Some(d) });
         }
         let z = view.scene_from_image.apply(&(d.centre + u.shift));
-        let st = self.track.apply(Some(z), u.bound, u.verified)?;
+        // In the scene: an image point is A·p + b, so |n·(A·p + b − d) − offset| ≤ half.
+        let across_scene = across.and_then(|a| {
+            let (m, b) = (view.image_from_scene.m.transpose() * a.normal, view.image_from_scene.t);
+            let k = m.norm();
+            (k > 0.0).then(|| (m / k, (a.normal.dot(&(d.centre - b)) + a.offset) / k, a.half / k))
+        });
+        let st = self.track.apply(Some(z), u.bound, u.verified, across_scene)?;
         if let Some(c) = self.compare.as_mut() {
-            c.apply(Some(z), u.bound, u.verified)?;
+            c.apply(Some(z), u.bound, u.verified, None)?;
         }
         if st == StepStatus::Outlier {
             self.outliers += 1;
@@ -852,14 +949,15 @@ impl Lifecycle {
         self.outliers = 0;
         self.misses = 0;
         self.strip = Some(u.bound);
+        self.strip_across = self.track.across_cut();
         Ok(Step { status: TrackStatus::Update, accepted: Some(d) })
     }
 
     /// No usable detection: the prediction stands; an outlier when there were candidates.
     fn unmeasured(&mut self, had_candidates: bool, sigma: Vector2<f64>) -> Result<Step> {
-        self.track.apply(None, sigma, false)?;
+        self.track.apply(None, sigma, false, None)?;
         if let Some(c) = self.compare.as_mut() {
-            c.apply(None, sigma, false)?;
+            c.apply(None, sigma, false, None)?;
         }
         self.misses += 1;
         let status = if had_candidates {
@@ -1202,6 +1300,83 @@ mod tests {
                 e.ellipse_in_image.mahalanobis2(&truth) <= 1.0 + 1e-9
             })
             .collect()
+    }
+
+    /// A car driving 2 px a frame along x, matched well for 10 frames (the template's full score
+    /// is then 0.85), then weakly (0.65: σ × 2.14 on both axes) with the detector's box sliding
+    /// onto its rear end (its centre error along the travel, ½ px a frame, up to 5 px: within
+    /// the widened σ, 7.3 px). Across the travel the drawn set is also cut by σ × 1.57 (half the
+    /// widening): it holds the true centre on every frame (the error is all along the travel),
+    /// and it is narrower across the travel than without the cut (`across_track_share = 1`), its
+    /// area smaller. The strip across is reported, its half-width by hand. The track itself is
+    /// the same either way. A standing car is not cut.
+    #[test]
+    fn a_weak_match_on_a_moving_car_is_cut_across_its_travel() {
+        // Per frame: the truth in the drawn set, its semi-axes along x and y, the strip across,
+        // the set's centre.
+        type Drawn = (bool, f64, f64, Option<f64>, Vector2<f64>);
+        // `scene`: the scene's offset from the image (a camera that panned before the start).
+        let run_in = |share: f64, scene: Vector2<f64>| -> Vec<Drawn> {
+            let mut cfg = Config::default();
+            cfg.tracking.across_track_share = share;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let v = View::new(Affine2::translation(scene.x, scene.y), 640.0, 480.0);
+            let mut lc = Lifecycle::new(&cfg, false, FPS).unwrap();
+            lc.start(&mut fe, &v, &BBox::from_centre(100.0, 100.0, W, H), TrackStatus::Init).unwrap();
+            (1..=20u32)
+                .map(|k| {
+                    let truth = Vector2::new(100.0 + 2.0 * k as f64, 100.0);
+                    fe.score = Some(if k <= 10 { 0.95 } else { 0.65 });
+                    let d = det(truth.x - 0.5 * k.saturating_sub(10) as f64, truth.y);
+                    let s = frame(&mut lc, &mut fe, &v, vec![d]);
+                    assert_eq!(s.status, TrackStatus::Update, "frame {k}");
+                    let across = lc.take_strip_across();
+                    let e = lc.estimates(s.status, &v).0.unwrap();
+                    let el = e.ellipse_in_image;
+                    (
+                        el.mahalanobis2(&truth) <= 1.0 + 1e-9,
+                        el.shape[(0, 0)].sqrt(),
+                        el.shape[(1, 1)].sqrt(),
+                        across,
+                        e.centre_in_image,
+                    )
+                })
+                .collect()
+        };
+        let run = |share: f64| run_in(share, Vector2::zeros());
+        let (cut, uncut) = (run(0.5), run(1.0));
+        // The strip is taken into the scene's coordinates: the same sets, seen in the image.
+        for (a, b) in cut.iter().zip(&run_in(0.5, Vector2::new(37.0, -12.0))) {
+            assert!((a.1 - b.1).abs() < 1e-6 && (a.2 - b.2).abs() < 1e-6 && (a.4 - b.4).norm() < 1e-6, "{a:?} {b:?}");
+        }
+        assert!(cut.iter().chain(&uncut).all(|f| f.0), "the truth left a set: {cut:?} {uncut:?}");
+        assert!(uncut.iter().all(|f| f.3.is_none()), "no cut when off");
+        let sigma_y = 1.0 + 0.12 * H;
+        let f = 1.0 + 2.0 * (0.85 - 0.65) / 0.35;
+        let g = 1.0 + 0.5 * (f - 1.0);
+        for (k, (c, u)) in cut.iter().zip(&uncut).enumerate() {
+            let k = k + 1;
+            assert_eq!(c.4, u.4, "frame {k}: the track differs");
+            if k <= 10 {
+                assert_eq!(c.3, None, "frame {k}: a strong match is not cut");
+                continue;
+            }
+            let half = c.3.unwrap_or_else(|| panic!("frame {k}: no cut"));
+            assert!((half - g * sigma_y).abs() < 0.02 * g * sigma_y, "frame {k}: {half} against {}", g * sigma_y);
+            assert!(c.2 < 0.9 * u.2, "frame {k}: across {} against {}", c.2, u.2);
+            // The cut costs some width along the travel (its weight scales the whole set), where
+            // the errors are: less area all the same.
+            assert!(c.1 * c.2 < 0.92 * u.1 * u.2, "frame {k}: {} × {} against {} × {}", c.1, c.2, u.1, u.2);
+        }
+        // A standing car: no travel to cut across.
+        let cfg = Config::default();
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+        for k in 1..=20 {
+            fe.score = Some(if k <= 10 { 0.95 } else { 0.65 });
+            assert_eq!(frame(&mut lc, &mut fe, &view(640.0), vec![det(100.0, 100.0)]).status, TrackStatus::Update);
+            assert_eq!(lc.take_strip_across(), None, "frame {k}");
+        }
     }
 
     #[test]

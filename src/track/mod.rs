@@ -138,7 +138,7 @@ impl Tracker {
         self.life.follow_time_step(frame.time_s);
 
         let frozen = !first_frame && self.repeats_previous(&grey)?;
-        let (mut premise, mut strip) = (None, None);
+        let (mut premise, mut strip, mut strip_across) = (None, None, None);
         let (step, predicted_in_image) = if self.life.active() {
             let (step, predicted) = if frozen {
                 let (predicted, _) = self.life.predict(&view)?;
@@ -147,6 +147,7 @@ impl Tracker {
                 let stepped = self.track_frame(&input, &view)?;
                 premise = self.life.take_report();
                 strip = self.life.take_strip();
+                strip_across = self.life.take_strip_across();
                 stepped
             };
             (step, Some(predicted))
@@ -189,6 +190,7 @@ impl Tracker {
             camera,
             premise,
             strip,
+            strip_across,
             size_doubt: self.life.size_doubt(),
             frame_width: fw,
             frame_height: fh,

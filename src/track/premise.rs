@@ -233,6 +233,55 @@ pub struct Use {
     /// A strong match: verified with σ as it is (the memory scored it at the full score or more),
     /// which says the box holds the whole target.
     pub strong: bool,
+    /// The factor `bound` is σ times.
+    pub factor: f64,
+}
+
+/// A strip across a target's travel, in image px: the points p with
+/// |n·(p − d) − `offset`| ≤ `half`, d the detection's centre and n the unit `normal` (the travel
+/// turned a quarter).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AcrossStrip {
+    pub normal: Vector2<f64>,
+    pub offset: f64,
+    pub half: f64,
+}
+
+/// The half-width of a box of half-widths `half` along the unit vector `n`: how far it reaches
+/// that way from its centre.
+pub fn support(half: Vector2<f64>, n: Vector2<f64>) -> f64 {
+    half.x * n.x.abs() + half.y * n.y.abs()
+}
+
+/// The strip across the travel (unit normal `n`) holding each place the update's strips allow:
+/// the detection's own, its centre within σ × `across` plus `doubt` per axis (`across` the
+/// widening across the travel, [`across_factor`]), and every other hypothesis the strips hold,
+/// each a centre (relative to the detection) and its box of half-widths: the colour extent's, the
+/// anchor's. `None` unless it is narrower than the update's strips are across (`strips`: their
+/// centre and half-widths, relative to the detection), when it adds nothing.
+pub fn across_strip(
+    n: Vector2<f64>,
+    sigma: Vector2<f64>,
+    across: f64,
+    doubt: Vector2<f64>,
+    others: &[(Vector2<f64>, Vector2<f64>)],
+    strips: (Vector2<f64>, Vector2<f64>),
+) -> Option<AcrossStrip> {
+    let own = support(sigma * across + doubt, n);
+    let (mut lo, mut hi) = (-own, own);
+    for (centre, half) in others {
+        let (c, r) = (n.dot(centre), support(*half, n));
+        lo = lo.min(c - r);
+        hi = hi.max(c + r);
+    }
+    let half = (hi - lo) / 2.0;
+    (half.is_finite() && half < support(strips.1, n)).then(|| AcrossStrip { normal: n, offset: (lo + hi) / 2.0, half })
+}
+
+/// The widening across the travel for a detection whose bound is σ × `factor`:
+/// 1 + `across_track_share` × (`factor` − 1).
+pub fn across_factor(cfg: &TrackingConfig, factor: f64) -> f64 {
+    1.0 + cfg.across_track_share * (factor - 1.0).max(0.0)
 }
 
 /// The memory disputes an unverified detection used as the strip of half-widths `bound` around
@@ -282,6 +331,7 @@ impl Premise {
             restart: verified && self.uncertain(cfg),
             coast: vetoed && cfg.colour_veto_coasts,
             strong: verified && weak <= 1.0,
+            factor,
         }
     }
 
@@ -346,6 +396,44 @@ impl Premise {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The strip across the travel by hand: the detection's own place across it (σ × the
+    /// widening across, plus the doubt) and each other place the strips hold, as one interval.
+    #[test]
+    fn the_strip_across_the_travel_by_hand() {
+        let (sigma, doubt) = (Vector2::new(3.0, 2.0), Vector2::new(0.5, 0.5));
+        // Travel along x: across is y. Own: 2 × 1.5 + 0.5 = 3.5 either side.
+        let n = Vector2::new(0.0, 1.0);
+        let strips = (Vector2::new(2.0, 0.5), Vector2::new(6.0, 5.0));
+        let a = across_strip(n, sigma, 1.5, doubt, &[], strips).unwrap();
+        assert_eq!((a.offset, a.half), (0.0, 3.5));
+        // The extent 1 px across, its σ box 2 high: [−1, 3] lies inside [−3.5, 3.5].
+        let extent = (Vector2::new(4.0, 1.0), Vector2::new(2.0, 2.0));
+        assert_eq!(across_strip(n, sigma, 1.5, doubt, &[extent], strips).unwrap().half, 3.5);
+        // An anchor 3 px across with σ's box: [1, 5] widens it to [−3.5, 5], centre 0.75.
+        let anchor = (Vector2::new(0.0, 3.0), sigma);
+        let a = across_strip(n, sigma, 1.5, doubt, &[extent, anchor], strips).unwrap();
+        assert!((a.offset - 0.75).abs() < 1e-12 && (a.half - 4.25).abs() < 1e-12, "{a:?}");
+        // No narrower than the axes' strips reach across (5): nothing to add.
+        let far = (Vector2::new(0.0, 6.0), sigma);
+        assert_eq!(across_strip(n, sigma, 1.5, doubt, &[far], strips), None);
+        // A diagonal travel: a box reaches (3 + 2)/√2 across it.
+        let d = Vector2::new(-1.0, 1.0) / 2f64.sqrt();
+        assert!((support(sigma, d) - 5.0 / 2f64.sqrt()).abs() < 1e-12);
+        let a = across_strip(d, sigma, 1.0, Vector2::zeros(), &[], (Vector2::zeros(), sigma * 2.0)).unwrap();
+        assert!((a.half - 5.0 / 2f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_widening_across_is_a_share_of_the_widening() {
+        let cfg = TrackingConfig::default();
+        assert_eq!(cfg.across_track_share, 0.5);
+        assert_eq!(across_factor(&cfg, 3.0), 2.0);
+        assert_eq!(across_factor(&cfg, 1.0), 1.0);
+        assert_eq!(across_factor(&cfg, 0.5), 1.0);
+        let off = TrackingConfig { across_track_share: 1.0, ..cfg };
+        assert_eq!(across_factor(&off, 2.5), 2.5);
+    }
 
     fn ev(score: f64, at: f64, dx: f64, dy: f64) -> Evidence {
         Evidence {

@@ -230,6 +230,9 @@ pub struct FrameResult {
     /// widened by the evidence and the size doubt (How the guarantee works); `None` when no
     /// detection updated the set.
     pub strip: Option<Vector2<f64>>,
+    /// The half-width (scene px) of the strip across the target's travel this frame's drawn set
+    /// was also cut by (`tracking.across_track_share`); `None` when it was not.
+    pub strip_across: Option<f64>,
     /// The size doubt D after this frame, the ratio the next detection's bound is widened by
     /// (How the guarantee works); `None` without an active track.
     pub size_doubt: Option<f64>,

@@ -418,6 +418,7 @@ mod tests {
             camera: CameraMotion::identity(),
             premise: None,
             strip: None,
+            strip_across: None,
             size_doubt: None,
             frame_width: 320,
             frame_height: 240,
