@@ -428,8 +428,10 @@ pub struct TrackingConfig {
     /// at half the widening. While the set moves at least `across_track_min_speed_px` a frame,
     /// the drawn set (`filter.tight_ellipse`) is also cut by a strip across the travel, as wide
     /// as the σ box across it × (1 + `across_track_share` × (the widening − 1)) plus the size
-    /// doubt's, holding every other place the strips hold (the colour extent's, the anchor's).
-    /// The recursion is not cut: the track is the same. 1 (or a speed of 0) turns the cut off.
+    /// doubt's, holding every other place the strips hold (the colour extent's, the anchor's),
+    /// then by strips along and across in turn, the one along as long as the set reached along
+    /// the travel (its slack there kept). The recursion is not cut: the track is the same.
+    /// 1 (or a speed of 0) turns the cut off.
     pub across_track_share: f64,
     pub across_track_min_speed_px: f64,
     /// Consecutive frames without a verified detection after which the set is no longer vouched

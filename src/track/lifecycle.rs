@@ -126,13 +126,7 @@ impl<const N: usize> Track<N> {
                         .and_then(|r| r.ok())
                         .filter(|t| t.status == StepStatus::Update);
                     if let (Some(t), Some((n, y, half))) = (drawn.as_mut(), across) {
-                        let mut h = SVector::<f64, N>::zeros();
-                        (h[0], h[1]) = (n.x, n.y);
-                        // A strip that misses the drawn set, or a numerical failure, leaves it.
-                        if let Some(Ok(Some(c))) = f.cut_by(t, &h, y, half, SumCriterion::Position) {
-                            *t = c;
-                            self.across_cut = Some(half);
-                        }
+                        self.across_cut = cut_across(f, t, (n, y, half), centre, sigma).then_some(half);
                     }
                     self.tight = drawn.map(|t| (t, reach));
                     if m.joint {
@@ -178,6 +172,60 @@ impl<const N: usize> Track<N> {
             ellipse_in_image,
         })
     }
+}
+
+/// Rounds of the strips along and across the travel after the first cut across ([`cut_across`]).
+const ALONG_ACROSS_ROUNDS: usize = 2;
+
+/// Cuts the drawn set `t` across the target's travel (`across`: a unit normal `n` in the scene,
+/// and |n·p − y| ≤ half), then by the strips along and across it in turn, each cut the least
+/// area holding what the set and its strip hold. The strip along the travel is centred on the
+/// axes' strips (`centre`, half-widths `sigma`) and as wide as the drawn set reached along the
+/// travel before, over √2 (so the set keeps its slack along the travel, where a box on a part of
+/// the vehicle is off), and at least as wide as the axes' strips reach that way (so it holds
+/// whatever they hold). True when the first cut was made; a strip that misses the set, or a
+/// numerical failure, leaves it as it is.
+fn cut_across<const N: usize>(
+    f: &AnyFilter<N, 2>,
+    t: &mut Estimate<N>,
+    (n, y, half): (Vector2<f64>, f64, f64),
+    centre: Vector2<f64>,
+    sigma: Vector2<f64>,
+) -> bool {
+    let in_state = |v: Vector2<f64>| {
+        let mut h = SVector::<f64, N>::zeros();
+        (h[0], h[1]) = (v.x, v.y);
+        h
+    };
+    let u = Vector2::new(n.y, -n.x);
+    let (h_across, h_along) = (in_state(n), in_state(u));
+    let reach = sigma.x * u.x.abs() + sigma.y * u.y.abs();
+    let along = reach.max(t.as_set().extent_along(&h_along) / std::f64::consts::SQRT_2);
+    // A cut is kept unless it would draw more area (at the edge of cutting at all, rounding).
+    let area = |e: &Estimate<N>| e.as_set().project2(0, 1).area();
+    let cut = |h: &SVector<f64, N>, y: f64, half: f64, t: &mut Estimate<N>| match f.cut_by(
+        t,
+        h,
+        y,
+        half,
+        SumCriterion::Position,
+    ) {
+        Some(Ok(Some(c))) => {
+            if area(&c) <= area(t) {
+                *t = c;
+            }
+            true
+        }
+        _ => false,
+    };
+    if !cut(&h_across, y, half, t) {
+        return false;
+    }
+    for _ in 0..ALONG_ACROSS_ROUNDS {
+        cut(&h_along, u.dot(&centre), along, t);
+        cut(&h_across, y, half, t);
+    }
+    true
 }
 
 /// The tracking filter for the configured motion model (one per tracker, so the size difference
@@ -1307,9 +1355,9 @@ mod tests {
     /// onto its rear end (its centre error along the travel, ½ px a frame, up to 5 px: within
     /// the widened σ, 7.3 px). Across the travel the drawn set is also cut by σ × 1.57 (half the
     /// widening): it holds the true centre on every frame (the error is all along the travel),
-    /// and it is narrower across the travel than without the cut (`across_track_share = 1`), its
-    /// area smaller. The strip across is reported, its half-width by hand. The track itself is
-    /// the same either way. A standing car is not cut.
+    /// and it is narrower across the travel than without the cut (`across_track_share = 1`), as
+    /// long along it, its area 15% or more smaller. The strip across is reported, its half-width
+    /// by hand. The track itself is the same either way. A standing car is not cut.
     #[test]
     fn a_weak_match_on_a_moving_car_is_cut_across_its_travel() {
         // Per frame: the truth in the drawn set, its semi-axes along x and y, the strip across,
@@ -1364,9 +1412,10 @@ mod tests {
             let half = c.3.unwrap_or_else(|| panic!("frame {k}: no cut"));
             assert!((half - g * sigma_y).abs() < 0.02 * g * sigma_y, "frame {k}: {half} against {}", g * sigma_y);
             assert!(c.2 < 0.9 * u.2, "frame {k}: across {} against {}", c.2, u.2);
-            // The cut costs some width along the travel (its weight scales the whole set), where
-            // the errors are: less area all the same.
-            assert!(c.1 * c.2 < 0.92 * u.1 * u.2, "frame {k}: {} × {} against {} × {}", c.1, c.2, u.1, u.2);
+            // Less area, for all that the cut keeps along the travel.
+            assert!(c.1 * c.2 < 0.85 * u.1 * u.2, "frame {k}: {} × {} against {} × {}", c.1, c.2, u.1, u.2);
+            // Its reach along the travel, where the error is, is kept.
+            assert!(c.1 >= u.1, "frame {k}: along {} against {}", c.1, u.1);
         }
         // A standing car: no travel to cut across.
         let cfg = Config::default();
