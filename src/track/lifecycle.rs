@@ -199,7 +199,7 @@ fn cut_across<const N: usize>(
     };
     let u = Vector2::new(n.y, -n.x);
     let (h_across, h_along) = (in_state(n), in_state(u));
-    let reach = sigma.x * u.x.abs() + sigma.y * u.y.abs();
+    let reach = premise::support(sigma, u);
     let along = reach.max(t.as_set().extent_along(&h_along) / std::f64::consts::SQRT_2);
     // A cut is kept unless it would draw more area (at the edge of cutting at all, rounding).
     let area = |e: &Estimate<N>| e.as_set().project2(0, 1).area();
@@ -333,6 +333,10 @@ impl AnyTrack {
     }
     fn across_cut(&self) -> Option<f64> {
         with_track!(self, t => t.across_cut)
+    }
+    /// True when an update also makes the drawn set ([`Track::tight`]).
+    fn draws_tight(&self) -> bool {
+        with_track!(self, t => t.tight_min_side.is_some())
     }
     fn apply(
         &mut self,
@@ -621,11 +625,12 @@ impl Lifecycle {
     }
 
     /// The unit normal (image px) of the target's travel, the set's predicted velocity turned
-    /// a quarter, when that velocity is at least `across_track_min_speed_px` a frame and the
-    /// strip across it is on (`across_track_share` below 1).
+    /// a quarter, when that velocity is at least `across_track_min_speed_px` a frame, the
+    /// strip across it is on (`across_track_share` below 1) and there is a drawn set to cut.
     fn travel_normal(&self, view: &View) -> Option<Vector2<f64>> {
         let t = &self.cfg.tracking;
-        if t.across_track_share >= 1.0 || t.across_track_min_speed_px <= 0.0 {
+        // Only the drawn set is cut: without one there is nothing to work out.
+        if t.across_track_share >= 1.0 || t.across_track_min_speed_px <= 0.0 || !self.track.draws_tight() {
             return None;
         }
         let v = view.image_from_scene.m * self.track.predicted_velocity()?;
