@@ -441,6 +441,11 @@ pub struct TrackingConfig {
     /// histogram, which never learns): a detection box, or a whole-frame re-acquisition, whose
     /// Bhattacharyya distance (0…1) from it exceeds this is not verified (1: no check).
     pub verify_max_colour_distance: f64,
+    /// A tracked detection past `verify_max_colour_distance` still has the first frame's colours
+    /// when its box is nearer them, by this margin or more, than each of the eight boxes beside
+    /// it (shifted by its own sides, at every 45°); 1 = never (the bar alone). Not for a
+    /// whole-frame re-acquisition, which keeps to the bar.
+    pub colour_beside_margin: f64,
     /// A detection the colour check vetoes (known colours farther than
     /// `verify_max_colour_distance`) is a miss: no update (the set coasts and stays guaranteed),
     /// the detector does not learn from it, and it counts towards `uncertain`.
@@ -536,6 +541,7 @@ impl Default for TrackingConfig {
             across_track_min_speed_px: 0.5,
             uncertain_after_misses: 10,
             verify_max_colour_distance: 0.5,
+            colour_beside_margin: 0.05,
             colour_veto_coasts: false,
             colour_veto_sigma_factor: 1.0,
             colour_vetoed: Disputed::Withhold,
@@ -912,6 +918,7 @@ impl TrackingConfig {
             ));
         }
         c.within("tracking.verify_max_colour_distance", self.verify_max_colour_distance, 0.0, 1.0, "0…1")?;
+        c.within("tracking.colour_beside_margin", self.colour_beside_margin, 0.0, 1.0, "0…1")?;
         if !(self.colour_veto_sigma_factor.is_finite() && self.colour_veto_sigma_factor >= 1.0) {
             return Err(c.bad(
                 "tracking.colour_veto_sigma_factor",

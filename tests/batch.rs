@@ -156,8 +156,8 @@ fn a_second_run_skips_what_is_done_and_redoes_what_changed() {
     // anchor_dy), the camera motion's stage (cam_stage) and its own bound (cam_bound_px), the
     // anchor's own match (anchor_score, anchor_score_at, anchor_peak_dx, anchor_peak_dy), what
     // moves around the detection (motion_peak, motion_at, motion_floor, motion_dx, motion_dy),
-    // the strip across the travel (strip_across)
-    assert_eq!(csv_rows(&out.join("c1/estimates.csv"))[0].len(), 47);
+    // the strip across the travel (strip_across), the colours beside the box (colour_beside)
+    assert_eq!(csv_rows(&out.join("c1/estimates.csv"))[0].len(), 48);
 }
 
 #[test]

@@ -484,6 +484,7 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         "motion_dx",
         "motion_dy",
         "strip_across",
+        "colour_beside",
     ];
     assert_eq!(header[20..], extra.map(String::from)[..]);
     let rows = csv_rows(&csv);
@@ -497,16 +498,20 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
     for r in &rows[1..] {
         let premise = &r[24];
         assert!(premise.is_empty() || premise.split('+').all(|w| words.contains(&w)), "{premise}");
-        let (at, colour) = (num(&r[26]), num(&r[29]));
+        let (at, colour, beside) = (num(&r[26]), num(&r[29]), num(&r[47]));
+        // The boxes beside are measured only past the bar (0.5), and a box past it agrees only
+        // when nearer the first frame's colours than every box beside it by 0.05.
+        assert!(beside.is_none() || colour.is_some_and(|c| c > 0.5), "{r:?}");
+        let beside_agrees = matches!((colour, beside), (Some(c), Some(b)) if b - c >= 0.05);
         if premise == "verified" {
             verified += 1;
-            assert!(at.is_some_and(|a| a >= 0.5) && colour.is_none_or(|c| c <= 0.5), "{r:?}");
+            assert!(at.is_some_and(|a| a >= 0.5) && (colour.is_none_or(|c| c <= 0.5) || beside_agrees), "{r:?}");
         }
         if premise.split('+').any(|w| w == "weak") {
             assert!(at.is_none_or(|a| a < 0.5), "{r:?}");
         }
         if premise.split('+').any(|w| w == "colour") {
-            assert!(colour.is_some_and(|c| c > 0.5), "{r:?}");
+            assert!(colour.is_some_and(|c| c > 0.5) && !beside_agrees, "{r:?}");
         }
         // The update's strips, on update rows only, at least σ's floor (sigma_px = 1).
         let strip = (num(&r[30]), num(&r[31]));

@@ -56,7 +56,7 @@ pub const CSV_HEADER: [&str; 20] = [
 /// and the peak's offset in image px; empty when not measured: [`crate::track::result::MotionMatch`]),
 /// then the half-width of the strip across the target's travel the drawn set was also cut by
 /// (scene px; empty when it was not: `tracking.across_track_share`).
-pub const CSV_EXTRA: [&str; 27] = [
+pub const CSV_EXTRA: [&str; 28] = [
     "det_score",
     "cam_dx",
     "cam_dy",
@@ -84,6 +84,7 @@ pub const CSV_EXTRA: [&str; 27] = [
     "motion_dx",
     "motion_dy",
     "strip_across",
+    "colour_beside",
 ];
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -173,6 +174,7 @@ impl ResultSink for CsvSink {
             rec.push(opt(motion.map(|m| m.offset.x), 2));
             rec.push(opt(motion.map(|m| m.offset.y), 2));
             rec.push(opt(r.strip_across, 3));
+            rec.push(opt(p.and_then(|p| p.colour_beside), 4));
         }
         self.inner.write_record(&rec)?;
         Ok(())

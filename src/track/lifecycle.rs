@@ -766,7 +766,7 @@ impl Lifecycle {
                     None
                 };
                 if veto.is_some() {
-                    u = Use { verified: false, restart: false, strong: false, ..u };
+                    u = Use { verified: false, teaches: false, restart: false, strong: false, ..u };
                 }
                 self.report = Some(premise::report(&self.cfg.tracking, e.as_ref(), sigma, veto));
                 strong = u.strong && !u.coast;
@@ -940,12 +940,12 @@ impl Lifecycle {
             .collect();
         allowed.sort_by(|a, b| a.0.total_cmp(&b.0));
         let Some(&(_, nearest)) = allowed.first() else { return Ok(None) };
-        let first = fe.evidence(&nearest, sigma, self.box_size)?;
+        let first = self.evidence(fe, &nearest, sigma, uncertain)?;
         if uncertain && !premise::supports(&self.cfg.tracking, first.as_ref(), sigma) {
             // A supported one further out is preferred, but not outside the set: it could only
             // restart the track, and a restart there is not taken ([`Self::outside_unvouched_set`]).
             for &(_, d) in allowed[1..].iter().filter(|(_, d)| !self.outside_unvouched_set(view, d, bound)) {
-                let e = fe.evidence(&d, sigma, self.box_size)?;
+                let e = self.evidence(fe, &d, sigma, true)?;
                 if premise::supports(&self.cfg.tracking, e.as_ref(), sigma) {
                     return Ok(Some((d, e)));
                 }
@@ -988,7 +988,9 @@ impl Lifecycle {
             return Ok(Step { status: TrackStatus::Outlier, accepted: None });
         }
         if u.verified {
-            self.box_size = fe.accepted(&d, self.box_size)?;
+            // The memory learns only from a box whose colours pass the bar itself: learning
+            // compounds, and the colours beside only vouch for the one frame.
+            self.box_size = if u.teaches { fe.accepted(&d, self.box_size)? } else { fe.unverified(&d, self.box_size)? };
             self.premise.verified();
             // One verified frame between vetoes can be a box on the road beside the target
             // whose colours pass the bar on that frame: the claim resumes after a run of them.
@@ -1042,7 +1044,7 @@ impl Lifecycle {
         else {
             return Ok(None);
         };
-        let e = fe.evidence(&d, sigma, self.box_size)?;
+        let e = self.evidence(fe, &d, sigma, true)?;
         if !premise::supports(&self.cfg.tracking, e.as_ref(), sigma)
             || self.rivalled(fe, view, &d, e.as_ref(), &[d.bbox])?
         {
@@ -1117,6 +1119,20 @@ impl Lifecycle {
             && !self.track.consistent(view.scene_from_image.apply(&d.centre), bound)
     }
 
+    /// The front end's evidence on `d`. A restart (`restarting`: the set is not vouched for, or
+    /// outliers start it again) keeps to the colour bar itself: the colours beside the box
+    /// (`tracking.colour_beside_margin`) keep a vouched track verified, never start one.
+    fn evidence(
+        &self,
+        fe: &mut dyn FrontEnd,
+        d: &Detection,
+        sigma: Vector2<f64>,
+        restarting: bool,
+    ) -> Result<Option<Evidence>> {
+        let e = fe.evidence(d, sigma, self.box_size)?;
+        Ok(if restarting { e.map(|e| Evidence { colour_beside: None, ..e }) } else { e })
+    }
+
     /// True when `evidence` is as strong as a whole-frame re-acquisition needs: the memory's
     /// score at the detection at least `detector.reacquire_min_score` (the colour check is
     /// part of the premise's own verdict).
@@ -1184,6 +1200,8 @@ mod tests {
         verify: bool,
         /// The colour distance the evidence reports (None: unknown).
         colour: Option<f64>,
+        /// The least colour distance of the boxes beside the detection's it reports.
+        beside: Option<f64>,
         /// The target's colour extent the evidence reports (None: not clear).
         extent: Option<ExtentEvidence>,
         /// When set, the memory agrees only at a detection centred here (overrides `verify`).
@@ -1219,6 +1237,7 @@ mod tests {
                     score_at_detection: 0.9 - 0.03 * (p - d.centre).norm(),
                     offset: p - d.centre,
                     colour_distance: None,
+                    colour_beside: None,
                     extent: None,
                     anchor_dispute: self.anchor.map(|a| a - d.centre),
                     anchor: None,
@@ -1239,6 +1258,7 @@ mod tests {
                 score_at_detection: at,
                 offset: Vector2::zeros(),
                 colour_distance: self.colour,
+                colour_beside: self.beside,
                 extent: self.extent,
                 anchor_dispute: self.anchor.map(|a| a - d.centre),
                 anchor: None,
@@ -2126,6 +2146,46 @@ mod tests {
     /// Each frame's report says what the premise check made of the chosen detection: verified
     /// (the memory's scores as the front end gave them), no match, the colours, a weak score, and
     /// a restart refused for a look-alike; no candidate, no report.
+    /// Colours past the bar (0.7) on a box nearer the first frame's than every box beside it
+    /// (0.8: 0.1 farther, past `colour_beside_margin` 0.05) keep a vouched track verified and
+    /// claimed, but the memory does not learn from it (the front end is told `unverified`), and
+    /// once the set is not vouched for they do not restart it: only the bar does.
+    #[test]
+    fn colours_beside_keep_a_vouched_track_verified_but_never_teach_or_restart() {
+        let mut cfg = Config::default();
+        cfg.tracking.uncertain_after_misses = 3;
+        let mut fe = Script { verify: true, colour: Some(0.7), beside: Some(0.8), ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        let v = view(640.0);
+        for k in 0..5 {
+            let s = frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+            assert_eq!(
+                (s.status, lc.take_report().unwrap().summary().as_str()),
+                (TrackStatus::Update, "verified"),
+                "{k}"
+            );
+        }
+        assert_eq!((fe.accepted, fe.unverified), (0, 5), "verified by the boxes beside: nothing learnt");
+        fe.beside = Some(0.72);
+        for _ in 0..3 {
+            frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+        }
+        assert!(lc.uncertain(), "0.02 farther beside: vetoed, and three vetoes give the set up");
+        fe.beside = Some(0.8);
+        for k in 0..3 {
+            let s = frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
+            let r = lc.take_report().unwrap();
+            assert_eq!((s.status, r.summary().as_str()), (TrackStatus::Uncertain, "colour"), "no restart: {k}");
+        }
+        fe.colour = Some(0.4);
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status, TrackStatus::Reset, "the bar restarts");
+        // With the margin at 1 the boxes beside count for nothing: the first frame is vetoed.
+        cfg.tracking.colour_beside_margin = 1.0;
+        let mut fe = Script { verify: true, colour: Some(0.7), beside: Some(0.8), ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status, TrackStatus::Uncertain);
+    }
+
     #[test]
     fn the_premise_report_names_why_a_detection_is_not_vouched_for() {
         use PremiseFinding::*;

@@ -31,6 +31,10 @@ pub struct Evidence {
     /// The Bhattacharyya distance (0…1) between the first frame's colours and the detection
     /// box's; None when unknown (no colour model, or the box outside the frame).
     pub colour_distance: Option<f64>,
+    /// The least colour distance of the boxes beside the detection's
+    /// (`vision::colour::ColourModel::least_beside`), measured only when `colour_distance` is
+    /// past the bar and the check beside is on (`colour_beside_margin` < 1); None otherwise.
+    pub colour_beside: Option<f64>,
     /// Where the target's colours say its box is (vision::extent), when they are clear.
     pub extent: Option<ExtentEvidence>,
     /// Where the anchor (the first frame's template) places the target, relative to the
@@ -125,7 +129,7 @@ pub fn findings(cfg: &TrackingConfig, evidence: Option<&Evidence>, sigma: Vector
     if !(e.score.is_finite() && e.score_at_detection.is_finite()) || e.score_at_detection < cfg.verify_min_score {
         out.push(PremiseFinding::Weak);
     }
-    if !colour_agrees(cfg, e.colour_distance) {
+    if !colours_agree(cfg, e) {
         out.push(PremiseFinding::Colour);
     }
     if !(peak_agrees(cfg, e.offset, sigma) || e.score - e.score_at_detection <= cfg.verify_margin) {
@@ -167,6 +171,7 @@ pub fn report(
         score_at_detection: evidence.map(|e| e.score_at_detection),
         offset: evidence.map(|e| e.offset),
         colour_distance: evidence.and_then(|e| e.colour_distance),
+        colour_beside: evidence.and_then(|e| e.colour_beside),
         findings,
         anchor_dispute: None,
         anchor: evidence.and_then(|e| e.anchor),
@@ -197,6 +202,17 @@ pub fn colour_agrees(cfg: &TrackingConfig, distance: Option<f64>) -> bool {
     distance.is_none_or(|c| c <= cfg.verify_max_colour_distance)
 }
 
+/// True when `e`'s box has the first frame's colours as a tracked detection's check asks: they
+/// agree ([`colour_agrees`]), or the box is nearer them than every box beside it by
+/// `colour_beside_margin` or more. The first frame's colours drift away from the target's over a
+/// clip (night lights change, a car turns its other side up), and the bar then rejects the true
+/// box as it does the road; the boxes beside it drift alike, and a box that slid off the target
+/// has the target in one of them, nearer the first frame's colours than itself.
+pub fn colours_agree(cfg: &TrackingConfig, e: &Evidence) -> bool {
+    colour_agrees(cfg, e.colour_distance)
+        || matches!((e.colour_distance, e.colour_beside), (Some(d), Some(b)) if b - d >= cfg.colour_beside_margin)
+}
+
 /// True when a restart would be a coin toss: the anchor's best match away from the detection
 /// (`rival`: its score at the detection, its best a box or more away) is within `verify_margin`
 /// of its match at it.
@@ -208,7 +224,7 @@ pub fn ambiguous(cfg: &TrackingConfig, rival: Option<(f64, f64)>) -> bool {
 /// farther than `verify_max_colour_distance` from the first frame's (not merely "the memory is
 /// unsure": evidence of being off the vehicle).
 pub fn vetoed_by_colour(cfg: &TrackingConfig, evidence: Option<&Evidence>) -> bool {
-    evidence.is_some_and(|e| e.colour_distance.is_some() && !colour_agrees(cfg, e.colour_distance))
+    evidence.is_some_and(|e| e.colour_distance.is_some() && !colours_agree(cfg, e))
 }
 
 /// How one frame's chosen detection is to be used.
@@ -216,6 +232,9 @@ pub fn vetoed_by_colour(cfg: &TrackingConfig, evidence: Option<&Evidence>) -> bo
 pub struct Use {
     /// The memory vouched for it: the detector and the memory may learn from it.
     pub verified: bool,
+    /// Verified with the box's colours within the bar itself (not only nearer the first
+    /// frame's than the boxes beside it, [`colours_agree`]): the memory learns from it.
+    pub teaches: bool,
     /// The strip half-widths to update the set with: σ × the widening its match supports
     /// ([`weak_factor`]) when verified; otherwise σ × the larger of that widening and
     /// `unverified_sigma_factor` (`colour_veto_sigma_factor` when the colour check vetoed it:
@@ -326,6 +345,7 @@ impl Premise {
         };
         Use {
             verified,
+            teaches: verified && colour_agrees(cfg, evidence.and_then(|e| e.colour_distance)),
             bound: sigma * factor,
             shift: Vector2::zeros(),
             restart: verified && self.uncertain(cfg),
@@ -441,6 +461,7 @@ mod tests {
             score_at_detection: at,
             offset: Vector2::new(dx, dy),
             colour_distance: None,
+            colour_beside: None,
             extent: None,
             anchor_dispute: None,
             anchor: None,
@@ -623,6 +644,29 @@ mod tests {
         assert!(colour_agrees(&off, Some(1.0)), "a bar of 1 vetoes nothing");
     }
 
+    /// Hand-computed against a bar of 0.5 and a margin beside of 0.05: a box past the bar (0.6)
+    /// whose every box beside lies 0.05 or more farther (0.65) has the first frame's colours,
+    /// one whose nearest box beside is 0.04 farther (or nearer) does not; unmeasured boxes
+    /// beside, or a margin of 1, leave the bar alone.
+    #[test]
+    fn a_box_nearer_the_first_colours_than_every_box_beside_it_agrees() {
+        let cfg = TrackingConfig { verify_max_colour_distance: 0.5, colour_beside_margin: 0.05, ..Default::default() };
+        let s = Vector2::new(2.0, 2.0);
+        let with =
+            |c: f64, b: Option<f64>| Evidence { colour_distance: Some(c), colour_beside: b, ..ev(0.9, 0.9, 0.0, 0.0) };
+        assert!(colours_agree(&cfg, &with(0.6, Some(0.65))));
+        assert!(supports(&cfg, Some(&with(0.6, Some(0.65))), s));
+        assert!(!vetoed_by_colour(&cfg, Some(&with(0.6, Some(0.65)))));
+        assert!(!colours_agree(&cfg, &with(0.6, Some(0.64))), "0.04 farther beside");
+        assert!(!colours_agree(&cfg, &with(0.6, Some(0.3))), "the target beside the box");
+        assert!(vetoed_by_colour(&cfg, Some(&with(0.6, Some(0.3)))));
+        assert!(!colours_agree(&cfg, &with(0.6, None)), "nothing beside measured: the bar");
+        assert!(colours_agree(&cfg, &with(0.4, Some(0.1))), "under the bar: agrees whatever is beside");
+        let off = TrackingConfig { colour_beside_margin: 1.0, ..cfg.clone() };
+        assert!(!colours_agree(&off, &with(0.6, Some(1.0))), "a margin of 1: the bar alone");
+        assert_eq!(report(&cfg, Some(&with(0.6, Some(0.7))), s, None).colour_beside, Some(0.7));
+    }
+
     /// Hand-computed: detection ±3 on x holds [−3, 3]; the extent 10 px right ±5 holds [5, 15];
     /// the hull [−3, 15] is centred 6 px right, 9 wide each side. On y the extent (±1 at 0)
     /// lies inside the detection's ±2: nothing moves, the bound stays.
@@ -725,6 +769,7 @@ mod tests {
                 score_at_detection: 0.9 - 0.05 * err,
                 offset: t - det,
                 colour_distance: None,
+                colour_beside: None,
                 extent: None,
                 anchor_dispute: None,
                 anchor: None,

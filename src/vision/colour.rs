@@ -49,6 +49,23 @@ impl ColourModel {
             .cv("colour: comparing histograms")?;
         Ok(d.is_finite().then_some(d.clamp(0.0, 1.0)))
     }
+
+    /// The least distance (0…1) of the eight boxes beside `b` (its size, shifted by
+    /// (w·cos θ, h·sin θ) for θ in steps of 45°) from the first frame's colours; None when
+    /// unseeded or every one lies (almost) outside the frame. A box on the target is nearer the
+    /// first frame's colours than any box beside it; one beside the target has the target in a
+    /// box beside it, and one on the road has the road beside it.
+    pub fn least_beside(&mut self, bgr: &Mat, b: &BBox) -> Result<Option<f64>> {
+        let mut least: Option<f64> = None;
+        for k in 0..8 {
+            let (sin, cos) = (k as f64 * std::f64::consts::FRAC_PI_4).sin_cos();
+            let beside = BBox { x: b.x + b.w * cos, y: b.y + b.h * sin, ..*b };
+            if let Some(d) = self.distance(bgr, &beside)? {
+                least = Some(least.map_or(d, |l| l.min(d)));
+            }
+        }
+        Ok(least)
+    }
 }
 
 /// The H×S histogram of `b` (clipped to the frame) into `hist`; false when too little is left.
@@ -110,5 +127,33 @@ mod tests {
         let half = c.distance(&f, &BBox::new(20.0, 10.0, 20.0, 20.0)).unwrap().unwrap();
         assert!(same < half && half < other, "half on the square: {half}");
         assert_eq!(c.distance(&f, &BBox::new(59.5, 10.0, 20.0, 20.0)).unwrap(), None, "outside the frame");
+    }
+
+    /// The light changes: half the red square turns orange and the background turns from blue to
+    /// green. The square's box is then past the bar, but nearer the first frame's colours than
+    /// any box beside it; a box half off the square has the square beside it.
+    #[test]
+    fn the_boxes_beside_a_box_on_the_target_hold_less_of_its_colours() {
+        let mut c = ColourModel::default();
+        assert_eq!(c.least_beside(&frame(), &BBox::new(10.0, 10.0, 20.0, 20.0)).unwrap(), None, "unseeded");
+        c.seed(&frame(), &BBox::new(10.0, 10.0, 20.0, 20.0)).unwrap();
+        let mut later = Mat::new_rows_cols_with_default(80, 100, CV_8UC3, Scalar::new(40.0, 200.0, 20.0, 0.0)).unwrap();
+        for (rect, bgr) in
+            [(Rect::new(40, 30, 20, 20), (20.0, 30.0, 210.0)), (Rect::new(40, 30, 20, 12), (20.0, 140.0, 230.0))]
+        {
+            imgproc::rectangle(&mut later, rect, Scalar::new(bgr.0, bgr.1, bgr.2, 0.0), -1, imgproc::LINE_8, 0)
+                .unwrap();
+        }
+        let on = BBox::new(40.0, 30.0, 20.0, 20.0);
+        let d = c.distance(&later, &on).unwrap().unwrap();
+        let beside = c.least_beside(&later, &on).unwrap().unwrap();
+        assert!(d > 0.5 && beside > d + 0.05, "on the square: {d}, beside it: {beside}");
+        let off = BBox::new(50.0, 30.0, 20.0, 20.0);
+        let (d, beside) = (c.distance(&later, &off).unwrap().unwrap(), c.least_beside(&later, &off).unwrap().unwrap());
+        assert!(beside < d, "half off the square: {d}, the square beside it: {beside}");
+        // Beside a box in the frame's corner only three boxes lie in the frame; a box past the
+        // corner has none.
+        assert!(c.least_beside(&later, &BBox::new(0.0, 0.0, 20.0, 20.0)).unwrap().is_some());
+        assert_eq!(c.least_beside(&later, &BBox::new(130.0, 110.0, 20.0, 20.0)).unwrap(), None);
     }
 }

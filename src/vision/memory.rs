@@ -129,6 +129,7 @@ impl Memory {
                     score_at_detection: at,
                     offset: c - d.centre,
                     colour_distance: None,
+                    colour_beside: None,
                     extent: None,
                     anchor_dispute: None,
                     anchor: None,
@@ -156,10 +157,16 @@ impl Memory {
             }
         }
         let colour = self.colour.distance(input.bgr, &d.bbox)?;
+        let colour_beside =
+            if self.tracking.colour_beside_margin < 1.0 && !premise::colour_agrees(&self.tracking, colour) {
+                self.colour.least_beside(input.bgr, &d.bbox)?
+            } else {
+                None
+            };
         let extent = if self.use_extent { self.extent(input, d, box_size)? } else { None };
         let anchor =
             anchor.map(|a| AnchorMatch { score: a.score, score_at_detection: a.score_at_detection, offset: a.offset });
-        Ok(best.map(|e| Evidence { colour_distance: colour, extent, anchor_dispute, anchor, ..e }))
+        Ok(best.map(|e| Evidence { colour_distance: colour, colour_beside, extent, anchor_dispute, anchor, ..e }))
     }
 
     /// The learning template's own strong match in the gate, as a candidate beside the
