@@ -502,7 +502,8 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
         // The boxes beside are measured only past the bar (0.5), and a box past it agrees only
         // when nearer the first frame's colours than every box beside it by 0.05.
         assert!(beside.is_none() || colour.is_some_and(|c| c > 0.5), "{r:?}");
-        let beside_agrees = matches!((colour, beside), (Some(c), Some(b)) if b - c >= 0.05);
+        assert!(beside.is_none_or(|m| (-1.0..=1.0).contains(&m)), "{r:?}");
+        let beside_agrees = beside.is_some_and(|m| m >= 0.05);
         if premise == "verified" {
             verified += 1;
             assert!(at.is_some_and(|a| a >= 0.5) && (colour.is_none_or(|c| c <= 0.5) || beside_agrees), "{r:?}");

@@ -1200,7 +1200,8 @@ mod tests {
         verify: bool,
         /// The colour distance the evidence reports (None: unknown).
         colour: Option<f64>,
-        /// The least colour distance of the boxes beside the detection's it reports.
+        /// How much farther from the first frame's colours the nearest box beside the
+        /// detection's lies, as the evidence reports it.
         beside: Option<f64>,
         /// The target's colour extent the evidence reports (None: not clear).
         extent: Option<ExtentEvidence>,
@@ -2147,14 +2148,14 @@ mod tests {
     /// (the memory's scores as the front end gave them), no match, the colours, a weak score, and
     /// a restart refused for a look-alike; no candidate, no report.
     /// Colours past the bar (0.7) on a box nearer the first frame's than every box beside it
-    /// (0.8: 0.1 farther, past `colour_beside_margin` 0.05) keep a vouched track verified and
+    /// (the nearest 0.1 farther, past `colour_beside_margin` 0.05) keep a vouched track verified and
     /// claimed, but the memory does not learn from it (the front end is told `unverified`), and
     /// once the set is not vouched for they do not restart it: only the bar does.
     #[test]
     fn colours_beside_keep_a_vouched_track_verified_but_never_teach_or_restart() {
         let mut cfg = Config::default();
         cfg.tracking.uncertain_after_misses = 3;
-        let mut fe = Script { verify: true, colour: Some(0.7), beside: Some(0.8), ..Default::default() };
+        let mut fe = Script { verify: true, colour: Some(0.7), beside: Some(0.1), ..Default::default() };
         let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
         let v = view(640.0);
         for k in 0..5 {
@@ -2166,12 +2167,12 @@ mod tests {
             );
         }
         assert_eq!((fe.accepted, fe.unverified), (0, 5), "verified by the boxes beside: nothing learnt");
-        fe.beside = Some(0.72);
+        fe.beside = Some(0.02);
         for _ in 0..3 {
             frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
         }
         assert!(lc.uncertain(), "0.02 farther beside: vetoed, and three vetoes give the set up");
-        fe.beside = Some(0.8);
+        fe.beside = Some(0.1);
         for k in 0..3 {
             let s = frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]);
             let r = lc.take_report().unwrap();
@@ -2181,7 +2182,7 @@ mod tests {
         assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status, TrackStatus::Reset, "the bar restarts");
         // With the margin at 1 the boxes beside count for nothing: the first frame is vetoed.
         cfg.tracking.colour_beside_margin = 1.0;
-        let mut fe = Script { verify: true, colour: Some(0.7), beside: Some(0.8), ..Default::default() };
+        let mut fe = Script { verify: true, colour: Some(0.7), beside: Some(0.1), ..Default::default() };
         let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
         assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(100.0, 200.0)]).status, TrackStatus::Uncertain);
     }

@@ -31,9 +31,10 @@ pub struct Evidence {
     /// The Bhattacharyya distance (0…1) between the first frame's colours and the detection
     /// box's; None when unknown (no colour model, or the box outside the frame).
     pub colour_distance: Option<f64>,
-    /// The least colour distance of the boxes beside the detection's
-    /// (`vision::colour::ColourModel::least_beside`), measured only when `colour_distance` is
-    /// past the bar and the check beside is on (`colour_beside_margin` < 1); None otherwise.
+    /// How much farther from the first frame's colours the nearest box beside the detection's
+    /// lies than the box itself (`vision::colour::ColourModel::beside_margin`), measured only
+    /// when `colour_distance` is past the bar and the check beside is on
+    /// (`colour_beside_margin` < 1); None otherwise.
     pub colour_beside: Option<f64>,
     /// Where the target's colours say its box is (vision::extent), when they are clear.
     pub extent: Option<ExtentEvidence>,
@@ -210,7 +211,7 @@ pub fn colour_agrees(cfg: &TrackingConfig, distance: Option<f64>) -> bool {
 /// has the target in one of them, nearer the first frame's colours than itself.
 pub fn colours_agree(cfg: &TrackingConfig, e: &Evidence) -> bool {
     colour_agrees(cfg, e.colour_distance)
-        || matches!((e.colour_distance, e.colour_beside), (Some(d), Some(b)) if b - d >= cfg.colour_beside_margin)
+        || (e.colour_distance.is_some() && e.colour_beside.is_some_and(|m| m >= cfg.colour_beside_margin))
 }
 
 /// True when a restart would be a coin toss: the anchor's best match away from the detection
@@ -645,26 +646,26 @@ mod tests {
     }
 
     /// Hand-computed against a bar of 0.5 and a margin beside of 0.05: a box past the bar (0.6)
-    /// whose every box beside lies 0.05 or more farther (0.65) has the first frame's colours,
-    /// one whose nearest box beside is 0.04 farther (or nearer) does not; unmeasured boxes
-    /// beside, or a margin of 1, leave the bar alone.
+    /// whose nearest box beside lies 0.05 farther from the first frame's colours has them, one
+    /// whose nearest box beside is 0.04 farther (or nearer) does not; unmeasured boxes beside,
+    /// or a margin of 1, leave the bar alone.
     #[test]
     fn a_box_nearer_the_first_colours_than_every_box_beside_it_agrees() {
         let cfg = TrackingConfig { verify_max_colour_distance: 0.5, colour_beside_margin: 0.05, ..Default::default() };
         let s = Vector2::new(2.0, 2.0);
         let with =
-            |c: f64, b: Option<f64>| Evidence { colour_distance: Some(c), colour_beside: b, ..ev(0.9, 0.9, 0.0, 0.0) };
-        assert!(colours_agree(&cfg, &with(0.6, Some(0.65))));
-        assert!(supports(&cfg, Some(&with(0.6, Some(0.65))), s));
-        assert!(!vetoed_by_colour(&cfg, Some(&with(0.6, Some(0.65)))));
-        assert!(!colours_agree(&cfg, &with(0.6, Some(0.64))), "0.04 farther beside");
-        assert!(!colours_agree(&cfg, &with(0.6, Some(0.3))), "the target beside the box");
-        assert!(vetoed_by_colour(&cfg, Some(&with(0.6, Some(0.3)))));
+            |c: f64, m: Option<f64>| Evidence { colour_distance: Some(c), colour_beside: m, ..ev(0.9, 0.9, 0.0, 0.0) };
+        assert!(colours_agree(&cfg, &with(0.6, Some(0.05))));
+        assert!(supports(&cfg, Some(&with(0.6, Some(0.05))), s));
+        assert!(!vetoed_by_colour(&cfg, Some(&with(0.6, Some(0.05)))));
+        assert!(!colours_agree(&cfg, &with(0.6, Some(0.04))), "0.04 farther beside");
+        assert!(!colours_agree(&cfg, &with(0.6, Some(-0.3))), "the target beside the box");
+        assert!(vetoed_by_colour(&cfg, Some(&with(0.6, Some(-0.3)))));
         assert!(!colours_agree(&cfg, &with(0.6, None)), "nothing beside measured: the bar");
-        assert!(colours_agree(&cfg, &with(0.4, Some(0.1))), "under the bar: agrees whatever is beside");
+        assert!(colours_agree(&cfg, &with(0.4, Some(-0.3))), "under the bar: agrees whatever is beside");
         let off = TrackingConfig { colour_beside_margin: 1.0, ..cfg.clone() };
-        assert!(!colours_agree(&off, &with(0.6, Some(1.0))), "a margin of 1: the bar alone");
-        assert_eq!(report(&cfg, Some(&with(0.6, Some(0.7))), s, None).colour_beside, Some(0.7));
+        assert!(!colours_agree(&off, &with(0.6, Some(0.4))), "a margin of 1: the bar alone");
+        assert_eq!(report(&cfg, Some(&with(0.6, Some(0.1))), s, None).colour_beside, Some(0.1));
     }
 
     /// Hand-computed: detection ±3 on x holds [−3, 3]; the extent 10 px right ±5 holds [5, 15];

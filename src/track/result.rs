@@ -158,8 +158,9 @@ pub struct PremiseReport {
     pub offset: Option<Vector2<f64>>,
     /// The Bhattacharyya distance (0…1) of the box's colours from the first frame's.
     pub colour_distance: Option<f64>,
-    /// The least colour distance of the boxes beside the detection's, when it was measured
-    /// (the box's own past the bar, `tracking.colour_beside_margin` < 1).
+    /// How much farther from the first frame's colours the nearest box beside the detection's
+    /// lies than the box itself, when it was measured (the box's own past the bar,
+    /// `tracking.colour_beside_margin` < 1).
     pub colour_beside: Option<f64>,
     /// The failed checks, in [`PremiseFinding::ALL`]'s order; empty when verified. `Motion`
     /// withholds the claim only: a report naming it alone was used as verified.

@@ -7,7 +7,7 @@
 
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
-use opencv::core::{self, Mat, Vector};
+use opencv::core::{self, Mat, Size, Vector};
 use opencv::imgproc;
 use opencv::prelude::*;
 
@@ -24,6 +24,8 @@ pub struct ColourModel {
     reference: Mat,
     hsv: Mat,
     hist: Mat,
+    /// The region around a box, sampled (the boxes beside it).
+    sampled: Mat,
 }
 
 impl ColourModel {
@@ -50,22 +52,64 @@ impl ColourModel {
         Ok(d.is_finite().then_some(d.clamp(0.0, 1.0)))
     }
 
-    /// The least distance (0…1) of the eight boxes beside `b` (its size, shifted by
-    /// (w·cos θ, h·sin θ) for θ in steps of 45°) from the first frame's colours; None when
-    /// unseeded or every one lies (almost) outside the frame. A box on the target is nearer the
-    /// first frame's colours than any box beside it; one beside the target has the target in a
-    /// box beside it, and one on the road has the road beside it.
-    pub fn least_beside(&mut self, bgr: &Mat, b: &BBox) -> Result<Option<f64>> {
+    /// How much farther from the first frame's colours the nearest of the eight boxes beside
+    /// `b` lies than `b` itself (−1…1): the boxes are `b`'s size, shifted by (w·cos θ, h·sin θ)
+    /// for θ in steps of 45°. A box on the target is nearer the first frame's colours than any
+    /// box beside it; one beside the target has the target in a box beside it, and one on the
+    /// road has the road beside it. The region the nine boxes cover is sampled once, every k-th
+    /// pixel (k = the short side / [`BESIDE_GRID_SIDE`], 1…[`BESIDE_MAX_STRIDE`]), and `b` is
+    /// measured on the same samples as the boxes beside it. None when unseeded, `b` lies
+    /// (almost) outside the frame, or every box beside it does.
+    pub fn beside_margin(&mut self, bgr: &Mat, b: &BBox) -> Result<Option<f64>> {
+        if !self.is_seeded() || !b.is_valid() {
+            return Ok(None);
+        }
+        let region = BBox { x: b.x - b.w, y: b.y - b.h, w: 3.0 * b.w, h: 3.0 * b.h };
+        let Some(r) = crate::vision::pixel_rect(&region, bgr.cols(), bgr.rows()) else { return Ok(None) };
+        let k = ((b.w.min(b.h) / BESIDE_GRID_SIDE).floor() as i32).clamp(1, BESIDE_MAX_STRIDE);
+        let roi = Mat::roi(bgr, r).cv("colour: the boxes beside")?;
+        if k > 1 {
+            let size = Size::new((r.width / k).max(1), (r.height / k).max(1));
+            imgproc::resize(&roi, &mut self.sampled, size, 0.0, 0.0, imgproc::INTER_NEAREST)
+                .cv("colour: sampling the boxes beside")?;
+        } else {
+            self.sampled = roi.try_clone().cv("colour: the boxes beside")?;
+        }
+        imgproc::cvt_color(&self.sampled, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0).cv("colour: HSV")?;
+        // A box in the sampled region's pixels.
+        let (sx, sy) = (self.hsv.cols() as f64 / r.width as f64, self.hsv.rows() as f64 / r.height as f64);
+        let local =
+            |x: &BBox| BBox { x: (x.x - r.x as f64) * sx, y: (x.y - r.y as f64) * sy, w: x.w * sx, h: x.h * sy };
+        let Some(own) = hsv_distance(&self.reference, &self.hsv, &local(b), &mut self.hist)? else { return Ok(None) };
         let mut least: Option<f64> = None;
-        for k in 0..8 {
-            let (sin, cos) = (k as f64 * std::f64::consts::FRAC_PI_4).sin_cos();
+        for n in 0..8 {
+            let (sin, cos) = (n as f64 * std::f64::consts::FRAC_PI_4).sin_cos();
             let beside = BBox { x: b.x + b.w * cos, y: b.y + b.h * sin, ..*b };
-            if let Some(d) = self.distance(bgr, &beside)? {
+            if let Some(d) = hsv_distance(&self.reference, &self.hsv, &local(&beside), &mut self.hist)? {
                 least = Some(least.map_or(d, |l| l.min(d)));
             }
         }
-        Ok(least)
+        Ok(least.map(|l| l - own))
     }
+}
+
+/// A box's short side spans at least this many samples when the boxes beside it are measured.
+const BESIDE_GRID_SIDE: f64 = 20.0;
+/// The largest sampling stride of the boxes beside, px.
+const BESIDE_MAX_STRIDE: i32 = 8;
+
+/// The Bhattacharyya distance (0…1) of `reference` from the H×S histogram of `b` in `hsv` (an
+/// HSV image; `b` clipped to it); None when too little of `b` is left.
+fn hsv_distance(reference: &Mat, hsv: &Mat, b: &BBox, hist: &mut Mat) -> Result<Option<f64>> {
+    let Some(r) = crate::vision::pixel_rect(b, hsv.cols(), hsv.rows()) else { return Ok(None) };
+    if r.width < MIN_SIDE_PX || r.height < MIN_SIDE_PX {
+        return Ok(None);
+    }
+    let roi = Mat::roi(hsv, r).cv("colour: box")?.try_clone().cv("colour: box")?;
+    hs_histogram(&roi, hist)?;
+    let d =
+        imgproc::compare_hist(reference, hist, imgproc::HISTCMP_BHATTACHARYYA).cv("colour: comparing histograms")?;
+    Ok(d.is_finite().then_some(d.clamp(0.0, 1.0)))
 }
 
 /// The H×S histogram of `b` (clipped to the frame) into `hist`; false when too little is left.
@@ -79,6 +123,12 @@ fn histogram(bgr: &Mat, b: &BBox, hsv: &mut Mat, hist: &mut Mat) -> Result<bool>
     }
     let roi = Mat::roi(bgr, r).cv("colour: box")?;
     imgproc::cvt_color(&roi, hsv, imgproc::COLOR_BGR2HSV, 0).cv("colour: HSV")?;
+    hs_histogram(hsv, hist)?;
+    Ok(true)
+}
+
+/// The H×S histogram of all of `hsv` (an HSV image) into `hist`.
+fn hs_histogram(hsv: &Mat, hist: &mut Mat) -> Result<()> {
     let images: Vector<Mat> = Vector::from_iter([hsv.clone()]);
     imgproc::calc_hist(
         &images,
@@ -90,7 +140,7 @@ fn histogram(bgr: &Mat, b: &BBox, hsv: &mut Mat, hist: &mut Mat) -> Result<bool>
         false,
     )
     .cv("colour: histogram")?;
-    Ok(true)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -135,7 +185,7 @@ mod tests {
     #[test]
     fn the_boxes_beside_a_box_on_the_target_hold_less_of_its_colours() {
         let mut c = ColourModel::default();
-        assert_eq!(c.least_beside(&frame(), &BBox::new(10.0, 10.0, 20.0, 20.0)).unwrap(), None, "unseeded");
+        assert_eq!(c.beside_margin(&frame(), &BBox::new(10.0, 10.0, 20.0, 20.0)).unwrap(), None, "unseeded");
         c.seed(&frame(), &BBox::new(10.0, 10.0, 20.0, 20.0)).unwrap();
         let mut later = Mat::new_rows_cols_with_default(80, 100, CV_8UC3, Scalar::new(40.0, 200.0, 20.0, 0.0)).unwrap();
         for (rect, bgr) in
@@ -146,14 +196,20 @@ mod tests {
         }
         let on = BBox::new(40.0, 30.0, 20.0, 20.0);
         let d = c.distance(&later, &on).unwrap().unwrap();
-        let beside = c.least_beside(&later, &on).unwrap().unwrap();
-        assert!(d > 0.5 && beside > d + 0.05, "on the square: {d}, beside it: {beside}");
+        let margin = c.beside_margin(&later, &on).unwrap().unwrap();
+        assert!(d > 0.5 && margin > 0.05, "on the square: {d}, the nearest box beside {margin} farther");
         let off = BBox::new(50.0, 30.0, 20.0, 20.0);
-        let (d, beside) = (c.distance(&later, &off).unwrap().unwrap(), c.least_beside(&later, &off).unwrap().unwrap());
-        assert!(beside < d, "half off the square: {d}, the square beside it: {beside}");
+        let margin = c.beside_margin(&later, &off).unwrap().unwrap();
+        assert!(margin < 0.0, "half off the square, the square beside it: {margin}");
+        // Sampled every 2nd pixel (a short side of 40 px): the same verdicts.
+        let big = |b: &BBox| BBox::new(b.x * 2.0, b.y * 2.0, b.w * 2.0, b.h * 2.0);
+        let mut large = Mat::default();
+        imgproc::resize(&later, &mut large, Size::new(200, 160), 0.0, 0.0, imgproc::INTER_NEAREST).unwrap();
+        assert!(c.beside_margin(&large, &big(&on)).unwrap().unwrap() > 0.05);
+        assert!(c.beside_margin(&large, &big(&off)).unwrap().unwrap() < 0.0);
         // Beside a box in the frame's corner only three boxes lie in the frame; a box past the
         // corner has none.
-        assert!(c.least_beside(&later, &BBox::new(0.0, 0.0, 20.0, 20.0)).unwrap().is_some());
-        assert_eq!(c.least_beside(&later, &BBox::new(130.0, 110.0, 20.0, 20.0)).unwrap(), None);
+        assert!(c.beside_margin(&later, &BBox::new(0.0, 0.0, 20.0, 20.0)).unwrap().is_some());
+        assert_eq!(c.beside_margin(&later, &BBox::new(130.0, 110.0, 20.0, 20.0)).unwrap(), None);
     }
 }

@@ -159,7 +159,7 @@ impl Memory {
         let colour = self.colour.distance(input.bgr, &d.bbox)?;
         let colour_beside =
             if self.tracking.colour_beside_margin < 1.0 && !premise::colour_agrees(&self.tracking, colour) {
-                self.colour.least_beside(input.bgr, &d.bbox)?
+                self.colour.beside_margin(input.bgr, &d.bbox)?
             } else {
                 None
             };
