@@ -393,6 +393,12 @@ pub struct TrackingConfig {
     /// default: a set that followed a drifted detector (parked on a pole) would then keep the
     /// target from restarting it (docs/aerial-record.md, "A restart inside the unvouched set, an option").
     pub restart_within_set: bool,
+    /// A restart while uncertain needs this many frames in a row whose chosen detection would
+    /// restart the track (verified, with the first frame's colours, clear of the edge, no rival),
+    /// each within a box of the one before in the scene (1: on the first). A look-alike that
+    /// wins one frame's search between rivals found on the frames around it (S1301 at CRF 38)
+    /// rarely wins the next one too; the target, found, is found again where it went.
+    pub restart_finds: u32,
     /// A detection whose box has less than this share of its area inside the frame is not used
     /// (the target is leaving the view; its centre error is no longer bounded by σ).
     pub min_visible_fraction: f64,
@@ -528,6 +534,7 @@ impl Default for TrackingConfig {
             reacquire_finds: 2,
             restart_unique: true,
             restart_within_set: false,
+            restart_finds: 2,
             min_visible_fraction: 0.75,
             verify_min_score: 0.5,
             verify_agree_sigmas: 1.0,
@@ -880,6 +887,7 @@ impl TrackingConfig {
         c.within("tracking.min_visible_fraction", self.min_visible_fraction, 0.0, 1.0, "0…1")?;
         c.at_least_one("tracking.reacquire_every", self.reacquire_every)?;
         c.at_least_one("tracking.reacquire_finds", self.reacquire_finds)?;
+        c.at_least_one("tracking.restart_finds", self.restart_finds)?;
         c.within("tracking.verify_min_score", self.verify_min_score, -1.0, 1.0, "-1…1")?;
         c.positive("tracking.verify_agree_sigmas", self.verify_agree_sigmas)?;
         c.non_negative("tracking.verify_margin", self.verify_margin)?;

@@ -34,8 +34,19 @@ pub const METRICS: [&str; 8] = [
 
 /// Premise outcomes (`verified`, then each failed check, as `--csv-extra`'s `premise` column),
 /// in column order (`premise_<outcome>`: frames).
-pub const PREMISE: [&str; 10] =
-    ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set", "motion"];
+pub const PREMISE: [&str; 11] = [
+    "verified",
+    "no_match",
+    "weak",
+    "colour",
+    "elsewhere",
+    "adrift",
+    "edge",
+    "rival",
+    "outside_set",
+    "motion",
+    "unconfirmed",
+];
 
 /// One finished clip.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -301,9 +312,9 @@ mod tests {
         assert_eq!(lines.len(), 4);
         assert!(lines[0].starts_with("name,input,frames,width,height,fps,init,update,"));
         assert!(lines[0].contains(",vouching,success_auc,precision_20px,mean_centre_error_px,inside_ellipse,inside_ellipse_2px,ellipse_le_box,honest,useful,"));
-        assert!(lines[0].ends_with(",useful,premise_verified,premise_no_match,premise_weak,premise_colour,premise_elsewhere,premise_adrift,premise_edge,premise_rival,premise_outside_set,premise_motion"));
-        assert_eq!(lines[1], "a,a.avi,10,64,48,25.000,1,9,0,0,0,0,0,1.0000,0.5000,,,,,,,,7,0,2,1,0,0,0,0,0,0");
-        assert_eq!(lines[2], "b,b.avi,30,64,48,25.000,1,29,0,0,0,0,0,1.0000,,,,,,,,,,,,,,,,,,");
-        assert_eq!(lines[3], "(mean),,20.0,,,25.000,1.0,19.0,0.0,0.0,0.0,0.0,0.0,1.0000,0.5000,,,,,,,,7.0,0.0,2.0,1.0,0.0,0.0,0.0,0.0,0.0,0.0");
+        assert!(lines[0].ends_with(",useful,premise_verified,premise_no_match,premise_weak,premise_colour,premise_elsewhere,premise_adrift,premise_edge,premise_rival,premise_outside_set,premise_motion,premise_unconfirmed"));
+        assert_eq!(lines[1], "a,a.avi,10,64,48,25.000,1,9,0,0,0,0,0,1.0000,0.5000,,,,,,,,7,0,2,1,0,0,0,0,0,0,0");
+        assert_eq!(lines[2], "b,b.avi,30,64,48,25.000,1,29,0,0,0,0,0,1.0000,,,,,,,,,,,,,,,,,,,");
+        assert_eq!(lines[3], "(mean),,20.0,,,25.000,1.0,19.0,0.0,0.0,0.0,0.0,0.0,1.0000,0.5000,,,,,,,,7.0,0.0,2.0,1.0,0.0,0.0,0.0,0.0,0.0,0.0,0.0");
     }
 }

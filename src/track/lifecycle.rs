@@ -457,6 +457,9 @@ pub struct Lifecycle {
     lost_frames: u64,
     /// Frames spent uncertain in a row (for `reacquire_every`).
     uncertain_frames: u64,
+    /// The last detection that would have restarted the track but for `restart_finds`: its
+    /// scene centre, how many finds in a row it ends, and the frames judged since.
+    restart_find: Option<(Vector2<f64>, u32, u32)>,
     /// The premise check of this frame's chosen detection (none judged: `None`).
     report: Option<PremiseReport>,
     /// The strips' half-widths of this frame's update (none applied: `None`).
@@ -500,6 +503,7 @@ impl Lifecycle {
             since_extent: 0,
             lost_frames: 0,
             uncertain_frames: 0,
+            restart_find: None,
             report: None,
             strip: None,
             strip_across: None,
@@ -656,6 +660,7 @@ impl Lifecycle {
         self.box_size = (b.w, b.h);
         self.adrift = false;
         self.withheld = None;
+        self.restart_find = None;
         fe.start(b, status, self.box_size)?;
         // A reset keeps the doubt (the detector carries it to the new box): a re-found part of
         // the target is no evidence of its size.
@@ -744,6 +749,9 @@ impl Lifecycle {
         self.report = None;
         self.strip = None;
         self.strip_across = None;
+        // A find is followed by the next within the uncertain search's cadence, or not at all.
+        let every = self.cfg.tracking.reacquire_every;
+        self.restart_find = self.restart_find.map(|(z, n, age)| (z, n, age + 1)).filter(|f| f.2 <= every);
         let sigma = self.sigma();
         let doubt = self.doubt_px();
         let min_visible = self.cfg.tracking.min_visible_fraction;
@@ -762,9 +770,15 @@ impl Lifecycle {
                     Some(PremiseFinding::Rival)
                 } else if u.restart && self.outside_unvouched_set(view, &d, sigma + doubt) {
                     Some(PremiseFinding::OutsideSet)
+                } else if u.restart && !self.confirmed(view, &d) {
+                    Some(PremiseFinding::Unconfirmed)
                 } else {
                     None
                 };
+                if veto.is_some_and(|v| v != PremiseFinding::Unconfirmed && v != PremiseFinding::Adrift) {
+                    // A refused restart ends the finds in a row (a rival: the place is in doubt).
+                    self.restart_find = None;
+                }
                 if veto.is_some() {
                     u = Use { verified: false, teaches: false, restart: false, strong: false, ..u };
                 }
@@ -1050,6 +1064,16 @@ impl Lifecycle {
         {
             return Ok(None);
         }
+        // While uncertain this is a restart like any other, and needs its finds in a row (this
+        // frame's own is counted once: when the step already counted it, it was not enough).
+        if self.uncertain() {
+            let counted = self.restart_find.is_some_and(|(z, _, age)| {
+                age == 0 && (view.image_from_scene.apply(&z) - d.centre).abs().max() <= 1e-9
+            });
+            if counted || !self.confirmed(view, &d) {
+                return Ok(None);
+            }
+        }
         // The restart's own evidence replaces the frame's (it is the detection now applied).
         self.report = Some(premise::report(&self.cfg.tracking, e.as_ref(), sigma, None));
         self.start(fe, view, &d.bbox, TrackStatus::Reset)?;
@@ -1107,6 +1131,26 @@ impl Lifecycle {
         }
         let window = Gate { centre: (lo + hi) / 2.0, half: (hi - lo) / 2.0 + Vector2::new(w, h) };
         Ok(premise::ambiguous(t, fe.rival(d, &window, self.box_size)?))
+    }
+
+    /// With `restart_finds` > 1: whether `d`, a restart while uncertain that passed every other
+    /// check, ends enough finds in a row, each within `reacquire_every` frames (the uncertain
+    /// search's cadence: most finds are its) and a box of the one before in the scene.
+    /// Remembers `d` when not.
+    fn confirmed(&mut self, view: &View, d: &Detection) -> bool {
+        let before = self.restart_find.take();
+        // The last find is kept in the scene, so the camera's motion since is taken out; the
+        // reach is the box's, in this frame's pixels.
+        let reach = d.bbox.w.max(d.bbox.h);
+        let n = match before {
+            Some((p, n, _)) if (view.image_from_scene.apply(&p) - d.centre).abs().max() <= reach => n + 1,
+            _ => 1,
+        };
+        if n >= self.cfg.tracking.restart_finds {
+            return true;
+        }
+        self.restart_find = Some((view.scene_from_image.apply(&d.centre), n, 0));
+        false
     }
 
     /// With `restart_within_set`: whether `d`, a restart while uncertain, lies outside the set
@@ -1290,6 +1334,14 @@ mod tests {
     const FPS: f64 = 25.0;
     const W: f64 = 20.0;
     const H: f64 = 10.0;
+
+    /// The default configuration but for a restart on the first find (`restart_finds` = 1):
+    /// for the tests of the other rules a restart must pass.
+    fn one_find() -> Config {
+        let mut cfg = Config::default();
+        cfg.tracking.restart_finds = 1;
+        cfg
+    }
 
     fn det(x: f64, y: f64) -> Detection {
         Detection::from_box(BBox::from_centre(x, y, W, H), 1.0)
@@ -1917,7 +1969,7 @@ mod tests {
     /// Only a re-acquisition's evidence (0.9 ≥ `reacquire_min_score`) restarts it.
     #[test]
     fn a_set_too_large_to_mean_anything_is_uncertain_and_restarts_only_on_strong_evidence() {
-        let mut cfg = Config::default();
+        let mut cfg = one_find();
         cfg.tracking.lost_after_misses = 1000;
         cfg.tracking.uncertain_after_misses = 1000;
         cfg.tracking.lost_area_ratio = 25.0;
@@ -2017,7 +2069,7 @@ mod tests {
 
     #[test]
     fn unverified_updates_become_uncertain_and_a_verified_detection_restarts() {
-        let mut cfg = Config::default();
+        let mut cfg = one_find();
         cfg.tracking.uncertain_after_misses = 4;
         let mut fe = Script { verify: false, ..Default::default() };
         let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
@@ -2035,11 +2087,68 @@ mod tests {
         assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 200.0)]).status, Update);
     }
 
+    /// A restart while uncertain needs `restart_finds` (2) finds in a row: a verified detection
+    /// found once is `unconfirmed`; found again within a box (W = 20 px) of it, and within
+    /// `reacquire_every` (3) frames (the uncertain search's cadence), it restarts the track. A
+    /// find 21 px away, a gap of 4 frames, or a rival between two finds starts the count again.
+    /// With `restart_finds` = 1 the first find restarts (the test can fail).
+    #[test]
+    fn a_restart_while_uncertain_needs_two_finds_in_a_row_at_one_place() {
+        use TrackStatus::*;
+        let cfg = Config::default();
+        assert_eq!((cfg.tracking.restart_finds, cfg.tracking.reacquire_every), (2, 3));
+        let unconfirmed = |lc: &mut Lifecycle| lc.take_report().unwrap().findings == [PremiseFinding::Unconfirmed];
+        let find = |lc: &mut Lifecycle, fe: &mut Script, v: &View, x: f64| {
+            fe.verify = true;
+            frame(lc, fe, v, vec![det(x, 200.0)]).status
+        };
+        let weak = |lc: &mut Lifecycle, fe: &mut Script, v: &View, frames: usize| {
+            fe.verify = false;
+            for _ in 0..frames {
+                assert_eq!(frame(lc, fe, v, vec![det(100.0, 200.0)]).status, Uncertain);
+            }
+        };
+        // Found, found 21 px away (again one), then after two weak frames 2 px from there: a restart.
+        let mut fe = Script::default();
+        let (mut lc, v) = made_uncertain(&cfg, &mut fe);
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Uncertain);
+        assert!(unconfirmed(&mut lc));
+        assert_eq!(find(&mut lc, &mut fe, &v, 321.0), Uncertain);
+        assert!(unconfirmed(&mut lc));
+        weak(&mut lc, &mut fe, &v, 2);
+        assert_eq!(find(&mut lc, &mut fe, &v, 323.0), Reset);
+        assert_eq!(fe.starts.last().map(|s| s.1), Some(Reset));
+        // Three weak frames between two finds at one place: the count starts again.
+        let mut fe = Script::default();
+        let (mut lc, v) = made_uncertain(&cfg, &mut fe);
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Uncertain);
+        weak(&mut lc, &mut fe, &v, 3);
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Uncertain);
+        assert!(unconfirmed(&mut lc));
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Reset);
+        // A look-alike as good between two finds (a restart refused for a rival): again.
+        let mut fe = Script::default();
+        let (mut lc, v) = made_uncertain(&cfg, &mut fe);
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Uncertain);
+        fe.rival = Some(0.85);
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Uncertain);
+        assert_eq!(lc.take_report().unwrap().findings, [PremiseFinding::Rival]);
+        fe.rival = None;
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Uncertain);
+        assert!(unconfirmed(&mut lc));
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Reset);
+        // One find is enough with restart_finds = 1.
+        let mut fe = Script::default();
+        let (mut lc, v) = made_uncertain(&one_find(), &mut fe);
+        assert_eq!(find(&mut lc, &mut fe, &v, 300.0), Reset);
+    }
+
     /// A restart starts the set on its box's centre, so the box must hold the whole target: a
     /// verified detection whose box lies against the frame's edge (a car partly out of view,
     /// found by its visible part) restarts nothing, neither as evidence back after `uncertain`
     /// nor as repeated outliers; the track stays `uncertain`. The same box 2 px inside restarts
-    /// it (without the rule the first one would: the test can fail).
+    /// it, found on two frames in a row (`restart_finds`; without the rule the first one would:
+    /// the test can fail).
     #[test]
     fn a_restart_needs_a_box_clear_of_the_frames_edge() {
         let mut cfg = Config::default();
@@ -2058,7 +2167,9 @@ mod tests {
         let statuses: Vec<_> = (0..4).map(|_| frame(&mut lc, &mut fe, &v, vec![edge]).status).collect();
         assert!(statuses.iter().all(|&st| st == Uncertain), "{statuses:?}");
         assert_eq!(fe.starts.len(), 1, "no restart against the edge");
-        assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(W / 2.0 + 2.0, 200.0)]).status, Reset);
+        let inside = det(W / 2.0 + 2.0, 200.0);
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![inside]).status, Uncertain, "found once");
+        assert_eq!(frame(&mut lc, &mut fe, &v, vec![inside]).status, Reset);
         assert_eq!(fe.starts.len(), 2);
     }
 
@@ -2075,7 +2186,7 @@ mod tests {
         use TrackStatus::*;
         let car = Vector2::new(100.0, 200.0);
         let run = |disputed: Disputed| {
-            let mut cfg = Config::default();
+            let mut cfg = one_find();
             cfg.tracking.disputed = disputed;
             let mut fe = Script { peak: Some(car), ..Default::default() };
             let mut lc = started(&cfg, &mut fe, car.x, car.y);
@@ -2120,7 +2231,7 @@ mod tests {
     #[test]
     fn a_restart_needs_a_match_clearly_better_than_any_look_alike() {
         for unique in [true, false] {
-            let mut cfg = Config::default();
+            let mut cfg = one_find();
             cfg.tracking.uncertain_after_misses = 3;
             cfg.tracking.restart_unique = unique;
             let mut fe = Script::default();
@@ -2153,7 +2264,7 @@ mod tests {
     /// once the set is not vouched for they do not restart it: only the bar does.
     #[test]
     fn colours_beside_keep_a_vouched_track_verified_but_never_teach_or_restart() {
-        let mut cfg = Config::default();
+        let mut cfg = one_find();
         cfg.tracking.uncertain_after_misses = 3;
         let mut fe = Script { verify: true, colour: Some(0.7), beside: Some(0.1), ..Default::default() };
         let mut lc = started(&cfg, &mut fe, 100.0, 200.0);
@@ -2238,7 +2349,7 @@ mod tests {
     #[test]
     fn a_restart_while_uncertain_must_lie_in_the_set() {
         for within in [true, false] {
-            let mut cfg = Config::default();
+            let mut cfg = one_find();
             cfg.tracking.uncertain_after_misses = 3;
             cfg.tracking.restart_within_set = within;
             let mut fe = Script::default();
@@ -2273,7 +2384,7 @@ mod tests {
     #[test]
     fn a_colour_vetoed_detection_coasts_and_a_verified_one_updates() {
         for coasts in [true, false] {
-            let mut cfg = Config::default();
+            let mut cfg = one_find();
             cfg.tracking.colour_veto_coasts = coasts;
             cfg.tracking.uncertain_after_misses = 3;
             cfg.tracking.lost_area_ratio = 1e12;
@@ -2329,7 +2440,7 @@ mod tests {
         // `then`: after the slide, frames where the memory does (true) or does not (false)
         // vouch for the detector, with the car's colours.
         let run = |rule: Disputed, k: u32, then: &[bool]| {
-            let mut cfg = Config::default();
+            let mut cfg = one_find();
             cfg.tracking.colour_vetoed = rule;
             cfg.tracking.withhold_verified_frames = k;
             cfg.tracking.lost_area_ratio = 1e12;
@@ -2466,7 +2577,8 @@ mod tests {
     /// outliers restart it. Under `"withhold"` (the default) nothing is claimed from that frame
     /// until a restart or two verified updates in a row; the sets are the same. Under
     /// `"give_up"` only a restart claims again. A restart on an unmeasured frame is a new set,
-    /// and is claimed.
+    /// and is claimed. (A restart on the first find, `restart_finds` = 1, so that the restarts
+    /// of the three rules fall on one frame.)
     #[test]
     fn a_frame_whose_camera_motion_was_not_measured_is_not_vouched_for() {
         use TrackStatus::*;
@@ -2475,7 +2587,7 @@ mod tests {
         // `error` px of camera-motion error from frame BAD on; `unmeasured`: the frames whose
         // motion the fine stage did not measure.
         let run = |rule: Disputed, error: f64, unmeasured: &[u32]| {
-            let mut cfg = Config::default();
+            let mut cfg = one_find();
             cfg.tracking.unmeasured_camera = rule;
             pan_past_a_standing_car(&cfg, FRAMES, |k, pan| {
                 let off = if k >= BAD { error } else { 0.0 };
@@ -2556,7 +2668,7 @@ mod tests {
     /// a vouched-for candidate outside it is not used at all.
     #[test]
     fn once_uncertain_the_nearest_verified_candidate_restarts_the_track() {
-        let mut cfg = Config::default();
+        let mut cfg = one_find();
         cfg.tracking.uncertain_after_misses = 3;
         let at = Vector2::new(130.0, 200.0);
         let mut fe = Script { verify_at: Some(at), ..Default::default() };
@@ -2612,7 +2724,7 @@ mod tests {
     /// `reacquire_every`-th, never while the set is vouched for; a restart ends it.
     #[test]
     fn uncertain_searches_run_every_reacquire_every_uncertain_frames_from_the_first() {
-        let mut cfg = Config::default();
+        let mut cfg = one_find();
         cfg.tracking.reacquire_every = 2;
         cfg.tracking.uncertain_after_misses = 2;
         let mut fe = Script::default();

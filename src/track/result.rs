@@ -85,10 +85,13 @@ pub enum PremiseFinding {
     /// What moves on the camera-compensated frames moves beside the detection, not at it
     /// ([`MotionMatch`]; `motion_dispute_min_ratio`).
     Motion,
+    /// A restart while uncertain waits for as good a find on the next frame, within a box of
+    /// this one (`restart_finds`).
+    Unconfirmed,
 }
 
 impl PremiseFinding {
-    pub const ALL: [PremiseFinding; 9] = [
+    pub const ALL: [PremiseFinding; 10] = [
         PremiseFinding::NoMatch,
         PremiseFinding::Weak,
         PremiseFinding::Colour,
@@ -98,6 +101,7 @@ impl PremiseFinding {
         PremiseFinding::Rival,
         PremiseFinding::OutsideSet,
         PremiseFinding::Motion,
+        PremiseFinding::Unconfirmed,
     ];
 
     pub fn as_str(&self) -> &'static str {
@@ -111,6 +115,7 @@ impl PremiseFinding {
             PremiseFinding::Rival => "rival",
             PremiseFinding::OutsideSet => "outside_set",
             PremiseFinding::Motion => "motion",
+            PremiseFinding::Unconfirmed => "unconfirmed",
         }
     }
 }
