@@ -307,19 +307,8 @@ fn report_metrics_agree_with_eval_on_each_clip() {
         assert_eq!(counted, 30, "every frame has one status");
         // Each premise outcome's count is the number of the clip's CSV rows naming it.
         let est = csv_rows(&out.join(format!("c{}/estimates.csv", i + 1)));
-        for k in [
-            "verified",
-            "no_match",
-            "weak",
-            "colour",
-            "elsewhere",
-            "adrift",
-            "edge",
-            "rival",
-            "outside_set",
-            "motion",
-            "unconfirmed",
-        ] {
+        // The outcomes in column order (the header's spelling is checked in src/batch/report.rs).
+        for k in ellitrack::batch::report::PREMISE {
             let named = est.iter().filter(|r| r[24].split('+').any(|w| w == k)).count();
             assert_eq!(row[col(&format!("premise_{k}"))], named.to_string(), "c{} {k}", i + 1);
         }

@@ -491,19 +491,7 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
     assert_eq!(rows.len(), 40);
     assert_eq!((&rows[0][2], &rows[0][24]), ("init", ""), "a start judges nothing");
     assert_eq!(&rows[0][32], "1.0000", "a start is the size doubt's reference");
-    let words = [
-        "verified",
-        "no_match",
-        "weak",
-        "colour",
-        "elsewhere",
-        "adrift",
-        "edge",
-        "rival",
-        "outside_set",
-        "motion",
-        "unconfirmed",
-    ];
+    let words = ellitrack::batch::report::PREMISE;
     let num = |s: &str| s.parse::<f64>().ok();
     let (mut verified, mut anchored, mut moving_at) = (0, 0, 0);
     for r in &rows[1..] {
