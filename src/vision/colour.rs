@@ -72,10 +72,11 @@ impl ColourModel {
             let size = Size::new((r.width / k).max(1), (r.height / k).max(1));
             imgproc::resize(&roi, &mut self.sampled, size, 0.0, 0.0, imgproc::INTER_NEAREST)
                 .cv("colour: sampling the boxes beside")?;
+            imgproc::cvt_color(&self.sampled, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0).cv("colour: HSV")?;
         } else {
-            self.sampled = roi.try_clone().cv("colour: the boxes beside")?;
+            // Every pixel: converted where it is, without a copy first.
+            imgproc::cvt_color(&roi, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0).cv("colour: HSV")?;
         }
-        imgproc::cvt_color(&self.sampled, &mut self.hsv, imgproc::COLOR_BGR2HSV, 0).cv("colour: HSV")?;
         // A box in the sampled region's pixels.
         let (sx, sy) = (self.hsv.cols() as f64 / r.width as f64, self.hsv.rows() as f64 / r.height as f64);
         let local =
@@ -105,7 +106,8 @@ fn hsv_distance(reference: &Mat, hsv: &Mat, b: &BBox, hist: &mut Mat) -> Result<
     if r.width < MIN_SIDE_PX || r.height < MIN_SIDE_PX {
         return Ok(None);
     }
-    let roi = Mat::roi(hsv, r).cv("colour: box")?.try_clone().cv("colour: box")?;
+    // hs_histogram copies the region it is given: no copy of its own first.
+    let roi = Mat::roi(hsv, r).cv("colour: box")?;
     hs_histogram(&roi, hist)?;
     let d =
         imgproc::compare_hist(reference, hist, imgproc::HISTCMP_BHATTACHARYYA).cv("colour: comparing histograms")?;
@@ -127,9 +129,9 @@ fn histogram(bgr: &Mat, b: &BBox, hsv: &mut Mat, hist: &mut Mat) -> Result<bool>
     Ok(true)
 }
 
-/// The H×S histogram of all of `hsv` (an HSV image) into `hist`.
-fn hs_histogram(hsv: &Mat, hist: &mut Mat) -> Result<()> {
-    let images: Vector<Mat> = Vector::from_iter([hsv.clone()]);
+/// The H×S histogram of all of `hsv` (an HSV image, or a region of one: copied) into `hist`.
+fn hs_histogram(hsv: &impl MatTraitConst, hist: &mut Mat) -> Result<()> {
+    let images: Vector<Mat> = Vector::from_iter([hsv.try_clone().cv("colour: histogram")?]);
     imgproc::calc_hist(
         &images,
         &Vector::from_slice(&[0, 1]),
