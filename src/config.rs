@@ -226,6 +226,21 @@ pub struct DetectorConfig {
     pub dcf_small_target_px: f64,
     /// Geometric-mean side of the small-target model's window, image px.
     pub dcf_small_window_px: f64,
+    /// How far a detection the memory did not verify may change the box's size: `flow` (the
+    /// scale filter's estimate kept within the point flow's measured growth of the box, ± its
+    /// noise; held where the flow measures nothing) or `free` (the estimate as it is).
+    pub dcf_unverified_scale: UnverifiedScale,
+}
+
+/// How far an unverified detection moves the correlation filter's size.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum UnverifiedScale {
+    /// Within the point flow's measured growth of the box (± its noise); held without one.
+    #[default]
+    Flow,
+    /// The scale filter's estimate as it is (as on verified frames).
+    Free,
 }
 
 /// The appearance detector's model.
@@ -273,6 +288,7 @@ impl Default for DetectorConfig {
             dcf_follow_roll_deg: 7.5,
             dcf_small_target_px: 15.0,
             dcf_small_window_px: 64.0,
+            dcf_unverified_scale: UnverifiedScale::Flow,
         }
     }
 }

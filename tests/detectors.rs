@@ -3,7 +3,7 @@
 //! centre. Gates are centred on the previous frame's true centre moved by the measured camera
 //! motion, 25 px wide each side, so a detector that returned the gate's centre would fail.
 
-use ellitrack::config::{AppearanceModel, DetectorConfig, EgoMotionConfig};
+use ellitrack::config::{AppearanceModel, DetectorConfig, EgoMotionConfig, UnverifiedScale};
 use ellitrack::geometry::BBox;
 use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
 use ellitrack::vision::detect::{Appearance, ColorBlobs, Dcf, DetectInput, Detector, Gate, MotionBlobs};
@@ -215,6 +215,18 @@ fn stretched_car_frame(k: usize, start: f64, growth: (f64, f64)) -> (Mat, Mat, V
 /// accepted, `end_frame` called as the tracker does): the box's width and height at the end ÷
 /// the true ones, and the size doubt.
 fn follow_stretched_car(cfg: DetectorConfig, start: f64, growth: (f64, f64), frames: usize) -> (f64, f64, f64) {
+    follow_stretched_car_as(cfg, start, growth, frames, true)
+}
+
+/// As [`follow_stretched_car`], every answer applied as `verified` (`Detector::accepted`) or as
+/// one the memory did not verify (`Detector::unverified`: a weak match, an uncertain track).
+fn follow_stretched_car_as(
+    cfg: DetectorConfig,
+    start: f64,
+    growth: (f64, f64),
+    frames: usize,
+    verified: bool,
+) -> (f64, f64, f64) {
     let mut d = Dcf::new(cfg);
     let still = ellitrack::geometry::Affine2::identity();
     let (img, grey, c0, (w0, h0)) = stretched_car_frame(0, start, growth);
@@ -229,7 +241,11 @@ fn follow_stretched_car(cfg: DetectorConfig, start: f64, growth: (f64, f64), fra
         let gate = Gate { centre: at, half: Vector2::repeat(GATE_HALF_PX) };
         if let Some(det) = d.detect(&input, Some(&gate)).unwrap().first() {
             at = det.centre;
-            d.accepted(&input, det).unwrap();
+            if verified {
+                d.accepted(&input, det).unwrap();
+            } else {
+                d.unverified(&input, det).unwrap();
+            }
         }
         d.end_frame(&input).unwrap();
     }
@@ -277,6 +293,36 @@ fn the_size_doubt_measures_a_small_car_that_approaches() {
     let (ratio, _, doubt) = follow_stretched_car(DetectorConfig::default(), 0.3, (1.03, 1.03), 25);
     assert!(ratio < 0.7, "the scale filter is expected to lag here: box ÷ true width {ratio:.3}");
     assert!((ratio * doubt - 1.0).abs() < 0.1, "box ÷ true width {ratio:.3}, doubt {doubt:.3}");
+}
+
+#[test]
+fn an_unverified_box_grows_as_far_as_its_points_do() {
+    // The approaching car of the test above, every detection unverified. The box changes size
+    // within the points' measured growth (3% a frame, ± its noise), so it keeps up with the car
+    // at least as well as a verified box (whose scale filter lags): held, it would end at
+    // 1 / 2.03 = 0.49 of the car. The doubt still says the rest: box × doubt within 5%.
+    let (lagging, _, _) = follow_stretched_car(DetectorConfig::default(), 1.0, (1.03, 1.03), 25);
+    let (ratio, _, doubt) = follow_stretched_car_as(DetectorConfig::default(), 1.0, (1.03, 1.03), 25, false);
+    assert!(ratio >= lagging - 0.01, "unverified box ÷ true width {ratio:.3}, verified {lagging:.3}");
+    assert!((ratio * doubt - 1.0).abs() < 0.05, "box ÷ true width {ratio:.3}, doubt {doubt:.3}");
+    // With `free` the scale filter's estimate is taken as on a verified frame: the same box.
+    let free = DetectorConfig { dcf_unverified_scale: UnverifiedScale::Free, ..DetectorConfig::default() };
+    let (as_verified, _, _) = follow_stretched_car_as(free, 1.0, (1.03, 1.03), 25, false);
+    assert_eq!(as_verified, lagging);
+}
+
+#[test]
+fn an_unverified_box_too_small_for_the_points_keeps_its_size() {
+    // The car at 0.15 of its size (6 × 4.5 px), 3% a frame for 12 frames (8.6 × 6.4 px): under
+    // the 8 px the points' flow needs on both sides until the last frames, so there is no
+    // measured growth and an unverified detection leaves the box as it was seeded: box ÷ true
+    // width is exactly 1 / 1.03^11.
+    let shrunk = 1.0 / 1.03f64.powi(11);
+    let (ratio, hratio, _) = follow_stretched_car_as(DetectorConfig::default(), 0.15, (1.03, 1.03), 12, false);
+    assert!((ratio - shrunk).abs() < 1e-9 && (hratio - shrunk).abs() < 1e-9, "box ÷ truth {ratio:.4} × {hratio:.4}");
+    // Verified, the scale filter's estimate moves the box.
+    let (verified, _, _) = follow_stretched_car(DetectorConfig::default(), 0.15, (1.03, 1.03), 12);
+    assert!((verified - shrunk).abs() > 1e-3, "verified box ÷ true width {verified:.4}");
 }
 
 /// A grey texture of blobs a few px across (uniform noise blurred by `blur` px, stretched to

@@ -463,7 +463,7 @@ impl FrontEnd for Eyes<'_, '_> {
         if !self.detector.learns_unverified() {
             return Ok(box_size);
         }
-        self.detector.accepted(self.input, d)?;
+        self.detector.unverified(self.input, d)?;
         let size = self.detector.box_size().unwrap_or(box_size);
         self.memory.unverified(self.input, d, size)?;
         Ok(size)

@@ -47,7 +47,7 @@
 //! are continuous coordinates minus ½.
 
 use super::{DetectInput, Detection, Detector, Gate};
-use crate::config::DetectorConfig;
+use crate::config::{DetectorConfig, UnverifiedScale};
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
 use crate::vision::fft::{fft_friendly, Fft2};
@@ -96,6 +96,28 @@ const FLOW_MIN_SIDE_PX: f64 = 8.0;
 /// frame on a 35 px car at night; more on a 20 px box, whose points are a px or two apart).
 const FLOW_CLEAR_GROWTH: f64 = 0.01;
 const FLOW_CLEAR_ERRORS: f64 = 3.0;
+
+/// The size change an unverified detection may make: the scale filter's `proposed` growth kept
+/// within the point flow's measured growth ± max([`FLOW_CLEAR_GROWTH`], [`FLOW_CLEAR_ERRORS`]
+/// standard errors) (in logarithms), or none without a flow measurement. The scale filter learns
+/// at the sizes it estimated, so once it follows the background nothing stops its growth; the
+/// flow of points on the box learns nothing. (Bounding only the change away from 1, so that the
+/// flow never forces one, measured worse: docs/aerial-record.md, "An unverified box grows only
+/// as its points do".)
+fn unverified_growth(proposed: f64, flow: Option<Growth>) -> f64 {
+    match flow {
+        Some(g) => {
+            let (centre, tol) = (g.scale.ln(), FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr));
+            proposed.ln().clamp(centre - tol, centre + tol).exp()
+        }
+        None => 1.0,
+    }
+}
+
+/// True when a point-flow growth is clear of its noise ([`FLOW_CLEAR_GROWTH`], [`FLOW_CLEAR_ERRORS`]).
+fn clear_growth(g: &Growth) -> bool {
+    g.scale.ln().abs() >= FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr)
+}
 /// Range the aspect (width-to-height ratio against the seed's) is kept in: a car seen from its
 /// side and then from its rear changes it about 2.5 times.
 const ASPECT_RANGE: (f64, f64) = (0.25, 4.0);
@@ -608,6 +630,8 @@ pub struct Dcf {
     /// The size doubt (module docs), and what it becomes if this frame's detection is accepted.
     doubt: f64,
     doubt_next: f64,
+    /// This frame's point-flow growth of the previous box, when measured.
+    last_flow: Option<Growth>,
 }
 
 impl Dcf {
@@ -655,6 +679,7 @@ impl Dcf {
             box_now: None,
             doubt: 1.0,
             doubt_next: 1.0,
+            last_flow: None,
         }
     }
 
@@ -1038,12 +1063,13 @@ impl Detector for Dcf {
             self.last_aspect = (self.aspect * af.estimate()).clamp(lo, hi);
         }
         self.doubt_next = self.doubt;
+        self.last_flow = None;
         if let Some(pb) = self.prev_box.as_ref() {
             let (px, py) = pb.centre();
             let shift = centre - Vector2::new(px, py);
             let flow = self.flow.estimate(&self.prev_grey, input.grey, pb, shift, FLOW_MIN_SIDE_PX)?;
-            let clear = |g: &Growth| g.scale.ln().abs() >= FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr);
-            if let Some(g) = flow.filter(clear) {
+            self.last_flow = flow;
+            if let Some(g) = flow.filter(clear_growth) {
                 let grown = self.last_scale / self.scale;
                 self.doubt_next = (self.doubt * g.scale / grown).clamp(DOUBT_RANGE.0, DOUBT_RANGE.1);
             }
@@ -1144,6 +1170,21 @@ impl Detector for Dcf {
         Ok(())
     }
 
+    /// An unverified detection changes the size only as far as the point flow measured
+    /// ([`unverified_growth`]; `detector.dcf_unverified_scale`), and the size doubt follows the
+    /// growth taken.
+    fn unverified(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()> {
+        if self.cfg.dcf_unverified_scale == UnverifiedScale::Flow {
+            let grown = unverified_growth(self.last_scale / self.scale, self.last_flow);
+            self.last_scale = self.scale * grown;
+            self.doubt_next = self.doubt;
+            if let Some(g) = self.last_flow.filter(clear_growth) {
+                self.doubt_next = (self.doubt * g.scale / grown).clamp(DOUBT_RANGE.0, DOUBT_RANGE.1);
+            }
+        }
+        self.accepted(input, det)
+    }
+
     fn accepted(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()> {
         // The scale filter's estimate is taken as it is (as in DSST): smoothing it would make the
         // filter learn at a lagging size and lock the size in.
@@ -1186,6 +1227,23 @@ mod tests {
         let f = crate::config::Config::default().filter;
         assert_eq!(f.tight_ellipse_verified_min_side_px, FLOW_MIN_SIDE_PX);
         assert!(f.tight_ellipse_verified_min_side_px <= f.tight_ellipse_min_side_px);
+    }
+
+    /// By hand: the flow's growth ± max(1%, 3 standard errors), in logarithms.
+    #[test]
+    fn an_unverified_growth_stays_within_the_flow() {
+        let g = |scale, stderr| Some(Growth { scale, stderr });
+        // No flow: no change, whatever the scale filter proposes.
+        assert_eq!(unverified_growth(1.3, None), 1.0);
+        // A still box (flow 1, stderr 0.001: the 1% floor): 5% growth is cut to e^0.01.
+        assert!((unverified_growth(1.05, g(1.0, 0.001)) - 0.01f64.exp()).abs() < 1e-12);
+        assert!((unverified_growth(0.9, g(1.0, 0.001)) - (-0.01f64).exp()).abs() < 1e-12);
+        // Flow 1.1 with stderr 0.01 (3 errors: 0.03): 20% growth is cut to 1.1 · e^0.03, and no
+        // change is raised to 1.1 · e^-0.03 (the box keeps up with what its points do).
+        assert!((unverified_growth(1.2, g(1.1, 0.01)) - 1.1 * 0.03f64.exp()).abs() < 1e-12);
+        assert!((unverified_growth(1.0, g(1.1, 0.01)) - 1.1 * (-0.03f64).exp()).abs() < 1e-12);
+        // A proposal within the range is taken as it is.
+        assert!((unverified_growth(1.09, g(1.1, 0.01)) - 1.09).abs() < 1e-12);
     }
 
     /// The plain per-pixel features (the reference [`features`] must equal bit for bit): dense features of a `w × h` grey window (0–255) into `out` (`1 + bins` channels, each

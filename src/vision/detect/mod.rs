@@ -50,6 +50,12 @@ pub trait Detector: Send {
     fn seed(&mut self, input: &DetectInput<'_>, bbox: &BBox) -> Result<()>;
     /// The tracker applied `det` this frame and the memory verified it (e.g. update a template).
     fn accepted(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()>;
+    /// The tracker applied `det` this frame but the memory did not verify it (only called when
+    /// [`learns_unverified`](Self::learns_unverified)); as [`accepted`](Self::accepted) unless
+    /// the detector holds back what only verified frames may change.
+    fn unverified(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()> {
+        self.accepted(input, det)
+    }
     /// Called once per frame after detection (e.g. to remember the frame for differencing).
     fn end_frame(&mut self, _input: &DetectInput<'_>) -> Result<()> {
         Ok(())
