@@ -42,6 +42,11 @@
 //!   times larger than the box the target now is. It does not move the box (that trades honest
 //!   bounds for overlap on the aerial clips); the tracker widens the bound by it
 //!   ([`Detector::size_doubt`]).
+//! - **Unverified size.** On a detection the memory did not verify ([`Detector::unverified`]:
+//!   a weak match, an uncertain track) the scale filter's estimate is kept within the points'
+//!   measured growth ± their noise, and the size held where they measure nothing
+//!   (`dcf_unverified_scale`): a filter that lost its target and learns the background at the
+//!   sizes it estimated can otherwise grow the box without end.
 //!
 //! Pixel convention as in [`super::appearance`]: a box's centre is `x + w/2`; OpenCV pixel indices
 //! are continuous coordinates minus ½.
@@ -118,6 +123,7 @@ fn unverified_growth(proposed: f64, flow: Option<Growth>) -> f64 {
 fn clear_growth(g: &Growth) -> bool {
     g.scale.ln().abs() >= FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr)
 }
+
 /// Range the aspect (width-to-height ratio against the seed's) is kept in: a car seen from its
 /// side and then from its rear changes it about 2.5 times.
 const ASPECT_RANGE: (f64, f64) = (0.25, 4.0);
@@ -1171,7 +1177,7 @@ impl Detector for Dcf {
     }
 
     /// An unverified detection changes the size only as far as the point flow measured
-    /// ([`unverified_growth`]; `detector.dcf_unverified_scale`), and the size doubt follows the
+    /// (`unverified_growth`; `detector.dcf_unverified_scale`), and the size doubt follows the
     /// growth taken.
     fn unverified(&mut self, input: &DetectInput<'_>, det: &Detection) -> Result<()> {
         if self.cfg.dcf_unverified_scale == UnverifiedScale::Flow {
