@@ -51,7 +51,7 @@ done
 python3 - "$OUT" "${seqs[@]}" <<'PY'
 import json, sys
 out, seqs = sys.argv[1], sys.argv[2:]
-order = ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set", "unconfirmed"]
+order = ["verified", "no_match", "weak", "colour", "elsewhere", "adrift", "edge", "rival", "outside_set", "motion", "unconfirmed"]
 print("\npremise outcomes: frames (share with the box on the vehicle)")
 print("%-10s " % "sequence" + " ".join("%-12s" % k for k in order))
 for s in seqs:

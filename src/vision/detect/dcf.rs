@@ -689,6 +689,15 @@ impl Dcf {
         }
     }
 
+    /// The size doubt once the box grows by `grown` this frame: the points' growth over it when
+    /// the flow measured a clear one, else as it was.
+    fn doubt_after(&self, grown: f64) -> f64 {
+        match self.last_flow.filter(clear_growth) {
+            Some(g) => (self.doubt * g.scale / grown).clamp(DOUBT_RANGE.0, DOUBT_RANGE.1),
+            None => self.doubt,
+        }
+    }
+
     pub fn is_seeded(&self) -> bool {
         self.fft.is_some()
     }
@@ -1068,18 +1077,13 @@ impl Detector for Dcf {
             let (lo, hi) = ASPECT_RANGE;
             self.last_aspect = (self.aspect * af.estimate()).clamp(lo, hi);
         }
-        self.doubt_next = self.doubt;
         self.last_flow = None;
         if let Some(pb) = self.prev_box.as_ref() {
             let (px, py) = pb.centre();
             let shift = centre - Vector2::new(px, py);
-            let flow = self.flow.estimate(&self.prev_grey, input.grey, pb, shift, FLOW_MIN_SIDE_PX)?;
-            self.last_flow = flow;
-            if let Some(g) = flow.filter(clear_growth) {
-                let grown = self.last_scale / self.scale;
-                self.doubt_next = (self.doubt * g.scale / grown).clamp(DOUBT_RANGE.0, DOUBT_RANGE.1);
-            }
+            self.last_flow = self.flow.estimate(&self.prev_grey, input.grey, pb, shift, FLOW_MIN_SIDE_PX)?;
         }
+        self.doubt_next = self.doubt_after(self.last_scale / self.scale);
         let box_area = self.base_w * self.base_h * self.scale * self.scale;
         let wide = 4.0 * gate.half.x * gate.half.y > self.cfg.wide_gate_area_ratio * box_area;
         let needed = if wide { self.cfg.dcf_update_min_psr } else { self.cfg.dcf_min_psr };
@@ -1183,10 +1187,7 @@ impl Detector for Dcf {
         if self.cfg.dcf_unverified_scale == UnverifiedScale::Flow {
             let grown = unverified_growth(self.last_scale / self.scale, self.last_flow);
             self.last_scale = self.scale * grown;
-            self.doubt_next = self.doubt;
-            if let Some(g) = self.last_flow.filter(clear_growth) {
-                self.doubt_next = (self.doubt * g.scale / grown).clamp(DOUBT_RANGE.0, DOUBT_RANGE.1);
-            }
+            self.doubt_next = self.doubt_after(grown);
         }
         self.accepted(input, det)
     }
