@@ -369,14 +369,27 @@ fn detector_error(e: &[[f64; 4]]) -> Option<DetectorError> {
     })
 }
 
-/// The evaluation's view of a tracker's frame result.
+/// The evaluation's view of a tracker's frame result, as the per-frame CSV holds it.
 pub fn row_from_result(r: &crate::track::result::FrameResult) -> EstRow {
+    // The numbers as the CSV writes them (its decimals), so that a run's own metrics (`track
+    // --gt`, a batch's report) are `eval`'s on its CSV exactly: an IoU or a containment on the
+    // edge of a threshold falls on the same side of it in both.
+    use crate::io::sinks::as_written;
+    let boxed = |b: &BBox| -> Option<BBox> {
+        Some(BBox::new(as_written(b.x, 2)?, as_written(b.y, 2)?, as_written(b.w, 2)?, as_written(b.h, 2)?))
+    };
+    let ellipse = |el: &Ellipse2| -> Option<Ellipse2> {
+        let c = Vector2::new(as_written(el.centre.x, 3)?, as_written(el.centre.y, 3)?);
+        let (a, b, d) =
+            (as_written(el.shape[(0, 0)], 4)?, as_written(el.shape[(0, 1)], 4)?, as_written(el.shape[(1, 1)], 4)?);
+        Some(Ellipse2 { centre: c, shape: Matrix2::new(a, b, b, d) })
+    };
     EstRow {
         frame: r.index + 1,
         status: Some(r.status),
-        bbox: r.estimate.map(|e| e.bbox),
-        ellipse: r.estimate.map(|e| e.ellipse_in_image),
-        detection: r.detection,
+        bbox: r.estimate.and_then(|e| boxed(&e.bbox)),
+        ellipse: r.estimate.and_then(|e| ellipse(&e.ellipse_in_image)),
+        detection: r.detection.as_ref().and_then(boxed),
         premise: r.premise.as_ref().map(|p| p.summary()),
     }
 }
@@ -427,6 +440,54 @@ impl Metrics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A run's own rows (what `track --gt` and a batch's report measure) are the CSV's as `eval`
+    /// reads it back, number for number, on values at the edge of the CSV's decimals (x.xx5,
+    /// which rounding may send either way) and on a frame without an estimate.
+    #[test]
+    fn rows_from_results_are_the_csv_s_rows() {
+        use crate::geometry::CameraMotion;
+        use crate::io::sinks::{CsvSink, ResultSink};
+        use crate::track::result::{FrameResult, TargetEstimate};
+        let result = |i: usize, v: f64, estimate: bool| FrameResult {
+            index: i,
+            time_s: i as f64 / 25.0,
+            status: if estimate { TrackStatus::Update } else { TrackStatus::Lost },
+            detection: Some(BBox::new(10.005 + v, 20.015, 30.125 + v, 40.335)),
+            detection_score: None,
+            estimate: estimate.then(|| TargetEstimate {
+                centre_in_image: Vector2::new(25.0625 + v, 40.1875),
+                velocity_scene: Vector2::zeros(),
+                bbox: BBox::new(10.005 + v, 20.025, 30.015, 40.0049999 + v),
+                ellipse_in_image: Ellipse2 {
+                    centre: Vector2::new(25.0005 + v, 40.0015),
+                    shape: Matrix2::new(12.34565 + v, 0.00005, 0.00005, 7.77775),
+                },
+            }),
+            predicted_in_image: None,
+            compare: None,
+            camera: CameraMotion::identity(),
+            premise: None,
+            strip: None,
+            strip_across: None,
+            size_doubt: None,
+            frame_width: 320,
+            frame_height: 240,
+        };
+        let results: Vec<FrameResult> = (0..6).map(|i| result(i, i as f64 * 0.01, i != 3)).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("est.csv");
+        let mut sink = Box::new(CsvSink::create(&path, false).unwrap());
+        for r in &results {
+            sink.write(r).unwrap();
+        }
+        sink.finish(&()).unwrap();
+        let read = read_estimates(&path).unwrap();
+        let own: Vec<EstRow> = results.iter().map(row_from_result).collect();
+        assert_eq!(own, read);
+        // Not the unrounded numbers: those differ in the last digits.
+        assert_ne!(own[0].bbox, results[0].estimate.map(|e| e.bbox));
+    }
 
     fn row(frame: usize, b: BBox, e: Option<Ellipse2>) -> EstRow {
         EstRow { frame, status: Some(TrackStatus::Update), bbox: Some(b), ellipse: e, detection: None, premise: None }

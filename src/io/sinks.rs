@@ -102,6 +102,14 @@ fn num(v: f64, decimals: usize) -> String {
     }
 }
 
+/// `v` as the per-frame CSV holds it: written with `decimals` decimals and read back (None where
+/// the CSV leaves the cell empty: a value that is not finite). What is computed from a run's
+/// results while it tracks (`eval::row_from_result`) is then `eval`'s on the written CSV, to
+/// the last digit.
+pub fn as_written(v: f64, decimals: usize) -> Option<f64> {
+    num(v, decimals).parse().ok()
+}
+
 impl CsvSink {
     /// `extra` appends [`CSV_EXTRA`] after the contract's columns.
     pub fn create(path: &Path, extra: bool) -> io::Result<CsvSink> {
