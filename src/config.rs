@@ -443,6 +443,12 @@ pub struct TrackingConfig {
     /// more, 8% at 0.8–0.9, 21% at 0.7–0.8, 52% at 0.5–0.6). 1 turns the widening off.
     pub verify_full_score: f64,
     pub weak_sigma_factor: f64,
+    /// A verified weak match whose box the target's colours place at its own size keeps σ: a
+    /// clear colour extent centred within σ of the detection, each side within 2σ of the
+    /// tracked box's ([`crate::track::premise::extent_fits_box`]). The widening is for a box on
+    /// a part of its target, and such an extent says the box holds the whole of it. false: the
+    /// widening as the score alone calls for.
+    pub weak_waived_by_extent: bool,
     /// The widening across the target's travel: a weak match is a part of a vehicle, and a
     /// vehicle is long along its travel, so its centre error runs along it. On the aerial
     /// stand-ins' weakly matched updates (the set moving half a pixel a frame or more) the error
@@ -560,6 +566,7 @@ impl Default for TrackingConfig {
             disputed: Disputed::Withhold,
             verify_full_score: 0.85,
             weak_sigma_factor: 3.0,
+            weak_waived_by_extent: true,
             across_track_share: 0.5,
             across_track_min_speed_px: 0.5,
             uncertain_after_misses: 10,

@@ -762,6 +762,15 @@ impl Lifecycle {
         let mut step = match self.choose(fe, view, &pred_scene, &candidates, sigma, sigma + doubt)? {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
+                let (bw, bh) = self.box_size;
+                let whole = e.and_then(|e| e.extent).is_some_and(|x| {
+                    self.cfg.tracking.weak_waived_by_extent && premise::extent_fits_box(&x, Vector2::new(bw, bh), sigma)
+                });
+                if whole && u.verified && u.factor > 1.0 {
+                    // The colours place the whole target on the box: σ as it is.
+                    u.factor = 1.0;
+                    u.bound = sigma;
+                }
                 let veto = if self.adrift && !self.reacquires(e.as_ref()) {
                     Some(PremiseFinding::Adrift)
                 } else if u.restart && !restarts_clear_of_edge(&d.bbox, view.width, view.height) {
@@ -1833,6 +1842,37 @@ mod tests {
         assert!((strip - sigma * 2.0).norm() < 1e-9, "{strip:?} against 2 × {sigma:?}");
         assert_eq!(frame(&mut lc, &mut fe, &v, vec![]).status, TrackStatus::Coast);
         assert_eq!(lc.take_strip(), None);
+    }
+
+    /// `tracking.weak_waived_by_extent`, the strips by hand: a verified detection the memory
+    /// scores 0.675 gets 2σ (as above), unless a clear extent of the box's own size sits on it
+    /// (σ then: the extent's own σ box is the box's, so its hull adds nothing). An extent 2.5σ
+    /// longer than the box (the box on a part of its target) keeps the widening, and so does an
+    /// unverified detection (scored 0.45, under `verify_min_score`: 3σ); with the option off, a
+    /// fitting extent keeps it too.
+    #[test]
+    fn an_extent_of_the_box_s_own_size_waives_the_weak_widening() {
+        let strip = |waive: bool, score: f64, extent_w: f64| -> (Vector2<f64>, Vector2<f64>) {
+            let mut cfg = Config::default();
+            cfg.tracking.weak_waived_by_extent = waive;
+            let mut fe = Script { verify: true, ..Default::default() };
+            let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+            let v = view(640.0);
+            let sigma = lc.sigma();
+            assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(101.0, 100.0)]).status, TrackStatus::Update);
+            fe.score = Some(score);
+            fe.extent = Some(ExtentEvidence { offset: Vector2::zeros(), size: Vector2::new(extent_w, H) });
+            frame(&mut lc, &mut fe, &v, vec![det(102.0, 100.0)]);
+            (lc.take_strip().expect("an update"), sigma)
+        };
+        let (s, sigma) = strip(true, 0.675, W);
+        assert!((s - sigma).norm() < 1e-9, "{s:?} against σ = {sigma:?}");
+        let (s, sigma) = strip(false, 0.675, W);
+        assert!((s - sigma * 2.0).norm() < 1e-9, "{s:?} against 2σ = {:?}", sigma * 2.0);
+        let (s, sigma) = strip(true, 0.675, W + 5.0 * sigma.x);
+        assert!(s.x >= 2.0 * sigma.x - 1e-9 && s.y >= 2.0 * sigma.y - 1e-9, "{s:?}: a longer target keeps 2σ");
+        let (s, sigma) = strip(true, 0.45, W);
+        assert!((s - sigma * 3.0).norm() < 1e-9, "{s:?}: unverified keeps 3σ = {:?}", sigma * 3.0);
     }
 
     /// `filter.tight_ellipse_verified_min_side_px`: the scripted box is 20 × 10 px, its short

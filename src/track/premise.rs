@@ -196,6 +196,19 @@ pub fn weak_factor(cfg: &TrackingConfig, full: f64, evidence: Option<&Evidence>)
     1.0 + (cfg.weak_sigma_factor - 1.0) * t
 }
 
+/// True when the target's colours place its box at the tracked box's own size and place: the
+/// clear extent's centre within σ of the detection's on both axes, and each of its sides within
+/// 2σ of the box's (half of the difference, the most a part could be off the whole's centre,
+/// within σ). A weak match's widening ([`weak_factor`]) is for a box on a part of its target —
+/// one end of a car that turned or came closer — and such an extent says the box holds the whole
+/// of it (`tracking.weak_waived_by_extent`). An extent smaller than the box is not the whole
+/// target as often as it is (a grey car's dark lower half), so it waives nothing either.
+pub fn extent_fits_box(extent: &ExtentEvidence, box_size: Vector2<f64>, sigma: Vector2<f64>) -> bool {
+    let near = extent.offset.x.abs() <= sigma.x && extent.offset.y.abs() <= sigma.y;
+    let sized = (extent.size - box_size).abs();
+    near && sized.x <= 2.0 * sigma.x && sized.y <= 2.0 * sigma.y
+}
+
 /// True when a box's colour distance from the first frame's target is at most
 /// `verify_max_colour_distance`, or unknown (no colour model, a box outside the frame: no
 /// veto). NaN never agrees.
@@ -443,6 +456,25 @@ mod tests {
         assert!((support(sigma, d) - 5.0 / 2f64.sqrt()).abs() < 1e-12);
         let a = across_strip(d, sigma, 1.0, Vector2::zeros(), &[], (Vector2::zeros(), sigma * 2.0)).unwrap();
         assert!((a.half - 5.0 / 2f64.sqrt()).abs() < 1e-12);
+    }
+
+    /// An extent fits the box at σ = (3, 2) for a 20 × 10 box: its centre within (3, 2) of the
+    /// detection, its sides within (6, 4) of (20, 10), bounds included; past either, or
+    /// smaller than the box by more, it does not.
+    #[test]
+    fn an_extent_fits_the_box_by_hand() {
+        let (b, sigma) = (Vector2::new(20.0, 10.0), Vector2::new(3.0, 2.0));
+        let x = |ox: f64, oy: f64, w: f64, h: f64| ExtentEvidence {
+            offset: Vector2::new(ox, oy),
+            size: Vector2::new(w, h),
+        };
+        assert!(extent_fits_box(&x(0.0, 0.0, 20.0, 10.0), b, sigma));
+        assert!(extent_fits_box(&x(3.0, -2.0, 26.0, 6.0), b, sigma));
+        assert!(!extent_fits_box(&x(3.1, 0.0, 20.0, 10.0), b, sigma), "off the centre along x");
+        assert!(!extent_fits_box(&x(0.0, 2.1, 20.0, 10.0), b, sigma), "off the centre along y");
+        assert!(!extent_fits_box(&x(0.0, 0.0, 26.1, 10.0), b, sigma), "the box on a part of a longer target");
+        assert!(!extent_fits_box(&x(0.0, 0.0, 20.0, 14.1), b, sigma), "a taller target");
+        assert!(!extent_fits_box(&x(0.0, 0.0, 13.9, 10.0), b, sigma), "the extent a part of the box");
     }
 
     #[test]
