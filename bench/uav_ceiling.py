@@ -17,7 +17,7 @@ The gap between `useful` and `within_sigma` is the monitor's (frames it cannot v
 draws too large); between `within_sigma` and `sized_*` it is the bound's (frames whose error
 exceeds σ but whose box would still hold a bound that large).
 
-    python3 bench/uav_ceiling.py DIR [--gt-root ../shared/data]
+    python3 bench/uav_ceiling.py DIR [--gt-root DATA]   (DATA: ../shared/data beside the repository)
 """
 import csv
 import json
@@ -76,7 +76,7 @@ def ceilings(csv_path, gt):
 
 def main():
     args = sys.argv[1:]
-    root = "../shared/data"
+    root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "shared", "data")
     if "--gt-root" in args:
         i = args.index("--gt-root")
         root = args[i + 1]
