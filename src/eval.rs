@@ -446,16 +446,10 @@ mod tests {
     /// which rounding may send either way) and on a frame without an estimate.
     #[test]
     fn rows_from_results_are_the_csv_s_rows() {
-        use crate::geometry::CameraMotion;
         use crate::io::sinks::{CsvSink, ResultSink};
         use crate::track::result::{FrameResult, TargetEstimate};
-        let result = |i: usize, v: f64, estimate: bool| FrameResult {
-            index: i,
-            time_s: i as f64 / 25.0,
-            status: if estimate { TrackStatus::Update } else { TrackStatus::Lost },
-            detection: Some(BBox::new(10.005 + v, 20.015, 30.125 + v, 40.335)),
-            detection_score: None,
-            estimate: estimate.then(|| TargetEstimate {
+        let result = |i: usize, v: f64, estimate: bool| {
+            let e = estimate.then(|| TargetEstimate {
                 centre_in_image: Vector2::new(25.0625 + v, 40.1875),
                 velocity_scene: Vector2::zeros(),
                 bbox: BBox::new(10.005 + v, 20.025, 30.015, 40.0049999 + v),
@@ -463,16 +457,9 @@ mod tests {
                     centre: Vector2::new(25.0005 + v, 40.0015),
                     shape: Matrix2::new(12.34565 + v, 0.00005, 0.00005, 7.77775),
                 },
-            }),
-            predicted_in_image: None,
-            compare: None,
-            camera: CameraMotion::identity(),
-            premise: None,
-            strip: None,
-            strip_across: None,
-            size_doubt: None,
-            frame_width: 320,
-            frame_height: 240,
+            });
+            let status = if estimate { TrackStatus::Update } else { TrackStatus::Lost };
+            FrameResult::bare(i, status, e, Some(BBox::new(10.005 + v, 20.015, 30.125 + v, 40.335)))
         };
         let results: Vec<FrameResult> = (0..6).map(|i| result(i, i as f64 * 0.01, i != 3)).collect();
         let dir = tempfile::tempdir().unwrap();

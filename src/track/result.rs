@@ -249,6 +249,32 @@ pub struct FrameResult {
     pub frame_height: i32,
 }
 
+#[cfg(test)]
+impl FrameResult {
+    /// A frame's result with only its status, estimate and detection (no premise, strips or
+    /// comparison, a still camera, 25 fps, a 320 × 240 frame): for the tests of what is made from
+    /// results (the overlay, the CSV, the metrics).
+    pub fn bare(index: usize, status: TrackStatus, estimate: Option<TargetEstimate>, detection: Option<BBox>) -> Self {
+        FrameResult {
+            index,
+            time_s: index as f64 / 25.0,
+            status,
+            detection,
+            detection_score: None,
+            estimate,
+            predicted_in_image: None,
+            compare: None,
+            camera: CameraMotion::identity(),
+            premise: None,
+            strip: None,
+            strip_across: None,
+            size_doubt: None,
+            frame_width: 320,
+            frame_height: 240,
+        }
+    }
+}
+
 /// A candidate target in image px.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Detection {

@@ -395,34 +395,18 @@ fn draw_dashed_ellipse(img: &mut Mat, e: &Ellipse2, colour: Scalar, thickness: i
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::CameraMotion;
     use crate::track::result::TargetEstimate;
     use nalgebra::Matrix2;
     use opencv::core::{Vec3b, CV_8UC3};
 
     fn result(bbox: BBox, ellipse: Ellipse2) -> FrameResult {
-        FrameResult {
-            index: 0,
-            time_s: 0.0,
-            status: TrackStatus::Update,
-            detection: None,
-            detection_score: None,
-            estimate: Some(TargetEstimate {
-                centre_in_image: ellipse.centre,
-                velocity_scene: Vector2::zeros(),
-                bbox,
-                ellipse_in_image: ellipse,
-            }),
-            predicted_in_image: None,
-            compare: None,
-            camera: CameraMotion::identity(),
-            premise: None,
-            strip: None,
-            strip_across: None,
-            size_doubt: None,
-            frame_width: 320,
-            frame_height: 240,
-        }
+        let estimate = TargetEstimate {
+            centre_in_image: ellipse.centre,
+            velocity_scene: Vector2::zeros(),
+            bbox,
+            ellipse_in_image: ellipse,
+        };
+        FrameResult::bare(0, TrackStatus::Update, Some(estimate), None)
     }
 
     fn px(img: &Mat, x: f64, y: f64) -> Vec3b {
