@@ -763,9 +763,9 @@ impl Lifecycle {
             Some((d, e)) => {
                 let mut u = self.premise.judge(&self.cfg.tracking, e.as_ref(), sigma);
                 let (bw, bh) = self.box_size;
-                let whole = e.and_then(|e| e.extent).is_some_and(|x| {
-                    self.cfg.tracking.weak_waived_by_extent && premise::extent_fits_box(&x, Vector2::new(bw, bh), sigma)
-                });
+                let whole = self.cfg.tracking.weak_waived_by_extent
+                    && e.and_then(|e| e.extent)
+                        .is_some_and(|x| premise::extent_fits_box(&x, Vector2::new(bw, bh), sigma));
                 if whole && u.verified && u.factor > 1.0 {
                     // The colours place the whole target on the box: σ as it is.
                     u.factor = 1.0;

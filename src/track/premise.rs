@@ -201,8 +201,9 @@ pub fn weak_factor(cfg: &TrackingConfig, full: f64, evidence: Option<&Evidence>)
 /// 2σ of the box's (half of the difference, the most a part could be off the whole's centre,
 /// within σ). A weak match's widening ([`weak_factor`]) is for a box on a part of its target —
 /// one end of a car that turned or came closer — and such an extent says the box holds the whole
-/// of it (`tracking.weak_waived_by_extent`). An extent smaller than the box is not the whole
-/// target as often as it is (a grey car's dark lower half), so it waives nothing either.
+/// of it (`tracking.weak_waived_by_extent`). An extent smaller than the box by more than 2σ
+/// waives nothing either: it is a part of the target as often as the whole (a grey car's dark
+/// lower half).
 pub fn extent_fits_box(extent: &ExtentEvidence, box_size: Vector2<f64>, sigma: Vector2<f64>) -> bool {
     let near = extent.offset.x.abs() <= sigma.x && extent.offset.y.abs() <= sigma.y;
     let sized = (extent.size - box_size).abs();
