@@ -103,25 +103,31 @@ const FLOW_CLEAR_GROWTH: f64 = 0.01;
 const FLOW_CLEAR_ERRORS: f64 = 3.0;
 
 /// The size change an unverified detection may make: the scale filter's `proposed` growth kept
-/// within the point flow's measured growth ± max([`FLOW_CLEAR_GROWTH`], [`FLOW_CLEAR_ERRORS`]
-/// standard errors) (in logarithms), or none without a flow measurement. The scale filter learns
-/// at the sizes it estimated, so once it follows the background nothing stops its growth; the
-/// flow of points on the box learns nothing. (Bounding only the change away from 1, so that the
+/// within the point flow's measured growth ± its noise floor ([`flow_noise`], in logarithms),
+/// or none without a flow measurement. The scale filter learns at the sizes it estimated, so
+/// once it follows the background nothing stops its growth; the flow of points on the box
+/// learns nothing. (Bounding only the change away from 1, so that the
 /// flow never forces one, measured worse: docs/aerial-record.md, "An unverified box grows only
 /// as its points do".)
 fn unverified_growth(proposed: f64, flow: Option<Growth>) -> f64 {
     match flow {
         Some(g) => {
-            let (centre, tol) = (g.scale.ln(), FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr));
+            let (centre, tol) = (g.scale.ln(), flow_noise(&g));
             proposed.ln().clamp(centre - tol, centre + tol).exp()
         }
         None => 1.0,
     }
 }
 
-/// True when a point-flow growth is clear of its noise ([`FLOW_CLEAR_GROWTH`], [`FLOW_CLEAR_ERRORS`]).
+/// A point-flow growth's noise floor, in logarithms: max([`FLOW_CLEAR_GROWTH`],
+/// [`FLOW_CLEAR_ERRORS`] standard errors).
+fn flow_noise(g: &Growth) -> f64 {
+    FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr)
+}
+
+/// True when a point-flow growth is clear of its noise ([`flow_noise`]).
 fn clear_growth(g: &Growth) -> bool {
-    g.scale.ln().abs() >= FLOW_CLEAR_GROWTH.max(FLOW_CLEAR_ERRORS * g.stderr)
+    g.scale.ln().abs() >= flow_noise(g)
 }
 
 /// Range the aspect (width-to-height ratio against the seed's) is kept in: a car seen from its
