@@ -563,4 +563,16 @@ mod tests {
         assert_eq!((t.detector, t.filter), (Some(DetectorKind::Color), Some(FilterKind::Kalman)));
         assert!(Cli::try_parse_from(["ellitrack", "track", "x.mp4", "--detector", "sonar"]).is_err());
     }
+
+    #[test]
+    fn the_demo_runs_with_the_defaults_as_printed() {
+        // assets/README.md: the demo's config.toml is `config --print-default`. A snapshot that
+        // misses keys added since still parses (they take their defaults) but no longer shows the
+        // reader what the demo runs with.
+        assert!(
+            DEMO_CONFIG == Config::default_toml(),
+            "assets/demo/config.toml is not `config --print-default`: regenerate it (assets/README.md)"
+        );
+        assert_eq!(Config::from_toml(DEMO_CONFIG, "assets/demo/config.toml").unwrap(), Config::default());
+    }
 }
