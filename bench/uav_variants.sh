@@ -23,7 +23,10 @@
 # With UAV_OCCLUDE=1, 8 more: a solid grey occluder over the target's path for one second from
 # the middle of the clip (-c: a sign, a bridge, a tree), the truth behind it kept (~3 more
 # minutes of encoding once).
-#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] [UAV_DEGRADE=1] [UAV_OCCLUDE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
+# With UAV_REVERSE=1, 8 more: each played backwards (-b: from its last valid ground-truth row to
+# its first), the truth reversed with it: a flyover becomes a fly-away, a car that grew shrinks,
+# a new first box and first appearance (~5 more minutes of encoding once).
+#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] [UAV_DEGRADE=1] [UAV_OCCLUDE=1] [UAV_REVERSE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
 # CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
 # once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
 set -euo pipefail
@@ -130,6 +133,14 @@ make_variants() { # name clip gt (appends the variants' names to names)
       "drawbox=x=$bx:y=$by:w=$bw:h=$bh:color=0x808080:t=fill:enable='between(n\,$fa\,$fb)'"
     cp "$gt" "$CLIPS/$name-c.txt"
     names+=("$name-c")
+  fi
+  if [ "${UAV_REVERSE:-0}" = 1 ]; then
+    # Backwards from the last valid ground-truth row (rows of nan at the end are left out).
+    local tail_nan
+    tail_nan=$(tac "$gt" | awk '!/nan/ { print NR - 1; exit }')
+    encode "$clip" "$CLIPS/$name-b.mp4" "reverse,select=gte(n\,$tail_nan)"
+    tac "$gt" | tail -n +$((tail_nan + 1)) > "$CLIPS/$name-b.txt"
+    names+=("$name-b")
   fi
   if [ "${UAV_WARP:-0}" = 1 ]; then
     warped "$name" "$clip" "$gt" r 0.25 0 0
