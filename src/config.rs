@@ -415,6 +415,10 @@ pub struct TrackingConfig {
     /// wins one frame's search between rivals found on the frames around it (S1301 at CRF 38)
     /// rarely wins the next one too; the target, found, is found again where it went.
     pub restart_finds: u32,
+    /// A place the anchor matches as well as a restart's detection is no rival when its colours
+    /// lie farther than this from the first frame's (Bhattacharyya, 0…1; 1: colours never rule
+    /// a rival out).
+    pub rival_max_colour_distance: f64,
     /// A detection whose box has less than this share of its area inside the frame is not used
     /// (the target is leaving the view; its centre error is no longer bounded by σ).
     pub min_visible_fraction: f64,
@@ -557,6 +561,7 @@ impl Default for TrackingConfig {
             restart_unique: true,
             restart_within_set: false,
             restart_finds: 2,
+            rival_max_colour_distance: 0.85,
             min_visible_fraction: 0.75,
             verify_min_score: 0.5,
             verify_agree_sigmas: 1.0,
@@ -911,6 +916,7 @@ impl TrackingConfig {
         c.at_least_one("tracking.reacquire_every", self.reacquire_every)?;
         c.at_least_one("tracking.reacquire_finds", self.reacquire_finds)?;
         c.at_least_one("tracking.restart_finds", self.restart_finds)?;
+        c.within("tracking.rival_max_colour_distance", self.rival_max_colour_distance, 0.0, 1.0, "0…1")?;
         c.within("tracking.verify_min_score", self.verify_min_score, -1.0, 1.0, "-1…1")?;
         c.positive("tracking.verify_agree_sigmas", self.verify_agree_sigmas)?;
         c.non_negative("tracking.verify_margin", self.verify_margin)?;

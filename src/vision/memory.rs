@@ -26,6 +26,9 @@ const EXTENT_FIRST: f64 = 1.5;
 /// Disputed detections kept until the memory learns (a frame judges one, or a few while
 /// `uncertain`; the latest last).
 const DISPUTED_KEPT: usize = 8;
+/// A restart's rival check looks at this many places at most (best first) for one with colours
+/// the target could have; past them, the next place is a rival whatever its colours.
+const RIVAL_PLACES: usize = 8;
 
 pub struct Memory {
     own: Appearance,
@@ -237,9 +240,23 @@ impl Memory {
         if self.anchor.locate(input.grey, window)?.is_none() {
             return Ok(None);
         }
-        let at = self.anchor.score_at(d.centre);
-        let away = self.anchor.best_away_from(d.centre, box_size);
-        Ok(at.zip(away))
+        let Some(at) = self.anchor.score_at(d.centre) else { return Ok(None) };
+        let most_colours = self.tracking.rival_max_colour_distance;
+        if most_colours >= 1.0 {
+            return Ok(self.anchor.best_away_from(d.centre, box_size).map(|away| (at, away)));
+        }
+        // Only a place scoring within verify_margin of the detection makes it ambiguous, and only
+        // one whose colours could be the target's: one past rival_max_colour_distance from the
+        // first frame's (a white building beside an orange truck) is not where the target is.
+        let floor = at - self.tracking.verify_margin;
+        let (places, below) = self.anchor.places_away_from(d.centre, box_size, floor, RIVAL_PLACES);
+        for (c, score) in places {
+            let b = BBox::from_centre(c.x, c.y, box_size.0, box_size.1);
+            if self.colour.distance(input.bgr, &b)?.is_none_or(|x| x <= most_colours) {
+                return Ok(Some((at, score)));
+            }
+        }
+        Ok(below.map(|away| (at, away)))
     }
 
     /// True when `b` has the first frame's colours: their Bhattacharyya distance is at most
@@ -376,6 +393,47 @@ mod tests {
         assert!((same.centre - Vector2::new(110.0, 70.0)).norm() < 1.0, "at the square: {:?}", same.centre);
         assert!(same.score >= cfg.detector.reacquire_min_score, "a strong match: {}", same.score);
         assert!(look(green.0, green.1).is_none(), "same shading, other colours");
+    }
+
+    /// A restart's rival is a place the target could be. The first frame's red square (grey
+    /// shading only, to the anchor) is matched as well by a second square of the same shading:
+    /// a red one is a rival (a look-alike: the restart would be a coin toss), a green one is not
+    /// (its colours are not the first frame's), unless colours never rule a rival out
+    /// (`rival_max_colour_distance = 1`).
+    #[test]
+    fn a_rival_of_other_colours_is_no_rival() {
+        let red = ((0.0, 0.0, 255.0), (0.0, 0.0, 128.0));
+        let green = ((0.0, 130.0, 0.0), (0.0, 65.0, 0.0));
+        let ambiguous = |cfg: &Config, other: ((f64, f64, f64), (f64, f64, f64))| {
+            let mut detector = build("dcf", &cfg.detector).unwrap();
+            let mut memory = Memory::new(cfg);
+            let first = frame(30, 40, red.0, red.1);
+            let g = grey(&first);
+            let input = DetectInput { bgr: &first, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+            let size = (20.0, 20.0);
+            memory
+                .start(detector.as_mut(), &input, &BBox::new(30.0, 40.0, 20.0, 20.0), TrackStatus::Init, size)
+                .unwrap();
+            let mut later = frame(30, 40, red.0, red.1);
+            for (r, c) in [(Rect::new(110, 60, 20, 20), other.0), (Rect::new(117, 60, 6, 20), other.1)] {
+                imgproc::rectangle(&mut later, r, Scalar::new(c.0, c.1, c.2, 0.0), -1, imgproc::LINE_8, 0).unwrap();
+            }
+            let g = grey(&later);
+            let input = DetectInput { bgr: &later, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+            let d = Detection { bbox: BBox::new(30.0, 40.0, 20.0, 20.0), centre: Vector2::new(40.0, 50.0), score: 1.0 };
+            let frame_gate = Gate { centre: Vector2::new(80.0, 60.0), half: Vector2::new(80.0, 60.0) };
+            let rival = memory.rival(&input, &d, &frame_gate, size).unwrap();
+            let (at, away) = rival.expect("the anchor matched the frame");
+            assert!(at > 0.95, "the detection is the first frame's square: {at}");
+            premise::ambiguous(&cfg.tracking, rival).then_some(away)
+        };
+        let cfg = Config::default();
+        let away = ambiguous(&cfg, red).expect("a red square of the same shading is a rival");
+        assert!(away > 0.95, "it matches as well: {away}");
+        assert_eq!(ambiguous(&cfg, green), None, "a green one is not");
+        let mut never = Config::default();
+        never.tracking.rival_max_colour_distance = 1.0;
+        assert!(ambiguous(&never, green).is_some(), "with colours never ruling a rival out, it is");
     }
 
     /// A detector whose appearance model learns from every verified detection, and nothing else.

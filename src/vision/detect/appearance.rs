@@ -222,32 +222,77 @@ impl Appearance {
     /// one axis (x or y): the best place a look-alike could be, away from `centre`. `None` when
     /// the result map has no such place.
     pub fn best_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Option<f64> {
+        let mut best: Option<f64> = None;
+        self.each_away_from(centre, apart, |_, v| {
+            if best.is_none_or(|b| v > b) {
+                best = Some(v);
+            }
+        });
+        best
+    }
+
+    /// The last match's places away from `centre` (as [`Self::best_away_from`]) scoring `floor`
+    /// or more, best first, each the best within `apart` of itself on both axes (one place per
+    /// look-alike), at most `most` of them; and the best score of the places below `floor`.
+    pub fn places_away_from(
+        &self,
+        centre: Vector2<f64>,
+        apart: (f64, f64),
+        floor: f64,
+        most: usize,
+    ) -> (Vec<(Vector2<f64>, f64)>, Option<f64>) {
+        let (mut above, mut below) = (Vec::new(), None::<f64>);
+        self.each_away_from(centre, apart, |c, v| {
+            if v >= floor {
+                above.push((c, v));
+            } else if below.is_none_or(|b| v > b) {
+                below = Some(v);
+            }
+        });
+        above.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let mut places: Vec<(Vector2<f64>, f64)> = Vec::new();
+        for (c, v) in above {
+            let same = |p: &(Vector2<f64>, f64)| (p.0.x - c.x).abs() < apart.0 && (p.0.y - c.y).abs() < apart.1;
+            if !places.iter().any(same) {
+                if places.len() == most {
+                    // More look-alikes than asked for: the next one's score stands for the rest.
+                    below = Some(below.map_or(v, |b| b.max(v)));
+                    break;
+                }
+                places.push((c, v));
+            }
+        }
+        (places, below)
+    }
+
+    /// Calls `f` with every result pixel's template centre (image px) and score, for centres at
+    /// least `apart` px from `centre` on one axis (x or y).
+    fn each_away_from(&self, centre: Vector2<f64>, apart: (f64, f64), mut f: impl FnMut(Vector2<f64>, f64)) {
         if self.result.empty() {
-            return None;
+            return;
         }
         let (x0, y0, tw, th) = self.last_window;
-        let f = self.locate_scale;
-        let (ox, oy) = if f < 1.0 { self.locate_origin } else { (0, 0) };
+        let k = self.locate_scale;
+        let (ox, oy) = if k < 1.0 { self.locate_origin } else { (0, 0) };
         // A result pixel's template centre in image px (the inverse of `score_at`'s map).
         let at = |x: i32, y: i32| {
             let c = Vector2::new(x0 as f64 + x as f64 + tw as f64 / 2.0, y0 as f64 + y as f64 + th as f64 / 2.0);
-            if f < 1.0 {
-                Vector2::new(ox as f64 + c.x / f, oy as f64 + c.y / f)
+            if k < 1.0 {
+                Vector2::new(ox as f64 + c.x / k, oy as f64 + c.y / k)
             } else {
                 c
             }
         };
-        let mut best: Option<f64> = None;
         for y in 0..self.result.rows() {
-            let row = self.result.at_row::<f32>(y).ok()?;
+            let Ok(row) = self.result.at_row::<f32>(y) else { return };
             for (x, &v) in row.iter().enumerate() {
-                let d = at(x as i32, y) - centre;
-                if (d.x.abs() >= apart.0 || d.y.abs() >= apart.1) && best.is_none_or(|b| v as f64 > b) {
-                    best = Some(v as f64);
+                let c = at(x as i32, y);
+                let d = c - centre;
+                if d.x.abs() >= apart.0 || d.y.abs() >= apart.1 {
+                    f(c, v as f64);
                 }
             }
         }
-        best
     }
 
     /// Follows a target tracked by another detector: the box size becomes `size` and the
@@ -676,6 +721,40 @@ mod tests {
             assert!((score - full_s).abs() < 1e-4, "{bbox:?}: {score} against {full_s}");
             assert!(a.score_at(c).is_none(), "no map of a coarse-first look to read");
         }
+    }
+
+    /// The places a look-alike could be: a textured patch copied to two other places is found
+    /// at each copy once (the pixels around a peak are the same place), best first, and the
+    /// rest of the map scores below the floor; asked for one place only, the other copy's score
+    /// stands for the rest.
+    #[test]
+    fn places_away_from_are_each_look_alike_once() {
+        let mut grey = texture(200, 120, 3, 1.5);
+        let patch = Mat::roi(&grey, core::Rect::new(20, 20, 20, 20)).unwrap().try_clone().unwrap();
+        for (x, y) in [(100, 30), (150, 80)] {
+            let mut dst = Mat::roi_mut(&mut grey, core::Rect::new(x, y, 20, 20)).unwrap();
+            patch.copy_to(&mut dst).unwrap();
+        }
+        let mut bgr = Mat::default();
+        imgproc::cvt_color_def(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+        let mut a = Appearance::new(Config::default().detector);
+        a.seed(&input, &BBox::new(20.0, 20.0, 20.0, 20.0)).unwrap();
+        let gate = Gate { centre: Vector2::new(100.0, 60.0), half: Vector2::new(100.0, 60.0) };
+        a.locate(&grey, &gate).unwrap().expect("a look");
+        let own = Vector2::new(30.0, 30.0);
+        let (places, below) = a.places_away_from(own, (20.0, 20.0), 0.9, 8);
+        let at: Vec<Vector2<f64>> = places.iter().map(|p| p.0).collect();
+        assert_eq!(places.len(), 2, "one place per copy: {places:?}");
+        for copy in [Vector2::new(110.0, 40.0), Vector2::new(160.0, 90.0)] {
+            assert!(at.iter().any(|c| (c - copy).norm() < 1.0), "the copy at {copy:?} among {at:?}");
+        }
+        assert!(places.iter().all(|p| p.1 > 0.99) && places[0].1 >= places[1].1, "{places:?}");
+        assert!(below.is_some_and(|b| b < 0.9), "the rest below the floor: {below:?}");
+        assert_eq!(a.best_away_from(own, (20.0, 20.0)), Some(places[0].1));
+        let (one, rest) = a.places_away_from(own, (20.0, 20.0), 0.9, 1);
+        assert_eq!(one.len(), 1);
+        assert!(rest.is_some_and(|b| b > 0.99), "the other copy stands for the rest: {rest:?}");
     }
 
     #[test]
