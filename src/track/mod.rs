@@ -372,7 +372,7 @@ impl Tracker {
         if !t.restart_unique {
             return Ok(false);
         }
-        let own = self.memory.search_frame_rival(self.detector.as_mut(), d);
+        let own = self.memory.search_frame_rival(self.detector.as_mut(), input, d)?;
         if premise::ambiguous(t, own.map(|away| (d.score, away))) {
             return Ok(true);
         }

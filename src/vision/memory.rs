@@ -273,9 +273,28 @@ impl Memory {
 
     /// The last [`Self::search_frame`]'s best score a box or more away from `d`, one of its
     /// finds: the look-alike the learning template, which found `d`, could as well have taken.
-    /// `None` when it saw no other place.
-    pub fn search_frame_rival(&mut self, detector: &mut dyn Detector, d: &Detection) -> Option<f64> {
-        self.template(detector).best_found_away_from(d.centre, (d.bbox.w, d.bbox.h))
+    /// As for [`Self::rival`], a place scoring within `verify_margin` of `d` whose colours lie
+    /// farther than `rival_max_colour_distance` from the first frame's is not one. `None` when
+    /// it saw no other place.
+    pub fn search_frame_rival(
+        &mut self,
+        detector: &mut dyn Detector,
+        input: &DetectInput<'_>,
+        d: &Detection,
+    ) -> Result<Option<f64>> {
+        let size = (d.bbox.w, d.bbox.h);
+        let found = self.template(detector).found_away_from(d.centre, size);
+        let (floor, most_colours) = (d.score - self.tracking.verify_margin, self.tracking.rival_max_colour_distance);
+        for (c, score) in found {
+            if score < floor || most_colours >= 1.0 {
+                return Ok(Some(score));
+            }
+            let b = BBox::from_centre(c.x, c.y, size.0, size.1);
+            if self.colour.distance(input.bgr, &b)?.is_none_or(|x| x <= most_colours) {
+                return Ok(Some(score));
+            }
+        }
+        Ok(None)
     }
 
     /// A verified detection was learned by the detector: the learning template follows when the
@@ -434,6 +453,47 @@ mod tests {
         let mut never = Config::default();
         never.tracking.rival_max_colour_distance = 1.0;
         assert!(ambiguous(&never, green).is_some(), "with colours never ruling a rival out, it is");
+    }
+
+    /// The same for a re-acquisition after a loss: the learning template's whole-frame search
+    /// finds the red square, and a green square of the same shading it also matched is no rival
+    /// to it; a red one is.
+    #[test]
+    fn a_whole_frame_find_of_other_colours_is_no_rival() {
+        let red = ((0.0, 0.0, 255.0), (0.0, 0.0, 128.0));
+        let green = ((0.0, 130.0, 0.0), (0.0, 65.0, 0.0));
+        let rival = |cfg: &Config, other: ((f64, f64, f64), (f64, f64, f64))| {
+            let mut detector = build("dcf", &cfg.detector).unwrap();
+            let mut memory = Memory::new(cfg);
+            let first = frame(30, 40, red.0, red.1);
+            let g = grey(&first);
+            let input = DetectInput { bgr: &first, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+            let size = (20.0, 20.0);
+            memory
+                .start(detector.as_mut(), &input, &BBox::new(30.0, 40.0, 20.0, 20.0), TrackStatus::Init, size)
+                .unwrap();
+            let mut later = frame(30, 40, red.0, red.1);
+            for (r, c) in [(Rect::new(110, 60, 20, 20), other.0), (Rect::new(117, 60, 6, 20), other.1)] {
+                imgproc::rectangle(&mut later, r, Scalar::new(c.0, c.1, c.2, 0.0), -1, imgproc::LINE_8, 0).unwrap();
+            }
+            let g = grey(&later);
+            let input = DetectInput { bgr: &later, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+            let found = memory.search_frame(detector.as_mut(), &input).unwrap();
+            let d = found.into_iter().next().expect("the whole-frame search finds a square");
+            // Both squares match alike, whichever comes first: the find is the red one.
+            let on_red = (d.centre - Vector2::new(40.0, 50.0)).norm() < 1.5;
+            let d = if on_red { d } else { Detection { centre: Vector2::new(40.0, 50.0), ..d } };
+            let away = memory.search_frame_rival(detector.as_mut(), &input, &d).unwrap();
+            assert!(d.score > 0.95, "the find is the first frame's square: {}", d.score);
+            premise::ambiguous(&cfg.tracking, away.map(|a| (d.score, a))).then(|| away.unwrap())
+        };
+        let cfg = Config::default();
+        let away = rival(&cfg, red).expect("a red square of the same shading is a rival");
+        assert!(away > 0.95, "it matches as well: {away}");
+        assert_eq!(rival(&cfg, green), None, "a green one is not");
+        let mut never = Config::default();
+        never.tracking.rival_max_colour_distance = 1.0;
+        assert!(rival(&never, green).is_some(), "with colours never ruling a rival out, it is");
     }
 
     /// A detector whose appearance model learns from every verified detection, and nothing else.

@@ -71,7 +71,7 @@ pub struct Appearance {
     /// Frames matched since seeding (for `scale_search_every`).
     frames: u64,
     /// The last match's whole-frame places and scores, at every scale it matched: the best few
-    /// peaks, at full resolution ([`Self::best_found_away_from`]); empty after a gated match.
+    /// peaks, at full resolution ([`Self::found_away_from`]); empty after a gated match.
     whole_peaks: Vec<(Vector2<f64>, f64)>,
 }
 
@@ -354,7 +354,7 @@ impl Appearance {
 
     /// Best match of the template at relative scale `s` anywhere in the frame, coarse to fine
     /// ([`Self::match_coarse_to_fine`]; the search margin around each coarse peak). The best few
-    /// peaks it matched at full resolution are kept for [`Self::best_found_away_from`].
+    /// peaks it matched at full resolution are kept for [`Self::found_away_from`].
     fn match_whole(&mut self, grey: &Mat, s: f64) -> Result<Option<(Vector2<f64>, f64)>> {
         let mut peaks = std::mem::take(&mut self.whole_peaks);
         let found = self.match_coarse_to_fine_peaks(grey, s, 0, &mut peaks);
@@ -362,16 +362,19 @@ impl Appearance {
         found
     }
 
-    /// The best score of the last [`Detector::detect`], when it searched the whole frame (no
-    /// gate), at a place at least `apart` px from `centre` on one axis (x or y), among the best
-    /// few peaks it matched at full resolution at each scale: the best look-alike it saw. `None`
-    /// when it saw none there, or the last match was gated.
-    pub fn best_found_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Option<f64> {
-        self.whole_peaks
+    /// The places of the last [`Detector::detect`], when it searched the whole frame (no gate),
+    /// at least `apart` px from `centre` on one axis (x or y), among the best few peaks it
+    /// matched at full resolution at each scale, best first: the look-alikes it saw. Empty when
+    /// it saw none there, or the last match was gated.
+    pub fn found_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Vec<(Vector2<f64>, f64)> {
+        let mut found: Vec<(Vector2<f64>, f64)> = self
+            .whole_peaks
             .iter()
             .filter(|(c, _)| (c.x - centre.x).abs() >= apart.0 || (c.y - centre.y).abs() >= apart.1)
-            .map(|&(_, score)| score)
-            .max_by(f64::total_cmp)
+            .copied()
+            .collect();
+        found.sort_by(|a, b| b.1.total_cmp(&a.1));
+        found
     }
 
     /// The `n` best peaks of the result map (image px of the matched window, `f` its shrink),
