@@ -362,6 +362,12 @@ impl Appearance {
         found
     }
 
+    /// The best score among [`Self::found_away_from`]'s places: the best look-alike the last
+    /// whole-frame search saw. `None` when it saw none there, or the last match was gated.
+    pub fn best_found_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Option<f64> {
+        self.found_away_from(centre, apart).first().map(|p| p.1)
+    }
+
     /// The places of the last [`Detector::detect`], when it searched the whole frame (no gate),
     /// at least `apart` px from `centre` on one axis (x or y), among the best few peaks it
     /// matched at full resolution at each scale, best first: the look-alikes it saw. Empty when
