@@ -415,15 +415,19 @@ mod tests {
     }
 
     /// A restart's rival is a place the target could be. The first frame's red square (grey
-    /// shading only, to the anchor) is matched as well by a second square of the same shading:
-    /// a red one is a rival (a look-alike: the restart would be a coin toss), a green one is not
-    /// (its colours are not the first frame's), unless colours never rule a rival out
-    /// (`rival_max_colour_distance = 1`).
+    /// shading only, to the templates) is matched as well by a second square of the same
+    /// shading: a red one is a rival (a look-alike: the restart would be a coin toss), a green
+    /// one is not (its colours are not the first frame's), unless colours never rule a rival out
+    /// (`rival_max_colour_distance = 1`). Both for the anchor's look around a restart
+    /// ([`Memory::rival`]) and for the learning template's whole-frame search after a loss
+    /// ([`Memory::search_frame_rival`]), which finds the red square.
     #[test]
-    fn a_rival_of_other_colours_is_no_rival() {
+    fn a_look_alike_of_other_colours_is_no_rival() {
         let red = ((0.0, 0.0, 255.0), (0.0, 0.0, 128.0));
         let green = ((0.0, 130.0, 0.0), (0.0, 65.0, 0.0));
-        let ambiguous = |cfg: &Config, other: ((f64, f64, f64), (f64, f64, f64))| {
+        // The look-alike's score, when it makes the restart ambiguous: the anchor's, the whole
+        // frame's.
+        let rivals = |cfg: &Config, other: ((f64, f64, f64), (f64, f64, f64))| {
             let mut detector = build("dcf", &cfg.detector).unwrap();
             let mut memory = Memory::new(cfg);
             let first = frame(30, 40, red.0, red.1);
@@ -439,61 +443,32 @@ mod tests {
             }
             let g = grey(&later);
             let input = DetectInput { bgr: &later, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
-            let d = Detection { bbox: BBox::new(30.0, 40.0, 20.0, 20.0), centre: Vector2::new(40.0, 50.0), score: 1.0 };
+            let on_red = Vector2::new(40.0, 50.0);
+            let d = Detection { bbox: BBox::from_centre(40.0, 50.0, 20.0, 20.0), centre: on_red, score: 1.0 };
             let frame_gate = Gate { centre: Vector2::new(80.0, 60.0), half: Vector2::new(80.0, 60.0) };
-            let rival = memory.rival(&input, &d, &frame_gate, size).unwrap();
-            let (at, away) = rival.expect("the anchor matched the frame");
+            let anchor = memory.rival(&input, &d, &frame_gate, size).unwrap();
+            let (at, _) = anchor.expect("the anchor matched the frame");
             assert!(at > 0.95, "the detection is the first frame's square: {at}");
-            premise::ambiguous(&cfg.tracking, rival).then_some(away)
-        };
-        let cfg = Config::default();
-        let away = ambiguous(&cfg, red).expect("a red square of the same shading is a rival");
-        assert!(away > 0.95, "it matches as well: {away}");
-        assert_eq!(ambiguous(&cfg, green), None, "a green one is not");
-        let mut never = Config::default();
-        never.tracking.rival_max_colour_distance = 1.0;
-        assert!(ambiguous(&never, green).is_some(), "with colours never ruling a rival out, it is");
-    }
-
-    /// The same for a re-acquisition after a loss: the learning template's whole-frame search
-    /// finds the red square, and a green square of the same shading it also matched is no rival
-    /// to it; a red one is.
-    #[test]
-    fn a_whole_frame_find_of_other_colours_is_no_rival() {
-        let red = ((0.0, 0.0, 255.0), (0.0, 0.0, 128.0));
-        let green = ((0.0, 130.0, 0.0), (0.0, 65.0, 0.0));
-        let rival = |cfg: &Config, other: ((f64, f64, f64), (f64, f64, f64))| {
-            let mut detector = build("dcf", &cfg.detector).unwrap();
-            let mut memory = Memory::new(cfg);
-            let first = frame(30, 40, red.0, red.1);
-            let g = grey(&first);
-            let input = DetectInput { bgr: &first, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
-            let size = (20.0, 20.0);
-            memory
-                .start(detector.as_mut(), &input, &BBox::new(30.0, 40.0, 20.0, 20.0), TrackStatus::Init, size)
-                .unwrap();
-            let mut later = frame(30, 40, red.0, red.1);
-            for (r, c) in [(Rect::new(110, 60, 20, 20), other.0), (Rect::new(117, 60, 6, 20), other.1)] {
-                imgproc::rectangle(&mut later, r, Scalar::new(c.0, c.1, c.2, 0.0), -1, imgproc::LINE_8, 0).unwrap();
-            }
-            let g = grey(&later);
-            let input = DetectInput { bgr: &later, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
             let found = memory.search_frame(detector.as_mut(), &input).unwrap();
-            let d = found.into_iter().next().expect("the whole-frame search finds a square");
+            let find = found.into_iter().next().expect("the whole-frame search finds a square");
+            assert!(find.score > 0.95, "the find matches as the first frame's square: {}", find.score);
             // Both squares match alike, whichever comes first: the find is the red one.
-            let on_red = (d.centre - Vector2::new(40.0, 50.0)).norm() < 1.5;
-            let d = if on_red { d } else { Detection { centre: Vector2::new(40.0, 50.0), ..d } };
-            let away = memory.search_frame_rival(detector.as_mut(), &input, &d).unwrap();
-            assert!(d.score > 0.95, "the find is the first frame's square: {}", d.score);
-            premise::ambiguous(&cfg.tracking, away.map(|a| (d.score, a))).then(|| away.unwrap())
+            let find = Detection { centre: on_red, ..find };
+            let whole = memory.search_frame_rival(detector.as_mut(), &input, &find).unwrap().map(|a| (find.score, a));
+            let rival = |r: Option<(f64, f64)>| premise::ambiguous(&cfg.tracking, r).then(|| r.unwrap().1);
+            (rival(anchor), rival(whole))
         };
         let cfg = Config::default();
-        let away = rival(&cfg, red).expect("a red square of the same shading is a rival");
-        assert!(away > 0.95, "it matches as well: {away}");
-        assert_eq!(rival(&cfg, green), None, "a green one is not");
+        let (anchor, whole) = rivals(&cfg, red);
+        for (who, away) in [("the anchor", anchor), ("the whole-frame search", whole)] {
+            let away = away.unwrap_or_else(|| panic!("{who}: a red square of the same shading is a rival"));
+            assert!(away > 0.95, "{who}: it matches as well: {away}");
+        }
+        assert_eq!(rivals(&cfg, green), (None, None), "a green one is not");
         let mut never = Config::default();
         never.tracking.rival_max_colour_distance = 1.0;
-        assert!(rival(&never, green).is_some(), "with colours never ruling a rival out, it is");
+        let (anchor, whole) = rivals(&never, green);
+        assert!(anchor.is_some() && whole.is_some(), "with colours never ruling a rival out, it is");
     }
 
     /// A detector whose appearance model learns from every verified detection, and nothing else.
