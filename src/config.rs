@@ -415,9 +415,9 @@ pub struct TrackingConfig {
     /// wins one frame's search between rivals found on the frames around it (S1301 at CRF 38)
     /// rarely wins the next one too; the target, found, is found again where it went.
     pub restart_finds: u32,
-    /// A place the anchor matches as well as a restart's detection is no rival when its colours
-    /// lie farther than this from the first frame's (Bhattacharyya, 0…1; 1: colours never rule
-    /// a rival out).
+    /// A place the anchor (or, after a loss, the learning template's whole-frame search) matches
+    /// as well as a restart's detection is no rival when its colours lie farther than this from
+    /// the first frame's (Bhattacharyya, 0…1; 1: colours never rule a rival out).
     pub rival_max_colour_distance: f64,
     /// A detection whose box has less than this share of its area inside the frame is not used
     /// (the target is leaving the view; its centre error is no longer bounded by σ).
