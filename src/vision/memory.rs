@@ -241,22 +241,23 @@ impl Memory {
             return Ok(None);
         }
         let Some(at) = self.anchor.score_at(d.centre) else { return Ok(None) };
-        let most_colours = self.tracking.rival_max_colour_distance;
-        if most_colours >= 1.0 {
-            return Ok(self.anchor.best_away_from(d.centre, box_size).map(|away| (at, away)));
-        }
         // Only a place scoring within verify_margin of the detection makes it ambiguous, and only
         // one whose colours could be the target's: one past rival_max_colour_distance from the
         // first frame's (a white building beside an orange truck) is not where the target is.
-        let floor = at - self.tracking.verify_margin;
-        let (places, below) = self.anchor.places_away_from(d.centre, box_size, floor, RIVAL_PLACES);
-        for (c, score) in places {
+        // The look-alikes are taken best first, each once, until one is a rival or scores below.
+        let (floor, most_colours) = (at - self.tracking.verify_margin, self.tracking.rival_max_colour_distance);
+        let mut taken = Vec::new();
+        while let Some((c, score)) = self.anchor.best_place_away_from(d.centre, box_size, &taken) {
+            if score < floor || most_colours >= 1.0 || taken.len() == RIVAL_PLACES {
+                return Ok(Some((at, score)));
+            }
             let b = BBox::from_centre(c.x, c.y, box_size.0, box_size.1);
             if self.colour.distance(input.bgr, &b)?.is_none_or(|x| x <= most_colours) {
                 return Ok(Some((at, score)));
             }
+            taken.push(c);
         }
-        Ok(below.map(|away| (at, away)))
+        Ok(None)
     }
 
     /// True when `b` has the first frame's colours: their Bhattacharyya distance is at most

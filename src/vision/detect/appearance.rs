@@ -222,47 +222,28 @@ impl Appearance {
     /// one axis (x or y): the best place a look-alike could be, away from `centre`. `None` when
     /// the result map has no such place.
     pub fn best_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Option<f64> {
-        let mut best: Option<f64> = None;
-        self.each_away_from(centre, apart, |_, v| {
-            if best.is_none_or(|b| v > b) {
-                best = Some(v);
-            }
-        });
-        best
+        self.best_place_away_from(centre, apart, &[]).map(|p| p.1)
     }
 
-    /// The last match's places away from `centre` (as [`Self::best_away_from`]) scoring `floor`
-    /// or more, best first, each the best within `apart` of itself on both axes (one place per
-    /// look-alike), at most `most` of them; and the best score of the places below `floor`.
-    pub fn places_away_from(
+    /// The last match's best place and score for a template centred at least `apart` px from
+    /// `centre` on one axis (as [`Self::best_away_from`]) and from each of `taken` too: asked
+    /// again with the places found so far, the next look-alike (one place per look-alike: the
+    /// pixels within `apart` of a place on both axes are that place).
+    pub fn best_place_away_from(
         &self,
         centre: Vector2<f64>,
         apart: (f64, f64),
-        floor: f64,
-        most: usize,
-    ) -> (Vec<(Vector2<f64>, f64)>, Option<f64>) {
-        let (mut above, mut below) = (Vec::new(), None::<f64>);
+        taken: &[Vector2<f64>],
+    ) -> Option<(Vector2<f64>, f64)> {
+        let away =
+            |c: Vector2<f64>, from: Vector2<f64>| (c.x - from.x).abs() >= apart.0 || (c.y - from.y).abs() >= apart.1;
+        let mut best: Option<(Vector2<f64>, f64)> = None;
         self.each_away_from(centre, apart, |c, v| {
-            if v >= floor {
-                above.push((c, v));
-            } else if below.is_none_or(|b| v > b) {
-                below = Some(v);
+            if best.is_none_or(|b| v > b.1) && taken.iter().all(|&t| away(c, t)) {
+                best = Some((c, v));
             }
         });
-        above.sort_by(|a, b| b.1.total_cmp(&a.1));
-        let mut places: Vec<(Vector2<f64>, f64)> = Vec::new();
-        for (c, v) in above {
-            let same = |p: &(Vector2<f64>, f64)| (p.0.x - c.x).abs() < apart.0 && (p.0.y - c.y).abs() < apart.1;
-            if !places.iter().any(same) {
-                if places.len() == most {
-                    // More look-alikes than asked for: the next one's score stands for the rest.
-                    below = Some(below.map_or(v, |b| b.max(v)));
-                    break;
-                }
-                places.push((c, v));
-            }
-        }
-        (places, below)
+        best
     }
 
     /// Calls `f` with every result pixel's template centre (image px) and score, for centres at
@@ -733,11 +714,10 @@ mod tests {
     }
 
     /// The places a look-alike could be: a textured patch copied to two other places is found
-    /// at each copy once (the pixels around a peak are the same place), best first, and the
-    /// rest of the map scores below the floor; asked for one place only, the other copy's score
-    /// stands for the rest.
+    /// at one copy, then (that place taken) at the other, then (both taken) only below them,
+    /// elsewhere.
     #[test]
-    fn places_away_from_are_each_look_alike_once() {
+    fn the_next_look_alike_is_away_from_the_places_taken() {
         let mut grey = texture(200, 120, 3, 1.5);
         let patch = Mat::roi(&grey, core::Rect::new(20, 20, 20, 20)).unwrap().try_clone().unwrap();
         for (x, y) in [(100, 30), (150, 80)] {
@@ -751,19 +731,18 @@ mod tests {
         a.seed(&input, &BBox::new(20.0, 20.0, 20.0, 20.0)).unwrap();
         let gate = Gate { centre: Vector2::new(100.0, 60.0), half: Vector2::new(100.0, 60.0) };
         a.locate(&grey, &gate).unwrap().expect("a look");
-        let own = Vector2::new(30.0, 30.0);
-        let (places, below) = a.places_away_from(own, (20.0, 20.0), 0.9, 8);
-        let at: Vec<Vector2<f64>> = places.iter().map(|p| p.0).collect();
-        assert_eq!(places.len(), 2, "one place per copy: {places:?}");
-        for copy in [Vector2::new(110.0, 40.0), Vector2::new(160.0, 90.0)] {
-            assert!(at.iter().any(|c| (c - copy).norm() < 1.0), "the copy at {copy:?} among {at:?}");
+        let (own, apart) = (Vector2::new(30.0, 30.0), (20.0, 20.0));
+        let copies = [Vector2::new(110.0, 40.0), Vector2::new(160.0, 90.0)];
+        let (first, s1) = a.best_place_away_from(own, apart, &[]).expect("a copy");
+        assert_eq!(a.best_away_from(own, apart), Some(s1));
+        let (second, s2) = a.best_place_away_from(own, apart, &[first]).expect("the other copy");
+        for (found, score) in [(first, s1), (second, s2)] {
+            assert!(score > 0.99, "a copy scores as the patch: {score}");
+            assert!(copies.iter().any(|c| (c - found).norm() < 1.0), "{found:?} is one of {copies:?}");
         }
-        assert!(places.iter().all(|p| p.1 > 0.99) && places[0].1 >= places[1].1, "{places:?}");
-        assert!(below.is_some_and(|b| b < 0.9), "the rest below the floor: {below:?}");
-        assert_eq!(a.best_away_from(own, (20.0, 20.0)), Some(places[0].1));
-        let (one, rest) = a.places_away_from(own, (20.0, 20.0), 0.9, 1);
-        assert_eq!(one.len(), 1);
-        assert!(rest.is_some_and(|b| b > 0.99), "the other copy stands for the rest: {rest:?}");
+        assert!((first - second).norm() > 20.0, "two places, not one: {first:?}, {second:?}");
+        let (_, rest) = a.best_place_away_from(own, apart, &[first, second]).expect("the background");
+        assert!(rest < 0.9, "with both copies taken only the background is left: {rest}");
     }
 
     #[test]
