@@ -245,19 +245,34 @@ impl Memory {
         // one whose colours could be the target's: one past rival_max_colour_distance from the
         // first frame's (a white building beside an orange truck) is not where the target is.
         // The look-alikes are taken best first, each once, until one is a rival or scores below.
-        let (floor, most_colours) = (at - self.tracking.verify_margin, self.tracking.rival_max_colour_distance);
+        let floor = at - self.tracking.verify_margin;
         let mut taken = Vec::new();
         while let Some((c, score)) = self.anchor.best_place_away_from(d.centre, box_size, &taken) {
-            if score < floor || most_colours >= 1.0 || taken.len() == RIVAL_PLACES {
-                return Ok(Some((at, score)));
-            }
-            let b = BBox::from_centre(c.x, c.y, box_size.0, box_size.1);
-            if self.colour.distance(input.bgr, &b)?.is_none_or(|x| x <= most_colours) {
+            if taken.len() == RIVAL_PLACES || self.stands_as_rival(input, (c, score), floor, box_size)? {
                 return Ok(Some((at, score)));
             }
             taken.push(c);
         }
         Ok(None)
+    }
+
+    /// Whether a look-alike, taken best first, is the one a rival check reports: it scores below
+    /// `floor` (the best left, no rival), colours never rule a rival out
+    /// (`rival_max_colour_distance` = 1), or its box (`size` at its centre) has colours the target
+    /// could have (within the bar, or unknown).
+    fn stands_as_rival(
+        &mut self,
+        input: &DetectInput<'_>,
+        (c, score): (Vector2<f64>, f64),
+        floor: f64,
+        size: (f64, f64),
+    ) -> Result<bool> {
+        let most = self.tracking.rival_max_colour_distance;
+        if score < floor || most >= 1.0 {
+            return Ok(true);
+        }
+        let b = BBox::from_centre(c.x, c.y, size.0, size.1);
+        Ok(self.colour.distance(input.bgr, &b)?.is_none_or(|x| x <= most))
     }
 
     /// True when `b` has the first frame's colours: their Bhattacharyya distance is at most
@@ -285,14 +300,10 @@ impl Memory {
     ) -> Result<Option<f64>> {
         let size = (d.bbox.w, d.bbox.h);
         let found = self.template(detector).found_away_from(d.centre, size);
-        let (floor, most_colours) = (d.score - self.tracking.verify_margin, self.tracking.rival_max_colour_distance);
-        for (c, score) in found {
-            if score < floor || most_colours >= 1.0 {
-                return Ok(Some(score));
-            }
-            let b = BBox::from_centre(c.x, c.y, size.0, size.1);
-            if self.colour.distance(input.bgr, &b)?.is_none_or(|x| x <= most_colours) {
-                return Ok(Some(score));
+        let floor = d.score - self.tracking.verify_margin;
+        for place in found {
+            if self.stands_as_rival(input, place, floor, size)? {
+                return Ok(Some(place.1));
             }
         }
         Ok(None)
