@@ -26,7 +26,11 @@
 # With UAV_REVERSE=1, 8 more: each played backwards (-b: from its last valid ground-truth row to
 # its first), the truth reversed with it: a flyover becomes a fly-away, a car that grew shrinks,
 # a new first box and first appearance (~5 more minutes of encoding once).
-#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] [UAV_DEGRADE=1] [UAV_OCCLUDE=1] [UAV_REVERSE=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
+# With UAV_PAN=1, 8 more: a camera that pans off the target and back (-v: a window half the
+# frame's size that follows the target, swings it out of view from the middle of the clip for
+# 1.5 s and back, made by bench/pan.rs; rows out of view are nan, as UAV123's), so the target
+# leaves the view and must be found again (~3 more minutes of encoding once).
+#   [UAV_MORE=1] [UAV_FRESH=1] [UAV_WARP=1] [UAV_DEGRADE=1] [UAV_OCCLUDE=1] [UAV_REVERSE=1] [UAV_PAN=1] bash bench/uav_variants.sh [CLIPDIR] [OUTDIR] [-- track options...]
 # CLIPDIR (default target/uav-variants/clips) keeps the re-encoded clips (H.264, CRF 12; made
 # once, ~8 min on 2 cores). ELLITRACK_BIN runs that binary instead of building one.
 set -euo pipefail
@@ -52,6 +56,11 @@ if [ "${UAV_WARP:-0}" = 1 ]; then
   cargo build --release --quiet --example warp
   WARP=target/release/examples/warp
 fi
+PAN=
+if [ "${UAV_PAN:-0}" = 1 ]; then
+  cargo build --release --quiet --example pan
+  PAN=target/release/examples/pan
+fi
 encode() { # in out filter [crf]: re-encode the frames the select filter keeps, written atomically
   [ -s "$2" ] && return 0
   ffmpeg -loglevel error -y -i "$1" -vf "$3" -vsync 0 -c:v libx264 -crf "${4:-12}" -pix_fmt yuv420p "$2.part.mp4"
@@ -66,6 +75,19 @@ warped() { # name clip gt tag roll_deg_per_frame zoom_amp zoom_period (appends t
   "$WARP" "$2" "$3" "$CLIPS/$1-$4.txt" "$5" "$6" "$7" |
     ffmpeg -loglevel error -y -f rawvideo -pix_fmt bgr24 -s "$size" -r "$rate" -i - \
       -c:v libx264 -crf 12 -pix_fmt yuv420p "$out.part.mp4"
+  mv "$out.part.mp4" "$out"
+}
+panned() { # name clip gt (appends the name): the window of bench/pan.rs, its size from its stderr
+  local out=$CLIPS/$1-v.mp4 rate fps size
+  names+=("$1-v")
+  [ -s "$out" ] && [ -s "$CLIPS/$1-v.txt" ] && return 0
+  rate=$(ffprobe -v error -select_streams v:0 -show_entries stream=r_frame_rate -of csv=p=0 "$2")
+  fps=$(awk -F/ '{ printf "%.6f", $1 / ($2 ? $2 : 1) }' <<< "$rate")
+  "$PAN" "$2" "$3" "$CLIPS/$1-v.txt" "$fps" > "$CLIPS/$1-v.bgr" 2> "$CLIPS/$1-v.size"
+  size=$(tail -1 "$CLIPS/$1-v.size")
+  ffmpeg -loglevel error -y -f rawvideo -pix_fmt bgr24 -s "$size" -r "$rate" -i "$CLIPS/$1-v.bgr" \
+    -c:v libx264 -crf 12 -pix_fmt yuv420p "$out.part.mp4"
+  rm -f "$CLIPS/$1-v.bgr" "$CLIPS/$1-v.size"
   mv "$out.part.mp4" "$out"
 }
 names=()
@@ -145,6 +167,9 @@ make_variants() { # name clip gt (appends the variants' names to names)
   if [ "${UAV_WARP:-0}" = 1 ]; then
     warped "$name" "$clip" "$gt" r 0.25 0 0
     warped "$name" "$clip" "$gt" z 0 0.5 300
+  fi
+  if [ "${UAV_PAN:-0}" = 1 ]; then
+    panned "$name" "$clip" "$gt"
   fi
 }
 for d in "$DATA"/uav/*/; do
