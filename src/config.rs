@@ -398,6 +398,10 @@ pub struct TrackingConfig {
     /// it, each within a box of the one before (1: on the first find). Out of sight, the best
     /// match anywhere can be a patch of road that scores as well once.
     pub reacquire_finds: u32,
+    /// The whole-frame search after a loss also matches the learning template at these
+    /// multiples of the size lost at (out of sight, a vehicle grows or shrinks); its find is
+    /// held to the same bars (empty: the template's own scales only).
+    pub reacquire_scales: Vec<f64>,
     /// A restart (`reset`) on a detection needs the first frame's template to match there
     /// better, by `verify_margin`, than anywhere else in the window the target could be in (the
     /// gate widened by the box while the set is vouched for; the whole frame once it is not:
@@ -558,6 +562,7 @@ impl Default for TrackingConfig {
             too_large_set: TooLargeSet::Uncertain,
             reacquire_every: 3,
             reacquire_finds: 2,
+            reacquire_scales: vec![0.8, 1.25],
             restart_unique: true,
             restart_within_set: false,
             restart_finds: 2,
@@ -970,8 +975,13 @@ impl TrackingConfig {
             );
         }
         c.at_least_one("tracking.anchor_turn_every", self.anchor_turn_every)?;
-        if let Some(bad) = self.uncertain_search_scales.iter().find(|s| !(s.is_finite() && **s > 0.0 && **s <= 10.0)) {
-            return Err(c.bad("tracking.uncertain_search_scales", format!("must be in (0, 10], got {bad}")));
+        for (key, scales) in [
+            ("tracking.uncertain_search_scales", &self.uncertain_search_scales),
+            ("tracking.reacquire_scales", &self.reacquire_scales),
+        ] {
+            if let Some(bad) = scales.iter().find(|s| !(s.is_finite() && **s > 0.0 && **s <= 10.0)) {
+                return Err(c.bad(key, format!("must be in (0, 10], got {bad}")));
+            }
         }
         c.at_least_one("tracking.withhold_verified_frames", self.withhold_verified_frames)?;
         c.non_negative("tracking.motion_dispute_min_ratio", self.motion_dispute_min_ratio)?;
@@ -1010,12 +1020,21 @@ mod tests {
         assert_eq!((cfg.output.encoder, cfg.output.h264_preset), (ClipEncoder::Opencv, H264Preset::Veryfast));
         let e = Config::from_toml("[output]\nh264_crf = 60\n", "x.toml").unwrap_err();
         assert!(e.to_string().contains("output.h264_crf"), "{e}");
-        for bad in ["anchor_turn_step_deg = 7.0", "anchor_turn_step_deg = 2.0", "uncertain_search_scales = [1.0, 0.0]"]
-        {
+        for bad in [
+            "anchor_turn_step_deg = 7.0",
+            "anchor_turn_step_deg = 2.0",
+            "uncertain_search_scales = [1.0, 0.0]",
+            "reacquire_scales = [0.8, 11.0]",
+        ] {
             let e = Config::from_toml(&format!("[tracking]\n{bad}\n"), "x.toml").unwrap_err();
             assert!(e.to_string().contains(bad.split(' ').next().unwrap()), "{bad}: {e}");
         }
-        for good in ["anchor_turn_step_deg = 0.0", "anchor_turn_step_deg = 22.5", "uncertain_search_scales = []"] {
+        for good in [
+            "anchor_turn_step_deg = 0.0",
+            "anchor_turn_step_deg = 22.5",
+            "uncertain_search_scales = []",
+            "reacquire_scales = []",
+        ] {
             Config::from_toml(&format!("[tracking]\n{good}\n"), "x.toml").unwrap();
         }
         let e = Config::from_toml("[output]\nh264_preset = \"quick\"\n", "x.toml").unwrap_err();

@@ -282,9 +282,11 @@ impl Memory {
         Ok(premise::colour_agrees(&self.tracking, self.colour.distance(input.bgr, b)?))
     }
 
-    /// A whole-frame search with the learning template (re-acquisition after a loss).
+    /// A whole-frame search with the learning template (re-acquisition after a loss), at its
+    /// own scales and at `tracking.reacquire_scales` × its size.
     pub fn search_frame(&mut self, detector: &mut dyn Detector, input: &DetectInput<'_>) -> Result<Vec<Detection>> {
-        self.template(detector).detect(input, None)
+        let more = self.tracking.reacquire_scales.clone();
+        self.template(detector).search_whole(input, &more)
     }
 
     /// The last [`Self::search_frame`]'s best score a box or more away from `d`, one of its

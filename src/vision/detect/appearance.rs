@@ -343,6 +343,40 @@ impl Appearance {
         found
     }
 
+    /// A whole-frame search (a re-acquisition after a loss), as [`Detector::detect`] without a
+    /// gate, at every one of the template's relative scales and at `more` multiples of its size
+    /// besides: out of sight, a vehicle may have grown or shrunk. The best match of them all,
+    /// when it scores `reacquire_min_score` or more, with the box of the scale it scored at
+    /// (steps this far apart leave no parabola to refine it by); the places it saw
+    /// ([`Self::found_away_from`]) are those of every scale. With no `more`, exactly `detect`.
+    pub fn search_whole(&mut self, input: &DetectInput<'_>, more: &[f64]) -> Result<Vec<Detection>> {
+        if more.is_empty() {
+            return self.detect(input, None);
+        }
+        if !self.is_seeded() {
+            return Ok(Vec::new());
+        }
+        self.frames += 1;
+        self.whole_peaks.clear();
+        let mut rels = self.cfg.scales.clone();
+        rels.extend(more.iter().filter(|m| !self.cfg.scales.contains(m)));
+        let mut best: Option<(f64, Vector2<f64>, f64)> = None;
+        for rel in rels {
+            if let Some((c, score)) = self.match_whole(input.grey, self.scale * rel)? {
+                if best.is_none_or(|b| score > b.2) {
+                    best = Some((rel, c, score));
+                }
+            }
+        }
+        let Some((rel, centre, score)) = best else { return Ok(Vec::new()) };
+        if score < self.cfg.reacquire_min_score {
+            return Ok(Vec::new());
+        }
+        self.last_scale = self.scale * rel;
+        let (w, h) = (self.base_w * self.last_scale, self.base_h * self.last_scale);
+        Ok(vec![Detection { bbox: BBox::from_centre(centre.x, centre.y, w, h), centre, score }])
+    }
+
     /// The best score among [`Self::found_away_from`]'s places: the best look-alike the last
     /// whole-frame search saw. `None` when it saw none there, or the last match was gated.
     pub fn best_found_away_from(&self, centre: Vector2<f64>, apart: (f64, f64)) -> Option<f64> {
@@ -743,6 +777,38 @@ mod tests {
         assert!((first - second).norm() > 20.0, "two places, not one: {first:?}, {second:?}");
         let (_, rest) = a.best_place_away_from(own, apart, &[first, second]).expect("the background");
         assert!(rest < 0.9, "with both copies taken only the background is left: {rest}");
+    }
+
+    /// Out of sight, the target grew: the first frame's patch (seeded at 24 × 24 px) is gone
+    /// and a copy 1.25 times as large stands elsewhere, on another background. Matched at its
+    /// own scales (0.97–1.03) the template scores under the re-acquisition bar; at 1.25 × its
+    /// size it finds the copy, centred on it, with a box of the copy's size (30 × 30 px).
+    #[test]
+    fn a_grown_target_is_found_at_a_larger_scale() {
+        let first = texture(200, 120, 5, 1.5);
+        let mut grey = texture(200, 120, 9, 1.5);
+        let patch = Mat::roi(&first, core::Rect::new(20, 20, 24, 24)).unwrap().try_clone().unwrap();
+        let mut grown = Mat::default();
+        imgproc::resize(&patch, &mut grown, core::Size::new(30, 30), 0.0, 0.0, imgproc::INTER_LINEAR).unwrap();
+        let mut dst = Mat::roi_mut(&mut grey, core::Rect::new(130, 60, 30, 30)).unwrap();
+        grown.copy_to(&mut dst).unwrap();
+        let bgr_of = |g: &Mat| {
+            let mut bgr = Mat::default();
+            imgproc::cvt_color_def(g, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+            bgr
+        };
+        let (bgr0, bgr) = (bgr_of(&first), bgr_of(&grey));
+        let seed_input =
+            DetectInput { bgr: &bgr0, grey: &first, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+        let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+        let mut a = Appearance::new(Config::default().detector);
+        a.seed(&seed_input, &BBox::new(20.0, 20.0, 24.0, 24.0)).unwrap();
+        assert!(a.search_whole(&input, &[]).unwrap().is_empty(), "at its own size the copy is below the bar");
+        let found = a.search_whole(&input, &[0.8, 1.25]).unwrap();
+        let d = found.first().expect("found at 1.25 x");
+        assert!((d.centre - Vector2::new(145.0, 75.0)).norm() < 1.5, "{:?}", d.centre);
+        assert!((d.bbox.w - 30.0).abs() < 0.5 && (d.bbox.h - 30.0).abs() < 0.5, "{:?}", d.bbox);
+        assert!(d.score >= Config::default().detector.reacquire_min_score);
     }
 
     #[test]
