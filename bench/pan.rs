@@ -97,12 +97,19 @@ fn visible(b: &[f64; 4], o: (i32, i32), win: (i32, i32)) -> f64 {
     (ix.max(0.0) * iy.max(0.0)) / (b[2] * b[3])
 }
 
-/// Plans the window (size and swing) for `rows` in a `frame`-sized clip; `None` when no window
-/// of at least [`MIN_FRACTION`] can swing the target out of view.
-fn plan(rows: &[Row], frame: (i32, i32), fps: f64, fraction: f64, hold_s: f64) -> Option<((i32, i32), Swing)> {
+/// Plans the window (size and swing) for `rows` in a `frame`-sized clip, whose window centres
+/// before the swing are `centres` ([`smoothed_centres`]); `None` when no window of at least
+/// [`MIN_FRACTION`] can swing the target out of view.
+fn plan(
+    rows: &[Row],
+    centres: &[(f64, f64)],
+    frame: (i32, i32),
+    fps: f64,
+    fraction: f64,
+    hold_s: f64,
+) -> Option<((i32, i32), Swing)> {
     let start = (rows.len() / 2..rows.len()).find(|&i| rows[i].is_some())?;
     let b = rows[start]?;
-    let centres = smoothed_centres(rows, (fps / 2.0).round() as usize);
     let ramp = ((SWING_S * fps).round() as usize).max(1);
     let hold = ((hold_s * fps).round() as usize).max(1);
     let mut f = fraction;
@@ -161,10 +168,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err(format!("{input}: no frames").into());
     }
     let size = (frame.image.cols(), frame.image.rows());
-    let (win, swing) =
-        plan(&rows, size, fps, fraction, hold_s).ok_or(format!("{input}: no room to pan off the target"))?;
-    eprintln!("{}x{}", win.0, win.1);
     let centres = smoothed_centres(&rows, (fps / 2.0).round() as usize);
+    let (win, swing) =
+        plan(&rows, &centres, size, fps, fraction, hold_s).ok_or(format!("{input}: no room to pan off the target"))?;
+    eprintln!("{}x{}", win.0, win.1);
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let mut mapped = Vec::with_capacity(rows.len());
     let mut crop = Mat::default();
@@ -223,7 +230,8 @@ mod tests {
     #[test]
     fn the_plan_swings_the_box_out_of_the_window() {
         let rows: Vec<Row> = (0..20).map(|_| Some([45.0, 45.0, 10.0, 10.0])).collect();
-        let (win, s) = plan(&rows, (200, 100), 10.0, 0.5, 1.0).unwrap();
+        let centres = smoothed_centres(&rows, 5);
+        let (win, s) = plan(&rows, &centres, (200, 100), 10.0, 0.5, 1.0).unwrap();
         assert_eq!(win, (100, 50));
         let o = corner((50.0 + s.amount, 50.0), win, (200, 100));
         assert_eq!(visible(&[45.0, 45.0, 10.0, 10.0], o, win), 0.0, "{o:?} {}", s.amount);
