@@ -81,9 +81,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     out.flush()?;
     // Written whole, then renamed: an interrupted run leaves no short ground truth.
-    let part = format!("{out_gt}.part");
-    std::fs::write(&part, mapped.join("\n") + "\n")?;
-    std::fs::rename(&part, out_gt)?;
+    ellitrack::io::output::write_text(std::path::Path::new(&out_gt), &(mapped.join("\n") + "\n"))?;
     Ok(())
 }
 
