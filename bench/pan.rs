@@ -30,13 +30,6 @@ const MIN_FRACTION: f64 = 0.3;
 
 type Row = Option<[f64; 4]>;
 
-fn parse_row(row: &str) -> Result<Row, Box<dyn std::error::Error>> {
-    let v: Vec<f64> =
-        row.split([',', ' ', '\t']).filter(|s| !s.is_empty()).map(str::parse).collect::<Result<_, _>>()?;
-    let [x, y, w, h] = v[..] else { return Err(format!("ground truth row {row:?}: expected 4 numbers").into()) };
-    Ok((![x, y, w, h].iter().any(|v| v.is_nan()) && w > 0.0 && h > 0.0).then_some([x, y, w, h]))
-}
-
 /// The path of the window's centre, before the swing: each valid row's centre averaged over the
 /// rows within `half` frames of it (a row without truth takes the nearest average before it).
 fn smoothed_centres(rows: &[Row], half: usize) -> Vec<(f64, f64)> {
@@ -157,11 +150,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let fraction: f64 = args.get(5).map(|s| s.parse()).transpose()?.unwrap_or(0.5);
     let hold_s: f64 = args.get(6).map(|s| s.parse()).transpose()?.unwrap_or(1.5);
-    let rows: Vec<Row> = std::fs::read_to_string(gt)?
-        .lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(parse_row)
-        .collect::<Result<_, _>>()?;
+    let rows: Vec<Row> = ellitrack::eval::read_groundtruth(std::path::Path::new(gt))?
+        .into_iter()
+        .map(|b| b.map(|b| [b.x, b.y, b.w, b.h]))
+        .collect();
     let mut src = open_source(input, None)?;
     let mut frame = Frame::default();
     if !src.read(&mut frame)? {
