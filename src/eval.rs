@@ -4,7 +4,7 @@
 //! reported ellipse, and how large that ellipse is against the true box.
 
 use crate::error::{Error, Result};
-use crate::geometry::{BBox, Ellipse2};
+use crate::geometry::{Annotation, BBox, Ellipse2};
 use crate::plot::{Band, Line, Panel, Span};
 use crate::track::result::TrackStatus;
 use nalgebra::{Matrix2, Vector2};
@@ -12,25 +12,60 @@ use plotters::style::RGBColor;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Reads an OTB ground-truth file: one `x,y,w,h` line per frame (commas, tabs or spaces).
-/// A line with a non-positive size or non-numbers (OTB marks absent targets so) is `None`.
+/// Reads a ground-truth file: one row per frame, row N = frame N (blank lines skipped), its
+/// fields separated by commas, tabs or spaces, in one of the forms of [`Annotation`] for the
+/// whole file: OTB's `x,y,w,h` (also UAV123's, UAVDT's single-object files and VOT's
+/// rectangles), VOT's polygon `x1,y1,…,x4,y4` (scored by the axis-aligned box holding its
+/// corners), or TLP's `frame,x,y,w,h,lost` (its frames consecutive from the first row's). A row
+/// that holds no box is `None`, to be left out of every score: non-numbers or a non-positive
+/// size (OTB and UAV123 mark an absent target so, `nan,nan,nan,nan`), or TLP's `lost` not 0.
 pub fn read_groundtruth(path: &Path) -> Result<Vec<Option<BBox>>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::input(path.display(), format!("cannot read: {e}")))?;
     let mut out = Vec::new();
+    // The file's form (from its first row) and, for TLP, the first row's frame number.
+    let mut form: Option<(Annotation, usize)> = None;
+    let mut first_frame = None;
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
+        let bad = |what: String| Error::input(path.display(), format!("line {}: {what}", i + 1));
         let parts: Vec<&str> = line.split([',', '\t', ' ']).filter(|p| !p.is_empty()).collect();
-        if parts.len() != 4 {
-            return Err(Error::input(path.display(), format!("line {}: expected x,y,w,h, got {line:?}", i + 1)));
-        }
+        let this = match (Annotation::of_fields(parts.len()), form) {
+            (Some(f), None) => {
+                form = Some((f, i + 1));
+                f
+            }
+            (Some(f), Some((g, _))) if f == g => f,
+            (_, Some((g, at))) => {
+                return Err(bad(format!(
+                    "{} fields where line {at} has {} ({g:?} rows), got {line:?}",
+                    parts.len(),
+                    g.fields()
+                )))
+            }
+            (None, None) => {
+                return Err(bad(format!(
+                    "expected x,y,w,h (or VOT's x1,y1,…,x4,y4, or TLP's frame,x,y,w,h,lost), got {line:?}"
+                )))
+            }
+        };
         let v: Vec<Option<f64>> =
             parts.iter().map(|p| p.trim().parse::<f64>().ok().filter(|x| x.is_finite())).collect();
-        out.push(match (v[0], v[1], v[2], v[3]) {
-            (Some(x), Some(y), Some(w), Some(h)) if w > 0.0 && h > 0.0 => Some(BBox::new(x, y, w, h)),
-            _ => None,
-        });
+        if this == Annotation::Tlp {
+            let frame = v[0]
+                .filter(|f| f.fract() == 0.0 && *f >= 0.0)
+                .ok_or_else(|| bad(format!("a TLP row's first field is its frame number, got {:?}", parts[0])))?;
+            let want = *first_frame.get_or_insert(frame) + out.len() as f64;
+            if frame != want {
+                return Err(bad(format!(
+                    "TLP frame {frame} where frame {want} was expected (rows must be consecutive)"
+                )));
+            }
+        }
+        let lost = this == Annotation::Tlp && v[5] != Some(0.0);
+        let values: Option<Vec<f64>> = v.iter().copied().collect();
+        out.push(values.filter(|_| !lost).map(|v| this.bbox(&v)).filter(|b| b.w > 0.0 && b.h > 0.0));
     }
     if out.is_empty() {
         return Err(Error::input(path.display(), "no ground-truth lines"));
@@ -440,6 +475,40 @@ impl Metrics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn gt_file(name: &str, text: &str) -> (tempfile::TempDir, std::path::PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        (dir, p)
+    }
+
+    /// The three forms by hand: the same three frames (a box, an absent target, a box) written
+    /// as OTB rectangles, as VOT polygons (the first turned 45°: its bounding box is the
+    /// rectangle) and as TLP rows read to the same boxes; a file mixing forms, or TLP rows out
+    /// of order, is refused naming the line.
+    #[test]
+    fn ground_truth_in_otb_vot_and_tlp_forms() {
+        let want = vec![Some(BBox::new(6.0, 5.0, 8.0, 8.0)), None, Some(BBox::new(1.0, 2.0, 3.0, 5.0))];
+        let (_d, otb) = gt_file("otb.txt", "6,5,8,8\nnan,nan,nan,nan\n\n1\t2\t3\t5\n");
+        assert_eq!(read_groundtruth(&otb).unwrap(), want);
+        let (_d, vot) = gt_file("vot.txt", "10,5,14,9,10,13,6,9\nnan,nan,nan,nan,nan,nan,nan,nan\n1,2,4,2,4,7,1,7\n");
+        assert_eq!(read_groundtruth(&vot).unwrap(), want);
+        let (_d, tlp) = gt_file("tlp.txt", "1,6,5,8,8,0\n2,40,40,9,9,1\n3,1,2,3,5,0\n");
+        assert_eq!(read_groundtruth(&tlp).unwrap(), want);
+        // TLP numbered from 0 is as good; a gap in the frames is not.
+        let (_d, tlp0) = gt_file("tlp0.txt", "0,6,5,8,8,0\n1,40,40,9,9,1\n2,1,2,3,5,0\n");
+        assert_eq!(read_groundtruth(&tlp0).unwrap(), want);
+        let (_d, gap) = gt_file("gap.txt", "1,6,5,8,8,0\n3,1,2,3,5,0\n");
+        let e = read_groundtruth(&gap).unwrap_err().to_string();
+        assert!(e.contains("gap.txt") && e.contains("line 2") && e.contains("frame 3 where frame 2"), "{e}");
+        let (_d, mixed) = gt_file("mixed.txt", "6,5,8,8\n10,5,14,9,10,13,6,9\n");
+        let e = read_groundtruth(&mixed).unwrap_err().to_string();
+        assert!(e.contains("mixed.txt") && e.contains("line 2") && e.contains("8 fields where line 1 has 4"), "{e}");
+        let (_d, five) = gt_file("five.txt", "1,2,3,4,5\n");
+        let e = read_groundtruth(&five).unwrap_err().to_string();
+        assert!(e.contains("five.txt") && e.contains("line 1") && e.contains("expected x,y,w,h"), "{e}");
+    }
 
     /// A run's own rows (what `track --gt` and a batch's report measure) are the CSV's as `eval`
     /// reads it back, number for number, on values at the edge of the CSV's decimals (x.xx5,

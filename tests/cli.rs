@@ -578,3 +578,63 @@ fn csv_extra_reports_the_premise_check_after_the_contract_columns() {
     // The synthetic vehicle drives against the panned background: what moves is where it is.
     assert!(moving_at >= verified, "the motion at the detection on {moving_at} rows, {verified} verified");
 }
+
+/// Other benchmarks' ground truth, through the commands: the first box given as a VOT polygon
+/// (the box's four corners) starts the same track as X,Y,W,H (the same CSV, byte for byte), and
+/// `eval` scores it alike against the ground truth written as OTB, VOT or TLP rows (the same
+/// boxes: the same JSON).
+#[test]
+fn vot_and_tlp_ground_truth_read_as_otb() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    small_clip(d, 30, 4);
+    let gt = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap();
+    let boxes: Vec<Vec<f64>> =
+        gt.lines().map(|l| l.split(',').map(|v| v.trim().parse::<f64>().unwrap()).collect()).collect();
+    let corners = |b: &[f64]| {
+        let (x0, y0, x1, y1) = (b[0], b[1], b[0] + b[2], b[1] + b[3]);
+        format!("{x0},{y0},{x1},{y0},{x1},{y1},{x0},{y1}")
+    };
+    let vot: String = boxes.iter().map(|b| corners(b) + "\n").collect();
+    let tlp: String =
+        boxes.iter().enumerate().map(|(k, b)| format!("{},{},{},{},{},0\n", k + 1, b[0], b[1], b[2], b[3])).collect();
+    std::fs::write(d.join("vot.txt"), vot).unwrap();
+    std::fs::write(d.join("tlp.txt"), tlp).unwrap();
+    let track = |init: &str, csv: &str| {
+        ellitrack()
+            .current_dir(d)
+            .args(["track", "clip.avi", "--no-progress", "-q", "--init-box", init, "--csv", csv])
+            .assert()
+            .success();
+        std::fs::read(d.join(csv)).unwrap()
+    };
+    let first = gt.lines().next().unwrap();
+    assert_eq!(track(first, "a.csv"), track(&corners(&boxes[0]), "b.csv"), "a polygon's box starts the same track");
+    let eval = |gt: &str| -> serde_json::Value {
+        let out = ellitrack().current_dir(d).args(["eval", "--json", "--gt", gt, "--est", "a.csv"]).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    // The same scores; a polygon's corners (x + w) round in the last bit, so numbers to 1e-9.
+    fn same(a: &serde_json::Value, b: &serde_json::Value) -> bool {
+        use serde_json::Value::*;
+        match (a, b) {
+            (Number(x), Number(y)) => (x.as_f64().unwrap() - y.as_f64().unwrap()).abs() <= 1e-9,
+            (Object(x), Object(y)) => x.len() == y.len() && x.iter().all(|(k, v)| y.get(k).is_some_and(|w| same(v, w))),
+            (Array(x), Array(y)) => x.len() == y.len() && x.iter().zip(y).all(|(v, w)| same(v, w)),
+            _ => a == b,
+        }
+    }
+    let otb = eval("groundtruth_rect.txt");
+    assert!(otb["success_auc"].as_f64().unwrap() > 0.5, "{otb}");
+    assert!(same(&otb, &eval("vot.txt")), "{otb}");
+    assert_eq!(otb, eval("tlp.txt"), "TLP's boxes are OTB's, bit for bit");
+    // A lost row is left out of the score as OTB's nan row is.
+    let lost = std::fs::read_to_string(d.join("tlp.txt")).unwrap().replacen(",0\n", ",1\n", 1);
+    std::fs::write(d.join("tlp_lost.txt"), lost).unwrap();
+    let nan = gt.replacen(first, "nan,nan,nan,nan", 1);
+    std::fs::write(d.join("nan.txt"), nan).unwrap();
+    let (tlp_lost, nan) = (eval("tlp_lost.txt"), eval("nan.txt"));
+    assert_eq!(tlp_lost, nan);
+    assert_ne!(tlp_lost, otb, "one frame fewer scored");
+}

@@ -47,7 +47,7 @@ pub enum Command {
     Demo(DemoArgs),
     /// Generate a synthetic turntable clip with exact ground truth.
     Synth(SynthArgs),
-    /// Score an estimate CSV against OTB ground truth.
+    /// Score an estimate CSV against ground truth (OTB's x,y,w,h rows; VOT's and TLP's too).
     Eval(EvalArgs),
     /// Run the estimator alone on a measurement CSV with a linear model (any sensor).
     Filter(FilterArgs),
@@ -117,10 +117,12 @@ pub struct TrackArgs {
     /// Write the track in MOT format (frame,id,x,y,w,h,conf,-1,-1,-1).
     #[arg(long, value_name = "FILE")]
     pub mot: Option<PathBuf>,
-    /// OTB ground truth (x,y,w,h per line): the summary then carries the metrics, and they are printed.
+    /// Ground truth, one row per frame (OTB's x,y,w,h; VOT's polygons and TLP's frame,x,y,w,h,lost rows are
+    /// read too): the summary then carries the metrics, and they are printed.
     #[arg(long, value_name = "GT.txt")]
     pub gt: Option<PathBuf>,
-    /// Start from this box in the first frame, as X,Y,W,H in pixels (top-left corner and size).
+    /// Start from this box in the first frame, as X,Y,W,H in pixels (top-left corner and size), or as the
+    /// first row of a VOT polygon (its bounding box) or TLP ground truth.
     #[arg(long, value_name = "X,Y,W,H", allow_hyphen_values = true)]
     pub init_box: Option<BBox>,
     /// Which detector finds the target (overrides the config).
@@ -219,7 +221,8 @@ pub struct SynthArgs {
 
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// OTB ground truth: one x,y,w,h line per frame.
+    /// Ground truth: one row per frame, OTB's x,y,w,h (VOT's x1,y1,…,x4,y4 polygons and TLP's
+    /// frame,x,y,w,h,lost rows are read too; a row without a box is left out of every score).
     #[arg(long, value_name = "GT.txt")]
     pub gt: PathBuf,
     /// Estimates written by `ellitrack track --csv`; repeat to compare runs on one plot.

@@ -98,36 +98,97 @@ impl fmt::Display for BBox {
 /// Why a box string did not parse.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ParseBBoxError {
-    #[error("expected four numbers X,Y,W,H separated by commas, got {0:?}")]
+    #[error(
+        "expected four numbers X,Y,W,H separated by commas (or a ground-truth row: VOT's eight polygon corners \
+         X1,Y1,…,X4,Y4, or TLP's FRAME,X,Y,W,H,LOST), got {0:?}"
+    )]
     Count(String),
     #[error("{0:?} is not a number")]
     Number(String),
     #[error("width and height must be positive, got {0}x{1}")]
     Size(f64, f64),
+    #[error("the row marks the target lost (TLP's last field {0}, not 0): it holds no box")]
+    Lost(f64),
 }
 
 impl FromStr for BBox {
     type Err = ParseBBoxError;
 
-    /// Parses `X,Y,W,H` (also tab- or space-separated, as OTB files sometimes are).
+    /// Parses `X,Y,W,H` (also tab- or space-separated, as OTB files sometimes are), or a first
+    /// ground-truth row in another benchmark's form ([`Annotation`]): VOT's polygon (the box
+    /// holding its corners) or TLP's `FRAME,X,Y,W,H,LOST` (refused when it marks the target lost).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let parts: Vec<&str> = s.split([',', '\t', ' ']).filter(|p| !p.is_empty()).collect();
-        if parts.len() != 4 {
-            return Err(ParseBBoxError::Count(s.trim().to_string()));
+        let format = Annotation::of_fields(parts.len()).ok_or_else(|| ParseBBoxError::Count(s.trim().to_string()))?;
+        let mut v = Vec::with_capacity(parts.len());
+        for p in &parts {
+            v.push(
+                p.trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| ParseBBoxError::Number(p.trim().to_string()))?,
+            );
         }
-        let mut v = [0.0; 4];
-        for (slot, p) in v.iter_mut().zip(&parts) {
-            *slot = p
-                .trim()
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| ParseBBoxError::Number(p.trim().to_string()))?;
+        if format == Annotation::Tlp && v[5] != 0.0 {
+            return Err(ParseBBoxError::Lost(v[5]));
         }
-        if v[2] <= 0.0 || v[3] <= 0.0 {
-            return Err(ParseBBoxError::Size(v[2], v[3]));
+        let b = format.bbox(&v);
+        if b.w <= 0.0 || b.h <= 0.0 {
+            return Err(ParseBBoxError::Size(b.w, b.h));
         }
-        Ok(BBox::new(v[0], v[1], v[2], v[3]))
+        Ok(b)
+    }
+}
+
+/// The ground-truth row forms read, told apart by their number of fields (commas, tabs or
+/// spaces between them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Annotation {
+    /// `x,y,w,h`: OTB, UAV123, UAVDT's single-object files, VOT's rectangles.
+    Rect,
+    /// `frame,x,y,w,h,lost`: TLP and TinyTLP (Moudgil & Gandhi); the target is out of view where
+    /// `lost` is not 0.
+    Tlp,
+    /// `x1,y1,x2,y2,x3,y3,x4,y4`: VOT's (rotated) polygons, scored by the axis-aligned box that
+    /// holds the four corners.
+    Polygon,
+}
+
+impl Annotation {
+    /// The form of a row of `n` fields.
+    pub fn of_fields(n: usize) -> Option<Self> {
+        match n {
+            4 => Some(Self::Rect),
+            6 => Some(Self::Tlp),
+            8 => Some(Self::Polygon),
+            _ => None,
+        }
+    }
+
+    /// How many fields a row of this form has.
+    pub fn fields(self) -> usize {
+        match self {
+            Self::Rect => 4,
+            Self::Tlp => 6,
+            Self::Polygon => 8,
+        }
+    }
+
+    /// The box of a row's values (`fields()` of them, finite): the rectangle itself, TLP's
+    /// fields 1–4, or the polygon's bounding box. Its size may be zero or negative (an absent
+    /// target in some files); the caller decides.
+    pub fn bbox(self, v: &[f64]) -> BBox {
+        match self {
+            Self::Rect => BBox::new(v[0], v[1], v[2], v[3]),
+            Self::Tlp => BBox::new(v[1], v[2], v[3], v[4]),
+            Self::Polygon => {
+                let (xs, ys) = (v.iter().step_by(2), v.iter().skip(1).step_by(2));
+                let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &y| (a.min(y), b.max(y)));
+                BBox::new(x0, y0, x1 - x0, y1 - y0)
+            }
+        }
     }
 }
 
@@ -156,6 +217,21 @@ mod tests {
         assert!(matches!("1,2,x,4".parse::<BBox>(), Err(ParseBBoxError::Number(_))));
         assert!(matches!("1,2,0,4".parse::<BBox>(), Err(ParseBBoxError::Size(..))));
         assert!(matches!("1,2,NaN,4".parse::<BBox>(), Err(ParseBBoxError::Number(_))));
+        assert!(matches!("1,2,3,4,5".parse::<BBox>(), Err(ParseBBoxError::Count(_))), "five fields: no form");
+    }
+
+    /// Other benchmarks' first rows, by hand: VOT's polygon is scored by the box holding its
+    /// corners; TLP's row is FRAME,X,Y,W,H,LOST and a lost one holds no box.
+    #[test]
+    fn parses_a_vot_polygon_and_a_tlp_row() {
+        // A diamond: corners (10, 5), (14, 9), (10, 13), (6, 9) are held by x 6…14, y 5…13.
+        assert_eq!("10,5,14,9,10,13,6,9".parse::<BBox>().unwrap(), BBox::new(6.0, 5.0, 8.0, 8.0));
+        // An axis-aligned polygon is its own rectangle.
+        assert_eq!("1,2,4,2,4,7,1,7".parse::<BBox>().unwrap(), BBox::new(1.0, 2.0, 3.0, 5.0));
+        assert!(matches!("1,2,1,2,1,2,1,2".parse::<BBox>(), Err(ParseBBoxError::Size(..))), "a point");
+        assert_eq!("1,417,312,104,52,0".parse::<BBox>().unwrap(), BBox::new(417.0, 312.0, 104.0, 52.0));
+        assert_eq!("1,417,312,104,52,1".parse::<BBox>(), Err(ParseBBoxError::Lost(1.0)));
+        assert!(matches!("1,417,312,nan,52,0".parse::<BBox>(), Err(ParseBBoxError::Number(_))));
     }
 
     #[test]

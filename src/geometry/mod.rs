@@ -7,6 +7,6 @@ pub mod bbox;
 pub mod ellipsoid;
 pub mod transform;
 
-pub use bbox::BBox;
+pub use bbox::{Annotation, BBox};
 pub use ellipsoid::{Ellipse2, Ellipsoid, GeometryError, StripOutcome, SumCriterion};
 pub use transform::{Affine2, CameraMotion, MotionStage};
