@@ -2,7 +2,7 @@
 //! Unknown keys are rejected; values are validated with messages that name the key.
 
 use crate::filter::FilterKind;
-use crate::geometry::SumCriterion;
+use crate::geometry::{Homography, SumCriterion};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -19,6 +19,7 @@ pub struct Config {
     pub tracking: TrackingConfig,
     pub overlay: OverlayConfig,
     pub output: OutputConfig,
+    pub world: WorldConfig,
 }
 
 /// Motion model of the target in scene coordinates.
@@ -711,6 +712,37 @@ impl Default for OutputConfig {
     }
 }
 
+/// Metres on the ground plane (DESIGN.md §2, the *world* space), through a homography from the
+/// scene's pixels (the first frame's image pixels; with a fixed camera, every frame's).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// The 3 × 3 homography, nine numbers row by row (empty: no world coordinates).
+    pub homography: Vec<f64>,
+}
+
+impl WorldConfig {
+    /// The homography, when one is configured (valid after [`Config::validate`]).
+    pub fn map(&self) -> Option<Homography> {
+        Homography::from_row_major(&self.homography)
+    }
+
+    /// Empty, or nine finite numbers of an invertible matrix.
+    fn check(&self, c: &Check<'_>) -> Result<(), ConfigError> {
+        if self.homography.is_empty() || self.map().is_some() {
+            return Ok(());
+        }
+        let why = if self.homography.len() != 9 {
+            format!("must be nine numbers (a 3 × 3 matrix, row by row) or empty, got {}", self.homography.len())
+        } else if !self.homography.iter().all(|v| v.is_finite()) {
+            "must be finite numbers".to_string()
+        } else {
+            "must be an invertible matrix (this one flattens the plane onto a line)".to_string()
+        };
+        Err(c.bad("world.homography", why))
+    }
+}
+
 /// A configuration problem, naming the file or the key.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
@@ -758,6 +790,7 @@ impl Config {
         self.detector.check(&c)?;
         self.egomotion.check(&c)?;
         self.output.check(&c)?;
+        self.world.check(&c)?;
         self.tracking.check(&c)
     }
 }

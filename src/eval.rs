@@ -533,7 +533,7 @@ mod tests {
         let results: Vec<FrameResult> = (0..6).map(|i| result(i, i as f64 * 0.01, i != 3)).collect();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("est.csv");
-        let mut sink = Box::new(CsvSink::create(&path, false).unwrap());
+        let mut sink = Box::new(CsvSink::create(&path, Default::default()).unwrap());
         for r in &results {
             sink.write(r).unwrap();
         }

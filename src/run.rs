@@ -6,7 +6,7 @@ use crate::config::Config;
 use crate::error::{CvContext, Error, Result};
 use crate::eval::{Metrics, MetricsAcc};
 use crate::geometry::{BBox, MotionStage};
-use crate::io::sinks::{CsvSink, JsonSummarySink, MotSink, ResultSink};
+use crate::io::sinks::{CsvColumns, CsvSink, JsonSummarySink, MotSink, ResultSink};
 use crate::io::video::{Frame, FrameSink, FrameSource, PngDirSink, VideoSink};
 use crate::track::{Tracker, TrackerOptions};
 use crate::vision::overlay::Overlay;
@@ -163,15 +163,22 @@ pub struct Job {
 }
 
 /// One output a `track` command may name: its flag, where `RunOptions` holds it, how it opens.
-type SinkEntry =
-    (&'static str, fn(&RunOptions) -> Option<&Path>, fn(&Path, &RunOptions) -> std::io::Result<Box<dyn ResultSink>>);
+type SinkEntry = (
+    &'static str,
+    fn(&RunOptions) -> Option<&Path>,
+    fn(&Path, &RunOptions, &Config) -> std::io::Result<Box<dyn ResultSink>>,
+);
 
 /// The result sinks, in the order they are written and finished. To add an output format: a
 /// [`ResultSink`] in `io/`, a flag, and one line here.
 const RESULT_SINKS: &[SinkEntry] = &[
-    ("--csv", |o| o.csv.as_deref(), |p, o| Ok(Box::new(CsvSink::create(p, o.csv_extra)?))),
-    ("--mot", |o| o.mot.as_deref(), |p, _| Ok(Box::new(MotSink::create(p)?))),
-    ("--summary-json", |o| o.summary_json.as_deref(), |p, _| Ok(Box::new(JsonSummarySink::create(p)?))),
+    (
+        "--csv",
+        |o| o.csv.as_deref(),
+        |p, o, c| Ok(Box::new(CsvSink::create(p, CsvColumns { extra: o.csv_extra, world: c.world.map().is_some() })?)),
+    ),
+    ("--mot", |o| o.mot.as_deref(), |p, _, _| Ok(Box::new(MotSink::create(p)?))),
+    ("--summary-json", |o| o.summary_json.as_deref(), |p, _, _| Ok(Box::new(JsonSummarySink::create(p)?))),
 ];
 
 /// Runs the tracker over the input a `track` command names, writing every output it asks for.
@@ -185,7 +192,7 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
     let mut results = Vec::new();
     for (_, path, open) in RESULT_SINKS {
         if let Some(p) = path(opts) {
-            results.push(open(p, opts).map_err(|e| out_err(Some(p), e))?);
+            results.push(open(p, opts, &cfg).map_err(|e| out_err(Some(p), e))?);
         }
     }
     let mut frames: Vec<OpenFrameSink> = Vec::new();

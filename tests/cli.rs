@@ -638,3 +638,65 @@ fn vot_and_tlp_ground_truth_read_as_otb() {
     assert_eq!(tlp_lost, nan);
     assert_ne!(tlp_lost, otb, "one frame fewer scored");
 }
+
+/// `[world] homography`: the CSV ends with the world columns, and on a still camera (scene =
+/// image) with 5 cm a pixel and a shift, they are the image columns mapped by hand: the centre
+/// 0.05·x + 2, 0.05·y − 1 (the position set's centre, est_* being the filter's), the shape
+/// 0.05² × the ellipse's, the velocity 0.05 × the scene velocity. A homography that flattens the
+/// plane is refused naming the key.
+#[test]
+fn world_columns_on_the_ground_plane() {
+    use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut sc =
+        Scenario::new(SynthOptions { frames: 30, seed: 6, pan: PanBehaviour::Static, ..SynthOptions::default() })
+            .unwrap();
+    sc.write_all(d, "clip.avi").unwrap();
+    std::fs::write(d.join("world.toml"), "[world]\nhomography = [0.05, 0, 2, 0, 0.05, -1, 0, 0, 1]\n").unwrap();
+    let gt = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap();
+    ellitrack()
+        .current_dir(d)
+        .args(["track", "clip.avi", "--no-progress", "-q", "--config", "world.toml", "--csv", "w.csv", "--csv-extra"])
+        .args(["--init-box", gt.lines().next().unwrap()])
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(d.join("w.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let world = ["world_x", "world_y", "world_vx", "world_vy", "world_sxx", "world_sxy", "world_syy"];
+    assert_eq!(&header[header.len() - 7..], &world, "the world columns come last");
+    assert_eq!(header[20], "det_score", "after the contract's and the extra columns");
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let mut checked = 0;
+    // The camera's measured motion (a still camera's is a tenth of a pixel or so, and not turned:
+    // cam_roll_deg 0), summed: scene = image − its sum; each cam_d is rounded to 0.0005 px.
+    let (mut sx, mut sy) = (0.0, 0.0);
+    for (k, row) in csv_rows(&d.join("w.csv")).iter().enumerate() {
+        let v = |n: &str| row[col(n)].parse::<f64>().unwrap();
+        assert_eq!(v("cam_roll_deg"), 0.0, "{row:?}");
+        (sx, sy) = (sx + v("cam_dx"), sy + v("cam_dy"));
+        if row[col("ell_cx")].is_empty() {
+            assert!(row[col("world_x")].is_empty());
+            continue;
+        }
+        let tol = 0.05 * (0.0005 * (k + 1) as f64 + 0.001);
+        assert!((v("world_x") - (0.05 * (v("ell_cx") - sx) + 2.0)).abs() < tol, "{row:?}");
+        assert!((v("world_y") - (0.05 * (v("ell_cy") - sy) - 1.0)).abs() < tol, "{row:?}");
+        for (w, i) in [("world_sxx", "ell_sxx"), ("world_sxy", "ell_sxy"), ("world_syy", "ell_syy")] {
+            assert!(
+                (v(w) - 0.0025 * v(i)).abs() <= 0.01 * 0.0025 * v("ell_sxx").max(v("ell_syy")) + 1e-6,
+                "{w} {row:?}"
+            );
+        }
+        assert!((v("world_vx") - 0.05 * v("est_vx")).abs() < 1e-3 + 0.01 * v("est_vx").abs(), "{row:?}");
+        checked += 1;
+    }
+    assert!(checked >= 25, "{checked} rows with an estimate");
+    std::fs::write(d.join("flat.toml"), "[world]\nhomography = [1, 2, 3, 2, 4, 6, 0, 0, 1]\n").unwrap();
+    ellitrack()
+        .current_dir(d)
+        .args(["config", "--check", "flat.toml"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("world.homography").and(predicate::str::contains("invertible")));
+}

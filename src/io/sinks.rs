@@ -87,11 +87,26 @@ pub const CSV_EXTRA: [&str; 28] = [
     "colour_beside",
 ];
 
+/// Columns appended with `[world] homography`, after every other (m, m/s, m²): the world
+/// position set's centre, the velocity through the map's derivative there, and the set's shape
+/// (its exact image on the ground plane: [`crate::track::result::WorldEstimate`]); empty on a
+/// row without an estimate, or whose set reaches the map's vanishing line.
+pub const CSV_WORLD: [&str; 7] = ["world_x", "world_y", "world_vx", "world_vy", "world_sxx", "world_sxy", "world_syy"];
+
+/// Which columns the per-frame CSV appends to the contract's.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CsvColumns {
+    /// [`CSV_EXTRA`] (`--csv-extra`).
+    pub extra: bool,
+    /// [`CSV_WORLD`] (`[world] homography`), after the extra columns.
+    pub world: bool,
+}
+
 /// Writes the per-frame CSV, one row per input frame, atomically.
 pub struct CsvSink {
     path: PathBuf,
     inner: csv::Writer<AtomicFile>,
-    extra: bool,
+    columns: CsvColumns,
 }
 
 fn num(v: f64, decimals: usize) -> String {
@@ -111,15 +126,13 @@ pub fn as_written(v: f64, decimals: usize) -> Option<f64> {
 }
 
 impl CsvSink {
-    /// `extra` appends [`CSV_EXTRA`] after the contract's columns.
-    pub fn create(path: &Path, extra: bool) -> io::Result<CsvSink> {
+    /// The contract's columns, then those `columns` asks for ([`CSV_EXTRA`], [`CSV_WORLD`]).
+    pub fn create(path: &Path, columns: CsvColumns) -> io::Result<CsvSink> {
         let mut inner = csv::Writer::from_writer(AtomicFile::create(path)?);
-        if extra {
-            inner.write_record(CSV_HEADER.iter().chain(CSV_EXTRA.iter()))?;
-        } else {
-            inner.write_record(CSV_HEADER)?;
-        }
-        Ok(CsvSink { path: path.to_path_buf(), inner, extra })
+        let extra: &[&str] = if columns.extra { &CSV_EXTRA } else { &[] };
+        let world: &[&str] = if columns.world { &CSV_WORLD } else { &[] };
+        inner.write_record(CSV_HEADER.iter().chain(extra).chain(world))?;
+        Ok(CsvSink { path: path.to_path_buf(), inner, columns })
     }
 }
 
@@ -150,7 +163,7 @@ impl ResultSink for CsvSink {
             }
             None => rec.extend(std::iter::repeat_n(String::new(), 13)),
         }
-        if self.extra {
+        if self.columns.extra {
             rec.push(r.detection_score.map(|v| num(v, 4)).unwrap_or_default());
             rec.push(num(r.camera.image_from_prev.t.x, 3));
             rec.push(num(r.camera.image_from_prev.t.y, 3));
@@ -183,6 +196,17 @@ impl ResultSink for CsvSink {
             rec.push(opt(motion.map(|m| m.offset.y), 2));
             rec.push(opt(r.strip_across, 3));
             rec.push(opt(p.and_then(|p| p.colour_beside), 4));
+        }
+        if self.columns.world {
+            match &r.world {
+                Some(w) => {
+                    let (c, v, s) = (w.ellipse.centre, w.velocity, w.ellipse.shape);
+                    rec.extend([c.x, c.y, v.x, v.y].map(|x| num(x, 4)));
+                    // A value that rounds to zero is written as 0, not -0.00000000.
+                    rec.extend([s[(0, 0)], s[(0, 1)], s[(1, 1)]].map(|x| num(if x.abs() < 5e-9 { 0.0 } else { x }, 8)));
+                }
+                None => rec.extend(std::iter::repeat_n(String::new(), CSV_WORLD.len())),
+            }
         }
         self.inner.write_record(&rec)?;
         Ok(())

@@ -14,7 +14,7 @@ pub mod result;
 
 use crate::config::Config;
 use crate::error::{CvContext, Error, Result};
-use crate::geometry::{BBox, CameraMotion};
+use crate::geometry::{BBox, CameraMotion, Homography};
 use crate::io::video::Frame;
 use crate::vision::detect::{self, DetectInput, Detector};
 use crate::vision::egomotion::EgoMotion;
@@ -26,7 +26,9 @@ use opencv::core::Mat;
 use opencv::imgproc;
 use opencv::prelude::*;
 use premise::Evidence;
-pub use result::{Detection, FrameResult, Gate, PremiseFinding, PremiseReport, TargetEstimate, TrackStatus};
+pub use result::{
+    Detection, FrameResult, Gate, PremiseFinding, PremiseReport, TargetEstimate, TrackStatus, WorldEstimate,
+};
 
 /// Options beyond the config file.
 #[derive(Debug, Clone, Default)]
@@ -66,6 +68,8 @@ pub struct Tracker {
     /// box of the one before: `tracking.reacquire_finds`), forgotten while a track runs.
     searches: u64,
     last_find: Option<(u64, Detection, u32)>,
+    /// `[world] homography`: the ground plane's metres from the scene's pixels.
+    world: Option<Homography>,
 }
 
 /// A blob must stay within this share of its short side (at least 4 px) between frames to
@@ -85,6 +89,7 @@ impl Tracker {
         let detector = detect::build(detect::detector_name(&cfg.detector), &cfg.detector)?;
         let acquirer = if detector.acquires() { None } else { Some(detect::build("motion", &cfg.detector)?) };
         let motion = (cfg.tracking.motion_dispute_min_ratio > 0.0).then(MotionCheck::default);
+        let cfg_world = cfg.world.map();
         Ok(Self {
             life: Lifecycle::new(&cfg, opts.compare, opts.fps)?,
             ego: EgoMotion::new(cfg.egomotion.clone()),
@@ -102,6 +107,7 @@ impl Tracker {
             searches: 0,
             last_find: None,
             frames_seen: 0,
+            world: cfg_world,
         })
     }
 
@@ -178,6 +184,7 @@ impl Tracker {
         }
         // This frame's grey becomes the previous one; the old previous buffer is reused next frame.
         self.grey = std::mem::replace(&mut self.prev_grey, grey);
+        let world = self.world.as_ref().and_then(|h| estimate.as_ref().and_then(|e| WorldEstimate::of(e, &camera, h)));
         Ok(FrameResult {
             index: frame.index,
             time_s: frame.time_s,
@@ -194,6 +201,7 @@ impl Tracker {
             size_doubt: self.life.size_doubt(),
             frame_width: fw,
             frame_height: fh,
+            world,
         })
     }
 

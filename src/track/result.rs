@@ -1,7 +1,7 @@
 //! What a tracked frame is: the leaf every layer reads (statuses, estimates, detections, the
 //! camera's motion). Plain values, no OpenCV.
 
-use crate::geometry::{BBox, CameraMotion, Ellipse2};
+use crate::geometry::{BBox, CameraMotion, Ellipse2, Homography};
 use nalgebra::Vector2;
 
 /// What the tracker did this frame (the CSV's `status`, DESIGN.md §4).
@@ -216,6 +216,30 @@ pub struct TargetEstimate {
     pub ellipse_in_image: Ellipse2,
 }
 
+/// The target on the ground plane (`[world] homography`, DESIGN.md §2's *world* space), metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorldEstimate {
+    /// The position set's exact image on the plane (m, m²): it holds the true position whenever
+    /// the image set does and the homography is the plane's.
+    pub ellipse: Ellipse2,
+    /// The velocity (m/s): the scene velocity through the map's derivative at the estimate's
+    /// centre (to first order; no bound is claimed for it).
+    pub velocity: Vector2<f64>,
+}
+
+impl WorldEstimate {
+    /// The estimate `e` of a frame whose camera motion is `camera`, through `world` (from the
+    /// scene's pixels). `None` when the position set reaches the map's vanishing line (its image
+    /// is unbounded: a ground plane's horizon).
+    pub fn of(e: &TargetEstimate, camera: &CameraMotion, world: &Homography) -> Option<Self> {
+        let scene = e.ellipse_in_image.transformed(&camera.scene_from_image);
+        let ellipse = world.map_ellipse(&scene)?;
+        let centre = camera.scene_from_image.apply(&e.centre_in_image);
+        let velocity = world.jacobian(&centre)? * e.velocity_scene;
+        Some(Self { ellipse, velocity })
+    }
+}
+
 /// Everything known about one frame after it was processed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameResult {
@@ -247,6 +271,9 @@ pub struct FrameResult {
     pub size_doubt: Option<f64>,
     pub frame_width: i32,
     pub frame_height: i32,
+    /// The estimate on the ground plane, with `[world] homography` (`None` without one, without
+    /// an estimate, or when the set reaches the map's vanishing line).
+    pub world: Option<WorldEstimate>,
 }
 
 #[cfg(test)]
@@ -271,6 +298,7 @@ impl FrameResult {
             size_doubt: None,
             frame_width: 320,
             frame_height: 240,
+            world: None,
         }
     }
 }
@@ -298,4 +326,35 @@ impl Detection {
 pub struct Gate {
     pub centre: Vector2<f64>,
     pub half: Vector2<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Affine2;
+    use nalgebra::Matrix2;
+
+    /// By hand: a circle of radius 4 px at (100, 60) in a frame the camera has moved so that
+    /// scene = image + (10, −5), through 0.5 m a scene pixel: a circle of radius 2 m at
+    /// (55, 27.5); 20 px/s along x is 10 m/s.
+    #[test]
+    fn the_world_estimate_by_hand() {
+        let e = TargetEstimate {
+            centre_in_image: Vector2::new(100.0, 60.0),
+            velocity_scene: Vector2::new(20.0, 0.0),
+            bbox: BBox::from_centre(100.0, 60.0, 10.0, 8.0),
+            ellipse_in_image: Ellipse2 { centre: Vector2::new(100.0, 60.0), shape: Matrix2::identity() * 16.0 },
+        };
+        let camera = CameraMotion { scene_from_image: Affine2::translation(10.0, -5.0), ..CameraMotion::identity() };
+        let h = Homography::from_row_major(&[0.5, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0]).unwrap();
+        let w = WorldEstimate::of(&e, &camera, &h).unwrap();
+        assert!((w.ellipse.centre - Vector2::new(55.0, 27.5)).norm() < 1e-9, "{w:?}");
+        assert!((w.ellipse.shape - Matrix2::identity() * 4.0).norm() < 1e-9, "{w:?}");
+        assert!((w.velocity - Vector2::new(10.0, 0.0)).norm() < 1e-9, "{w:?}");
+        // The set is y 51…59 in the scene: a map whose vanishing line is y = 57 crosses it (no
+        // world estimate), one whose line is y = 60 does not.
+        let horizon = |y: f64| Homography::from_row_major(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0 / y, 1.0]).unwrap();
+        assert!(WorldEstimate::of(&e, &camera, &horizon(57.0)).is_none());
+        assert!(WorldEstimate::of(&e, &camera, &horizon(60.0)).is_some());
+    }
 }

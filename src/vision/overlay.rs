@@ -308,6 +308,15 @@ fn hud_lines(r: &FrameResult, room: i32, width: &mut impl FnMut(&str) -> Result<
         }
         None => groups.push(vec!["no estimate".to_string()]),
     }
+    // On the ground plane (`[world] homography`), in metres.
+    if let Some(w) = &r.world {
+        let (c, s) = (w.ellipse.centre, &w.ellipse.shape);
+        groups.push(vec![
+            format!("ground x {:.2}+-{:.2}", c.x, s[(0, 0)].max(0.0).sqrt()),
+            format!("y {:.2}+-{:.2} m", c.y, s[(1, 1)].max(0.0).sqrt()),
+            format!("{:.1} m/s", w.velocity.norm()),
+        ]);
+    }
     let mut lines = Vec::new();
     for (g, pieces) in groups.iter().enumerate() {
         lines.extend(wrap(pieces, "  ", room, width)?.into_iter().map(|l| (l, g == 0)));
@@ -503,6 +512,21 @@ mod tests {
             let p = e.boundary_point(k as f64 / 48.0 * std::f64::consts::TAU);
             assert!(!is_cyan(px(&img, p.x, p.y)), "uncertain set drawn as guaranteed at {p:?}");
         }
+    }
+
+    /// With a ground plane, the HUD adds the world position ± the set's reach per axis and the
+    /// speed, in metres (by hand: a circle of radius 2 m at (55, 27.5), 10 m/s).
+    #[test]
+    fn the_hud_gives_the_ground_position_in_metres() {
+        use crate::track::result::WorldEstimate;
+        let e = Ellipse2 { centre: Vector2::new(100.0, 60.0), shape: Matrix2::identity() * 16.0 };
+        let mut r = result(BBox::from_centre(100.0, 60.0, 10.0, 8.0), e);
+        let mut chars = |t: &str| Ok(7 * t.chars().count() as i32);
+        assert!(!hud_lines(&r, 800, &mut chars).unwrap().iter().any(|l| l.0.contains("ground")));
+        let ground = Ellipse2 { centre: Vector2::new(55.0, 27.5), shape: Matrix2::identity() * 4.0 };
+        r.world = Some(WorldEstimate { ellipse: ground, velocity: Vector2::new(6.0, 8.0) });
+        let lines = hud_lines(&r, 800, &mut chars).unwrap();
+        assert!(lines.iter().any(|l| l.0 == "ground x 55.00+-2.00  y 27.50+-2.00 m  10.0 m/s"), "{lines:?}");
     }
 
     #[test]
