@@ -689,6 +689,9 @@ fn world_columns_on_the_ground_plane() {
             );
         }
         assert!((v("world_vx") - 0.05 * v("est_vx")).abs() < 1e-3 + 0.01 * v("est_vx").abs(), "{row:?}");
+        for w in world {
+            assert!(v(w) != 0.0 || !row[col(w)].starts_with('-'), "a zero written unsigned: {row:?}");
+        }
         checked += 1;
     }
     assert!(checked >= 25, "{checked} rows with an estimate");

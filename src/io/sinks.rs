@@ -201,9 +201,12 @@ impl ResultSink for CsvSink {
             match &r.world {
                 Some(w) => {
                     let (c, v, s) = (w.ellipse.centre, w.velocity, w.ellipse.shape);
-                    rec.extend([c.x, c.y, v.x, v.y].map(|x| num(x, 4)));
-                    // A value that rounds to zero is written as 0, not -0.00000000.
-                    rec.extend([s[(0, 0)], s[(0, 1)], s[(1, 1)]].map(|x| num(if x.abs() < 5e-9 { 0.0 } else { x }, 8)));
+                    // A value that rounds to zero is written as 0, not -0.0000 (a map that
+                    // turns the axes gives -0.0 for a zero velocity).
+                    let unsigned =
+                        |x: f64, d: i32| num(if x.abs() < 0.5 * 10f64.powi(-d) { 0.0 } else { x }, d as usize);
+                    rec.extend([c.x, c.y, v.x, v.y].map(|x| unsigned(x, 4)));
+                    rec.extend([s[(0, 0)], s[(0, 1)], s[(1, 1)]].map(|x| unsigned(x, 8)));
                 }
                 None => rec.extend(std::iter::repeat_n(String::new(), CSV_WORLD.len())),
             }
