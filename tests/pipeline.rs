@@ -141,3 +141,55 @@ fn each_frame_steps_by_its_own_timestamp() {
     assert!((median - 0.5).abs() < 0.1, "median velocity ratio {median:.3} over {} frames", ratios.len());
     assert!(inside as f64 >= 0.99 * truth.len() as f64, "inside on {inside}/{}", truth.len());
 }
+
+/// The look-ahead for a pan loop (`Tracker::lookahead`): on a lagging pan, after every frame
+/// that vouches for its set, the set predicted a third of a second ahead holds where the car is
+/// then (its true centre, taken into the scene by that later frame's camera motion, within the
+/// 2 px of *honest*) on at least 99% of them; the vehicle's acceleration (120 px/s²) is within
+/// the model's bound. The same set in the last frame's image is the scene set mapped back.
+#[test]
+fn the_lookahead_holds_where_the_car_will_be() {
+    let mut sc = Scenario::new(SynthOptions {
+        seed: 21,
+        frames: 180,
+        pan: PanBehaviour::Lag,
+        accel_px_s2: 120.0,
+        ..SynthOptions::default()
+    })
+    .unwrap();
+    let truth = sc.truth().to_vec();
+    let first = truth[0];
+    let fps = sc.opts.fps;
+    let opts = TrackerOptions {
+        fps,
+        init_box: Some(BBox::new(first.box_x, first.box_y, first.box_w, first.box_h)),
+        compare: false,
+    };
+    let mut tracker = Tracker::new(Config::default(), opts).unwrap();
+    assert!(tracker.lookahead(0.1).unwrap().is_none(), "nothing before the first frame");
+    let ahead = 10;
+    let horizon = ahead as f64 / fps;
+    let mut sets = vec![None; truth.len()];
+    let (mut checked, mut held) = (0, 0);
+    let mut frame = Frame::default();
+    for (k, t) in truth.iter().enumerate() {
+        sc.render(k, &mut frame.image).unwrap();
+        frame.index = k;
+        frame.time_s = t.time_s;
+        let r = tracker.process(&frame).unwrap();
+        let scene_truth = r.camera.scene_from_image.apply(&Vector2::new(t.cx, t.cy));
+        if let Some(set) = k.checked_sub(ahead).and_then(|j| sets[j]) {
+            let set: ellitrack::geometry::Ellipse2 = set;
+            checked += 1;
+            held += (set.radial_distance_outside(&scene_truth) <= 2.0) as usize;
+        }
+        if let Some(l) = tracker.lookahead(horizon).unwrap().filter(|l| l.vouched) {
+            assert_eq!(l.horizon_s, horizon);
+            let back = l.scene.transformed(&r.camera.scene_from_image.inverse().unwrap());
+            assert!((back.centre - l.in_last_image.centre).norm() < 1e-6, "frame {k}");
+            sets[k] = Some(l.scene);
+        }
+    }
+    assert!(checked >= 120, "{checked} look-aheads checked");
+    assert!(held as f64 >= 0.99 * checked as f64, "held {held} of {checked}");
+}

@@ -143,6 +143,17 @@ impl<const N: usize> Track<N> {
         Ok(status)
     }
 
+    /// The position set (scene px) one step of `model` after the current set, under the model's
+    /// bounds alone (no measurement): it holds the target's position then whenever the current
+    /// set holds its state and the bounds hold over the step.
+    fn lookahead(&self, model: &LinearModel<N, 2>) -> Result<Option<Ellipse2>> {
+        let Some(e) = self.est.as_ref() else { return Ok(None) };
+        let mut f = self.filter.clone();
+        f.set_dynamics(model);
+        let p = f.predict(e)?;
+        Ok(Some(f.filter.region(&p).project2(0, 1)))
+    }
+
     /// The estimate drawn and reported; `joint`: the size doubt allows the joint cut
     /// ([`Self::cut`]) of the last update's set.
     fn estimate_in_image(&self, image_from_scene: &Affine2, size: (f64, f64), joint: bool) -> Option<TargetEstimate> {
@@ -291,6 +302,14 @@ impl AnyTrack {
         match self {
             AnyTrack::Cv(t) => t.filter.set_dynamics(&cv_model(cfg, dt, ego_px)),
             AnyTrack::Ca(t) => t.filter.set_dynamics(&ca_model(cfg, dt, ego_px)),
+        }
+    }
+
+    /// The position set `horizon_s` after the current one (scene px; see [`Track::lookahead`]).
+    fn lookahead(&self, cfg: &Config, horizon_s: f64, ego_px: f64) -> Result<Option<Ellipse2>> {
+        match self {
+            AnyTrack::Cv(t) => t.lookahead(&cv_model(cfg, horizon_s, ego_px)),
+            AnyTrack::Ca(t) => t.lookahead(&ca_model(cfg, horizon_s, ego_px)),
         }
     }
 
@@ -590,6 +609,22 @@ impl Lifecycle {
     /// The model's current time step, s.
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// Where the target can be `horizon_s` seconds after the last step, in the scene (px): the
+    /// set-membership prediction over that time under the model's bounds (the acceleration
+    /// bound, and the camera motion's error once, as for one frame), with no measurement. It
+    /// holds the target's position then whenever the last step's set holds its state (a frame
+    /// that vouches for it) and the bounds hold until then: what a pan controller needs to keep
+    /// the target in view over its latency. `None` without an active track.
+    pub fn lookahead(&self, horizon_s: f64) -> Result<Option<Ellipse2>> {
+        if !(horizon_s.is_finite() && horizon_s > 0.0) {
+            return Err(crate::error::Error::input(
+                "look-ahead",
+                format!("must be a positive time, got {horizon_s} s"),
+            ));
+        }
+        self.track.lookahead(&self.cfg, horizon_s, self.ego_px)
     }
 
     /// While lost with a template to search for: true on the frames a whole-frame search is due
@@ -1513,6 +1548,37 @@ mod tests {
             assert_eq!(frame(&mut lc, &mut fe, &view(640.0), vec![det(100.0, 100.0)]).status, TrackStatus::Update);
             assert_eq!(lc.take_strip_across(), None, "frame {k}");
         }
+    }
+
+    /// The look-ahead holds the truth: a car at 2 px a frame (50 px/s), detected exactly for 15
+    /// frames, then driven on for 0.5 s with any acceleration within the bound (none, and
+    /// 400 px/s² every 15°, each held throughout) is inside the set predicted 0.5 s ahead. That set reaches at least ½·400·0.5² = 50 px from its centre
+    /// along each axis (it must, to hold both extreme accelerations), and it is refused for a
+    /// horizon that is not a positive time.
+    #[test]
+    fn the_lookahead_holds_every_acceleration_within_the_bound() {
+        let cfg = Config::default();
+        let a_max = cfg.filter.accel_bound_px_s2;
+        let mut fe = Script { verify: true, ..Default::default() };
+        let mut lc = started(&cfg, &mut fe, 100.0, 100.0);
+        let v = view(640.0);
+        let mut truth = Vector2::new(100.0, 100.0);
+        for _ in 1..=15 {
+            truth.x += 2.0;
+            assert_eq!(frame(&mut lc, &mut fe, &v, vec![det(truth.x, truth.y)]).status, TrackStatus::Update);
+        }
+        let horizon = 0.5;
+        let set = lc.lookahead(horizon).unwrap().expect("an active track");
+        let speed = Vector2::new(2.0 * FPS, 0.0);
+        // No acceleration, and the bound's full size every 15°.
+        let directions = (0..24).map(|k| (k as f64 * 15.0).to_radians()).map(|t| Vector2::new(t.cos(), t.sin()));
+        for a in std::iter::once(Vector2::zeros()).chain(directions.map(|u| u * a_max)) {
+            let then = truth + speed * horizon + a * (0.5 * horizon * horizon);
+            assert!(set.mahalanobis2(&then) <= 1.0 + 1e-9, "a = {a:?}: {then:?} outside {set:?}");
+        }
+        let reach = 0.5 * a_max * horizon * horizon;
+        assert!(set.shape[(0, 0)].sqrt() >= reach && set.shape[(1, 1)].sqrt() >= reach, "{set:?}");
+        assert!(lc.lookahead(0.0).is_err() && lc.lookahead(f64::NAN).is_err());
     }
 
     #[test]

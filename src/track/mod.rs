@@ -14,7 +14,7 @@ pub mod result;
 
 use crate::config::Config;
 use crate::error::{CvContext, Error, Result};
-use crate::geometry::{BBox, CameraMotion, Homography};
+use crate::geometry::{Affine2, BBox, CameraMotion, Ellipse2, Homography};
 use crate::io::video::Frame;
 use crate::vision::detect::{self, DetectInput, Detector};
 use crate::vision::egomotion::EgoMotion;
@@ -70,6 +70,26 @@ pub struct Tracker {
     last_find: Option<(u64, Detection, u32)>,
     /// `[world] homography`: the ground plane's metres from the scene's pixels.
     world: Option<Homography>,
+    /// The last frame's camera motion into the scene and status (for [`Self::lookahead`]).
+    last_frame: Option<(Affine2, TrackStatus)>,
+}
+
+/// Where the target can be some time after the last frame ([`Tracker::lookahead`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lookahead {
+    /// Seconds after the last frame.
+    pub horizon_s: f64,
+    /// The position set then, in the scene (px).
+    pub scene: Ellipse2,
+    /// The same set in the last frame's image pixels: where the target can be then if the camera
+    /// holds still (a pan controller adds the motion it commands).
+    pub in_last_image: Ellipse2,
+    /// With `[world] homography`: on the ground plane (m, m²; `None` where the set reaches the
+    /// map's vanishing line).
+    pub world: Option<Ellipse2>,
+    /// The last frame vouched for its set (`TrackStatus::vouches`): only then is the look-ahead
+    /// claimed to hold the target.
+    pub vouched: bool,
 }
 
 /// A blob must stay within this share of its short side (at least 4 px) between frames to
@@ -108,7 +128,27 @@ impl Tracker {
             last_find: None,
             frames_seen: 0,
             world: cfg_world,
+            last_frame: None,
         })
+    }
+
+    /// Where the target can be `horizon_s` seconds after the last processed frame, under the
+    /// model's bounds and no measurement (the set-membership prediction over that time; for
+    /// `kalman` its 99% region): for a closed pan loop, the set to keep in view over the
+    /// loop's latency. It holds the target's position then whenever the last frame vouched for
+    /// its set (`vouched`) and the bounds hold until then. `None` before the first frame or
+    /// without a track; an error for a horizon that is not a positive time.
+    pub fn lookahead(&self, horizon_s: f64) -> Result<Option<Lookahead>> {
+        let Some((scene_from_image, status)) = self.last_frame else { return Ok(None) };
+        let Some(scene) = self.life.lookahead(horizon_s)? else { return Ok(None) };
+        let image_from_scene = scene_from_image.inverse().unwrap_or_default();
+        Ok(Some(Lookahead {
+            horizon_s,
+            scene,
+            in_last_image: scene.transformed(&image_from_scene),
+            world: self.world.as_ref().and_then(|h| h.map_ellipse(&scene)),
+            vouched: status.vouches(),
+        }))
     }
 
     /// Replaces the seed box before the first frame (e.g. clipped to the frame).
@@ -185,6 +225,7 @@ impl Tracker {
         // This frame's grey becomes the previous one; the old previous buffer is reused next frame.
         self.grey = std::mem::replace(&mut self.prev_grey, grey);
         let world = self.world.as_ref().and_then(|h| estimate.as_ref().and_then(|e| WorldEstimate::of(e, &camera, h)));
+        self.last_frame = Some((camera.scene_from_image, status));
         Ok(FrameResult {
             index: frame.index,
             time_s: frame.time_s,
