@@ -699,6 +699,9 @@ pub struct OutputConfig {
     pub h264_crf: u32,
     /// The ffmpeg program: a name looked up on the PATH, or a path.
     pub ffmpeg_program: String,
+    /// The CSV's look-ahead columns: where the target can be this many seconds after each frame
+    /// (a pan loop's latency; `Tracker::lookahead`); 0: none.
+    pub lookahead_s: f64,
 }
 
 impl Default for OutputConfig {
@@ -708,6 +711,7 @@ impl Default for OutputConfig {
             h264_preset: H264Preset::Ultrafast,
             h264_crf: 23,
             ffmpeg_program: "ffmpeg".into(),
+            lookahead_s: 0.0,
         }
     }
 }
@@ -939,7 +943,7 @@ impl OutputConfig {
         if self.ffmpeg_program.trim().is_empty() {
             return Err(c.bad("output.ffmpeg_program", "must name a program".into()));
         }
-        Ok(())
+        c.non_negative("output.lookahead_s", self.lookahead_s)
     }
 }
 

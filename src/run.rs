@@ -175,7 +175,14 @@ const RESULT_SINKS: &[SinkEntry] = &[
     (
         "--csv",
         |o| o.csv.as_deref(),
-        |p, o, c| Ok(Box::new(CsvSink::create(p, CsvColumns { extra: o.csv_extra, world: c.world.map().is_some() })?)),
+        |p, o, c| {
+            let columns = CsvColumns {
+                extra: o.csv_extra,
+                world: c.world.map().is_some(),
+                lookahead: c.output.lookahead_s > 0.0,
+            };
+            Ok(Box::new(CsvSink::create(p, columns)?))
+        },
     ),
     ("--mot", |o| o.mot.as_deref(), |p, _, _| Ok(Box::new(MotSink::create(p)?))),
     ("--summary-json", |o| o.summary_json.as_deref(), |p, _, _| Ok(Box::new(JsonSummarySink::create(p)?))),
@@ -247,6 +254,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         size: None,
         frames: 0,
         frames_done,
+        lookahead_s: (cfg.output.lookahead_s > 0.0).then_some(cfg.output.lookahead_s),
     };
     let bar = progress_bar(len_hint, progress);
     let start = std::time::Instant::now();
@@ -319,13 +327,18 @@ struct TrackStage {
     size: Option<(i32, i32)>,
     frames: usize,
     frames_done: Option<Arc<AtomicUsize>>,
+    /// `[output] lookahead_s` when not 0: each result carries where the target can be then.
+    lookahead_s: Option<f64>,
 }
 
 impl TrackStage {
     /// Tracks one frame and writes its results; draws it when `draw`.
     fn frame(&mut self, frame: &mut Frame, draw: bool) -> Result<()> {
         self.check_size(&frame.image)?;
-        let r = self.tracker.process(frame)?;
+        let mut r = self.tracker.process(frame)?;
+        if let Some(h) = self.lookahead_s {
+            r.lookahead = self.tracker.lookahead(h)?;
+        }
         *self.statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
         if let Some(p) = &r.premise {
             for word in p.outcomes() {

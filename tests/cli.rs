@@ -703,3 +703,61 @@ fn world_columns_on_the_ground_plane() {
         .failure()
         .stderr(predicate::str::contains("world.homography").and(predicate::str::contains("invertible")));
 }
+
+/// `[output] lookahead_s`: the CSV ends with the look-ahead columns (after the world ones when
+/// both are asked for). By hand, for the constant-velocity model on a still camera: the set's
+/// centre is the state's carried on at its velocity (est + v·L), and it reaches at least
+/// ½·a·L² each way (it must hold both extreme accelerations); and it holds where the car is L
+/// later (ground truth, within 2 px) on at least 99% of the frames that vouch.
+#[test]
+fn lookahead_columns_hold_where_the_car_will_be() {
+    use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut sc =
+        Scenario::new(SynthOptions { frames: 90, seed: 8, pan: PanBehaviour::Static, ..SynthOptions::default() }).unwrap();
+    let fps = sc.opts.fps;
+    sc.write_all(d, "clip.avi").unwrap();
+    let ahead = 6;
+    let horizon = ahead as f64 / fps;
+    let cfg = format!("[output]\nlookahead_s = {horizon}\n[world]\nhomography = [1, 0, 0, 0, 1, 0, 0, 0, 1]\n");
+    std::fs::write(d.join("ahead.toml"), cfg).unwrap();
+    let gt = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap();
+    let boxes: Vec<Vec<f64>> =
+        gt.lines().map(|l| l.split(',').map(|v| v.trim().parse::<f64>().unwrap()).collect()).collect();
+    ellitrack()
+        .current_dir(d)
+        .args(["track", "clip.avi", "--no-progress", "-q", "--config", "ahead.toml", "--csv", "a.csv"])
+        .args(["--init-box", gt.lines().next().unwrap()])
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(d.join("a.csv")).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(&header[header.len() - 5..], &["ahead_cx", "ahead_cy", "ahead_sxx", "ahead_sxy", "ahead_syy"]);
+    assert_eq!(header[header.len() - 12], "world_x", "the world columns before them");
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let rows = csv_rows(&d.join("a.csv"));
+    let reach = 0.5 * ellitrack::config::Config::default().filter.accel_bound_px_s2 * horizon * horizon;
+    let (mut checked, mut held) = (0, 0);
+    for (k, row) in rows.iter().enumerate() {
+        let v = |n: &str| row[col(n)].parse::<f64>().unwrap();
+        let vouches = ["init", "update", "coast", "outlier", "reset"].contains(&&row[2][..]);
+        if row[col("est_x")].is_empty() {
+            assert!(row[col("ahead_cx")].is_empty());
+            continue;
+        }
+        // A still camera moves the scene by a tenth of a pixel at most here.
+        assert!((v("ahead_cx") - (v("est_x") + v("est_vx") * horizon)).abs() < 0.2, "{row:?}");
+        assert!((v("ahead_cy") - (v("est_y") + v("est_vy") * horizon)).abs() < 0.2, "{row:?}");
+        assert!(v("ahead_sxx").sqrt() >= reach && v("ahead_syy").sqrt() >= reach, "{row:?}");
+        let Some(b) = boxes.get(k + ahead).filter(|_| vouches) else { continue };
+        let (dx, dy) = (b[0] + b[2] / 2.0 - v("ahead_cx"), b[1] + b[3] / 2.0 - v("ahead_cy"));
+        let (a, c, e) = (v("ahead_sxx"), v("ahead_sxy"), v("ahead_syy"));
+        let q = (e * dx * dx - 2.0 * c * dx * dy + a * dy * dy) / (a * e - c * c);
+        let outside = (dx * dx + dy * dy).sqrt() * (1.0 - 1.0 / q.max(1.0).sqrt());
+        checked += 1;
+        held += (outside <= 2.0) as usize;
+    }
+    assert!(checked >= 70, "{checked} rows checked");
+    assert!(held as f64 >= 0.99 * checked as f64, "held {held} of {checked}");
+}

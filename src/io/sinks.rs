@@ -93,6 +93,12 @@ pub const CSV_EXTRA: [&str; 28] = [
 /// row without an estimate, or whose set reaches the map's vanishing line.
 pub const CSV_WORLD: [&str; 7] = ["world_x", "world_y", "world_vx", "world_vy", "world_sxx", "world_sxy", "world_syy"];
 
+/// Columns appended with `[output] lookahead_s`, after the world columns (image px of the row's
+/// frame): where the target can be that long after the frame, as if the camera held still
+/// ([`crate::track::result::Lookahead`]: the centre and shape of `in_last_image`); empty without
+/// a track. Claimed, as the row's own set is, only where the row's status vouches.
+pub const CSV_AHEAD: [&str; 5] = ["ahead_cx", "ahead_cy", "ahead_sxx", "ahead_sxy", "ahead_syy"];
+
 /// Which columns the per-frame CSV appends to the contract's.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct CsvColumns {
@@ -100,6 +106,8 @@ pub struct CsvColumns {
     pub extra: bool,
     /// [`CSV_WORLD`] (`[world] homography`), after the extra columns.
     pub world: bool,
+    /// [`CSV_AHEAD`] (`[output] lookahead_s`), after the world columns.
+    pub lookahead: bool,
 }
 
 /// Writes the per-frame CSV, one row per input frame, atomically.
@@ -126,12 +134,14 @@ pub fn as_written(v: f64, decimals: usize) -> Option<f64> {
 }
 
 impl CsvSink {
-    /// The contract's columns, then those `columns` asks for ([`CSV_EXTRA`], [`CSV_WORLD`]).
+    /// The contract's columns, then those `columns` asks for ([`CSV_EXTRA`], [`CSV_WORLD`],
+    /// [`CSV_AHEAD`]).
     pub fn create(path: &Path, columns: CsvColumns) -> io::Result<CsvSink> {
         let mut inner = csv::Writer::from_writer(AtomicFile::create(path)?);
         let extra: &[&str] = if columns.extra { &CSV_EXTRA } else { &[] };
         let world: &[&str] = if columns.world { &CSV_WORLD } else { &[] };
-        inner.write_record(CSV_HEADER.iter().chain(extra).chain(world))?;
+        let ahead: &[&str] = if columns.lookahead { &CSV_AHEAD } else { &[] };
+        inner.write_record(CSV_HEADER.iter().chain(extra).chain(world).chain(ahead))?;
         Ok(CsvSink { path: path.to_path_buf(), inner, columns })
     }
 }
@@ -209,6 +219,16 @@ impl ResultSink for CsvSink {
                     rec.extend([s[(0, 0)], s[(0, 1)], s[(1, 1)]].map(|x| unsigned(x, 8)));
                 }
                 None => rec.extend(std::iter::repeat_n(String::new(), CSV_WORLD.len())),
+            }
+        }
+        if self.columns.lookahead {
+            match &r.lookahead {
+                Some(l) => {
+                    let (c, s) = (l.in_last_image.centre, l.in_last_image.shape);
+                    rec.extend([c.x, c.y].map(|v| num(v, 3)));
+                    rec.extend([s[(0, 0)], s[(0, 1)], s[(1, 1)]].map(|v| num(v, 4)));
+                }
+                None => rec.extend(std::iter::repeat_n(String::new(), CSV_AHEAD.len())),
             }
         }
         self.inner.write_record(&rec)?;

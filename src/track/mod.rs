@@ -14,7 +14,7 @@ pub mod result;
 
 use crate::config::Config;
 use crate::error::{CvContext, Error, Result};
-use crate::geometry::{Affine2, BBox, CameraMotion, Ellipse2, Homography};
+use crate::geometry::{Affine2, BBox, CameraMotion, Homography};
 use crate::io::video::Frame;
 use crate::vision::detect::{self, DetectInput, Detector};
 use crate::vision::egomotion::EgoMotion;
@@ -27,7 +27,7 @@ use opencv::imgproc;
 use opencv::prelude::*;
 use premise::Evidence;
 pub use result::{
-    Detection, FrameResult, Gate, PremiseFinding, PremiseReport, TargetEstimate, TrackStatus, WorldEstimate,
+    Detection, FrameResult, Gate, Lookahead, PremiseFinding, PremiseReport, TargetEstimate, TrackStatus, WorldEstimate,
 };
 
 /// Options beyond the config file.
@@ -72,24 +72,6 @@ pub struct Tracker {
     world: Option<Homography>,
     /// The last frame's camera motion into the scene and status (for [`Self::lookahead`]).
     last_frame: Option<(Affine2, TrackStatus)>,
-}
-
-/// Where the target can be some time after the last frame ([`Tracker::lookahead`]).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Lookahead {
-    /// Seconds after the last frame.
-    pub horizon_s: f64,
-    /// The position set then, in the scene (px).
-    pub scene: Ellipse2,
-    /// The same set in the last frame's image pixels: where the target can be then if the camera
-    /// holds still (a pan controller adds the motion it commands).
-    pub in_last_image: Ellipse2,
-    /// With `[world] homography`: on the ground plane (m, m²; `None` where the set reaches the
-    /// map's vanishing line).
-    pub world: Option<Ellipse2>,
-    /// The last frame vouched for its set (`TrackStatus::vouches`): only then is the look-ahead
-    /// claimed to hold the target.
-    pub vouched: bool,
 }
 
 /// A blob must stay within this share of its short side (at least 4 px) between frames to
@@ -243,6 +225,7 @@ impl Tracker {
             frame_width: fw,
             frame_height: fh,
             world,
+            lookahead: None,
         })
     }
 

@@ -240,6 +240,25 @@ impl WorldEstimate {
     }
 }
 
+/// Where the target can be some time after the last frame (`Tracker::lookahead`; with
+/// `[output] lookahead_s`, every frame's [`FrameResult::lookahead`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lookahead {
+    /// Seconds after the last frame.
+    pub horizon_s: f64,
+    /// The position set then, in the scene (px).
+    pub scene: Ellipse2,
+    /// The same set in the last frame's image pixels: where the target can be then if the camera
+    /// holds still (a pan controller adds the motion it commands).
+    pub in_last_image: Ellipse2,
+    /// With `[world] homography`: on the ground plane (m, m²; `None` where the set reaches the
+    /// map's vanishing line).
+    pub world: Option<Ellipse2>,
+    /// The last frame vouched for its set (`TrackStatus::vouches`): only then is the look-ahead
+    /// claimed to hold the target.
+    pub vouched: bool,
+}
+
 /// Everything known about one frame after it was processed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FrameResult {
@@ -274,6 +293,9 @@ pub struct FrameResult {
     /// The estimate on the ground plane, with `[world] homography` (`None` without one, without
     /// an estimate, or when the set reaches the map's vanishing line).
     pub world: Option<WorldEstimate>,
+    /// Where the target can be `[output] lookahead_s` after this frame (`None` when that is 0,
+    /// or without a track); the run loop fills it in ([`Lookahead`]).
+    pub lookahead: Option<Lookahead>,
 }
 
 #[cfg(test)]
@@ -299,6 +321,7 @@ impl FrameResult {
             frame_width: 320,
             frame_height: 240,
             world: None,
+            lookahead: None,
         }
     }
 }
