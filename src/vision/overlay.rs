@@ -27,6 +27,7 @@ pub const GREY: Scalar = Scalar::new(200.0, 200.0, 200.0, 0.0);
 pub const ORANGE: Scalar = Scalar::new(0.0, 140.0, 255.0, 0.0);
 pub const MAGENTA: Scalar = Scalar::new(255.0, 80.0, 255.0, 0.0);
 pub const WHITE: Scalar = Scalar::new(255.0, 255.0, 255.0, 0.0);
+pub const YELLOW: Scalar = Scalar::new(60.0, 220.0, 250.0, 0.0);
 
 /// A target whose shorter side is below this many box line widths is small: its box is drawn
 /// outside its edges with a thinner line, so the line does not cover the target.
@@ -107,6 +108,10 @@ impl Overlay {
         if let Some(k) = &r.compare {
             draw_ellipse(img, &k.ellipse_in_image, ORANGE, thin)?;
         }
+        // `[output] lookahead_s`: where the target can be that long ahead if the camera holds.
+        if let Some(l) = &r.lookahead {
+            draw_dashed_ellipse(img, &l.in_last_image, YELLOW, thin)?;
+        }
         if let Some(e) = &r.estimate {
             // velocity arrow: where the target will be in 0.5 s (image px/s ≈ scene px/s for a pan)
             let v = image_from_scene.m * e.velocity_scene;
@@ -150,6 +155,9 @@ impl Overlay {
             };
             if r.compare.is_some() {
                 items.push((if short { "KF 99%" } else { "Kalman 99%" }, ORANGE, thin));
+            }
+            if r.lookahead.is_some() {
+                items.push((if short { "ahead" } else { "look-ahead" }, YELLOW, thin));
             }
             if !r.status.vouches() && r.estimate.is_some() {
                 items[1] = (if short { "set?" } else { "set, not vouched for" }, MAGENTA, thick);
@@ -512,6 +520,28 @@ mod tests {
             let p = e.boundary_point(k as f64 / 48.0 * std::f64::consts::TAU);
             assert!(!is_cyan(px(&img, p.x, p.y)), "uncertain set drawn as guaranteed at {p:?}");
         }
+    }
+
+    /// With `[output] lookahead_s`, the look-ahead set is drawn dashed in yellow (the middle of
+    /// its first dash, at 7.5° on its boundary, is yellow; without it, nothing there is).
+    #[test]
+    fn the_lookahead_set_is_drawn_dashed_in_yellow() {
+        use crate::track::result::Lookahead;
+        let is_yellow = |p: Vec3b| p[2] > 180 && p[1] > 160 && p[0] < 120;
+        let e = Ellipse2 { centre: Vector2::new(160.0, 120.0), shape: Matrix2::new(100.0, 0.0, 0.0, 64.0) };
+        let ahead = Ellipse2 { centre: Vector2::new(170.0, 120.0), shape: Matrix2::new(3600.0, 0.0, 0.0, 2500.0) };
+        let at = ahead.boundary_point(7.5f64.to_radians());
+        let draw = |lookahead: Option<Lookahead>| {
+            let mut img = Mat::new_rows_cols_with_default(240, 320, CV_8UC3, Scalar::all(60.0)).unwrap();
+            let mut r = result(BBox::from_centre(160.0, 120.0, 24.0, 18.0), e);
+            r.lookahead = lookahead;
+            Overlay::new(OverlayConfig { hud: false, ..OverlayConfig::default() }).draw(&mut img, &r).unwrap();
+            img
+        };
+        assert!(!is_yellow(px(&draw(None), at.x, at.y)));
+        let l = Lookahead { horizon_s: 0.3, scene: ahead, in_last_image: ahead, world: None, vouched: true };
+        let img = draw(Some(l));
+        assert!(is_yellow(px(&img, at.x, at.y)), "{:?}", px(&img, at.x, at.y));
     }
 
     /// With a ground plane, the HUD adds the world position ± the set's reach per axis and the
