@@ -715,7 +715,8 @@ fn lookahead_columns_hold_where_the_car_will_be() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let mut sc =
-        Scenario::new(SynthOptions { frames: 90, seed: 8, pan: PanBehaviour::Static, ..SynthOptions::default() }).unwrap();
+        Scenario::new(SynthOptions { frames: 90, seed: 8, pan: PanBehaviour::Static, ..SynthOptions::default() })
+            .unwrap();
     let fps = sc.opts.fps;
     sc.write_all(d, "clip.avi").unwrap();
     let ahead = 6;
