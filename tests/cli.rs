@@ -1,6 +1,6 @@
 //! CLI tests: exit codes, error text, and the files each command leaves.
 
-use crate::util::{count_frames, csv_rows, ellitrack, small_clip};
+use crate::util::{count_frames, csv_rows, ellitrack, small_clip, still_clip};
 use predicates::prelude::*;
 
 #[test]
@@ -646,13 +646,9 @@ fn vot_and_tlp_ground_truth_read_as_otb() {
 /// plane is refused naming the key.
 #[test]
 fn world_columns_on_the_ground_plane() {
-    use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let mut sc =
-        Scenario::new(SynthOptions { frames: 30, seed: 6, pan: PanBehaviour::Static, ..SynthOptions::default() })
-            .unwrap();
-    sc.write_all(d, "clip.avi").unwrap();
+    still_clip(d, 30, 6);
     std::fs::write(d.join("world.toml"), "[world]\nhomography = [0.05, 0, 2, 0, 0.05, -1, 0, 0, 1]\n").unwrap();
     let gt = std::fs::read_to_string(d.join("groundtruth_rect.txt")).unwrap();
     ellitrack()
@@ -711,14 +707,12 @@ fn world_columns_on_the_ground_plane() {
 /// later (ground truth, within 2 px) on at least 99% of the frames that vouch.
 #[test]
 fn lookahead_columns_hold_where_the_car_will_be() {
-    use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
+    use ellitrack::geometry::Ellipse2;
+    use ellitrack::track::TrackStatus;
+    use nalgebra::{Matrix2, Vector2};
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let mut sc =
-        Scenario::new(SynthOptions { frames: 90, seed: 8, pan: PanBehaviour::Static, ..SynthOptions::default() })
-            .unwrap();
-    let fps = sc.opts.fps;
-    sc.write_all(d, "clip.avi").unwrap();
+    let fps = still_clip(d, 90, 8).opts.fps;
     let ahead = 6;
     let horizon = ahead as f64 / fps;
     let cfg = format!("[output]\nlookahead_s = {horizon}\n[world]\nhomography = [1, 0, 0, 0, 1, 0, 0, 0, 1]\n");
@@ -742,7 +736,7 @@ fn lookahead_columns_hold_where_the_car_will_be() {
     let (mut checked, mut held) = (0, 0);
     for (k, row) in rows.iter().enumerate() {
         let v = |n: &str| row[col(n)].parse::<f64>().unwrap();
-        let vouches = ["init", "update", "coast", "outlier", "reset"].contains(&&row[2][..]);
+        let vouches = TrackStatus::parse(&row[2]).expect("a status").vouches();
         if row[col("est_x")].is_empty() {
             assert!(row[col("ahead_cx")].is_empty());
             continue;
@@ -752,12 +746,12 @@ fn lookahead_columns_hold_where_the_car_will_be() {
         assert!((v("ahead_cy") - (v("est_y") + v("est_vy") * horizon)).abs() < 0.2, "{row:?}");
         assert!(v("ahead_sxx").sqrt() >= reach && v("ahead_syy").sqrt() >= reach, "{row:?}");
         let Some(b) = boxes.get(k + ahead).filter(|_| vouches) else { continue };
-        let (dx, dy) = (b[0] + b[2] / 2.0 - v("ahead_cx"), b[1] + b[3] / 2.0 - v("ahead_cy"));
-        let (a, c, e) = (v("ahead_sxx"), v("ahead_sxy"), v("ahead_syy"));
-        let q = (e * dx * dx - 2.0 * c * dx * dy + a * dy * dy) / (a * e - c * c);
-        let outside = (dx * dx + dy * dy).sqrt() * (1.0 - 1.0 / q.max(1.0).sqrt());
+        let set = Ellipse2 {
+            centre: Vector2::new(v("ahead_cx"), v("ahead_cy")),
+            shape: Matrix2::new(v("ahead_sxx"), v("ahead_sxy"), v("ahead_sxy"), v("ahead_syy")),
+        };
         checked += 1;
-        held += (outside <= 2.0) as usize;
+        held += (set.radial_distance_outside(&Vector2::new(b[0] + b[2] / 2.0, b[1] + b[3] / 2.0)) <= 2.0) as usize;
     }
     assert!(checked >= 70, "{checked} rows checked");
     assert!(held as f64 >= 0.99 * checked as f64, "held {held} of {checked}");

@@ -15,16 +15,17 @@ struct Outcome {
     within_20px: usize,
 }
 
+/// A tracker at the defaults for `sc`, seeded with its first true box (the OTB protocol).
+fn tracker_for(sc: &Scenario, compare: bool) -> Tracker {
+    let first = sc.truth()[0];
+    let init_box = Some(BBox::new(first.box_x, first.box_y, first.box_w, first.box_h));
+    Tracker::new(Config::default(), TrackerOptions { fps: sc.opts.fps, init_box, compare }).unwrap()
+}
+
 fn drive(opts: SynthOptions) -> Outcome {
     let mut sc = Scenario::new(opts).unwrap();
     let truth = sc.truth().to_vec();
-    let first = truth[0];
-    let tracker_opts = TrackerOptions {
-        fps: sc.opts.fps,
-        init_box: Some(BBox::new(first.box_x, first.box_y, first.box_w, first.box_h)),
-        compare: true,
-    };
-    let mut tracker = Tracker::new(Config::default(), tracker_opts).unwrap();
+    let mut tracker = tracker_for(&sc, true);
     let mut frame = Frame::default();
     let mut out = Outcome { frames: 0, inside: 0, smaller_than_box: 0, within_20px: 0 };
     for (k, t) in truth.iter().enumerate() {
@@ -113,14 +114,8 @@ fn static_camera_is_the_identity_case() {
 fn each_frame_steps_by_its_own_timestamp() {
     let mut sc = Scenario::new(SynthOptions { frames: 120, seed: 3, ..SynthOptions::default() }).unwrap();
     let truth = sc.truth().to_vec();
-    let first = truth[0];
     let fps = sc.opts.fps;
-    let opts = TrackerOptions {
-        fps,
-        init_box: Some(BBox::new(first.box_x, first.box_y, first.box_w, first.box_h)),
-        compare: false,
-    };
-    let mut tracker = Tracker::new(Config::default(), opts).unwrap();
+    let mut tracker = tracker_for(&sc, false);
     let mut frame = Frame::default();
     let half = truth.len() / 2;
     let time = |k: usize| if k <= half { k as f64 / fps } else { (half + 2 * (k - half)) as f64 / fps };
@@ -158,14 +153,8 @@ fn the_lookahead_holds_where_the_car_will_be() {
     })
     .unwrap();
     let truth = sc.truth().to_vec();
-    let first = truth[0];
     let fps = sc.opts.fps;
-    let opts = TrackerOptions {
-        fps,
-        init_box: Some(BBox::new(first.box_x, first.box_y, first.box_w, first.box_h)),
-        compare: false,
-    };
-    let mut tracker = Tracker::new(Config::default(), opts).unwrap();
+    let mut tracker = tracker_for(&sc, false);
     assert!(tracker.lookahead(0.1).unwrap().is_none(), "nothing before the first frame");
     let ahead = 10;
     let horizon = ahead as f64 / fps;

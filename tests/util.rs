@@ -1,6 +1,6 @@
 //! Shared helpers for the integration tests.
 
-use ellitrack::synth::{Scenario, SynthOptions};
+use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
 use std::path::Path;
 
 /// The `ellitrack` binary built for this test run.
@@ -11,6 +11,14 @@ pub fn ellitrack() -> assert_cmd::Command {
 /// A short synthetic turntable clip written to `dir` (clip.avi, groundtruth_rect.txt, state.csv).
 pub fn small_clip(dir: &Path, frames: usize, seed: u64) -> Scenario {
     let mut sc = Scenario::new(SynthOptions { frames, seed, ..SynthOptions::default() }).expect("scenario");
+    sc.write_all(dir, "clip.avi").expect("clip written");
+    sc
+}
+
+/// As [`small_clip`], filmed by a camera that does not move (the scene is the image).
+pub fn still_clip(dir: &Path, frames: usize, seed: u64) -> Scenario {
+    let mut sc = Scenario::new(SynthOptions { frames, seed, pan: PanBehaviour::Static, ..SynthOptions::default() })
+        .expect("scenario");
     sc.write_all(dir, "clip.avi").expect("clip written");
     sc
 }

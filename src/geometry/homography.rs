@@ -27,22 +27,24 @@ impl Homography {
         (scale > 0.0 && (m / scale).determinant().abs() > 1e-12).then_some(Self { m })
     }
 
-    /// The image of `p`; `None` on the vanishing line, which the map sends to infinity.
-    pub fn apply(&self, p: &Vector2<f64>) -> Option<Vector2<f64>> {
+    /// `p`'s image and the homogeneous weight w it was divided by; `None` on the vanishing
+    /// line (w = 0), which the map sends to infinity.
+    fn project(&self, p: &Vector2<f64>) -> Option<(Vector2<f64>, f64)> {
         let q = self.m * Vector3::new(p.x, p.y, 1.0);
         let w = q.z;
-        (w.abs() > 1e-12 * q.xy().norm().max(1.0)).then(|| Vector2::new(q.x / w, q.y / w))
+        (w.abs() > 1e-12 * q.xy().norm().max(1.0)).then(|| (Vector2::new(q.x / w, q.y / w), w))
+    }
+
+    /// The image of `p`; `None` on the vanishing line, which the map sends to infinity.
+    pub fn apply(&self, p: &Vector2<f64>) -> Option<Vector2<f64>> {
+        self.project(p).map(|(q, _)| q)
     }
 
     /// The map's derivative at `p` (how a small step there, a velocity, maps); `None` on the
     /// vanishing line.
     pub fn jacobian(&self, p: &Vector2<f64>) -> Option<Matrix2<f64>> {
-        let q = self.m * Vector3::new(p.x, p.y, 1.0);
-        let w = q.z;
-        if w.abs() <= 1e-12 * q.xy().norm().max(1.0) {
-            return None;
-        }
-        let (u, v) = (q.x / w, q.y / w);
+        let (q, w) = self.project(p)?;
+        let (u, v) = (q.x, q.y);
         let m = &self.m;
         Some(Matrix2::new(
             (m[(0, 0)] - u * m[(2, 0)]) / w,
