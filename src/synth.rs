@@ -99,6 +99,21 @@ pub struct SynthOptions {
     pub post_width: f64,
     /// Relative change of the vehicle's size per second (approaching > 0, receding < 0).
     pub scale_rate: f64,
+    /// More vehicles on the road at once (for tracking several targets), drawn after the main
+    /// one (nearer the camera) with a blue body; the camera follows the main vehicle only.
+    pub others: Vec<OtherVehicle>,
+}
+
+/// A vehicle beside the main one ([`SynthOptions::others`]): a constant speed along the road, in
+/// a lane of its own, at the main vehicle's size and depth (the pan moves it alike).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct OtherVehicle {
+    /// Scene px ahead of the main vehicle's start along the road (negative: behind).
+    pub lead_px: f64,
+    /// Scene px below the main vehicle's path (negative: a farther lane, higher in the image).
+    pub lane_px: f64,
+    /// Speed along the road, scene px/s (negative: the other way).
+    pub speed_px_s: f64,
 }
 
 impl Default for SynthOptions {
@@ -122,6 +137,7 @@ impl Default for SynthOptions {
             parallax: 1.0,
             post_width: 0.12,
             scale_rate: 0.0,
+            others: Vec::new(),
         }
     }
 }
@@ -160,6 +176,8 @@ pub struct Scenario {
     post_top: f64,
     post_bottom: f64,
     truth: Vec<TruthRow>,
+    /// Each other vehicle's sprite, its alpha and its frames' truth.
+    others: Vec<(Mat, Vec<f32>, Vec<TruthRow>)>,
     pan_y: Vec<f64>,
     noise_rng: ChaCha8Rng,
     scratch: Mat,
@@ -203,6 +221,16 @@ impl Scenario {
             *x += origin;
         }
         let noise_rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x05ee_d0fa_015e);
+        // The others' sprites draw from their own generator: the main clip is the same with them.
+        let mut others_rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x0be5_1de0_0c4a);
+        let mut others = Vec::with_capacity(opts.others.len());
+        for o in &opts.others {
+            let body = Some(Scalar::new(200.0, 95.0, 40.0, 0.0));
+            let (sprite, alpha) =
+                render_vehicle_in(&mut others_rng, opts.vehicle_w, opts.vehicle_h, body).cv("synth: vehicle")?;
+            let rows = other_truth(&opts, o, &truth, &posts_scene_x, (post_top, post_bottom));
+            others.push((sprite, alpha, rows));
+        }
         Ok(Self {
             opts,
             panorama,
@@ -212,6 +240,7 @@ impl Scenario {
             post_top,
             post_bottom,
             truth,
+            others,
             pan_y,
             noise_rng,
             scratch: Mat::default(),
@@ -256,6 +285,12 @@ impl Scenario {
         &self.truth
     }
 
+    /// The frames' truth of other vehicle `j` ([`SynthOptions::others`]; its `occluded` share is
+    /// of the posts in front of it, `pan_px` the camera's as for the main vehicle).
+    pub fn other_truth(&self, j: usize) -> &[TruthRow] {
+        &self.others[j].2
+    }
+
     pub fn len(&self) -> usize {
         self.truth.len()
     }
@@ -275,6 +310,11 @@ impl Scenario {
         let t = self.truth[k];
         self.draw_background(k, &t, out)?;
         self.draw_vehicle(&t, out)?;
+        for j in 0..self.others.len() {
+            let (sprite, alpha, rows) = &self.others[j];
+            let (vw, vh) = (self.opts.vehicle_w, self.opts.vehicle_h);
+            draw_sprite(sprite, alpha, (vw, vh), &rows[k], &mut self.scratch, out)?;
+        }
         self.draw_posts(k, &t, out)?;
         self.expose(&t, out)
     }
@@ -296,35 +336,8 @@ impl Scenario {
 
     /// Vehicle: the sprite shifted and scaled to its sub-pixel box, then alpha-blended.
     fn draw_vehicle(&mut self, t: &TruthRow, out: &mut Mat) -> opencv::Result<()> {
-        let (vw, vh) = (self.opts.vehicle_w, self.opts.vehicle_h);
-        let sc = t.box_w / vw as f64;
-        let x0 = (t.box_x).floor();
-        let y0 = (t.box_y).floor();
-        let (fx, fy) = (t.box_x - x0, t.box_y - y0);
-        let patch = Size::new(t.box_w.ceil() as i32 + 2, t.box_h.ceil() as i32 + 2);
-        // Sprite pixel edges [0, vw] map onto [box_x, box_x + box_w] (pixel-centre convention).
-        let shift = Mat::from_slice_2d(&[[sc, 0.0, fx + 1.0 + 0.5 * sc - 0.5], [0.0, sc, fy + 1.0 + 0.5 * sc - 0.5]])?;
-        imgproc::warp_affine(
-            &self.sprite,
-            &mut self.scratch,
-            &shift,
-            patch,
-            imgproc::INTER_LINEAR,
-            core::BORDER_CONSTANT,
-            Scalar::default(),
-        )?;
-        let alpha = Mat::new_rows_cols_with_data(vh, vw, &self.sprite_alpha)?;
-        let mut alpha_shifted = Mat::default();
-        imgproc::warp_affine(
-            &alpha,
-            &mut alpha_shifted,
-            &shift,
-            patch,
-            imgproc::INTER_LINEAR,
-            core::BORDER_CONSTANT,
-            Scalar::default(),
-        )?;
-        blend(out, &self.scratch, &alpha_shifted, x0 as i32 - 1, y0 as i32 - 1)
+        let size = (self.opts.vehicle_w, self.opts.vehicle_h);
+        draw_sprite(&self.sprite, &self.sprite_alpha, size, t, &mut self.scratch, out)
     }
 
     /// Lamp posts (pole, head and lamp) in front of the road, shifted by the parallax.
@@ -416,6 +429,14 @@ impl Scenario {
             writeln!(gt, "{:.2},{:.2},{:.2},{:.2}", t.box_x, t.box_y, t.box_w, t.box_h)?;
         }
         gt.commit()?;
+        for (j, (_, _, rows)) in self.others.iter().enumerate() {
+            let path = dir.join(format!("groundtruth_rect.vehicle{}.txt", j + 2));
+            let mut gt = crate::io::output::AtomicFile::create(&path)?;
+            for t in rows {
+                writeln!(gt, "{:.2},{:.2},{:.2},{:.2}", t.box_x, t.box_y, t.box_w, t.box_h)?;
+            }
+            gt.commit()?;
+        }
 
         let state_path = dir.join("state.csv");
         let mut st = crate::io::output::AtomicFile::create(&state_path)?;
@@ -695,6 +716,87 @@ fn truth_rows(
     truth
 }
 
+/// A vehicle sprite (`size` px, float `alpha`) shifted and scaled to `t`'s sub-pixel box, then
+/// alpha-blended onto `out` (`scratch` holds the resampled sprite).
+fn draw_sprite(
+    sprite: &Mat,
+    alpha: &[f32],
+    (vw, vh): (i32, i32),
+    t: &TruthRow,
+    scratch: &mut Mat,
+    out: &mut Mat,
+) -> opencv::Result<()> {
+    let sc = t.box_w / vw as f64;
+
+    let x0 = (t.box_x).floor();
+    let y0 = (t.box_y).floor();
+    let (fx, fy) = (t.box_x - x0, t.box_y - y0);
+    let patch = Size::new(t.box_w.ceil() as i32 + 2, t.box_h.ceil() as i32 + 2);
+    // Sprite pixel edges [0, vw] map onto [box_x, box_x + box_w] (pixel-centre convention).
+    let shift = Mat::from_slice_2d(&[[sc, 0.0, fx + 1.0 + 0.5 * sc - 0.5], [0.0, sc, fy + 1.0 + 0.5 * sc - 0.5]])?;
+    imgproc::warp_affine(
+        sprite,
+        scratch,
+        &shift,
+        patch,
+        imgproc::INTER_LINEAR,
+        core::BORDER_CONSTANT,
+        Scalar::default(),
+    )?;
+    let alpha = Mat::new_rows_cols_with_data(vh, vw, alpha)?;
+    let mut alpha_shifted = Mat::default();
+    imgproc::warp_affine(
+        &alpha,
+        &mut alpha_shifted,
+        &shift,
+        patch,
+        imgproc::INTER_LINEAR,
+        core::BORDER_CONSTANT,
+        Scalar::default(),
+    )?;
+    blend(out, scratch, &alpha_shifted, x0 as i32 - 1, y0 as i32 - 1)
+}
+
+/// Other vehicle `o`'s truth, frame by frame: its scene position moved on at its speed from the
+/// main vehicle's start, seen through the camera as the main vehicle is (`main`'s image-minus-
+/// scene offset and pan rate), at the main vehicle's size; `posts` in panorama px.
+fn other_truth(
+    opts: &SynthOptions,
+    o: &OtherVehicle,
+    main: &[TruthRow],
+    posts: &[f64],
+    (post_top, post_bottom): (f64, f64),
+) -> Vec<TruthRow> {
+    let start = main[0];
+    let w = opts.width as f64;
+    main.iter()
+        .map(|t| {
+            let (sx, sy) = (start.scene_x + o.lead_px + o.speed_px_s * t.time_s, start.scene_y + o.lane_px);
+            let (cx, cy) = (sx + (t.cx - t.scene_x), sy + (t.cy - t.scene_y));
+            let pan_rate = t.scene_vx - t.vx;
+            let mut occluded =
+                Scenario::occlusion_share(posts, t.pan_px, opts.parallax, opts.post_width, w, cx, t.box_w);
+            if cy - t.box_h / 2.0 > post_bottom || cy + t.box_h / 2.0 < post_top {
+                occluded = 0.0;
+            }
+            TruthRow {
+                cx,
+                cy,
+                vx: o.speed_px_s - pan_rate,
+                vy: t.vy - t.scene_vy,
+                scene_x: sx,
+                scene_y: sy,
+                scene_vx: o.speed_px_s,
+                scene_vy: 0.0,
+                occluded,
+                box_x: cx - t.box_w / 2.0,
+                box_y: cy - t.box_h / 2.0,
+                ..*t
+            }
+        })
+        .collect()
+}
+
 /// Alpha-blends the BGR `patch` (float `alpha`, 0…1) onto `out` with the patch's top-left at
 /// (`x0`, `y0`), clipped to the frame.
 fn blend(out: &mut Mat, patch: &Mat, alpha: &Mat, x0: i32, y0: i32) -> opencv::Result<()> {
@@ -894,9 +996,16 @@ fn add_texture(rng: &mut ChaCha8Rng, mut pano: Mat) -> opencv::Result<Mat> {
 /// A car seen from the side, yellow like the paper's target: BGR sprite and alpha (0…1).
 /// The body colour is the only random draw.
 fn render_vehicle(rng: &mut ChaCha8Rng, w: i32, h: i32) -> opencv::Result<(Mat, Vec<f32>)> {
+    render_vehicle_in(rng, w, h, None)
+}
+
+/// [`render_vehicle`] with the body in `body` (BGR) instead of a random yellow.
+fn render_vehicle_in(rng: &mut ChaCha8Rng, w: i32, h: i32, body: Option<Scalar>) -> opencv::Result<(Mat, Vec<f32>)> {
     let mut img = Mat::new_rows_cols_with_default(h, w, CV_8UC3, Scalar::new(0.0, 0.0, 0.0, 0.0))?;
     let mut mask = Mat::new_rows_cols_with_default(h, w, CV_8UC1, Scalar::all(0.0))?;
-    let body = Scalar::new(rng.gen_range(20.0..50.0), rng.gen_range(190.0..220.0), rng.gen_range(225.0..250.0), 0.0);
+    let body = body.unwrap_or_else(|| {
+        Scalar::new(rng.gen_range(20.0..50.0), rng.gen_range(190.0..220.0), rng.gen_range(225.0..250.0), 0.0)
+    });
     let wheel_r = (h as f64 * 0.22).max(2.0) as i32;
     let body_top = (h as f64 * 0.38) as i32;
     draw_car_body(&mut img, &mut mask, body, body_top, h - wheel_r)?;

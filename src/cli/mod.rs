@@ -2,7 +2,7 @@
 //! stay out of the library. Names of commands, flags and CSV columns are a contract: extend
 //! them, never rename them.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
 
@@ -214,6 +214,11 @@ pub struct SynthArgs {
     /// Relative change of the vehicle's size per second (0.1 = grows 10%/s as it approaches).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub scale_rate: f64,
+    /// Another vehicle on the road at once (blue), LEAD,LANE,SPEED: scene px ahead of the main
+    /// vehicle's start, px below its path (negative: a farther lane), px/s along the road.
+    /// Repeat for more; each one's ground truth goes to groundtruth_rect.vehicleN.txt (N = 2, 3, …).
+    #[arg(long = "other", value_name = "LEAD,LANE,SPEED", allow_hyphen_values = true)]
+    pub others: Vec<String>,
     /// File name of the clip inside OUTDIR; the extension picks the codec.
     #[arg(long, default_value = "clip.avi", value_name = "NAME")]
     pub clip_name: String,
@@ -402,6 +407,22 @@ fn parse_size(s: &str) -> Result<(i32, i32)> {
     ))
 }
 
+/// `--other LEAD,LANE,SPEED`.
+fn parse_other(s: &str) -> Result<ellitrack::synth::OtherVehicle> {
+    let v: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [lead, lane, speed] = v[..] else { bail!("--other: expected LEAD,LANE,SPEED, got {s:?}") };
+    let num = |name: &str, x: &str| -> Result<f64> {
+        let v: f64 = x.parse().with_context(|| format!("--other: bad {name} {x:?}"))?;
+        ensure!(v.is_finite(), "--other: {name} must be finite, got {x:?}");
+        Ok(v)
+    };
+    Ok(ellitrack::synth::OtherVehicle {
+        lead_px: num("lead", lead)?,
+        lane_px: num("lane", lane)?,
+        speed_px_s: num("speed", speed)?,
+    })
+}
+
 fn synth(a: SynthArgs, interrupt: &AtomicBool) -> Result<()> {
     let (vw, vh) = parse_size(&a.vehicle_size)?;
     let opts = SynthOptions {
@@ -423,6 +444,7 @@ fn synth(a: SynthArgs, interrupt: &AtomicBool) -> Result<()> {
         parallax: a.parallax,
         post_width: a.post_width,
         scale_rate: a.scale_rate,
+        others: a.others.iter().map(|o| parse_other(o)).collect::<Result<_>>()?,
     };
     let mut sc = Scenario::new(opts)?;
     let out = sc.frames_out_of_view();
@@ -441,6 +463,18 @@ fn synth(a: SynthArgs, interrupt: &AtomicBool) -> Result<()> {
         first.box_w,
         first.box_h
     );
+    for j in 0..sc.opts.others.len() {
+        let t = sc.other_truth(j)[0];
+        eprintln!(
+            "vehicle {}: groundtruth_rect.vehicle{}.txt; first box {:.2},{:.2},{:.2},{:.2}",
+            j + 2,
+            j + 2,
+            t.box_x,
+            t.box_y,
+            t.box_w,
+            t.box_h
+        );
+    }
     Ok(())
 }
 
