@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 /// Each module and the modules it may use. Folders are one module each (`vision`, `io`,
 /// `filter`, `geometry`), except `track`, whose pure parts are layers of their own below the
-/// tracker in `track/mod.rs`.
+/// tracker in `track/mod.rs` (with `track/multi.rs`, several trackers on one camera motion).
 const ALLOWED: &[(&str, &[&str])] = &[
     ("geometry", &[]),
     ("filter", &["geometry"]),
@@ -54,7 +54,8 @@ fn module_of(rel: &str) -> Option<String> {
     match parts.as_slice() {
         ["lib"] | ["main"] => None,
         ["cli", ..] => None,
-        ["track", "mod"] => Some("track".into()),
+        // The tracker layer: one tracker, and several on one camera motion.
+        ["track", "mod" | "multi"] => Some("track".into()),
         ["track", sub] => Some(format!("track::{sub}")),
         [one] => Some((*one).to_string()),
         [folder, ..] => Some((*folder).to_string()),

@@ -35,7 +35,7 @@ fn contract(det: &mut dyn Detector, opts: SynthOptions, gated: bool, rule: Pick,
         sc.render(k, &mut img).unwrap();
         imgproc::cvt_color(&img, &mut grey, imgproc::COLOR_BGR2GRAY, 0).unwrap();
         let true_box = BBox::new(t.box_x, t.box_y, t.box_w, t.box_h);
-        let step = ego.update(&grey, Some(&true_box)).unwrap();
+        let step = ego.update(&grey, std::slice::from_ref(&true_box)).unwrap();
         let input = DetectInput { bgr: &img, grey: &grey, image_from_prev: step.image_from_prev, roll_from_prev: 0.0 };
         let centre = Vector2::new(t.cx, t.cy);
         if k == 0 {

@@ -27,7 +27,7 @@ fn pan_is_recovered_frame_to_frame_and_accumulated() {
         sc.render(k, &mut img).unwrap();
         imgproc::cvt_color(&img, &mut grey, imgproc::COLOR_BGR2GRAY, 0).unwrap();
         let target = BBox::new(t.box_x, t.box_y, t.box_w, t.box_h);
-        let step = ego.update(&grey, Some(&target)).unwrap();
+        let step = ego.update(&grey, std::slice::from_ref(&target)).unwrap();
         if k == 0 {
             continue;
         }

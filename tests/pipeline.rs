@@ -5,7 +5,7 @@ use ellitrack::config::Config;
 use ellitrack::geometry::BBox;
 use ellitrack::io::video::Frame;
 use ellitrack::synth::{PanBehaviour, Scenario, SynthOptions};
-use ellitrack::track::{TrackStatus, Tracker, TrackerOptions};
+use ellitrack::track::{MultiTracker, TrackStatus, Tracker, TrackerOptions};
 use nalgebra::Vector2;
 
 struct Outcome {
@@ -181,4 +181,79 @@ fn the_lookahead_holds_where_the_car_will_be() {
     }
     assert!(checked >= 120, "{checked} look-aheads checked");
     assert!(held as f64 >= 0.99 * checked as f64, "held {held} of {checked}");
+}
+
+fn seed_box(t: &ellitrack::synth::TruthRow) -> BBox {
+    BBox::new(t.box_x, t.box_y, t.box_w, t.box_h)
+}
+
+/// One target on the shared camera is the single tracker, frame for frame, value for value
+/// (the camera measured once for all, with the one box kept out, is the tracker's own).
+#[test]
+fn a_multi_tracker_of_one_target_is_the_tracker() {
+    let opts = SynthOptions { seed: 8, frames: 90, pan: PanBehaviour::Lag, ..SynthOptions::default() };
+    let mut sc = Scenario::new(opts).unwrap();
+    let truth = sc.truth().to_vec();
+    let topts = TrackerOptions { fps: sc.opts.fps, init_box: None, compare: true };
+    let mut multi = MultiTracker::new(Config::default(), topts, &[seed_box(&truth[0])]).unwrap();
+    let mut single = tracker_for(&sc, true);
+    let mut frame = Frame::default();
+    for (k, t) in truth.iter().enumerate() {
+        sc.render(k, &mut frame.image).unwrap();
+        frame.index = k;
+        frame.time_s = t.time_s;
+        let one = single.process(&frame).unwrap();
+        let all = multi.process(&frame).unwrap();
+        assert_eq!(all.len(), 1);
+        assert_eq!(all[0], one, "frame {k}");
+    }
+    assert!(MultiTracker::new(Config::default(), TrackerOptions { fps: 25.0, ..Default::default() }, &[]).is_err());
+}
+
+/// Two cars at once, the camera following the first: each target's set holds its own car's
+/// true centre (within 2 px) on at least 99% of the frames it vouches for, it vouches on most
+/// frames, and it does not hold the other car's centre (no swap, though both are in view and
+/// the camera's motion is measured around both).
+#[test]
+fn two_vehicles_at_once_each_set_holds_its_own() {
+    use ellitrack::synth::OtherVehicle;
+    let opts = SynthOptions {
+        seed: 14,
+        frames: 200,
+        pan: PanBehaviour::Lag,
+        others: vec![OtherVehicle { lead_px: 150.0, lane_px: -30.0, speed_px_s: 75.0 }],
+        ..SynthOptions::default()
+    };
+    let mut sc = Scenario::new(opts).unwrap();
+    let truths = [sc.truth().to_vec(), sc.other_truth(0).to_vec()];
+    let n = truths[0].len();
+    assert!(
+        truths[1].iter().all(|t| t.box_x > 0.0 && t.box_x + t.box_w < sc.opts.width as f64),
+        "the second car stays in view"
+    );
+    let seeds = [seed_box(&truths[0][0]), seed_box(&truths[1][0])];
+    let topts = TrackerOptions { fps: sc.opts.fps, init_box: None, compare: false };
+    let mut multi = MultiTracker::new(Config::default(), topts, &seeds).unwrap();
+    let mut frame = Frame::default();
+    let (mut vouched, mut held, mut swapped) = ([0usize; 2], [0usize; 2], [0usize; 2]);
+    for (k, pair) in truths[0].iter().zip(&truths[1]).enumerate() {
+        sc.render(k, &mut frame.image).unwrap();
+        frame.index = k;
+        frame.time_s = pair.0.time_s;
+        let results = multi.process(&frame).unwrap();
+        assert_eq!(results.len(), 2);
+        let centres = [Vector2::new(pair.0.cx, pair.0.cy), Vector2::new(pair.1.cx, pair.1.cy)];
+        for (i, r) in results.iter().enumerate() {
+            let Some(e) = r.estimate.as_ref().filter(|_| r.status.vouches()) else { continue };
+            let (own, other) = (centres[i], centres[1 - i]);
+            vouched[i] += 1;
+            held[i] += (e.ellipse_in_image.radial_distance_outside(&own) <= 2.0) as usize;
+            swapped[i] += (e.ellipse_in_image.radial_distance_outside(&other) <= 2.0) as usize;
+        }
+    }
+    for i in 0..2 {
+        assert!(vouched[i] as f64 >= 0.8 * n as f64, "target {}: vouched on {} of {n}", i + 1, vouched[i]);
+        assert!(held[i] as f64 >= 0.99 * vouched[i] as f64, "target {}: held {} of {}", i + 1, held[i], vouched[i]);
+        assert_eq!(swapped[i], 0, "target {}: held the other car", i + 1);
+    }
 }

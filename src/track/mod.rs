@@ -9,6 +9,7 @@
 //! ```
 
 pub mod lifecycle;
+pub mod multi;
 pub mod premise;
 pub mod result;
 
@@ -21,6 +22,7 @@ use crate::vision::egomotion::EgoMotion;
 use crate::vision::memory::Memory;
 use crate::vision::moving::MotionCheck;
 use lifecycle::{restarts_clear_of_edge, FrontEnd, Lifecycle, Step, View};
+pub use multi::MultiTracker;
 use nalgebra::Vector2;
 use opencv::core::Mat;
 use opencv::imgproc;
@@ -72,6 +74,15 @@ pub struct Tracker {
     world: Option<Homography>,
     /// The last frame's camera motion into the scene and status (for [`Self::lookahead`]).
     last_frame: Option<(Affine2, TrackStatus)>,
+}
+
+/// `frame`'s grey image into `grey`; an error naming the frame unless it is 8-bit BGR.
+pub(crate) fn to_grey(frame: &Frame, grey: &mut Mat) -> Result<()> {
+    let img = &frame.image;
+    if img.empty() || img.typ() != opencv::core::CV_8UC3 {
+        return Err(Error::input(format!("frame {}", frame.index + 1), "expected a non-empty 8-bit BGR image"));
+    }
+    imgproc::cvt_color(img, grey, imgproc::COLOR_BGR2GRAY, 0).cv("converting to grey")
 }
 
 /// A blob must stay within this share of its short side (at least 4 px) between frames to
@@ -142,15 +153,29 @@ impl Tracker {
 
     /// Processes one frame.
     pub fn process(&mut self, frame: &Frame) -> Result<FrameResult> {
-        let img = &frame.image;
-        if img.empty() || img.typ() != opencv::core::CV_8UC3 {
-            return Err(Error::input(format!("frame {}", frame.index + 1), "expected a non-empty 8-bit BGR image"));
-        }
-        let (fw, fh) = (img.cols(), img.rows());
-        imgproc::cvt_color(img, &mut self.grey, imgproc::COLOR_BGR2GRAY, 0).cv("converting to grey")?;
-
+        to_grey(frame, &mut self.grey)?;
         // Camera motion, leaving out where the target is expected.
-        let camera: CameraMotion = self.ego.update(&self.grey, self.last_box.as_ref())?;
+        let camera: CameraMotion = self.ego.update(&self.grey, self.last_box.as_slice())?;
+        self.process_moved(frame, camera)
+    }
+
+    /// The box kept out of the camera-motion estimate: the last estimate's (kept through a
+    /// loss: the camera usually still points at the target).
+    pub fn kept_out(&self) -> Option<BBox> {
+        self.last_box
+    }
+
+    /// Processes one frame whose grey image is `grey` and whose camera motion was measured
+    /// elsewhere (several targets share one measurement, each kept out of it).
+    pub(crate) fn process_shared(&mut self, frame: &Frame, grey: &Mat, camera: CameraMotion) -> Result<FrameResult> {
+        grey.copy_to(&mut self.grey).cv("copying the grey frame")?;
+        self.process_moved(frame, camera)
+    }
+
+    /// The rest of [`Self::process`], with `self.grey` this frame's and its camera motion.
+    fn process_moved(&mut self, frame: &Frame, camera: CameraMotion) -> Result<FrameResult> {
+        let img = &frame.image;
+        let (fw, fh) = (img.cols(), img.rows());
         let view = View::new(camera.scene_from_image, fw as f64, fh as f64)
             .with_camera_measured(camera.stage.measured())
             .with_camera_bound(camera.bound_px);

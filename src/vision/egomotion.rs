@@ -105,9 +105,11 @@ impl EgoMotion {
     }
 
     /// Measures the motion from the previous frame to `grey` (a continuous 8-bit grey frame, as
-    /// `cvt_color` makes it), leaving out `exclude` (image px of this frame). The first frame
-    /// gives the identity.
-    pub fn update(&mut self, grey: &Mat, exclude: Option<&BBox>) -> Result<CameraMotion> {
+    /// `cvt_color` makes it), leaving out the targets `exclude` (image px of this frame; none,
+    /// one, or several vehicles tracked at once). The first frame gives the identity. With
+    /// targets, the background patches nearest to one are used first, and the motion's bound
+    /// (`bound_px`) is the largest at any of them, so it holds at each.
+    pub fn update(&mut self, grey: &Mat, exclude: &[BBox]) -> Result<CameraMotion> {
         if !self.cfg.enabled {
             return Ok(CameraMotion::identity());
         }
@@ -169,11 +171,8 @@ impl EgoMotion {
 
     /// Coarse stage: phase correlation of the shrunk frames, in full-resolution px, and whether
     /// its peak was strong enough to trust; the previous shift when it was not.
-    fn coarse_shift(&mut self, small: &Shrunk, exclude: Option<&BBox>) -> Result<((f64, f64), bool)> {
-        let holed = match exclude {
-            Some(b) => self.punch_hole(b, small)?,
-            None => false,
-        };
+    fn coarse_shift(&mut self, small: &Shrunk, exclude: &[BBox]) -> Result<((f64, f64), bool)> {
+        let holed = !exclude.is_empty() && self.punch_holes(exclude, small)?;
         let window = if holed { &self.window } else { &self.hann };
         // Both frames weighted by this frame's window (the hole where the target is now).
         // OpenCV 4.6's cv::phaseCorrelate, used before, weighted its inputs in place when the
@@ -195,17 +194,23 @@ impl EgoMotion {
         Ok(if coarse_ok { ((sx / small.sx, sy / small.sy), true) } else { (self.last_shift, false) })
     }
 
-    /// Correlation window: Hann × (1 − smooth hole over the target `b` and its margin), into
-    /// `window`. False (use the plain Hann window) when the hole would be empty.
-    fn punch_hole(&mut self, b: &BBox, small: &Shrunk) -> Result<bool> {
+    /// Correlation window: Hann × (1 − smooth hole over each target and its margin), into
+    /// `window`. False (use the plain Hann window) when every hole would be empty.
+    fn punch_holes(&mut self, targets: &[BBox], small: &Shrunk) -> Result<bool> {
         let (sw, sh) = (small.size.width, small.size.height);
         let (sx, sy) = (small.sx, small.sy);
         let m = self.cfg.target_margin_px;
-        let x0 = ((b.x - m) * sx).floor().max(0.0) as i32;
-        let y0 = ((b.y - m) * sy).floor().max(0.0) as i32;
-        let x1 = ((b.x + b.w + m) * sx).ceil().min(sw as f64) as i32;
-        let y1 = ((b.y + b.h + m) * sy).ceil().min(sh as f64) as i32;
-        if !(x1 > x0 && y1 > y0) {
+        let holes: Vec<Rect> = targets
+            .iter()
+            .filter_map(|b| {
+                let x0 = ((b.x - m) * sx).floor().max(0.0) as i32;
+                let y0 = ((b.y - m) * sy).floor().max(0.0) as i32;
+                let x1 = ((b.x + b.w + m) * sx).ceil().min(sw as f64) as i32;
+                let y1 = ((b.y + b.h + m) * sy).ceil().min(sh as f64) as i32;
+                (x1 > x0 && y1 > y0).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
+            })
+            .collect();
+        if holes.is_empty() {
             return Ok(false);
         }
         // reuse the mask buffer: refill it rather than allocate one per frame
@@ -214,10 +219,12 @@ impl EgoMotion {
         } else {
             self.hole.set_to(&Scalar::all(1.0), &core::no_array()).cv("ego-motion: mask")?;
         }
-        Mat::roi_mut(&mut self.hole, Rect::new(x0, y0, x1 - x0, y1 - y0))
-            .cv("ego-motion: hole")?
-            .set_to(&Scalar::all(0.0), &core::no_array())
-            .cv("ego-motion: hole")?;
+        for r in holes {
+            Mat::roi_mut(&mut self.hole, r)
+                .cv("ego-motion: hole")?
+                .set_to(&Scalar::all(0.0), &core::no_array())
+                .cv("ego-motion: hole")?;
+        }
         imgproc::blur(
             &self.hole,
             &mut self.hole_blurred,
@@ -234,7 +241,7 @@ impl EgoMotion {
     /// within `refine_radius_px` of `coarse`, the roll their shifts show ([`roll`]), and the
     /// bound on the shift's error at the target they show ([`motion_bound`]). `None` when fewer
     /// than three patches are found.
-    fn refine(&mut self, grey: &Mat, coarse: (f64, f64), exclude: Option<&BBox>, radius: f64) -> Result<Option<Fine>> {
+    fn refine(&mut self, grey: &Mat, coarse: (f64, f64), exclude: &[BBox], radius: f64) -> Result<Option<Fine>> {
         let n_patches = self.cfg.refine_patches as usize;
         if n_patches == 0 || self.prev_full.empty() {
             return Ok(None);
@@ -269,11 +276,12 @@ impl EgoMotion {
         }
         let sim = Similarity::fit(&moved);
         let shift = (median(&mut shifts_x), median(&mut shifts_y));
-        let bound_px = match exclude {
-            Some(b) if self.cfg.bound_sigmas > 0.0 => {
-                motion_bound(sim.as_ref(), shift, b.centre(), &shifts_x, &shifts_y, self.cfg.bound_sigmas)
-            }
-            _ => 0.0,
+        let bound_px = if self.cfg.bound_sigmas > 0.0 {
+            let at =
+                |b: &BBox| motion_bound(sim.as_ref(), shift, b.centre(), &shifts_x, &shifts_y, self.cfg.bound_sigmas);
+            exclude.iter().map(at).fold(0.0, f64::max)
+        } else {
+            0.0
         };
         Ok(Some(Fine { shift, roll_rad: roll(sim.as_ref()), bound_px }))
     }
@@ -285,7 +293,7 @@ impl EgoMotion {
         g: &PatchGrid,
         (w, h): (i32, i32),
         coarse: (f64, f64),
-        exclude: Option<&BBox>,
+        exclude: &[BBox],
     ) -> Result<Vec<(f64, Rect)>> {
         let (p, r, (cx, cy)) = (g.p, g.r, g.c);
         let margin = self.cfg.target_margin_px;
@@ -296,7 +304,7 @@ impl EgoMotion {
             let mut x = r + cx.abs() + 1;
             while x + p + r + cx.abs() + 1 < w {
                 let rect = Rect::new(x, y, p, p);
-                if exclude.is_none_or(|b| off_target(b, margin, &rect, coarse)) {
+                if exclude.iter().all(|b| off_target(b, margin, &rect, coarse)) {
                     cands.push((patch_stddev(&self.prev_full, rect)?, rect));
                 }
                 x += step;
@@ -412,22 +420,26 @@ fn off_target(b: &BBox, margin: f64, rect: &Rect, coarse: (f64, f64)) -> bool {
     px1 < x0 - coarse.0.abs() || px0 > x1 + coarse.0.abs() || py1 < y0 - coarse.1.abs() || py0 > y1 + coarse.1.abs()
 }
 
-/// Textured patches only; with a target, the nearest ones first, since what the filter needs
-/// is the camera's motion where the target is (under a perspective pan the image motion varies
+/// Textured patches only; with targets, the nearest to one first, since what the filter needs
+/// is the camera's motion where the targets are (under a perspective pan the image motion varies
 /// across the frame); without one, the most textured first.
-fn rank_candidates(cands: &mut Vec<(f64, Rect)>, exclude: Option<&BBox>) {
+fn rank_candidates(cands: &mut Vec<(f64, Rect)>, exclude: &[BBox]) {
     cands.retain(|c| c.0 >= MIN_PATCH_STDDEV);
-    match exclude {
-        Some(b) => {
-            let (tx, ty) = b.centre();
-            let d = |r: &Rect| {
-                let (px, py) = (r.x as f64 + r.width as f64 / 2.0, r.y as f64 + r.height as f64 / 2.0);
-                (px - tx).powi(2) + (py - ty).powi(2)
-            };
-            cands.sort_by(|a, b| d(&a.1).total_cmp(&d(&b.1)));
-        }
-        None => cands.sort_by(|a, b| b.0.total_cmp(&a.0)),
+    if exclude.is_empty() {
+        cands.sort_by(|a, b| b.0.total_cmp(&a.0));
+        return;
     }
+    let d = |r: &Rect| {
+        let (px, py) = (r.x as f64 + r.width as f64 / 2.0, r.y as f64 + r.height as f64 / 2.0);
+        exclude
+            .iter()
+            .map(|b| {
+                let (tx, ty) = b.centre();
+                (px - tx).powi(2) + (py - ty).powi(2)
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    cands.sort_by(|a, b| d(&a.1).total_cmp(&d(&b.1)));
 }
 
 /// The image's roll (radians, from +x towards +y) shown by the similarity fitted to the patches
@@ -620,8 +632,11 @@ mod tests {
             (0..=5).map(|k| noisy(&turned(&scene, 0.25 * k as f64, (160.0, 120.0), (0.0, 0.0)))).collect();
         let rolls = |cfg: EgoMotionConfig| -> Vec<f64> {
             let mut ego = EgoMotion::new(cfg);
-            ego.update(&views[0], Some(&target)).unwrap();
-            views[1..].iter().map(|v| ego.update(v, Some(&target)).unwrap().roll_rad.to_degrees()).collect()
+            ego.update(&views[0], std::slice::from_ref(&target)).unwrap();
+            views[1..]
+                .iter()
+                .map(|v| ego.update(v, std::slice::from_ref(&target)).unwrap().roll_rad.to_degrees())
+                .collect()
         };
         let wide = rolls(EgoMotionConfig::default());
         assert!(wide.iter().all(|r| (r - 0.25).abs() < 0.25 * 0.25), "default: {wide:?} for 0.25° a frame");
@@ -659,7 +674,7 @@ mod tests {
         let target = BBox::from_centre(200.0, 110.0, 30.0, 20.0);
         let measure = |cfg: EgoMotionConfig, frames: &[&Mat]| -> Vec<CameraMotion> {
             let mut ego = EgoMotion::new(cfg);
-            frames.iter().map(|f| ego.update(f, Some(&target)).unwrap()).collect()
+            frames.iter().map(|f| ego.update(f, std::slice::from_ref(&target)).unwrap()).collect()
         };
         let shift = |m: &CameraMotion| m.image_from_prev.apply(&nalgebra::Vector2::zeros());
         let fine = measure(EgoMotionConfig::default(), &[&a, &b]);
@@ -692,8 +707,8 @@ mod tests {
         for (deg, shift) in [(0.8, (2.0, -1.0)), (-0.6, (0.0, 1.5)), (0.0, (3.0, 2.0))] {
             let b = turned(&a, deg, (160.0, 120.0), shift);
             let mut ego = EgoMotion::new(EgoMotionConfig::default());
-            ego.update(&a, Some(&target)).unwrap();
-            let m = ego.update(&b, Some(&target)).unwrap();
+            ego.update(&a, std::slice::from_ref(&target)).unwrap();
+            let m = ego.update(&b, std::slice::from_ref(&target)).unwrap();
             let got = m.roll_rad.to_degrees();
             if deg == 0.0 {
                 assert_eq!(got, 0.0, "a shifted view");
@@ -715,8 +730,8 @@ mod tests {
         let target = BBox::from_centre(290.0, 212.0, 24.0, 16.0);
         let measure = |b: &Mat| {
             let mut ego = EgoMotion::new(EgoMotionConfig::default());
-            ego.update(&a, Some(&target)).unwrap();
-            ego.update(b, Some(&target)).unwrap()
+            ego.update(&a, std::slice::from_ref(&target)).unwrap();
+            ego.update(b, std::slice::from_ref(&target)).unwrap()
         };
         let (deg, c, t) = (1.0f64, (0.0, 0.0), (1.0, -1.0));
         let m = measure(&turned(&a, deg, c, t));
@@ -736,8 +751,8 @@ mod tests {
         assert!(shifted.bound_px < 0.25, "a shift: {} px", shifted.bound_px);
         let off = EgoMotion::new(EgoMotionConfig { bound_sigmas: 0.0, ..EgoMotionConfig::default() });
         let mut off = off;
-        off.update(&a, Some(&target)).unwrap();
-        assert_eq!(off.update(&turned(&a, deg, c, t), Some(&target)).unwrap().bound_px, 0.0, "off");
+        off.update(&a, std::slice::from_ref(&target)).unwrap();
+        assert_eq!(off.update(&turned(&a, deg, c, t), std::slice::from_ref(&target)).unwrap().bound_px, 0.0, "off");
     }
 
     /// The bound by hand. Eight patches on a ring of radius 10 about (100, 100), all moved by
