@@ -8,7 +8,7 @@ use crate::eval::{Metrics, MetricsAcc};
 use crate::geometry::{BBox, MotionStage};
 use crate::io::sinks::{CsvColumns, CsvSink, JsonSummarySink, MotSink, ResultSink};
 use crate::io::video::{Frame, FrameSink, FrameSource, PngDirSink, VideoSink};
-use crate::track::{Tracker, TrackerOptions};
+use crate::track::{FrameResult, MultiTracker, Tracker, TrackerOptions};
 use crate::vision::overlay::Overlay;
 use opencv::core::{Mat, Size};
 use opencv::prelude::*;
@@ -29,6 +29,10 @@ pub struct RunOptions {
     pub summary_json: Option<PathBuf>,
     pub mot: Option<PathBuf>,
     pub init_box: Option<BBox>,
+    /// More vehicles tracked at once (`--init-box` again): their seed boxes. Vehicle N's results
+    /// go to the CSV and the JSON summary with `.targetN` before the extension ([`target_path`]),
+    /// and into the one MOT file with id N.
+    pub more_boxes: Vec<BBox>,
     pub fps: Option<f64>,
     pub compare: bool,
     /// Show a progress bar (only when stderr is a terminal).
@@ -55,6 +59,10 @@ pub struct RunSummary {
     pub fps_processing: f64,
     pub elapsed_s: f64,
     pub statuses: BTreeMap<String, usize>,
+    /// Several vehicles tracked at once: the statuses of vehicles 2, 3, … (each one's own
+    /// summary has its own `statuses`); absent with one.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub more_statuses: Vec<BTreeMap<String, usize>>,
     /// Frames per premise outcome of the chosen detection (`verified`, or each check it failed;
     /// as `--csv-extra`'s `premise` column), over all frames.
     pub premise: BTreeMap<String, usize>,
@@ -160,6 +168,31 @@ pub struct Job {
     pub progress: bool,
     /// Counts every frame tracked, as it is.
     pub frames_done: Option<Arc<AtomicUsize>>,
+    /// More vehicles tracked at once beside the first (`init_box`, which they need).
+    pub more: Vec<MoreTarget>,
+}
+
+/// Another vehicle of a [`Job`], tracked beside the first on the same camera motion.
+pub struct MoreTarget {
+    /// Its box in the first frame.
+    pub init_box: BBox,
+    /// Its per-frame results (finished with a summary of its own statuses, without metrics).
+    pub results: Vec<Box<dyn ResultSink>>,
+}
+
+/// Where vehicle `n`'s (from 2) copy of the output `p` goes: `.targetN` before the extension
+/// (`est.csv` → `est.target2.csv`; `out` → `out.target2`). A device (`/dev/null`) takes every
+/// copy itself; standard output (`-`) cannot hold them apart and is refused by the run.
+pub fn target_path(p: &Path, n: usize) -> PathBuf {
+    if crate::io::output::written_directly(p) {
+        return p.to_path_buf();
+    }
+    let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = match p.extension() {
+        Some(e) => format!("{stem}.target{n}.{}", e.to_string_lossy()),
+        None => format!("{stem}.target{n}"),
+    };
+    p.with_file_name(name)
 }
 
 /// One output a `track` command may name: its flag, where `RunOptions` holds it, how it opens.
@@ -202,6 +235,18 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
             results.push(open(p, opts, &cfg).map_err(|e| out_err(Some(p), e))?);
         }
     }
+    let mut more = Vec::new();
+    for (k, b) in opts.more_boxes.iter().enumerate() {
+        let mut results = Vec::new();
+        // MOT holds every vehicle in one file (its id column); the others get a file each.
+        for (_, path, open) in RESULT_SINKS.iter().filter(|(flag, _, _)| *flag != "--mot") {
+            if let Some(p) = path(opts) {
+                let p = target_path(p, k + 2);
+                results.push(open(&p, opts, &cfg).map_err(|e| out_err(Some(&p), e))?);
+            }
+        }
+        more.push(MoreTarget { init_box: *b, results });
+    }
     let mut frames: Vec<OpenFrameSink> = Vec::new();
     if let Some(p) = &opts.output_clip {
         crate::io::video::check_clip_target(p, &cfg.output)?;
@@ -228,6 +273,7 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
         frames,
         progress: opts.progress,
         frames_done: opts.frames_done.clone(),
+        more,
     };
     run(cfg, source, job, interrupt)
 }
@@ -236,11 +282,37 @@ pub fn run_track(cfg: Config, opts: &RunOptions, interrupt: &AtomicBool) -> Resu
 /// finished only when every frame was processed (or the run was interrupted between frames), so
 /// a failed run leaves none of their outputs under a final name.
 pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &AtomicBool) -> Result<RunSummary> {
-    let Job { input, init_box, compare, gt, results, frames, progress, frames_done } = job;
+    let Job { input, init_box, compare, gt, results, frames, progress, frames_done, more } = job;
     let fps = source.fps();
     let len_hint = source.len_hint();
+    let tracker = if more.is_empty() {
+        Trackers::One(Box::new(Tracker::new(cfg.clone(), TrackerOptions { fps, init_box, compare })?))
+    } else {
+        let Some(first) = init_box else {
+            return Err(Error::input(&input, "more vehicles than one need a first box (--init-box) too"));
+        };
+        let seeds: Vec<BBox> = std::iter::once(first).chain(more.iter().map(|m| m.init_box)).collect();
+        Trackers::Many(Box::new(MultiTracker::new(
+            cfg.clone(),
+            TrackerOptions { fps, init_box: None, compare },
+            &seeds,
+        )?))
+    };
+    // The others are drawn without the HUD (the first's) and numbered.
+    let quiet_overlay = crate::config::OverlayConfig { hud: false, ..cfg.overlay.clone() };
+    let more: Vec<MoreOut> = more
+        .into_iter()
+        .map(|m| MoreOut {
+            init_box: m.init_box,
+            results: m.results,
+            overlay: Overlay::new(quiet_overlay.clone()),
+            statuses: BTreeMap::new(),
+            premise: BTreeMap::new(),
+        })
+        .collect();
     let mut stage = TrackStage {
-        tracker: Tracker::new(cfg.clone(), TrackerOptions { fps, init_box, compare })?,
+        tracker,
+        more,
         overlay: Overlay::new(cfg.overlay.clone()),
         init_box,
         input,
@@ -270,6 +342,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         camera_bounds,
         size,
         frames: n,
+        more,
         ..
     } = stage;
     let Some((width, height)) = size.filter(|_| n > 0) else {
@@ -292,6 +365,7 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         fps_processing: n as f64 / elapsed.max(1e-9),
         elapsed_s: elapsed,
         statuses,
+        more_statuses: more.iter().map(|m| m.statuses.clone()).collect(),
         premise,
         camera: CameraSummary::new(camera_stages, &camera_bounds),
         interrupted,
@@ -305,12 +379,52 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
         let p = s.path().to_path_buf();
         s.finish(&summary).map_err(|e| out_err(Some(&p), e))?;
     }
+    for m in more {
+        let own = RunSummary {
+            statuses: m.statuses,
+            more_statuses: Vec::new(),
+            premise: m.premise,
+            metrics: None,
+            ..summary.clone()
+        };
+        for s in m.results {
+            let p = s.path().to_path_buf();
+            s.finish(&own).map_err(|e| out_err(Some(&p), e))?;
+        }
+    }
     Ok(summary)
+}
+
+/// One vehicle, or several on one camera.
+enum Trackers {
+    One(Box<Tracker>),
+    Many(Box<MultiTracker>),
+}
+
+/// A vehicle beside the first: its outputs and tallies.
+struct MoreOut {
+    init_box: BBox,
+    results: Vec<Box<dyn ResultSink>>,
+    overlay: Overlay,
+    statuses: BTreeMap<String, usize>,
+    premise: BTreeMap<String, usize>,
+}
+
+/// Adds `r`'s status and premise outcomes to the tallies.
+fn count(r: &FrameResult, statuses: &mut BTreeMap<String, usize>, premise: &mut BTreeMap<String, usize>) {
+    *statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
+    if let Some(p) = &r.premise {
+        for word in p.outcomes() {
+            *premise.entry(word.to_string()).or_insert(0) += 1;
+        }
+    }
 }
 
 /// The middle stage: tracks each frame, writes its results, draws it.
 struct TrackStage {
-    tracker: Tracker,
+    tracker: Trackers,
+    /// The vehicles beside the first (result `k + 1` of a frame is `more[k]`'s).
+    more: Vec<MoreOut>,
     overlay: Overlay,
     init_box: Option<BBox>,
     input: String,
@@ -335,16 +449,27 @@ impl TrackStage {
     /// Tracks one frame and writes its results; draws it when `draw`.
     fn frame(&mut self, frame: &mut Frame, draw: bool) -> Result<()> {
         self.check_size(&frame.image)?;
-        let mut r = self.tracker.process(frame)?;
-        if let Some(h) = self.lookahead_s {
-            r.lookahead = self.tracker.lookahead(h)?;
-        }
-        *self.statuses.entry(r.status.as_str().to_string()).or_insert(0) += 1;
-        if let Some(p) = &r.premise {
-            for word in p.outcomes() {
-                *self.premise.entry(word.to_string()).or_insert(0) += 1;
+        let mut rs = match &mut self.tracker {
+            Trackers::One(t) => {
+                let mut r = t.process(frame)?;
+                if let Some(h) = self.lookahead_s {
+                    r.lookahead = t.lookahead(h)?;
+                }
+                vec![r]
             }
-        }
+            Trackers::Many(m) => {
+                let mut rs = m.process(frame)?;
+                if let Some(h) = self.lookahead_s {
+                    for (r, l) in rs.iter_mut().zip(m.lookahead(h)?) {
+                        r.lookahead = l;
+                    }
+                }
+                rs
+            }
+        };
+        let others = rs.split_off(1);
+        let r = rs.pop().expect("the first vehicle's result");
+        count(&r, &mut self.statuses, &mut self.premise);
         match r.camera.stage {
             MotionStage::Fine => {
                 self.camera_stages[0] += 1;
@@ -359,8 +484,27 @@ impl TrackStage {
         for s in self.results.iter_mut() {
             s.write(&r).map_err(|e| out_err(Some(s.path()), e))?;
         }
+        for (k, r) in others.iter().enumerate() {
+            for s in self.results.iter_mut() {
+                s.write_other(r, k + 2).map_err(|e| out_err(Some(s.path()), e))?;
+            }
+        }
+        for (m, r) in self.more.iter_mut().zip(&others) {
+            count(r, &mut m.statuses, &mut m.premise);
+            for s in m.results.iter_mut() {
+                s.write(r).map_err(|e| out_err(Some(s.path()), e))?;
+            }
+        }
         if draw {
+            // The others first, so the first vehicle's annotation (and the HUD) lies on top.
+            for (k, (m, r)) in self.more.iter_mut().zip(&others).enumerate() {
+                m.overlay.draw(&mut frame.image, r)?;
+                m.overlay.number(&mut frame.image, r, k + 2)?;
+            }
             self.overlay.draw(&mut frame.image, &r)?;
+            if !self.more.is_empty() {
+                self.overlay.number(&mut frame.image, &r, 1)?;
+            }
         }
         self.frames += 1;
         if let Some(c) = &self.frames_done {
@@ -375,11 +519,16 @@ impl TrackStage {
         match self.size {
             None => {
                 self.size = Some((w, h));
-                if let Some(b) = &self.init_box {
+                let boxes: Vec<BBox> =
+                    self.init_box.iter().copied().chain(self.more.iter().map(|m| m.init_box)).collect();
+                for (k, b) in boxes.iter().enumerate() {
                     let clipped = fit_init_box(b, w, h, &self.input)?;
                     if clipped != *b {
                         log::info!("--init-box {b} overhangs the {w}x{h} first frame: clipped to {clipped}");
-                        self.tracker.replace_init_box(clipped);
+                        match &mut self.tracker {
+                            Trackers::One(t) => t.replace_init_box(clipped),
+                            Trackers::Many(m) => m.replace_init_box(k, clipped),
+                        }
                     }
                 }
                 Ok(())
@@ -550,11 +699,30 @@ fn check_paths(opts: &RunOptions) -> Result<()> {
             inputs.push(Named::new(flag, p));
         }
     }
-    let outputs: Vec<Named<'_>> =
-        [("-o", &opts.output_clip), ("--csv", &opts.csv), ("--mot", &opts.mot), ("--summary-json", &opts.summary_json)]
-            .into_iter()
-            .filter_map(|(flag, p)| p.as_deref().map(|p| Named::new(flag, p)))
-            .collect();
+    let per_target = [("--csv", &opts.csv), ("--summary-json", &opts.summary_json)];
+    if !opts.more_boxes.is_empty() {
+        if let Some((flag, _)) = per_target.iter().find(|(_, p)| p.as_deref() == Some(Path::new("-"))) {
+            return Err(Error::output(
+                "-",
+                format!(
+                    "{flag} - cannot hold {} vehicles apart: name a file (vehicle N's gets .targetN)",
+                    opts.more_boxes.len() + 1
+                ),
+            ));
+        }
+    }
+    // Every vehicle's copy of an output is an output too: none may replace an input or another.
+    let copies: Vec<(&'static str, PathBuf)> = (0..opts.more_boxes.len())
+        .flat_map(|k| {
+            per_target.iter().filter_map(move |(flag, p)| p.as_deref().map(|p| (*flag, target_path(p, k + 2))))
+        })
+        .collect();
+    let outputs: Vec<Named<'_>> = [("-o", &opts.output_clip), ("--mot", &opts.mot)]
+        .into_iter()
+        .chain(per_target)
+        .filter_map(|(flag, p)| p.as_deref().map(|p| Named::new(flag, p)))
+        .chain(copies.iter().map(|(flag, p)| Named::new(flag, p)))
+        .collect();
     check(&inputs, &outputs)?;
     if let Some(d) = &opts.frames_dir {
         let mut all = inputs.clone();

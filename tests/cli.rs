@@ -756,3 +756,74 @@ fn lookahead_columns_hold_where_the_car_will_be() {
     assert!(checked >= 70, "{checked} rows checked");
     assert!(held as f64 >= 0.99 * checked as f64, "held {held} of {checked}");
 }
+
+/// Two vehicles at once through the binary: `synth --other` writes the second one's ground
+/// truth, `track` with `--init-box` twice writes each vehicle's CSV (the second's with
+/// `.target2`) and summary, one MOT file with ids 1 and 2 on every frame, and each CSV's sets
+/// hold its own vehicle's true centre within 2 px on at least 99% of the rows that vouch; a
+/// vehicle's copy of an output may not replace another output (refused before any work).
+#[test]
+fn two_vehicles_through_the_binary() {
+    use nalgebra::{Matrix2, Vector2};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ellitrack()
+        .args(["synth", "s", "--frames", "60", "--seed", "14", "--pan", "lag", "--other", "150,-30,75"])
+        .current_dir(d)
+        .assert()
+        .success();
+    let first = |f: &str| std::fs::read_to_string(d.join("s").join(f)).unwrap().lines().next().unwrap().to_string();
+    let boxes = [first("groundtruth_rect.txt"), first("groundtruth_rect.vehicle2.txt")];
+    ellitrack()
+        .current_dir(d)
+        .args(["track", "s/clip.avi", "--no-progress", "-q", "--csv", "est.csv", "--mot", "mot.txt"])
+        .args(["--summary-json", "sum.json", "--init-box", &boxes[0], "--init-box", &boxes[1]])
+        .assert()
+        .success();
+    for (csv, gt) in [("est.csv", "groundtruth_rect.txt"), ("est.target2.csv", "groundtruth_rect.vehicle2.txt")] {
+        let gt = std::fs::read_to_string(d.join("s").join(gt)).unwrap();
+        let truth: Vec<Vec<f64>> = gt.lines().map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+        let rows = csv_rows(&d.join(csv));
+        assert_eq!(rows.len(), 60, "{csv}");
+        let (mut vouched, mut held) = (0, 0);
+        for (row, t) in rows.iter().zip(&truth) {
+            if !ellitrack::track::TrackStatus::parse(&row[2]).is_some_and(|s| s.vouches()) {
+                continue;
+            }
+            let f = |i: usize| row[i].parse::<f64>().unwrap();
+            let e = ellitrack::geometry::Ellipse2 {
+                centre: Vector2::new(f(15), f(16)),
+                shape: Matrix2::new(f(17), f(18), f(18), f(19)),
+            };
+            vouched += 1;
+            held += (e.radial_distance_outside(&Vector2::new(t[0] + t[2] / 2.0, t[1] + t[3] / 2.0)) <= 2.0) as usize;
+        }
+        assert!(vouched >= 50, "{csv}: {vouched} rows vouch");
+        assert!(held as f64 >= 0.99 * vouched as f64, "{csv}: held {held} of {vouched}");
+    }
+    let mot = std::fs::read_to_string(d.join("mot.txt")).unwrap();
+    for frame in 1..=60 {
+        let ids: Vec<&str> = mot
+            .lines()
+            .filter(|l| l.split(',').next() == Some(&frame.to_string()))
+            .map(|l| l.split(',').nth(1).unwrap())
+            .collect();
+        assert_eq!(ids, ["1", "2"], "frame {frame}");
+    }
+    assert!(d.join("sum.target2.json").is_file() && !d.join("mot.target2.txt").exists());
+    let clash = ellitrack()
+        .current_dir(d)
+        .args(["track", "s/clip.avi", "--no-progress", "-q", "--csv", "a.csv", "--summary-json", "a.target2.csv"])
+        .args(["--init-box", &boxes[0], "--init-box", &boxes[1]])
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&clash.get_output().stderr).to_string();
+    assert!(err.contains("a.target2.csv") && err.lines().count() == 1, "{err}");
+    assert!(!d.join("a.csv").exists());
+    // Standard output cannot hold two CSVs apart; a device takes both.
+    let two = ["--init-box", &boxes[0], "--init-box", &boxes[1]];
+    let out = ellitrack().current_dir(d).args(["track", "s/clip.avi", "-q", "--csv", "-"]).args(two).assert().failure();
+    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(err.contains("--csv -") && err.lines().count() == 1, "{err}");
+    ellitrack().current_dir(d).args(["track", "s/clip.avi", "-q", "--csv", "/dev/null"]).args(two).assert().success();
+}

@@ -125,6 +125,7 @@ fn job(sc: &Scenario, rec: &Arc<Mutex<Recorded>>, draw: bool) -> Job {
         frames,
         progress: false,
         frames_done: None,
+        more: Vec::new(),
     }
 }
 

@@ -191,6 +191,7 @@ fn run_clip(
         summary_json: Some(dir.join(SUMMARY_FILE)),
         mot: Some(dir.join(MOT_FILE)),
         init_box,
+        more_boxes: Vec::new(),
         fps: opts.fps,
         compare: opts.compare,
         progress: false,

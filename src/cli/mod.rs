@@ -122,9 +122,13 @@ pub struct TrackArgs {
     #[arg(long, value_name = "GT.txt")]
     pub gt: Option<PathBuf>,
     /// Start from this box in the first frame, as X,Y,W,H in pixels (top-left corner and size), or as the
-    /// first row of a VOT polygon (its bounding box) or TLP ground truth.
+    /// first row of a VOT polygon (its bounding box) or TLP ground truth. Given again, each more
+    /// box is another vehicle tracked at once (one camera-motion estimate with every vehicle kept
+    /// out of it): vehicle N's results go to --csv and --summary-json with `.targetN` before the
+    /// extension (est.csv → est.target2.csv) and into --mot with id N, --gt scores the first, and
+    /// the clip and frames draw them all, each numbered.
     #[arg(long, value_name = "X,Y,W,H", allow_hyphen_values = true)]
-    pub init_box: Option<BBox>,
+    pub init_box: Vec<BBox>,
     /// Which detector finds the target (overrides the config).
     #[arg(long, value_parser = choice!(DetectorKind), value_name = "KIND")]
     pub detector: Option<DetectorKind>,
@@ -316,7 +320,8 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
         frames_dir: a.frames_dir.clone(),
         summary_json: a.summary_json.clone(),
         mot: a.mot.clone(),
-        init_box: a.init_box,
+        init_box: a.init_box.first().copied(),
+        more_boxes: a.init_box.iter().skip(1).copied().collect(),
         fps: a.fps,
         compare: a.compare,
         progress: !a.no_progress && !a.quiet,
@@ -342,6 +347,10 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
             s.fps_processing,
             st.join(", ")
         );
+        for (k, st) in s.more_statuses.iter().enumerate() {
+            let st: Vec<String> = st.iter().map(|(k, v)| format!("{k} {v}")).collect();
+            eprintln!("vehicle {}: {}", k + 2, st.join(", "));
+        }
         if let Some(m) = &s.metrics {
             eprint!("{}", m.to_text());
         }

@@ -74,7 +74,7 @@ enum Out {
 /// True for a target written in place: `-`, anything under `/dev` or `/proc` (`/dev/stdout` may
 /// lead to a regular file, but its link must stay), or an existing file that is not a regular
 /// file.
-fn written_directly(target: &Path) -> bool {
+pub(crate) fn written_directly(target: &Path) -> bool {
     target.as_os_str() == "-"
         || target.starts_with("/dev")
         || target.starts_with("/proc")

@@ -28,6 +28,12 @@ pub trait ResultSink: Send {
     fn path(&self) -> &Path;
     /// One processed frame.
     fn write(&mut self, r: &FrameResult) -> io::Result<()>;
+    /// The same frame's result for vehicle `id` (2, 3, …) when several are tracked at once,
+    /// after [`Self::write`]'s: a format that holds several objects (MOT) writes it; the others
+    /// (one vehicle per file) leave it to that vehicle's own file.
+    fn write_other(&mut self, _r: &FrameResult, _id: usize) -> io::Result<()> {
+        Ok(())
+    }
     /// Every frame was written: complete the output and move it into place.
     fn finish(self: Box<Self>, summary: &dyn Summary) -> io::Result<()>;
 }
@@ -259,9 +265,13 @@ impl ResultSink for MotSink {
     }
 
     fn write(&mut self, r: &FrameResult) -> io::Result<()> {
+        self.write_other(r, 1)
+    }
+
+    fn write_other(&mut self, r: &FrameResult, id: usize) -> io::Result<()> {
         let Some(e) = &r.estimate else { return Ok(()) };
         let b = &e.bbox;
-        writeln!(self.out, "{},1,{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1", r.index + 1, b.x, b.y, b.w, b.h)
+        writeln!(self.out, "{},{id},{:.2},{:.2},{:.2},{:.2},1,-1,-1,-1", r.index + 1, b.x, b.y, b.w, b.h)
     }
 
     fn finish(self: Box<Self>, _summary: &dyn Summary) -> io::Result<()> {

@@ -140,6 +140,37 @@ impl Overlay {
         Ok(())
     }
 
+    /// Vehicle `n`'s number (several tracked at once) just above its box's top-left corner (below
+    /// its bottom-left one at the frame's top), in the colour of its status, on a dark patch.
+    pub fn number(&mut self, img: &mut Mat, r: &FrameResult, n: usize) -> Result<()> {
+        let Some(e) = &r.estimate else { return Ok(()) };
+        let u = Self::unit(img.cols(), img.rows());
+        let (font, scale) = (imgproc::FONT_HERSHEY_SIMPLEX, 0.38 * u);
+        let tt = (u * 0.9).round().max(1.0) as i32;
+        let text = n.to_string();
+        let mut base = 0;
+        let size = imgproc::get_text_size(&text, font, scale, tt, &mut base).cv("overlay: number")?;
+        let pad = (2.0 * u).round().max(1.0) as i32;
+        let (w, h) = (size.width + 2 * pad, size.height + 2 * pad);
+        let gap = (1.5 * u).round().max(2.0) as i32 + 1;
+        let x = (e.bbox.x.round() as i32).clamp(0, (img.cols() - w).max(0));
+        let above = e.bbox.y.round() as i32 - gap - h;
+        let y = if above >= 0 { above } else { (e.bbox.y + e.bbox.h).round() as i32 + gap };
+        let y = y.clamp(0, (img.rows() - h).max(0));
+        let rect = Rect::new(x, y, w.min(img.cols() - x), h.min(img.rows() - y));
+        if rect.width <= 0 || rect.height <= 0 {
+            return Ok(());
+        }
+        {
+            let mut roi = Mat::roi_mut(img, rect).cv("overlay: number")?;
+            roi.convert_to(&mut self.blend, -1, PANEL_DIMMING, 0.0).cv("overlay: number")?;
+            self.blend.copy_to(&mut roi).cv("overlay: number")?;
+        }
+        let org = Point::new(x + pad, y + pad + size.height);
+        imgproc::put_text(img, &text, org, font, scale, status_colour(r.status), tt, imgproc::LINE_AA, false)
+            .cv("overlay: number")
+    }
+
     /// Colour key in the bottom-left corner; short labels when the long ones do not fit.
     fn draw_legend(&mut self, img: &mut Mat, r: &FrameResult, u: f64, thick: i32, thin: i32) -> Result<()> {
         for short in [false, true] {
@@ -542,6 +573,41 @@ mod tests {
         let l = Lookahead { horizon_s: 0.3, scene: ahead, in_last_image: ahead, world: None, vouched: true };
         let img = draw(Some(l));
         assert!(is_yellow(px(&img, at.x, at.y)), "{:?}", px(&img, at.x, at.y));
+    }
+
+    /// Several vehicles: a vehicle's number is drawn in its status's colour on a dark patch just
+    /// above its box (below it at the frame's top), clear of the box, and nothing without an
+    /// estimate.
+    #[test]
+    fn a_vehicle_is_numbered_above_its_box_in_its_status_colour() {
+        let is_green = |p: Vec3b| p[1] > 200 && p[0] < 160 && p[2] < 160;
+        let grey = Scalar::all(128.0);
+        let number = |b: BBox, r: Option<FrameResult>| {
+            let mut img = Mat::new_rows_cols_with_default(240, 320, CV_8UC3, grey).unwrap();
+            let c = Vector2::new(b.x + b.w / 2.0, b.y + b.h / 2.0);
+            let r = r.unwrap_or_else(|| result(b, Ellipse2 { centre: c, shape: Matrix2::identity() }));
+            Overlay::new(OverlayConfig::default()).number(&mut img, &r, 2).unwrap();
+            img
+        };
+        let count = |img: &Mat, y0: i32, y1: i32, f: &dyn Fn(Vec3b) -> bool| {
+            let mut n = 0;
+            for y in y0..y1 {
+                for x in 0..img.cols() {
+                    n += f(*img.at_2d::<Vec3b>(y, x).unwrap()) as usize;
+                }
+            }
+            n
+        };
+        let b = BBox::new(100.0, 100.0, 40.0, 20.0);
+        let img = number(b, None);
+        assert!(count(&img, 70, 100, &is_green) > 5, "green digits above the box");
+        assert!(count(&img, 70, 100, &|p: Vec3b| p[0] < 100) > 20, "on a dark patch");
+        let untouched = |p: Vec3b| p == Vec3b::from([128, 128, 128]);
+        assert_eq!(count(&img, 100, 240, &|p| !untouched(p)), 0, "nothing on or below the box");
+        let top = number(BBox::new(100.0, 2.0, 40.0, 20.0), None);
+        assert!(count(&top, 22, 60, &is_green) > 5, "below a box at the top");
+        let none = number(b, Some(FrameResult::bare(0, TrackStatus::Lost, None, None)));
+        assert_eq!(count(&none, 0, 240, &|p| !untouched(p)), 0);
     }
 
     /// With a ground plane, the HUD adds the world position ± the set's reach per axis and the
