@@ -100,7 +100,8 @@ pub struct SynthOptions {
     /// Relative change of the vehicle's size per second (approaching > 0, receding < 0).
     pub scale_rate: f64,
     /// More vehicles on the road at once (for tracking several targets), drawn after the main
-    /// one (nearer the camera) with a blue body; the camera follows the main vehicle only.
+    /// one (nearer the camera) with a blue body or as look-alikes of it; the camera follows the
+    /// main vehicle only.
     pub others: Vec<OtherVehicle>,
 }
 
@@ -114,6 +115,8 @@ pub struct OtherVehicle {
     pub lane_px: f64,
     /// Speed along the road, scene px/s (negative: the other way).
     pub speed_px_s: f64,
+    /// Drawn as the main vehicle is (its sprite: a look-alike), not blue.
+    pub look_alike: bool,
 }
 
 impl Default for SynthOptions {
@@ -225,9 +228,12 @@ impl Scenario {
         let mut others_rng = ChaCha8Rng::seed_from_u64(opts.seed ^ 0x0be5_1de0_0c4a);
         let mut others = Vec::with_capacity(opts.others.len());
         for o in &opts.others {
-            let body = Some(Scalar::new(200.0, 95.0, 40.0, 0.0));
-            let (sprite, alpha) =
-                render_vehicle_in(&mut others_rng, opts.vehicle_w, opts.vehicle_h, body).cv("synth: vehicle")?;
+            let (sprite, alpha) = if o.look_alike {
+                (sprite.clone(), sprite_alpha.clone())
+            } else {
+                let body = Some(Scalar::new(200.0, 95.0, 40.0, 0.0));
+                render_vehicle_in(&mut others_rng, opts.vehicle_w, opts.vehicle_h, body).cv("synth: vehicle")?
+            };
             let rows = other_truth(&opts, o, &truth, &posts_scene_x, (post_top, post_bottom));
             others.push((sprite, alpha, rows));
         }

@@ -218,10 +218,11 @@ pub struct SynthArgs {
     /// Relative change of the vehicle's size per second (0.1 = grows 10%/s as it approaches).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub scale_rate: f64,
-    /// Another vehicle on the road at once (blue), LEAD,LANE,SPEED: scene px ahead of the main
-    /// vehicle's start, px below its path (negative: a farther lane), px/s along the road.
+    /// Another vehicle on the road at once (blue), LEAD,LANE,SPEED[,alike]: scene px ahead of the
+    /// main vehicle's start, px below its path (negative: a farther lane), px/s along the road;
+    /// `alike` draws it as the main vehicle is drawn (a look-alike).
     /// Repeat for more; each one's ground truth goes to groundtruth_rect.vehicleN.txt (N = 2, 3, …).
-    #[arg(long = "other", value_name = "LEAD,LANE,SPEED", allow_hyphen_values = true)]
+    #[arg(long = "other", value_name = "LEAD,LANE,SPEED[,alike]", allow_hyphen_values = true)]
     pub others: Vec<String>,
     /// File name of the clip inside OUTDIR; the extension picks the codec.
     #[arg(long, default_value = "clip.avi", value_name = "NAME")]
@@ -416,10 +417,14 @@ fn parse_size(s: &str) -> Result<(i32, i32)> {
     ))
 }
 
-/// `--other LEAD,LANE,SPEED`.
+/// `--other LEAD,LANE,SPEED[,alike]`.
 fn parse_other(s: &str) -> Result<ellitrack::synth::OtherVehicle> {
     let v: Vec<&str> = s.split(',').map(str::trim).collect();
-    let [lead, lane, speed] = v[..] else { bail!("--other: expected LEAD,LANE,SPEED, got {s:?}") };
+    let (lead, lane, speed, look_alike) = match v[..] {
+        [lead, lane, speed] => (lead, lane, speed, false),
+        [lead, lane, speed, "alike"] => (lead, lane, speed, true),
+        _ => bail!("--other: expected LEAD,LANE,SPEED or LEAD,LANE,SPEED,alike, got {s:?}"),
+    };
     let num = |name: &str, x: &str| -> Result<f64> {
         let v: f64 = x.parse().with_context(|| format!("--other: bad {name} {x:?}"))?;
         ensure!(v.is_finite(), "--other: {name} must be finite, got {x:?}");
@@ -429,6 +434,7 @@ fn parse_other(s: &str) -> Result<ellitrack::synth::OtherVehicle> {
         lead_px: num("lead", lead)?,
         lane_px: num("lane", lane)?,
         speed_px_s: num("speed", speed)?,
+        look_alike,
     })
 }
 
