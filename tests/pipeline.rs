@@ -213,17 +213,26 @@ fn a_multi_tracker_of_one_target_is_the_tracker() {
 /// Two cars at once, the camera following the first: each target's set holds its own car's
 /// true centre (within 2 px) on at least 99% of the frames it vouches for, it vouches on most
 /// frames, and it does not hold the other car's centre (no swap, though both are in view and
-/// the camera's motion is measured around both).
+/// the camera's motion is measured around both). Once with a blue car ahead in the far lane,
+/// once with a look-alike that the first car overtakes with most of its height in front of it.
 #[test]
 fn two_vehicles_at_once_each_set_holds_its_own() {
     use ellitrack::synth::OtherVehicle;
-    let opts = SynthOptions {
-        seed: 14,
-        frames: 200,
-        pan: PanBehaviour::Lag,
-        others: vec![OtherVehicle { lead_px: 150.0, lane_px: -30.0, speed_px_s: 75.0 }],
-        ..SynthOptions::default()
-    };
+    for (frames, other) in [
+        (200, OtherVehicle { lead_px: 150.0, lane_px: -30.0, speed_px_s: 75.0, look_alike: false }),
+        (250, OtherVehicle { lead_px: 150.0, lane_px: -8.0, speed_px_s: 40.0, look_alike: true }),
+    ] {
+        two_vehicles(SynthOptions {
+            seed: 14,
+            frames,
+            pan: PanBehaviour::Lag,
+            others: vec![other],
+            ..SynthOptions::default()
+        });
+    }
+}
+
+fn two_vehicles(opts: SynthOptions) {
     let mut sc = Scenario::new(opts).unwrap();
     let truths = [sc.truth().to_vec(), sc.other_truth(0).to_vec()];
     let n = truths[0].len();
@@ -236,10 +245,12 @@ fn two_vehicles_at_once_each_set_holds_its_own() {
     let mut multi = MultiTracker::new(Config::default(), topts, &seeds).unwrap();
     let mut frame = Frame::default();
     let (mut vouched, mut held, mut swapped) = ([0usize; 2], [0usize; 2], [0usize; 2]);
+    let mut overtaken = false;
     for (k, pair) in truths[0].iter().zip(&truths[1]).enumerate() {
         sc.render(k, &mut frame.image).unwrap();
         frame.index = k;
         frame.time_s = pair.0.time_s;
+        overtaken |= pair.0.cx > pair.1.cx;
         let results = multi.process(&frame).unwrap();
         assert_eq!(results.len(), 2);
         let centres = [Vector2::new(pair.0.cx, pair.0.cy), Vector2::new(pair.1.cx, pair.1.cy)];
@@ -251,9 +262,63 @@ fn two_vehicles_at_once_each_set_holds_its_own() {
             swapped[i] += (e.ellipse_in_image.radial_distance_outside(&other) <= 2.0) as usize;
         }
     }
+    let alike = sc.opts.others[0].look_alike;
+    assert!(!alike || overtaken, "the look-alike is overtaken");
     for i in 0..2 {
-        assert!(vouched[i] as f64 >= 0.8 * n as f64, "target {}: vouched on {} of {n}", i + 1, vouched[i]);
-        assert!(held[i] as f64 >= 0.99 * vouched[i] as f64, "target {}: held {} of {}", i + 1, held[i], vouched[i]);
-        assert_eq!(swapped[i], 0, "target {}: held the other car", i + 1);
+        let what = format!("look-alike {alike}, target {}", i + 1);
+        assert!(vouched[i] as f64 >= 0.8 * n as f64, "{what}: vouched on {} of {n}", vouched[i]);
+        assert!(held[i] as f64 >= 0.99 * vouched[i] as f64, "{what}: held {} of {}", held[i], vouched[i]);
+        assert_eq!(swapped[i], 0, "{what}: held the other car");
     }
+}
+
+/// A lost vehicle's restart never takes another tracked vehicle. A still camera; a car drives
+/// out of view past its look-alike (the same sprite), which stays in view. Tracked alone, the
+/// leaving car's tracker restarts on the look-alike (its whole-frame search finds it, the only
+/// match in the frame); tracked beside the look-alike's own tracker, it stays lost, and the
+/// look-alike's tracker keeps its car.
+#[test]
+fn a_lost_vehicle_never_restarts_on_another_tracked_one() {
+    use ellitrack::synth::OtherVehicle;
+    let opts = SynthOptions {
+        seed: 5,
+        frames: 250,
+        pan: PanBehaviour::Static,
+        speed_px_s: 25.0,
+        accel_px_s2: 20.0,
+        occluders: 0,
+        others: vec![OtherVehicle { lead_px: 60.0, lane_px: -32.0, speed_px_s: 150.0, look_alike: true }],
+        ..SynthOptions::default()
+    };
+    let mut sc = Scenario::new(opts).unwrap();
+    let (stays, leaves) = (sc.truth().to_vec(), sc.other_truth(0).to_vec());
+    let w = sc.opts.width as f64;
+    let gone = leaves.iter().position(|t| t.box_x > w).expect("the fast car leaves the view");
+    assert!(gone < 100 && stays.iter().all(|t| t.box_x > 0.0 && t.box_x + t.box_w < w), "{gone}");
+    let topts = TrackerOptions { fps: sc.opts.fps, init_box: None, compare: false };
+    let mut alone =
+        Tracker::new(Config::default(), TrackerOptions { init_box: Some(seed_box(&leaves[0])), ..topts.clone() })
+            .unwrap();
+    let seeds = [seed_box(&leaves[0]), seed_box(&stays[0])];
+    let mut both = MultiTracker::new(Config::default(), topts, &seeds).unwrap();
+    let on_stayer = |r: &ellitrack::track::FrameResult, k: usize| {
+        r.status.vouches()
+            && r.estimate
+                .as_ref()
+                .is_some_and(|e| (e.centre_in_image - Vector2::new(stays[k].cx, stays[k].cy)).norm() < 10.0)
+    };
+    let (mut alone_took, mut beside_took, mut stayer_held) = (0, 0, 0);
+    let mut frame = Frame::default();
+    for (k, t) in stays.iter().enumerate() {
+        sc.render(k, &mut frame.image).unwrap();
+        frame.index = k;
+        frame.time_s = t.time_s;
+        alone_took += on_stayer(&alone.process(&frame).unwrap(), k) as usize;
+        let rs = both.process(&frame).unwrap();
+        beside_took += on_stayer(&rs[0], k) as usize;
+        stayer_held += on_stayer(&rs[1], k) as usize;
+    }
+    assert!(alone_took > 0, "alone, the leaving car's tracker restarts on the look-alike");
+    assert_eq!(beside_took, 0, "beside the look-alike's tracker it does not");
+    assert!(stayer_held as f64 >= 0.9 * stays.len() as f64, "the look-alike's tracker keeps it: {stayer_held}");
 }

@@ -74,6 +74,9 @@ pub struct Tracker {
     world: Option<Homography>,
     /// The last frame's camera motion into the scene and status (for [`Self::lookahead`]).
     last_frame: Option<(Affine2, TrackStatus)>,
+    /// Several vehicles at once: the others' boxes as this frame starts ([`MultiTracker`]). A
+    /// restart never takes one of them: a find within a box of another's centre is no find.
+    taken: Vec<BBox>,
 }
 
 /// `frame`'s grey image into `grey`; an error naming the frame unless it is 8-bit BGR.
@@ -122,6 +125,7 @@ impl Tracker {
             frames_seen: 0,
             world: cfg_world,
             last_frame: None,
+            taken: Vec::new(),
         })
     }
 
@@ -165,11 +169,35 @@ impl Tracker {
         self.last_box
     }
 
+    /// The box another vehicle's restart may not take: the last estimate's while the track
+    /// runs (not `lost`).
+    pub fn claimed(&self) -> Option<BBox> {
+        self.last_box.filter(|_| self.life.active())
+    }
+
     /// Processes one frame whose grey image is `grey` and whose camera motion was measured
-    /// elsewhere (several targets share one measurement, each kept out of it).
-    pub(crate) fn process_shared(&mut self, frame: &Frame, grey: &Mat, camera: CameraMotion) -> Result<FrameResult> {
+    /// elsewhere (several targets share one measurement, each kept out of it), with `taken` the
+    /// other vehicles' boxes.
+    pub(crate) fn process_shared(
+        &mut self,
+        frame: &Frame,
+        grey: &Mat,
+        camera: CameraMotion,
+        taken: Vec<BBox>,
+    ) -> Result<FrameResult> {
         grey.copy_to(&mut self.grey).cv("copying the grey frame")?;
+        self.taken = taken;
         self.process_moved(frame, camera)
+    }
+
+    /// Whether `b` is another vehicle's: its centre within a box of another's centre on both
+    /// axes.
+    fn taken_by_another(&self, b: &BBox) -> bool {
+        let (cx, cy) = b.centre();
+        self.taken.iter().any(|o| {
+            let (ox, oy) = o.centre();
+            (cx - ox).abs() <= o.w && (cy - oy).abs() <= o.h
+        })
     }
 
     /// The rest of [`Self::process`], with `self.grey` this frame's and its camera motion.
@@ -332,7 +360,10 @@ impl Tracker {
         let Some(found) = self.memory.search_poses(input, &window, size, scales)? else { return Ok(None) };
         let b = BBox::from_centre(found.centre.x, found.centre.y, found.size.0, found.size.1);
         let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
-        if found.score < self.cfg.detector.reacquire_min_score || !restarts_clear_of_edge(&b, w, h) {
+        if found.score < self.cfg.detector.reacquire_min_score
+            || !restarts_clear_of_edge(&b, w, h)
+            || self.taken_by_another(&b)
+        {
             return Ok(None);
         }
         if !self.memory.has_first_colours(input, &b)? {
@@ -361,7 +392,7 @@ impl Tracker {
             Some(a) => a.detect(input, None)?,
             None => self.detector.detect(input, None)?,
         };
-        found.retain(inside);
+        found.retain(|d| inside(d) && !self.taken_by_another(&d.bbox));
         found.sort_by(|a, b| b.bbox.area().total_cmp(&a.bbox.area()));
         let Some(best) = found.into_iter().next() else {
             self.acquire_history.clear();
@@ -395,8 +426,10 @@ impl Tracker {
         self.searches += 1;
         let found = self.memory.search_frame(self.detector.as_mut(), input)?;
         let clear = |d: &Detection| restarts_clear_of_edge(&d.bbox, w, h);
+        let min_score = self.cfg.detector.reacquire_min_score;
+        let free: Vec<Detection> = found.into_iter().filter(|d| !self.taken_by_another(&d.bbox)).collect();
         let mut find = None;
-        for d in found.into_iter().filter(|d| d.score >= self.cfg.detector.reacquire_min_score && clear(d)) {
+        for d in free.into_iter().filter(|d| d.score >= min_score && clear(d)) {
             if self.memory.has_first_colours(input, &d.bbox)? {
                 find = (!self.rivalled_in_frame(input, &d)?).then_some(d);
                 break;

@@ -7,9 +7,10 @@
 //! ```
 //!
 //! Each target keeps its own set, detector, memory and status; what they share is the camera
-//! (one scene frame for all, so their sets and world coordinates are comparable) and that none
-//! of them is taken for background. With one target the results are [`Tracker`]'s, value for
-//! value.
+//! (one scene frame for all, so their sets and world coordinates are comparable), that none of
+//! them is taken for background, and that a lost one's restart never takes another's vehicle (a
+//! look-alike): a find within a box of a running track's last box is no find. With one target
+//! the results are [`Tracker`]'s, value for value.
 
 use super::{to_grey, Lookahead, Tracker, TrackerOptions};
 use crate::config::Config;
@@ -64,7 +65,13 @@ impl MultiTracker {
         to_grey(frame, &mut self.grey)?;
         let kept_out: Vec<BBox> = self.targets.iter().filter_map(Tracker::kept_out).collect();
         let camera = self.ego.update(&self.grey, &kept_out)?;
-        self.targets.iter_mut().map(|t| t.process_shared(frame, &self.grey, camera)).collect()
+        let claimed: Vec<Option<BBox>> = self.targets.iter().map(Tracker::claimed).collect();
+        let others = |k: usize| claimed.iter().enumerate().filter(|(j, _)| *j != k).filter_map(|(_, b)| *b).collect();
+        self.targets
+            .iter_mut()
+            .enumerate()
+            .map(|(k, t)| t.process_shared(frame, &self.grey, camera, others(k)))
+            .collect()
     }
 
     /// [`Tracker::lookahead`] of every target, in order.
