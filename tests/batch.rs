@@ -434,3 +434,41 @@ fn report_premise_columns_follow_the_trackers_findings() {
     assert_eq!(PREMISE[0], "verified");
     assert_eq!(PREMISE[1..], PremiseFinding::ALL.map(|f| f.as_str())[..]);
 }
+
+/// A manifest row of several vehicles (`init_box` with more boxes after `;`): the clip's folder
+/// gets each one's CSV and summary (`estimates.target2.csv`, `summary.target2.json`), equal to
+/// what `track` with `--init-box` twice writes, and they are outputs of the clip (one removed
+/// redoes it); the row cut back to one vehicle removes the former run's copies.
+#[test]
+fn a_manifest_row_of_two_vehicles() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    ellitrack()
+        .args(["synth", "s", "--frames", "30", "--seed", "14", "--other", "150,-30,75"])
+        .current_dir(d)
+        .assert()
+        .success();
+    let first = |f: &str| std::fs::read_to_string(d.join("s").join(f)).unwrap().lines().next().unwrap().to_string();
+    let (a, b) = (first("groundtruth_rect.txt"), first("groundtruth_rect.vehicle2.txt"));
+    let manifest = d.join("m.csv");
+    std::fs::write(&manifest, format!("input,init_box,name\ns/clip.avi,\"{a};{b}\",two\n")).unwrap();
+    let out = d.join("out");
+    let batch = || ellitrack().arg("batch").arg(&manifest).arg("--out").arg(&out).arg("-v").assert().success();
+    batch();
+    let two = out.join("two");
+    ellitrack()
+        .current_dir(d)
+        .args(["track", "s/clip.avi", "-q", "--csv", "t.csv", "--init-box", &a, "--init-box", &b])
+        .assert()
+        .success();
+    assert_eq!(read(&two.join("estimates.target2.csv")), read(&d.join("t.target2.csv")));
+    assert_eq!(read(&two.join("estimates.csv")), read(&d.join("t.csv")));
+    assert!(two.join("summary.target2.json").is_file());
+    std::fs::remove_file(two.join("summary.target2.json")).unwrap();
+    let e = stderr(&batch());
+    assert!(e.contains("summary.target2.json is missing or changed"), "{e}");
+    std::fs::write(&manifest, format!("input,init_box,name\ns/clip.avi,\"{a}\",two\n")).unwrap();
+    let e = stderr(&batch());
+    assert!(e.contains("1 done"), "{e}");
+    assert!(!two.join("estimates.target2.csv").exists() && !two.join("summary.target2.json").exists());
+}

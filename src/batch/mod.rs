@@ -53,6 +53,9 @@ pub struct Clip {
     /// The input resolved against the manifest's folder (what is opened).
     pub input: String,
     pub init_box: InitBox,
+    /// More vehicles tracked at once (the manifest's `init_box` holds boxes after the first,
+    /// `;`-separated): their first boxes.
+    pub more_boxes: Vec<BBox>,
     /// The ground truth resolved against the manifest's folder, and as the manifest gives it.
     pub gt: Option<PathBuf>,
     pub gt_given: Option<String>,
@@ -103,6 +106,7 @@ fn read_folder(dir: &Path, exclude: Option<&Path>) -> Result<Vec<Clip>> {
             input_given: file_name,
             input: path.display().to_string(),
             init_box: InitBox::Default,
+            more_boxes: Vec::new(),
             gt: None,
             gt_given: None,
             origin: path.display().to_string(),
@@ -155,13 +159,21 @@ fn read_csv(path: &Path) -> Result<Vec<Clip>> {
         if input_given.starts_with("camera:") {
             return Err(at(format!("{input_given} is a live camera, not a clip: a batch reads files")));
         }
-        let init_box = match field("init_box") {
+        // The first vehicle's box (or `gt`), then any more vehicles' boxes, `;`-separated.
+        let mut parts = field("init_box").map(|v| v.split(';').map(str::trim)).into_iter().flatten();
+        let bad = |v: &str, e: String| {
+            at(format!("init_box {v:?}: {e} (X,Y,W,H in quotes, or `gt`; more vehicles after `;`)"))
+        };
+        let init_box = match parts.next() {
             None => InitBox::Default,
             Some("gt") => InitBox::FromGt,
-            Some(v) => InitBox::Given(
-                v.parse::<BBox>().map_err(|e| at(format!("init_box {v:?}: {e} (X,Y,W,H in quotes, or `gt`)")))?,
-            ),
+            Some(v) => InitBox::Given(v.parse::<BBox>().map_err(|e| bad(v, e.to_string()))?),
         };
+        let more_boxes =
+            parts.map(|v| v.parse::<BBox>().map_err(|e| bad(v, e.to_string()))).collect::<Result<Vec<_>>>()?;
+        if init_box == InitBox::Default && !more_boxes.is_empty() {
+            return Err(at("init_box: more vehicles need the first one's box too".into()));
+        }
         let gt = field("gt").map(|g| resolve(base, g));
         if init_box == InitBox::FromGt && gt.is_none() {
             return Err(at("init_box is `gt` but the gt column is empty".into()));
@@ -178,6 +190,7 @@ fn read_csv(path: &Path) -> Result<Vec<Clip>> {
             input: resolve(base, &input_given).display().to_string(),
             input_given,
             init_box,
+            more_boxes,
             gt,
             gt_given: field("gt").map(str::to_string),
             origin: format!("{shown} line {line}"),
@@ -477,6 +490,7 @@ mod tests {
             input_given: format!("{name}.avi"),
             input: format!("/x/{name}.avi"),
             init_box: InitBox::Default,
+            more_boxes: Vec::new(),
             gt: None,
             gt_given: None,
             origin: format!("m.csv line {}", name.len()),
@@ -636,6 +650,21 @@ mod tests {
         assert_eq!(clips[1].gt, Some(dir.path().join("s1/gt.txt")));
         assert_eq!(clips[0].init_box, InitBox::FromGt);
         assert_eq!(clips[0].input, "/abs/x.mp4");
+        assert!(clips.iter().all(|c| c.more_boxes.is_empty()));
+        // More vehicles after the first box (or `gt`), `;`-separated.
+        std::fs::write(
+            &m,
+            "input,init_box,gt
+a.avi,\"1,2,3,4; 5,6,7,8\",\nb.avi,\"gt;9,9,9,9\",b.txt\n",
+        )
+        .unwrap();
+        let clips = read_manifest(&m, None).unwrap();
+        assert_eq!(clips[0].init_box, InitBox::Given(BBox::new(1.0, 2.0, 3.0, 4.0)));
+        assert_eq!(clips[0].more_boxes, [BBox::new(5.0, 6.0, 7.0, 8.0)]);
+        assert_eq!(
+            (&clips[1].init_box, &clips[1].more_boxes[..]),
+            (&InitBox::FromGt, &[BBox::new(9.0, 9.0, 9.0, 9.0)][..])
+        );
     }
 
     #[test]
@@ -649,6 +678,8 @@ mod tests {
             ("input,name\na.avi,../up\n", "line 2: name \"../up\""),
             ("input,name\na.avi,x\nb.avi,x\n", "line 2 and"),
             ("input,init_box\na.avi,gt\n", "gt column is empty"),
+            ("input,init_box\na.avi,\"1,2,3,4;5,6\"\n", "line 2: init_box \"5,6\""),
+            ("input,init_box\na.avi,\";1,2,3,4\"\n", "line 2: init_box \"\""),
             ("input\ncamera:0\n", "live camera"),
             ("input\n", "lists no clips"),
         ];

@@ -74,6 +74,7 @@ fn settings_text(opts: &BatchOptions, clip: &Clip, init_box: Option<&BBox>) -> S
         "config": opts.config,
         "init_box": init_box.map(|b| b.to_string()),
         "init_box_from": match clip.init_box { InitBox::Default => "default", InitBox::Given(_) => "manifest", InitBox::FromGt => "gt" },
+        "more_boxes": clip.more_boxes.iter().map(|b| b.to_string()).collect::<Vec<_>>(),
         "fps": opts.fps,
         "compare": opts.compare,
         "csv_extra": opts.csv_extra,
@@ -158,7 +159,28 @@ fn clear_clip(dir: &Path, opts: &BatchOptions) -> std::io::Result<()> {
     if frames.is_dir() {
         std::fs::remove_dir_all(&frames)?;
     }
+    // A former run's outputs of more vehicles (`est.target2.csv`): this run writes its own.
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if is_vehicle_copy(&name) && path.is_file() {
+            std::fs::remove_file(&path)?;
+        }
+    }
     Ok(())
+}
+
+/// Whether `name` is another vehicle's copy of a clip's output ([`crate::run::target_path`] of
+/// the CSV or the summary): `STEM.targetN.EXT`.
+fn is_vehicle_copy(name: &str) -> bool {
+    [CSV_FILE, SUMMARY_FILE].iter().any(|f| {
+        let (stem, ext) = f.rsplit_once('.').unwrap_or((f, ""));
+        name.strip_prefix(stem)
+            .and_then(|r| r.strip_prefix(".target"))
+            .and_then(|r| r.strip_suffix(ext))
+            .and_then(|r| r.strip_suffix('.'))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    })
 }
 
 /// Runs one clip (or skips it). `Err` is its failure, one line.
@@ -191,7 +213,7 @@ fn run_clip(
         summary_json: Some(dir.join(SUMMARY_FILE)),
         mot: Some(dir.join(MOT_FILE)),
         init_box,
-        more_boxes: Vec::new(),
+        more_boxes: clip.more_boxes.clone(),
         fps: opts.fps,
         compare: opts.compare,
         progress: false,
@@ -205,6 +227,12 @@ fn run_clip(
         return Ok(Outcome::Interrupted);
     }
     let mut names = vec![CSV_FILE.to_string(), SUMMARY_FILE.to_string(), MOT_FILE.to_string()];
+    for k in 0..clip.more_boxes.len() {
+        for f in [CSV_FILE, SUMMARY_FILE] {
+            let copy = crate::run::target_path(Path::new(f), k + 2);
+            names.push(copy.display().to_string());
+        }
+    }
     names.extend(opts.clip_ext.as_deref().map(clip_file));
     if opts.frames {
         names.push(format!("{FRAMES_DIR}/"));
@@ -337,6 +365,23 @@ fn clip_bar(len: usize, enabled: bool) -> indicatif::ProgressBar {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_former_runs_vehicle_copies_are_recognised() {
+        for yes in ["estimates.target2.csv", "summary.target12.json"] {
+            assert!(is_vehicle_copy(yes), "{yes}");
+        }
+        for no in [
+            "estimates.csv",
+            "summary.json",
+            "estimates.target.csv",
+            "estimates.targetx.csv",
+            "mot.target2.txt",
+            "a.target2.csv",
+        ] {
+            assert!(!is_vehicle_copy(no), "{no}");
+        }
+    }
 
     #[test]
     fn auto_jobs_gives_a_clip_three_cores() {
