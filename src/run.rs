@@ -292,6 +292,17 @@ pub fn run(cfg: Config, source: Box<dyn FrameSource>, job: Job, interrupt: &Atom
             return Err(Error::input(&input, "more vehicles than one need a first box (--init-box) too"));
         };
         let seeds: Vec<BBox> = std::iter::once(first).chain(more.iter().map(|m| m.init_box)).collect();
+        for (i, a) in seeds.iter().enumerate() {
+            for (j, b) in seeds.iter().enumerate().skip(i + 1) {
+                if a.iou(b) > 0.5 {
+                    log::warn!(
+                        "{input}: vehicles {} and {} start on boxes that mostly overlap ({a}, {b}): one vehicle twice?",
+                        i + 1,
+                        j + 1
+                    );
+                }
+            }
+        }
         Trackers::Many(Box::new(MultiTracker::new(
             cfg.clone(),
             TrackerOptions { fps, init_box: None, compare },

@@ -826,4 +826,21 @@ fn two_vehicles_through_the_binary() {
     let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
     assert!(err.contains("--csv -") && err.lines().count() == 1, "{err}");
     ellitrack().current_dir(d).args(["track", "s/clip.avi", "-q", "--csv", "/dev/null"]).args(two).assert().success();
+    // The same box twice is tracked, with a warning.
+    let twice = ["--init-box", &boxes[0], "--init-box", &boxes[0]];
+    let out = ellitrack()
+        .current_dir(d)
+        .args(["track", "s/clip.avi", "-q", "--csv", "/dev/null"])
+        .args(twice)
+        .assert()
+        .success();
+    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    assert!(err.contains("vehicles 1 and 2 start on boxes that mostly overlap"), "{err}");
+    let out = ellitrack()
+        .current_dir(d)
+        .args(["track", "s/clip.avi", "-q", "--csv", "/dev/null"])
+        .args(two)
+        .assert()
+        .success();
+    assert!(!String::from_utf8_lossy(&out.get_output().stderr).contains("overlap"));
 }
