@@ -107,6 +107,19 @@ impl Appearance {
         !self.template.empty()
     }
 
+    /// A matcher with this one's template, size and settings and buffers of its own (a helper
+    /// thread's, for [`Self::search_whole`]): what it matches, it matches as this one would.
+    fn matcher(&self) -> Self {
+        Self {
+            template: self.template.clone(),
+            base_w: self.base_w,
+            base_h: self.base_h,
+            scale: self.scale,
+            generation: self.generation,
+            ..Self::new(self.cfg.clone())
+        }
+    }
+
     /// Current box size in px.
     pub fn box_size(&self) -> (f64, f64) {
         (self.base_w * self.scale, self.base_h * self.scale)
@@ -360,11 +373,40 @@ impl Appearance {
         self.whole_peaks.clear();
         let mut rels = self.cfg.scales.clone();
         rels.extend(more.iter().filter(|m| !self.cfg.scales.contains(m)));
+        // The scales are matched on two threads (each match of a whole frame is long: tens of
+        // ms on 1280 × 720): the first half on a helper with a matcher of its own, the rest
+        // here, so this matcher's state after the search is the sequential search's. Each
+        // scale's match does not depend on the others', and the results are taken in order.
+        let split = rels.len() / 2;
+        let (theirs, ours) = rels.split_at(split);
+        let grey = input.grey;
+        let mut helper = self.matcher();
+        let (first, rest) = std::thread::scope(|scope| {
+            let job = (!theirs.is_empty()).then(|| {
+                scope.spawn(|| -> Result<(Vec<_>, Vec<_>)> {
+                    let found = theirs
+                        .iter()
+                        .map(|&rel| helper.match_whole(grey, helper.scale * rel))
+                        .collect::<Result<Vec<_>>>()?;
+                    Ok((found, std::mem::take(&mut helper.whole_peaks)))
+                })
+            });
+            let rest = ours.iter().map(|&rel| self.match_whole(grey, self.scale * rel)).collect::<Result<Vec<_>>>();
+            let first = match job {
+                Some(j) => j.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
+                None => Ok((Vec::new(), Vec::new())),
+            };
+            (first, rest)
+        });
+        let ((found_first, peaks_first), found_rest) = (first?, rest?);
+        let mut peaks = peaks_first;
+        peaks.append(&mut self.whole_peaks);
+        self.whole_peaks = peaks;
         let mut best: Option<(f64, Vector2<f64>, f64)> = None;
-        for rel in rels {
-            if let Some((c, score)) = self.match_whole(input.grey, self.scale * rel)? {
+        for (rel, found) in rels.iter().zip(found_first.into_iter().chain(found_rest)) {
+            if let Some((c, score)) = found {
                 if best.is_none_or(|b| score > b.2) {
-                    best = Some((rel, c, score));
+                    best = Some((*rel, c, score));
                 }
             }
         }
@@ -745,6 +787,46 @@ mod tests {
             assert!((score - full_s).abs() < 1e-4, "{bbox:?}: {score} against {full_s}");
             assert!(a.score_at(c).is_none(), "no map of a coarse-first look to read");
         }
+    }
+
+    /// The whole-frame search on two threads finds what matching its scales one after another
+    /// finds: the same detection, the same places seen in the same order, and the matcher left
+    /// as the last scale's match leaves it (its map read afterwards gives the same scores). On
+    /// a textured frame with the target's patch copied elsewhere (look-alikes at every scale).
+    #[test]
+    fn the_whole_frame_search_on_two_threads_is_the_one_after_another() {
+        let mut grey = texture(320, 200, 5, 2.0);
+        let patch = Mat::roi(&grey, core::Rect::new(40, 50, 24, 16)).unwrap().try_clone().unwrap();
+        let mut dst = Mat::roi_mut(&mut grey, core::Rect::new(200, 120, 24, 16)).unwrap();
+        patch.copy_to(&mut dst).unwrap();
+        let mut bgr = Mat::default();
+        imgproc::cvt_color_def(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+        let mut a = Appearance::new(Config::default().detector);
+        a.seed(&input, &BBox::new(40.0, 50.0, 24.0, 16.0)).unwrap();
+        let mut b = a.matcher();
+        let more = [0.8, 1.25];
+        let found = a.search_whole(&input, &more).unwrap();
+        // One after another, by hand.
+        let mut rels = b.cfg.scales.clone();
+        rels.extend(more.iter().filter(|m| !b.cfg.scales.contains(m)));
+        assert!(rels.len() >= 3, "{rels:?}");
+        let mut best: Option<(f64, Vector2<f64>, f64)> = None;
+        for rel in &rels {
+            if let Some((c, score)) = b.match_whole(&grey, b.scale * rel).unwrap() {
+                if best.is_none_or(|x| score > x.2) {
+                    best = Some((*rel, c, score));
+                }
+            }
+        }
+        let (rel, c, score) = best.unwrap();
+        assert_eq!(found.len(), 1);
+        assert_eq!((found[0].centre, found[0].score), (c, score));
+        assert_eq!(a.last_scale, b.scale * rel);
+        assert_eq!(a.whole_peaks, b.whole_peaks, "the places seen, in order");
+        assert!(a.whole_peaks.len() > rels.len(), "several places at each scale");
+        assert_eq!(a.last_window, b.last_window);
+        assert_eq!(a.result.data_typed::<f32>().unwrap(), b.result.data_typed::<f32>().unwrap());
     }
 
     /// The places a look-alike could be: a textured patch copied to two other places is found
