@@ -16,15 +16,13 @@ vouching for a set whose true centre lies more than 2 px outside the ellipse, ru
 
 RUNS_DIR and CLIPS_DIR as for bench/withhold_replay.py.
 """
-import csv
-import glob
 import math
 import os
 import signal
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from withhold_replay import SEVEN, holds, truth, truth_file  # noqa: E402
+from withhold_replay import holds, load_runs, report  # noqa: E402
 
 RATIO, SHARE, WITHHOLD = 3.0, 0.5, 2
 
@@ -77,32 +75,9 @@ def main():
     runs, clips, bs = sys.argv[1], sys.argv[2], [float(b) for b in sys.argv[3].split(",")]
     if any(not 1.0 <= b <= 1.5 for b in bs):
         sys.exit("motion_replay: B must lie in [1, 1.5] (the CSV holds peaks up to 1.5 boxes away)")
-    loaded = []
-    for path in sorted(glob.glob(os.path.join(runs, "*.csv"))):
-        name = os.path.basename(path)[:-4]
-        gt_path = truth_file(name, clips)
-        rows = list(csv.DictReader(open(path)))
-        if gt_path is None or not rows or "motion_peak" not in rows[0]:
-            print(f"motion_replay: {path}: no ground truth or no --csv-extra columns; left out", file=sys.stderr)
-            continue
-        loaded.append((name, rows, truth(gt_path)))
-    if not loaded:
-        sys.exit(f"motion_replay: {runs}: no run to replay")
+    loaded = load_runs("motion_replay", runs, clips, "motion_peak")
     for b in bs:
-        misses, below, useful, seven = 0, [], [], []
-        for name, rows, gt in loaded:
-            n, vouching, held, u = replay(rows, gt, b)
-            misses += vouching - held
-            if vouching and held / vouching < 0.95:
-                below.append(f"{name} {held / vouching:.3f}")
-            useful.append(u / n if n else 0.0)
-            if name in SEVEN:
-                seven.append(useful[-1])
-        mean7 = f"{sum(seven) / len(seven):.3f}" if seven else "-"
-        print(
-            f"B={b}: runs {len(loaded)}  vouching for a miss {misses}  below honest 0.95 {len(below)}"
-            f"  mean useful {sum(useful) / len(useful):.3f} (the seven {mean7})  {', '.join(below)}"
-        )
+        report(f"B={b}", loaded, lambda rows, gt: replay(rows, gt, b))
 
 
 if __name__ == "__main__":

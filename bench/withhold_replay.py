@@ -94,36 +94,49 @@ def replay(rows, gt, k):
     return n, vouching, held, useful
 
 
-def main():
-    if len(sys.argv) != 4:
-        sys.exit("usage: python3 bench/withhold_replay.py RUNS_DIR CLIPS_DIR K[,K...]")
-    runs, clips, ks = sys.argv[1], sys.argv[2], [int(k) for k in sys.argv[3].split(",")]
+def load_runs(tool, runs, clips, column):
+    """The runs of RUNS_DIR with their ground truth, as (name, rows, truth); a run without ground
+    truth or without `column` (a `--csv-extra` column) is left out, and said so."""
     loaded = []
     for path in sorted(glob.glob(os.path.join(runs, "*.csv"))):
         name = os.path.basename(path)[:-4]
         gt_path = truth_file(name, clips)
         rows = list(csv.DictReader(open(path)))
-        if gt_path is None or not rows or "premise" not in rows[0]:
-            print(f"withhold_replay: {path}: no ground truth or no --csv-extra columns; left out", file=sys.stderr)
+        if gt_path is None or not rows or column not in rows[0]:
+            print(f"{tool}: {path}: no ground truth or no --csv-extra columns; left out", file=sys.stderr)
             continue
         loaded.append((name, rows, truth(gt_path)))
     if not loaded:
-        sys.exit(f"withhold_replay: {runs}: no run to replay")
+        sys.exit(f"{tool}: {runs}: no run to replay")
+    return loaded
+
+
+def report(label, loaded, replay_run):
+    """One line of figures over the runs, `replay_run(rows, gt)` giving each run's (frames
+    scored, vouching, vouching and held, useful)."""
+    misses, below, useful, seven = 0, [], [], []
+    for name, rows, gt in loaded:
+        n, vouching, held, u = replay_run(rows, gt)
+        misses += vouching - held
+        if vouching and held / vouching < 0.95:
+            below.append(f"{name} {held / vouching:.3f}")
+        useful.append(u / n if n else 0.0)
+        if name in SEVEN:
+            seven.append(useful[-1])
+    mean7 = f"{sum(seven) / len(seven):.3f}" if seven else "-"
+    print(
+        f"{label}: runs {len(loaded)}  vouching for a miss {misses}  below honest 0.95 {len(below)}"
+        f"  mean useful {sum(useful) / len(useful):.3f} (the seven {mean7})  {', '.join(below)}"
+    )
+
+
+def main():
+    if len(sys.argv) != 4:
+        sys.exit("usage: python3 bench/withhold_replay.py RUNS_DIR CLIPS_DIR K[,K...]")
+    runs, clips, ks = sys.argv[1], sys.argv[2], [int(k) for k in sys.argv[3].split(",")]
+    loaded = load_runs("withhold_replay", runs, clips, "premise")
     for k in ks:
-        misses, below, useful, seven = 0, [], [], []
-        for name, rows, gt in loaded:
-            n, vouching, held, u = replay(rows, gt, k)
-            misses += vouching - held
-            if vouching and held / vouching < 0.95:
-                below.append(f"{name} {held / vouching:.3f}")
-            useful.append(u / n if n else 0.0)
-            if name in SEVEN:
-                seven.append(useful[-1])
-        mean7 = f"{sum(seven) / len(seven):.3f}" if seven else "-"
-        print(
-            f"K={k}: runs {len(loaded)}  vouching for a miss {misses}  below honest 0.95 {len(below)}"
-            f"  mean useful {sum(useful) / len(useful):.3f} (the seven {mean7})  {', '.join(below)}"
-        )
+        report(f"K={k}", loaded, lambda rows, gt: replay(rows, gt, k))
 
 
 if __name__ == "__main__":

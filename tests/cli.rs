@@ -781,8 +781,7 @@ fn two_vehicles_through_the_binary() {
         .assert()
         .success();
     for (csv, gt) in [("est.csv", "groundtruth_rect.txt"), ("est.target2.csv", "groundtruth_rect.vehicle2.txt")] {
-        let gt = std::fs::read_to_string(d.join("s").join(gt)).unwrap();
-        let truth: Vec<Vec<f64>> = gt.lines().map(|l| l.split(',').map(|v| v.parse().unwrap()).collect()).collect();
+        let truth = ellitrack::eval::read_groundtruth(&d.join("s").join(gt)).unwrap();
         let rows = csv_rows(&d.join(csv));
         assert_eq!(rows.len(), 60, "{csv}");
         let (mut vouched, mut held) = (0, 0);
@@ -795,8 +794,9 @@ fn two_vehicles_through_the_binary() {
                 centre: Vector2::new(f(15), f(16)),
                 shape: Matrix2::new(f(17), f(18), f(18), f(19)),
             };
+            let (cx, cy) = t.expect("a box on every frame").centre();
             vouched += 1;
-            held += (e.radial_distance_outside(&Vector2::new(t[0] + t[2] / 2.0, t[1] + t[3] / 2.0)) <= 2.0) as usize;
+            held += (e.radial_distance_outside(&Vector2::new(cx, cy)) <= 2.0) as usize;
         }
         assert!(vouched >= 50, "{csv}: {vouched} rows vouch");
         assert!(held as f64 >= 0.99 * vouched as f64, "{csv}: held {held} of {vouched}");
@@ -825,22 +825,14 @@ fn two_vehicles_through_the_binary() {
     let out = ellitrack().current_dir(d).args(["track", "s/clip.avi", "-q", "--csv", "-"]).args(two).assert().failure();
     let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
     assert!(err.contains("--csv -") && err.lines().count() == 1, "{err}");
-    ellitrack().current_dir(d).args(["track", "s/clip.avi", "-q", "--csv", "/dev/null"]).args(two).assert().success();
+    // Into /dev/null (it takes both), succeeding; what it said.
+    let to_null = |seeds: [&str; 4]| {
+        let out =
+            ellitrack().current_dir(d).args(["track", "s/clip.avi", "-q", "--csv", "/dev/null"]).args(seeds).assert();
+        String::from_utf8_lossy(&out.success().get_output().stderr).to_string()
+    };
+    assert!(!to_null(two).contains("overlap"));
     // The same box twice is tracked, with a warning.
-    let twice = ["--init-box", &boxes[0], "--init-box", &boxes[0]];
-    let out = ellitrack()
-        .current_dir(d)
-        .args(["track", "s/clip.avi", "-q", "--csv", "/dev/null"])
-        .args(twice)
-        .assert()
-        .success();
-    let err = String::from_utf8_lossy(&out.get_output().stderr).to_string();
+    let err = to_null(["--init-box", &boxes[0], "--init-box", &boxes[0]]);
     assert!(err.contains("vehicles 1 and 2 start on boxes that mostly overlap"), "{err}");
-    let out = ellitrack()
-        .current_dir(d)
-        .args(["track", "s/clip.avi", "-q", "--csv", "/dev/null"])
-        .args(two)
-        .assert()
-        .success();
-    assert!(!String::from_utf8_lossy(&out.get_output().stderr).contains("overlap"));
 }

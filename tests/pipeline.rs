@@ -15,6 +15,13 @@ struct Outcome {
     within_20px: usize,
 }
 
+/// Frame `k` of `sc`, taken at `time_s`, into `frame`.
+fn render(sc: &mut Scenario, k: usize, time_s: f64, frame: &mut Frame) {
+    sc.render(k, &mut frame.image).unwrap();
+    frame.index = k;
+    frame.time_s = time_s;
+}
+
 /// A tracker at the defaults for `sc`, seeded with its first true box (the OTB protocol).
 fn tracker_for(sc: &Scenario, compare: bool) -> Tracker {
     let first = sc.truth()[0];
@@ -29,9 +36,7 @@ fn drive(opts: SynthOptions) -> Outcome {
     let mut frame = Frame::default();
     let mut out = Outcome { frames: 0, inside: 0, smaller_than_box: 0, within_20px: 0 };
     for (k, t) in truth.iter().enumerate() {
-        sc.render(k, &mut frame.image).unwrap();
-        frame.index = k;
-        frame.time_s = t.time_s;
+        render(&mut sc, k, t.time_s, &mut frame);
         let r = tracker.process(&frame).unwrap();
         assert_eq!(r.index, k);
         if k == 0 {
@@ -121,9 +126,7 @@ fn each_frame_steps_by_its_own_timestamp() {
     let time = |k: usize| if k <= half { k as f64 / fps } else { (half + 2 * (k - half)) as f64 / fps };
     let (mut ratios, mut inside) = (Vec::new(), 0);
     for (k, t) in truth.iter().enumerate() {
-        sc.render(k, &mut frame.image).unwrap();
-        frame.index = k;
-        frame.time_s = time(k);
+        render(&mut sc, k, time(k), &mut frame);
         let r = tracker.process(&frame).unwrap();
         let Some(e) = r.estimate else { continue };
         inside += (e.ellipse_in_image.mahalanobis2(&Vector2::new(t.cx, t.cy)) <= 1.0) as usize;
@@ -162,9 +165,7 @@ fn the_lookahead_holds_where_the_car_will_be() {
     let (mut checked, mut held) = (0, 0);
     let mut frame = Frame::default();
     for (k, t) in truth.iter().enumerate() {
-        sc.render(k, &mut frame.image).unwrap();
-        frame.index = k;
-        frame.time_s = t.time_s;
+        render(&mut sc, k, t.time_s, &mut frame);
         let r = tracker.process(&frame).unwrap();
         let scene_truth = r.camera.scene_from_image.apply(&Vector2::new(t.cx, t.cy));
         if let Some(set) = k.checked_sub(ahead).and_then(|j| sets[j]) {
@@ -199,9 +200,7 @@ fn a_multi_tracker_of_one_target_is_the_tracker() {
     let mut single = tracker_for(&sc, true);
     let mut frame = Frame::default();
     for (k, t) in truth.iter().enumerate() {
-        sc.render(k, &mut frame.image).unwrap();
-        frame.index = k;
-        frame.time_s = t.time_s;
+        render(&mut sc, k, t.time_s, &mut frame);
         let one = single.process(&frame).unwrap();
         let all = multi.process(&frame).unwrap();
         assert_eq!(all.len(), 1);
@@ -247,9 +246,7 @@ fn two_vehicles(opts: SynthOptions) {
     let (mut vouched, mut held, mut swapped) = ([0usize; 2], [0usize; 2], [0usize; 2]);
     let mut overtaken = false;
     for (k, pair) in truths[0].iter().zip(&truths[1]).enumerate() {
-        sc.render(k, &mut frame.image).unwrap();
-        frame.index = k;
-        frame.time_s = pair.0.time_s;
+        render(&mut sc, k, pair.0.time_s, &mut frame);
         overtaken |= pair.0.cx > pair.1.cx;
         let results = multi.process(&frame).unwrap();
         assert_eq!(results.len(), 2);
@@ -310,9 +307,7 @@ fn a_lost_vehicle_never_restarts_on_another_tracked_one() {
     let (mut alone_took, mut beside_took, mut stayer_held) = (0, 0, 0);
     let mut frame = Frame::default();
     for (k, t) in stays.iter().enumerate() {
-        sc.render(k, &mut frame.image).unwrap();
-        frame.index = k;
-        frame.time_s = t.time_s;
+        render(&mut sc, k, t.time_s, &mut frame);
         alone_took += on_stayer(&alone.process(&frame).unwrap(), k) as usize;
         let rs = both.process(&frame).unwrap();
         beside_took += on_stayer(&rs[0], k) as usize;

@@ -336,7 +336,10 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
         eprintln!("interrupted at frame {}: outputs are complete for the {} frames processed", s.frames, s.frames);
     }
     if !a.quiet {
-        let st: Vec<String> = s.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        // "init 1, update 249"
+        let tally = |st: &std::collections::BTreeMap<String, usize>| {
+            st.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", ")
+        };
         eprintln!(
             "{}: {} frames ({}x{}, {:.1} fps input) in {:.1} s = {:.1} fps; {}",
             s.input,
@@ -346,11 +349,10 @@ fn track(a: TrackArgs, interrupt: &AtomicBool) -> Result<()> {
             s.fps_input,
             s.elapsed_s,
             s.fps_processing,
-            st.join(", ")
+            tally(&s.statuses)
         );
         for (k, st) in s.more_statuses.iter().enumerate() {
-            let st: Vec<String> = st.iter().map(|(k, v)| format!("{k} {v}")).collect();
-            eprintln!("vehicle {}: {}", k + 2, st.join(", "));
+            eprintln!("vehicle {}: {}", k + 2, tally(st));
         }
         if let Some(m) = &s.metrics {
             eprint!("{}", m.to_text());

@@ -424,12 +424,13 @@ impl Tracker {
     fn search_frame(&mut self, input: &DetectInput<'_>) -> Result<Option<Detection>> {
         let (w, h) = (input.grey.cols() as f64, input.grey.rows() as f64);
         self.searches += 1;
-        let found = self.memory.search_frame(self.detector.as_mut(), input)?;
-        let clear = |d: &Detection| restarts_clear_of_edge(&d.bbox, w, h);
+        let mut found = self.memory.search_frame(self.detector.as_mut(), input)?;
         let min_score = self.cfg.detector.reacquire_min_score;
-        let free: Vec<Detection> = found.into_iter().filter(|d| !self.taken_by_another(&d.bbox)).collect();
+        found.retain(|d| {
+            d.score >= min_score && restarts_clear_of_edge(&d.bbox, w, h) && !self.taken_by_another(&d.bbox)
+        });
         let mut find = None;
-        for d in free.into_iter().filter(|d| d.score >= min_score && clear(d)) {
+        for d in found {
             if self.memory.has_first_colours(input, &d.bbox)? {
                 find = (!self.rivalled_in_frame(input, &d)?).then_some(d);
                 break;
