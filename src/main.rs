@@ -65,7 +65,30 @@ fn broken_pipe(e: &anyhow::Error) -> bool {
     })
 }
 
+/// glibc returns a freed block of 128 KB or more to the system at once, and trims the heap
+/// above 128 KB of free space; OpenCV allocates and frees its temporaries on every call (a
+/// whole-frame template match allocates several frame-sized buffers per scale), so each call
+/// faulted its pages in afresh: a lost 15 × 9 px car on 1280 × 720 frames spent a fifth of its
+/// time in the kernel. Kept instead (freed memory is reused, not returned): the peak stays what
+/// the run needs at once. Left as set when the user tunes malloc (`GLIBC_TUNABLES`, `MALLOC_*_`).
+fn keep_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        let tuned = std::env::var("GLIBC_TUNABLES").is_ok_and(|t| t.contains("malloc"))
+            || std::env::vars_os().any(|(k, _)| k.to_string_lossy().starts_with("MALLOC_"));
+        if !tuned {
+            // SAFETY: mallopt only changes the allocator's thresholds; called before any thread
+            // of ours starts.
+            unsafe {
+                libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
+                libc::mallopt(libc::M_TRIM_THRESHOLD, i32::MAX);
+            }
+        }
+    }
+}
+
 fn main() -> ExitCode {
+    keep_freed_memory();
     // FFmpeg's own log lines ("moov atom not found", …) would repeat our one-line error in its
     // words; keep them off unless the user asked for them.
     if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
