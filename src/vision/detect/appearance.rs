@@ -12,6 +12,7 @@ use crate::config::DetectorConfig;
 use crate::error::{CvContext, Result};
 use crate::geometry::BBox;
 use crate::vision::area::AreaResizer;
+use crate::vision::ncc::Ncc;
 use nalgebra::Vector2;
 use opencv::core::{self, Mat, Point2f, Rect, Size, CV_32F};
 use opencv::imgproc;
@@ -19,6 +20,9 @@ use opencv::prelude::*;
 
 /// Smallest template side in px.
 const MIN_TEMPLATE_PX: i32 = 4;
+
+/// A match's place (image px, the template's centre) and score.
+type Place = (Vector2<f64>, f64);
 /// Longest template side matched by [`Appearance::locate`]; larger targets are matched shrunk.
 pub const LOCATE_MAX_SIDE_PX: f64 = 96.0;
 /// A whole-frame search first matches the template shrunk to this long side on the frame shrunk
@@ -73,6 +77,9 @@ pub struct Appearance {
     /// The last match's whole-frame places and scores, at every scale it matched: the best few
     /// peaks, at full resolution ([`Self::found_away_from`]); empty after a gated match.
     whole_peaks: Vec<(Vector2<f64>, f64)>,
+    /// The whole-frame search's matcher of the scales matched at full resolution: the frame
+    /// transformed once for all of them ([`Self::match_whole_all`]).
+    whole: Ncc,
 }
 
 impl Appearance {
@@ -100,6 +107,7 @@ impl Appearance {
             area: AreaResizer::default(),
             frames: 0,
             whole_peaks: Vec::new(),
+            whole: Ncc::default(),
         }
     }
 
@@ -356,6 +364,91 @@ impl Appearance {
         found
     }
 
+    /// [`Self::match_whole`] at each of the relative scales `scales`, in order, as one after the
+    /// other would leave it (the places seen, the result map of the last), but the scales whose
+    /// template is matched at full resolution over the whole frame (too small to shrink:
+    /// [`Self::full_resolution`]) share one transform of the frame and go two sizes to a
+    /// transform pair ([`Ncc`]) instead of one `imgproc::match_template` each, which transforms
+    /// the frame, builds its integral images and allocates its buffers on every call: a small
+    /// template over 1280 × 720 took tens of ms a scale. Scales whose templates round to one
+    /// size share its map (so they tie exactly, as the same match twice does). The scores are
+    /// OpenCV's to float rounding (`Ncc`: 10⁻⁴).
+    fn match_whole_all(&mut self, grey: &Mat, scales: &[f64]) -> Result<Vec<Option<Place>>> {
+        let sizes: Vec<Option<(i32, i32)>> = scales.iter().map(|&s| self.full_resolution(grey, s)).collect();
+        let mut distinct: Vec<(i32, i32)> = Vec::new();
+        for z in sizes.iter().flatten() {
+            if !distinct.contains(z) {
+                distinct.push(*z);
+            }
+        }
+        let mut maps: Vec<Mat> = Vec::with_capacity(distinct.len());
+        if !distinct.is_empty() {
+            grey.convert_to(&mut self.roi_f, CV_32F, 1.0, 0.0).cv("appearance: whole frame")?;
+            self.whole.set_image(&self.roi_f)?;
+            let template = |(tw, th): (i32, i32)| -> Result<Mat> {
+                let mut t = Mat::default();
+                imgproc::resize(&self.template, &mut t, Size::new(tw, th), 0.0, 0.0, imgproc::INTER_LINEAR)
+                    .cv("appearance: scaling the template")?;
+                Ok(t)
+            };
+            for pair in distinct.chunks(2) {
+                let a = template(pair[0])?;
+                let (mut ra, mut rb) = (Mat::default(), Mat::default());
+                match pair.get(1) {
+                    Some(&z) => {
+                        let b = template(z)?;
+                        self.whole.match_two(&a, &mut ra, Some((&b, &mut rb)))?;
+                        maps.push(ra);
+                        maps.push(rb);
+                    }
+                    None => {
+                        self.whole.match_two(&a, &mut ra, None)?;
+                        maps.push(ra);
+                    }
+                }
+            }
+        }
+        let mut out = Vec::with_capacity(scales.len());
+        for (i, &s) in scales.iter().enumerate() {
+            let Some((tw, th)) = sizes[i] else {
+                out.push(self.match_whole(grey, s)?);
+                continue;
+            };
+            let k = distinct.iter().position(|z| *z == (tw, th)).unwrap_or_default();
+            // As match_at over the whole frame, then the map's best few, as the full-resolution
+            // branch of match_coarse_to_fine_peaks takes them.
+            maps[k].copy_to(&mut self.result).cv("appearance: whole frame")?;
+            self.last_window = (0, 0, tw, th);
+            let Some((max_loc, score, dx, dy)) = super::ncc_peak(&self.result)? else {
+                out.push(None);
+                continue;
+            };
+            let centre = Vector2::new(max_loc.x as f64 + dx + tw as f64 / 2.0, max_loc.y as f64 + dy + th as f64 / 2.0);
+            // take_peaks suppresses the map it reads: the map is put back after.
+            let peaks = self.take_peaks(1.0, COARSE_PEAKS)?;
+            self.whole_peaks.extend(peaks);
+            maps[k].copy_to(&mut self.result).cv("appearance: whole frame")?;
+            out.push(Some((centre, score)));
+        }
+        Ok(out)
+    }
+
+    /// The template's size at relative scale `s` when [`Self::match_coarse_to_fine_peaks`]
+    /// matches it at full resolution over all of `grey` (shrinking would gain little), and it
+    /// fits there; `None` otherwise.
+    fn full_resolution(&self, grey: &Mat, s: f64) -> Option<(i32, i32)> {
+        let (tw, th) = (self.base_w * s, self.base_h * s);
+        let f = (COARSE_SIDE_PX / tw.max(th)).max(COARSE_MIN_SHORT_PX / tw.min(th));
+        let size = Size::new((grey.cols() as f64 * f).round() as i32, (grey.rows() as f64 * f).round() as i32);
+        let (stw, sth) = ((tw * f).round() as i32, (th * f).round() as i32);
+        let shrinks =
+            !(f > COARSE_MAX_FACTOR || stw.min(sth) < MIN_TEMPLATE_PX || size.width < stw || size.height < sth);
+        let (w, h) = ((tw.round() as i32).max(MIN_TEMPLATE_PX), (th.round() as i32).max(MIN_TEMPLATE_PX));
+        let fits = match_window(&Self::full_frame_gate(grey), self.cfg.search_margin_px, (w, h), grey)
+            .is_some_and(|(x0, y0, x1, y1)| (x0, y0, x1, y1) == (0, 0, grey.cols(), grey.rows()));
+        (!shrinks && fits).then_some((w, h))
+    }
+
     /// A whole-frame search (a re-acquisition after a loss), as [`Detector::detect`] without a
     /// gate, at every one of the template's relative scales and at `more` multiples of its size
     /// besides: out of sight, a vehicle may have grown or shrunk. The best match of them all,
@@ -374,24 +467,26 @@ impl Appearance {
         let mut rels = self.cfg.scales.clone();
         rels.extend(more.iter().filter(|m| !self.cfg.scales.contains(m)));
         // The scales are matched on two threads (each match of a whole frame is long: tens of
-        // ms on 1280 × 720): the first half on a helper with a matcher of its own, the rest
-        // here, so this matcher's state after the search is the sequential search's. Each
-        // scale's match does not depend on the others', and the results are taken in order.
-        let split = rels.len() / 2;
-        let (theirs, ours) = rels.split_at(split);
+        // ms on 1280 × 720): the first few on a helper with a matcher of its own, the rest
+        // here (each part's full-resolution scales through one transform of the frame:
+        // match_whole_all), so this matcher's state after the search is the one-after-another
+        // search's. Each scale's match does not depend on the others', and the results are
+        // taken in order.
+        let sizes: Vec<Option<(i32, i32)>> =
+            rels.iter().map(|&r| self.full_resolution(input.grey, self.scale * r)).collect();
+        let (theirs, ours) = rels.split_at(split_whole(&sizes));
         let grey = input.grey;
         let mut helper = self.matcher();
         let (first, rest) = std::thread::scope(|scope| {
             let job = (!theirs.is_empty()).then(|| {
                 scope.spawn(|| -> Result<(Vec<_>, Vec<_>)> {
-                    let found = theirs
-                        .iter()
-                        .map(|&rel| helper.match_whole(grey, helper.scale * rel))
-                        .collect::<Result<Vec<_>>>()?;
+                    let scales: Vec<f64> = theirs.iter().map(|&rel| helper.scale * rel).collect();
+                    let found = helper.match_whole_all(grey, &scales)?;
                     Ok((found, std::mem::take(&mut helper.whole_peaks)))
                 })
             });
-            let rest = ours.iter().map(|&rel| self.match_whole(grey, self.scale * rel)).collect::<Result<Vec<_>>>();
+            let scales: Vec<f64> = ours.iter().map(|&rel| self.scale * rel).collect();
+            let rest = self.match_whole_all(grey, &scales);
             let first = match job {
                 Some(j) => j.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
                 None => Ok((Vec::new(), Vec::new())),
@@ -710,6 +805,34 @@ fn match_window(gate: &Gate, margin: f64, (tw, th): (i32, i32), img: &Mat) -> Op
     (x1 - x0 >= tw && y1 - y0 >= th).then_some((x0, y0, x1, y1))
 }
 
+/// Where a whole-frame search splits its scales (`sizes`: each one's template size when it is
+/// matched at full resolution, `None` when coarse to fine) between the helper thread (those
+/// before) and this one: no full-resolution size on both sides (scales of one size share one
+/// map, and so tie exactly), the costlier side as cheap as it can be (a side's full-resolution
+/// sizes cost a transform of the frame and one per two sizes; a coarse-to-fine scale is taken as
+/// a tenth of a transform), then the least work in all, then the split nearest the middle; the
+/// last scale always here (this matcher's state after the search is the last scale's).
+fn split_whole(sizes: &[Option<(i32, i32)>]) -> usize {
+    let cost = |part: &[Option<(i32, i32)>]| {
+        let mut distinct: Vec<(i32, i32)> = Vec::new();
+        for z in part.iter().flatten() {
+            if !distinct.contains(z) {
+                distinct.push(*z);
+            }
+        }
+        let transforms = if distinct.is_empty() { 0 } else { 1 + distinct.len().div_ceil(2) };
+        10 * transforms + part.iter().filter(|z| z.is_none()).count()
+    };
+    let n = sizes.len();
+    (0..n)
+        .filter(|&k| sizes[..k].iter().flatten().all(|z| !sizes[k..].contains(&Some(*z))))
+        .min_by_key(|&k| {
+            let (theirs, ours) = (cost(&sizes[..k]), cost(&sizes[k..]));
+            (theirs.max(ours), theirs + ours, k.abs_diff(n / 2))
+        })
+        .unwrap_or(0)
+}
+
 /// [`match_window`] for a template of `tw × th` image px that is matched shrunk (its sides not
 /// rounded): the window of image px to shrink.
 fn shrunk_window(gate: &Gate, margin: f64, (tw, th): (f64, f64), img: &Mat) -> Option<(i32, i32, i32, i32)> {
@@ -820,13 +943,90 @@ mod tests {
             }
         }
         let (rel, c, score) = best.unwrap();
+        // The template (24 × 16 px on 320 × 200) is matched at full resolution, through one
+        // transform of the frame (Ncc) where one after another calls imgproc::match_template:
+        // the same places, their scores to float rounding.
+        assert!(a.full_resolution(&grey, a.scale).is_some());
         assert_eq!(found.len(), 1);
-        assert_eq!((found[0].centre, found[0].score), (c, score));
+        assert!(
+            (found[0].centre - c).norm() < 1e-3 && (found[0].score - score).abs() < 1e-4,
+            "{found:?} vs {c:?} {score}"
+        );
+        let places = [Vector2::new(52.0, 58.0), Vector2::new(212.0, 128.0)];
+        assert!(places.iter().any(|p| (c - p).norm() < 0.05), "the patch or its copy: {c:?}");
         assert_eq!(a.last_scale, b.scale * rel);
-        assert_eq!(a.whole_peaks, b.whole_peaks, "the places seen, in order");
+        same_places(&a.whole_peaks, &b.whole_peaks);
         assert!(a.whole_peaks.len() > rels.len(), "several places at each scale");
         assert_eq!(a.last_window, b.last_window);
-        assert_eq!(a.result.data_typed::<f32>().unwrap(), b.result.data_typed::<f32>().unwrap());
+        let (ra, rb) = (a.result.data_typed::<f32>().unwrap(), b.result.data_typed::<f32>().unwrap());
+        assert_eq!(ra.len(), rb.len());
+        let worst = ra.iter().zip(rb).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+        assert!(worst < 1e-4, "the last scale's map as OpenCV's, to {worst}");
+    }
+
+    /// The split of a whole-frame search's scales, by hand: the small car's five (three of one
+    /// size, then 0.8 and 1.25 ×) go three and two (one transform of the frame each side, and
+    /// one transform pair); no size on both sides; coarse-to-fine scales alone are halved as
+    /// before; the last scale is always this thread's.
+    #[test]
+    fn a_whole_frame_search_splits_its_scales_by_size() {
+        let (s, a, b) = (Some((15, 9)), Some((12, 7)), Some((19, 11)));
+        assert_eq!(split_whole(&[s, s, s, a, b]), 3);
+        // Two sides would both need the size: all here.
+        assert_eq!(split_whole(&[s, a, s]), 0);
+        assert_eq!(split_whole(&[None; 5]), 2);
+        assert_eq!(split_whole(&[None]), 0);
+        // One transform pair of two sizes beats a transform each side.
+        assert_eq!(split_whole(&[s, a]), 0);
+        assert_eq!(split_whole(&[s, a, b, None]), 2);
+    }
+
+    /// The same places and scores, to float rounding (places that tie, a patch and its exact
+    /// copy, may come in either order).
+    fn same_places(a: &[(Vector2<f64>, f64)], b: &[(Vector2<f64>, f64)]) {
+        assert_eq!(a.len(), b.len(), "{a:?} vs {b:?}");
+        let mut left: Vec<_> = b.to_vec();
+        for p in a {
+            let k = left.iter().position(|q| (p.0 - q.0).norm() < 1e-3 && (p.1 - q.1).abs() < 1e-4);
+            assert!(k.is_some(), "{p:?} not among {left:?}");
+            left.remove(k.unwrap_or_default());
+        }
+    }
+
+    /// The whole-frame search's scales matched at full resolution share one transform of the
+    /// frame; those large enough to shrink are matched coarse to fine as before. A 15 × 9 px
+    /// template over 640 × 360 at 0.8–1.25 × and a 60 × 40 px one (coarse to fine) find the
+    /// same places, with the same scores to float rounding, as one scale after another.
+    #[test]
+    fn the_shared_transform_finds_what_one_match_after_another_does() {
+        let grey = texture(640, 360, 11, 1.5);
+        let mut bgr = Mat::default();
+        imgproc::cvt_color_def(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+        for (seed, shrinks) in [(BBox::new(300.0, 200.0, 15.0, 9.0), false), (BBox::new(100.0, 60.0, 60.0, 40.0), true)]
+        {
+            let mut a = Appearance::new(Config::default().detector);
+            a.seed(&input, &seed).unwrap();
+            let mut b = a.matcher();
+            let scales = [0.8, 0.97, 1.0, 1.03, 1.25];
+            assert_eq!(a.full_resolution(&grey, 1.0).is_none(), shrinks, "{seed}");
+            let together = a.match_whole_all(&grey, &scales).unwrap();
+            let alone: Vec<_> = scales.iter().map(|&s| b.match_whole(&grey, s).unwrap()).collect();
+            for (t, o) in together.iter().zip(&alone) {
+                let (t, o) = (t.expect("a match"), o.expect("a match"));
+                assert!((t.0 - o.0).norm() < 1e-3 && (t.1 - o.1).abs() < 1e-4, "{seed}: {t:?} vs {o:?}");
+            }
+            if !shrinks {
+                // 0.97, 1 and 1.03 × round to one 15 × 9 template: one map, an exact tie, as
+                // the same match_template twice gives.
+                assert_eq!((together[1], together[2]), (together[3], together[3]));
+            }
+            let at_seed = together[2].unwrap();
+            let centre = Vector2::new(seed.centre().0, seed.centre().1);
+            assert!((at_seed.0 - centre).norm() < 0.1 && at_seed.1 > 0.999, "{seed}: {at_seed:?}");
+            same_places(&a.whole_peaks, &b.whole_peaks);
+            assert_eq!(a.last_window, b.last_window);
+        }
     }
 
     /// The places a look-alike could be: a textured patch copied to two other places is found
