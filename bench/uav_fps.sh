@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Tracking throughput on every sequence of ../shared/data/uav and OTB Car1, as the issue's bar
-# states it: track (decode + track, one process, no outputs) ÷ decode-only (bench/floor.rs, the
+# Tracking throughput on every sequence of ../shared/data/uav and OTB Car1 (and on truck4_2 with
+# a target that is lost for long, `truck4_2:lost`), as the issue's bar states it: track (decode + track, one process, no outputs) ÷ decode-only (bench/floor.rs, the
 # same OpenCV decoder), each the median wall time of ROUNDS runs, run in turn so both see the
 # same load (these machines are shared and noisy: compare within a run, not across runs).
 # With a second binary, both run in turn and are reported side by side (old, new). Each
@@ -35,14 +35,18 @@ median() { tr ' ' '\n' | grep -v '^$' | sort -g | awk '{a[NR]=$1} END {print a[i
 seqs=()
 for d in "$DATA"/uav/*/; do seqs+=("$(basename "$d")"); done
 [ -d "$DATA/otb-car1" ] && seqs+=(car1)
+# And a target lost for long (the whole-frame search after a loss, every reacquire_every
+# frames): truck4_2's white car (15 x 9 px at 667,346 in frame 1) drives out of view at the
+# roundabout and is lost for 85 of the 229 frames (no ground truth of its own: timing only).
+[ -d "$DATA/uav/truck4_2" ] && seqs+=(truck4_2:lost)
 printf '%-10s %7s' sequence decode_s
 for b in "${BINS[@]}"; do printf ' %12s' "$(basename "$b")"; done
 for b in "${BINS[@]}"; do printf ' %9s' "cpu_s"; done
 printf '   (track / decode-only wall time, then CPU s; medians of %s rounds)\n' "$ROUNDS"
 for s in "${seqs[@]}"; do
-  if [ "$s" = car1 ]; then clip=$DATA/otb-car1/car1.mp4; gt=$DATA/otb-car1/groundtruth_rect.txt
-  else clip=$DATA/uav/$s/$s.mp4; gt=$DATA/uav/$s/groundtruth_rect.txt; fi
-  box=$(head -1 "$gt")
+  if [ "$s" = car1 ]; then clip=$DATA/otb-car1/car1.mp4; box=$(head -1 "$DATA/otb-car1/groundtruth_rect.txt")
+  elif [ "$s" = truck4_2:lost ]; then clip=$DATA/uav/truck4_2/truck4_2.mp4; box=667,346,15,9
+  else clip=$DATA/uav/$s/$s.mp4; box=$(head -1 "$DATA/uav/$s/groundtruth_rect.txt"); fi
   declare -A T=() C=()
   for _ in $(seq "$ROUNDS"); do
     T[decode]+="$(secs "$FLOOR" decode "$clip") "
