@@ -536,9 +536,61 @@ impl Appearance {
     }
 
     /// The `n` best peaks of the result map (image px of the matched window, `f` its shrink),
-    /// each suppressing a template's size around it; the map is left suppressed.
+    /// each suppressing a template's size around it; the map is left suppressed. Each peak is
+    /// the first best place in row-major order, as `core::min_max_loc` finds it, from each row's
+    /// best kept over the search (a suppression refreshes only the rows it touched), where one
+    /// `min_max_loc` per peak read the whole map: five passes over a 1280 × 720 map a scale.
     fn take_peaks(&mut self, f: f64, n: usize) -> Result<Vec<(Vector2<f64>, f64)>> {
         let (fx, fy, ftw, fth) = self.last_window;
+        let at = |x: usize, y: usize, val: f64| {
+            let c = Vector2::new(fx as f64 + x as f64 + ftw as f64 / 2.0, fy as f64 + y as f64 + fth as f64 / 2.0);
+            (c / f, val)
+        };
+        if self.result.typ() == CV_32F && self.result.is_continuous() && !self.result.empty() {
+            let (w, h) = (self.result.cols() as usize, self.result.rows() as usize);
+            let map = self.result.data_typed_mut::<f32>().cv("appearance: peak")?;
+            // A row's first best place and its value (NaN never is one; none in a row of NaN).
+            let best_in = |row: &[f32]| {
+                let mut best: Option<(usize, f32)> = None;
+                for (x, &v) in row.iter().enumerate() {
+                    if best.is_none_or(|(_, b)| v > b) && !v.is_nan() {
+                        best = Some((x, v));
+                    }
+                }
+                best
+            };
+            let mut rows: Vec<Option<(usize, f32)>> = map.chunks_exact(w).map(best_in).collect();
+            let mut peaks = Vec::with_capacity(n);
+            for _ in 0..n {
+                let mut top: Option<(usize, usize, f32)> = None;
+                for (y, r) in rows.iter().enumerate() {
+                    if let Some((x, v)) = *r {
+                        if top.is_none_or(|(_, _, b)| v > b) {
+                            top = Some((x, y, v));
+                        }
+                    }
+                }
+                let Some((x, y, v)) = top else { break };
+                let val = v as f64;
+                if !val.is_finite() || val <= -1.0 {
+                    break;
+                }
+                peaks.push(at(x, y, val));
+                // The template's size around it, clipped to the map (as the Rect intersection).
+                let (x0, y0) =
+                    ((x as i64 - (ftw / 2) as i64).max(0) as usize, (y as i64 - (fth / 2) as i64).max(0) as usize);
+                let (x1, y1) = (
+                    ((x as i64 - (ftw / 2) as i64) + ftw as i64 + 1).clamp(0, w as i64) as usize,
+                    ((y as i64 - (fth / 2) as i64) + fth as i64 + 1).clamp(0, h as i64) as usize,
+                );
+                for yy in y0..y1.max(y0) {
+                    let row = &mut map[yy * w..(yy + 1) * w];
+                    row[x0..x1.max(x0)].fill(-2.0);
+                    rows[yy] = best_in(row);
+                }
+            }
+            return Ok(peaks);
+        }
         let mut peaks = Vec::with_capacity(n);
         for _ in 0..n {
             let (mut val, mut loc) = (0.0, core::Point::default());
@@ -962,6 +1014,58 @@ mod tests {
         assert_eq!(ra.len(), rb.len());
         let worst = ra.iter().zip(rb).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
         assert!(worst < 1e-4, "the last scale's map as OpenCV's, to {worst}");
+    }
+
+    /// The peaks of a map, and the map they leave, exactly as one `core::min_max_loc` per peak
+    /// finds them (the first best place in row-major order, then a template's size around it
+    /// suppressed): on maps of few levels, so that places tie everywhere, with peaks on the
+    /// edges and corners, and templates wider than the map.
+    #[test]
+    fn the_peaks_are_min_max_loc_s_one_after_another() {
+        let reference = |map: &mut Mat, (fx, fy, ftw, fth): (i32, i32, i32, i32), f: f64, n: usize| {
+            let mut peaks = Vec::new();
+            for _ in 0..n {
+                let (mut val, mut loc) = (0.0, core::Point::default());
+                core::min_max_loc(&*map, None, Some(&mut val), None, Some(&mut loc), &core::no_array()).unwrap();
+                if !val.is_finite() || val <= -1.0 {
+                    break;
+                }
+                let c = Vector2::new(
+                    fx as f64 + loc.x as f64 + ftw as f64 / 2.0,
+                    fy as f64 + loc.y as f64 + fth as f64 / 2.0,
+                );
+                peaks.push((c / f, val));
+                let r = Rect::new(loc.x - ftw / 2, loc.y - fth / 2, ftw + 1, fth + 1)
+                    & Rect::new(0, 0, map.cols(), map.rows());
+                Mat::roi_mut(map, r).unwrap().set_to(&core::Scalar::all(-2.0), &core::no_array()).unwrap();
+            }
+            peaks
+        };
+        let mut seed = 12345u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        for (w, h, ftw, fth) in [(40, 30, 5, 3), (7, 5, 9, 9), (64, 1, 4, 4), (1, 50, 6, 2), (33, 21, 1, 1)] {
+            for _ in 0..20 {
+                let levels = [-1.5f32, -0.3, 0.2, 0.6, 0.8, 0.95];
+                let mut map = Mat::new_rows_cols_with_default(h, w, CV_32F, 0.0.into()).unwrap();
+                for v in map.data_typed_mut::<f32>().unwrap() {
+                    *v = levels[(next() % levels.len() as u64) as usize];
+                }
+                let mut theirs = map.try_clone().unwrap();
+                let window = ((next() % 50) as i32, (next() % 50) as i32, ftw, fth);
+                let want = reference(&mut theirs, window, 0.5, 7);
+                let mut a = Appearance::new(Config::default().detector);
+                a.result = map;
+                a.last_window = window;
+                let got = a.take_peaks(0.5, 7).unwrap();
+                assert_eq!(got, want, "{w}x{h}, template {ftw}x{fth}");
+                assert_eq!(a.result.data_typed::<f32>().unwrap(), theirs.data_typed::<f32>().unwrap());
+            }
+        }
     }
 
     /// The split of a whole-frame search's scales, by hand: the small car's five (three of one
