@@ -22,7 +22,7 @@ import signal
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from withhold_replay import holds, load_runs, report  # noqa: E402
+from withhold_replay import load_runs, report, score  # noqa: E402
 
 RATIO, SHARE, WITHHOLD = 3.0, 0.5, 2
 
@@ -43,8 +43,9 @@ def disputed(r, b):
 def replay(rows, gt, b):
     """(frames scored, vouching, vouching and held, useful) with "beside" at b boxes."""
     streak = math.inf
-    n = vouching = held = useful = 0
-    for r in rows:
+
+    def vouches(r):
+        nonlocal streak
         findings = r["premise"].split("+") if r["premise"] else []
         status = r["status"]
         if status in ("init", "reset"):
@@ -53,20 +54,10 @@ def replay(rows, gt, b):
             streak = 0
         elif status == "update" and "verified" in findings:
             streak += 1
-        i = int(r["frame"]) - 1
-        if i >= len(gt) or any(math.isnan(v) for v in gt[i]):
-            continue
-        n += 1
         # The runs already withhold for B = 1; a wider reach can only withhold more.
-        vouches = status not in ("uncertain", "lost") and not (b > 1.0 and status == "update" and streak < WITHHOLD)
-        if not vouches or not r["ell_cx"]:
-            vouching += vouches
-            continue
-        within, tight = holds(r, gt[i])
-        vouching += 1
-        held += within
-        useful += within and tight
-    return n, vouching, held, useful
+        return status not in ("uncertain", "lost") and not (b > 1.0 and status == "update" and streak < WITHHOLD)
+
+    return score(rows, gt, vouches)
 
 
 def main():

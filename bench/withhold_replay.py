@@ -67,8 +67,9 @@ def holds(row, g):
 def replay(rows, gt, k):
     """(frames scored, vouching, vouching and held, useful) under the rule with K = k."""
     streak = math.inf
-    n = vouching = held = useful = 0
-    for row in rows:
+
+    def vouches(row):
+        nonlocal streak
         findings = row["premise"].split("+") if row["premise"] else []
         status = row["status"]
         if status in ("init", "reset"):
@@ -79,13 +80,24 @@ def replay(rows, gt, k):
             streak += 1
         elif streak < k and findings:
             streak = 0
+        return status not in ("uncertain", "lost") and not (status == "update" and streak < k)
+
+    return score(rows, gt, vouches)
+
+
+def score(rows, gt, vouches):
+    """(frames scored, vouching, vouching and held, useful): `vouches(row)` says, row by row in
+    order (it may keep state from one row to the next), whether the row vouches for its set; the
+    rows with ground truth are counted, as eval's honest and useful count them."""
+    n = vouching = held = useful = 0
+    for row in rows:
+        claims = vouches(row)
         i = int(row["frame"]) - 1
         if i >= len(gt) or any(math.isnan(v) for v in gt[i]):
             continue
         n += 1
-        vouches = status not in ("uncertain", "lost") and not (status == "update" and streak < k)
-        if not vouches or not row["ell_cx"]:
-            vouching += vouches
+        if not claims or not row["ell_cx"]:
+            vouching += claims
             continue
         within, tight = holds(row, gt[i])
         vouching += 1

@@ -437,16 +437,30 @@ impl Appearance {
     /// matches it at full resolution over all of `grey` (shrinking would gain little), and it
     /// fits there; `None` otherwise.
     fn full_resolution(&self, grey: &Mat, s: f64) -> Option<(i32, i32)> {
-        let (tw, th) = (self.base_w * s, self.base_h * s);
-        let f = (COARSE_SIDE_PX / tw.max(th)).max(COARSE_MIN_SHORT_PX / tw.min(th));
-        let size = Size::new((grey.cols() as f64 * f).round() as i32, (grey.rows() as f64 * f).round() as i32);
-        let (stw, sth) = ((tw * f).round() as i32, (th * f).round() as i32);
-        let shrinks =
-            !(f > COARSE_MAX_FACTOR || stw.min(sth) < MIN_TEMPLATE_PX || size.width < stw || size.height < sth);
-        let (w, h) = ((tw.round() as i32).max(MIN_TEMPLATE_PX), (th.round() as i32).max(MIN_TEMPLATE_PX));
+        if self.coarse_shrink(grey, s).is_some() {
+            return None;
+        }
+        let (w, h) = (
+            ((self.base_w * s).round() as i32).max(MIN_TEMPLATE_PX),
+            ((self.base_h * s).round() as i32).max(MIN_TEMPLATE_PX),
+        );
         let fits = match_window(&Self::full_frame_gate(grey), self.cfg.search_margin_px, (w, h), grey)
             .is_some_and(|(x0, y0, x1, y1)| (x0, y0, x1, y1) == (0, 0, grey.cols(), grey.rows()));
-        (!shrinks && fits).then_some((w, h))
+        fits.then_some((w, h))
+    }
+
+    /// The coarse stage's shrink of `img` for the template at relative scale `s` (the factor,
+    /// and the shrunk image's size), so its long side is [`COARSE_SIDE_PX`] (its short side at
+    /// least [`COARSE_MIN_SHORT_PX`]); `None` when shrinking would gain little (the factor over
+    /// [`COARSE_MAX_FACTOR`]) or leave a template under [`MIN_TEMPLATE_PX`] or larger than the
+    /// shrunk image: it is then matched at full resolution.
+    fn coarse_shrink(&self, img: &Mat, s: f64) -> Option<(f64, Size)> {
+        let (tw, th) = (self.base_w * s, self.base_h * s);
+        let f = (COARSE_SIDE_PX / tw.max(th)).max(COARSE_MIN_SHORT_PX / tw.min(th));
+        let size = Size::new((img.cols() as f64 * f).round() as i32, (img.rows() as f64 * f).round() as i32);
+        let (stw, sth) = ((tw * f).round() as i32, (th * f).round() as i32);
+        let full = f > COARSE_MAX_FACTOR || stw.min(sth) < MIN_TEMPLATE_PX || size.width < stw || size.height < sth;
+        (!full).then_some((f, size))
     }
 
     /// A whole-frame search (a re-acquisition after a loss), as [`Detector::detect`] without a
@@ -546,71 +560,50 @@ impl Appearance {
             let c = Vector2::new(fx as f64 + x as f64 + ftw as f64 / 2.0, fy as f64 + y as f64 + fth as f64 / 2.0);
             (c / f, val)
         };
-        if self.result.typ() == CV_32F && self.result.is_continuous() && !self.result.empty() {
-            let (w, h) = (self.result.cols() as usize, self.result.rows() as usize);
-            let map = self.result.data_typed_mut::<f32>().cv("appearance: peak")?;
-            // A row's first best place and its value (NaN never is one; none in a row of NaN).
-            let best_in = |row: &[f32]| {
-                let mut best: Option<(usize, f32)> = None;
-                for (x, &v) in row.iter().enumerate() {
-                    if best.is_none_or(|(_, b)| v > b) && !v.is_nan() {
-                        best = Some((x, v));
-                    }
-                }
-                best
-            };
-            let mut rows: Vec<Option<(usize, f32)>> = map.chunks_exact(w).map(best_in).collect();
-            let mut peaks = Vec::with_capacity(n);
-            for _ in 0..n {
-                let mut top: Option<(usize, usize, f32)> = None;
-                for (y, r) in rows.iter().enumerate() {
-                    if let Some((x, v)) = *r {
-                        if top.is_none_or(|(_, _, b)| v > b) {
-                            top = Some((x, y, v));
-                        }
-                    }
-                }
-                let Some((x, y, v)) = top else { break };
-                let val = v as f64;
-                if !val.is_finite() || val <= -1.0 {
-                    break;
-                }
-                peaks.push(at(x, y, val));
-                // The template's size around it, clipped to the map (as the Rect intersection).
-                let (x0, y0) =
-                    ((x as i64 - (ftw / 2) as i64).max(0) as usize, (y as i64 - (fth / 2) as i64).max(0) as usize);
-                let (x1, y1) = (
-                    ((x as i64 - (ftw / 2) as i64) + ftw as i64 + 1).clamp(0, w as i64) as usize,
-                    ((y as i64 - (fth / 2) as i64) + fth as i64 + 1).clamp(0, h as i64) as usize,
-                );
-                for yy in y0..y1.max(y0) {
-                    let row = &mut map[yy * w..(yy + 1) * w];
-                    row[x0..x1.max(x0)].fill(-2.0);
-                    rows[yy] = best_in(row);
+        if self.result.empty() {
+            return Ok(Vec::new());
+        }
+        let (w, h) = (self.result.cols() as usize, self.result.rows() as usize);
+        let map = self.result.data_typed_mut::<f32>().cv("appearance: peak")?;
+        // A row's first best place and its value (NaN never is one; none in a row of NaN).
+        let best_in = |row: &[f32]| {
+            let mut best: Option<(usize, f32)> = None;
+            for (x, &v) in row.iter().enumerate() {
+                if best.is_none_or(|(_, b)| v > b) && !v.is_nan() {
+                    best = Some((x, v));
                 }
             }
-            return Ok(peaks);
-        }
+            best
+        };
+        let mut rows: Vec<Option<(usize, f32)>> = map.chunks_exact(w).map(best_in).collect();
         let mut peaks = Vec::with_capacity(n);
         for _ in 0..n {
-            let (mut val, mut loc) = (0.0, core::Point::default());
-            core::min_max_loc(&self.result, None, Some(&mut val), None, Some(&mut loc), &core::no_array())
-                .cv("appearance: peak")?;
+            let mut top: Option<(usize, usize, f32)> = None;
+            for (y, r) in rows.iter().enumerate() {
+                if let Some((x, v)) = *r {
+                    if top.is_none_or(|(_, _, b)| v > b) {
+                        top = Some((x, y, v));
+                    }
+                }
+            }
+            let Some((x, y, v)) = top else { break };
+            let val = v as f64;
             if !val.is_finite() || val <= -1.0 {
                 break;
             }
-            peaks.push((
-                Vector2::new(
-                    (fx as f64 + loc.x as f64 + ftw as f64 / 2.0) / f,
-                    (fy as f64 + loc.y as f64 + fth as f64 / 2.0) / f,
-                ),
-                val,
-            ));
-            let r = Rect::new(loc.x - ftw / 2, loc.y - fth / 2, ftw + 1, fth + 1)
-                & Rect::new(0, 0, self.result.cols(), self.result.rows());
-            Mat::roi_mut(&mut self.result, r)
-                .and_then(|mut m| m.set_to(&core::Scalar::all(-2.0), &core::no_array()).map(|_| ()))
-                .cv("appearance: peak")?;
+            peaks.push(at(x, y, val));
+            // The template's size around it, clipped to the map (as the Rect intersection).
+            let (x0, y0) =
+                ((x as i64 - (ftw / 2) as i64).max(0) as usize, (y as i64 - (fth / 2) as i64).max(0) as usize);
+            let (x1, y1) = (
+                ((x as i64 - (ftw / 2) as i64) + ftw as i64 + 1).clamp(0, w as i64) as usize,
+                ((y as i64 - (fth / 2) as i64) + fth as i64 + 1).clamp(0, h as i64) as usize,
+            );
+            for yy in y0..y1.max(y0) {
+                let row = &mut map[yy * w..(yy + 1) * w];
+                row[x0..x1.max(x0)].fill(-2.0);
+                rows[yy] = best_in(row);
+            }
         }
         Ok(peaks)
     }
@@ -636,11 +629,7 @@ impl Appearance {
         moves: usize,
         peaks_out: &mut Vec<(Vector2<f64>, f64)>,
     ) -> Result<Option<(Vector2<f64>, f64)>> {
-        let (tw, th) = (self.base_w * s, self.base_h * s);
-        let f = (COARSE_SIDE_PX / tw.max(th)).max(COARSE_MIN_SHORT_PX / tw.min(th));
-        let size = Size::new((img.cols() as f64 * f).round() as i32, (img.rows() as f64 * f).round() as i32);
-        let (stw, sth) = ((tw * f).round() as i32, (th * f).round() as i32);
-        if f > COARSE_MAX_FACTOR || stw.min(sth) < MIN_TEMPLATE_PX || size.width < stw || size.height < sth {
+        let Some((f, size)) = self.coarse_shrink(img, s) else {
             let found = self.match_at(img, &Self::full_frame_gate(img), s)?;
             if found.is_some() {
                 // The map's best few (on a copy: score_at and best_away_from read the map).
@@ -649,7 +638,7 @@ impl Appearance {
                 self.result = map;
             }
             return Ok(found);
-        }
+        };
         // `img` shrunk as imgproc::resize(…, INTER_AREA), bit for bit; match_at scales the
         // template (as locate_shrunk does).
         let mut coarse_img = std::mem::take(&mut self.coarse);
@@ -974,8 +963,7 @@ mod tests {
         let patch = Mat::roi(&grey, core::Rect::new(40, 50, 24, 16)).unwrap().try_clone().unwrap();
         let mut dst = Mat::roi_mut(&mut grey, core::Rect::new(200, 120, 24, 16)).unwrap();
         patch.copy_to(&mut dst).unwrap();
-        let mut bgr = Mat::default();
-        imgproc::cvt_color_def(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        let bgr = bgr_of(&grey);
         let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
         let mut a = Appearance::new(Config::default().detector);
         a.seed(&input, &BBox::new(40.0, 50.0, 24.0, 16.0)).unwrap();
@@ -1085,6 +1073,13 @@ mod tests {
         assert_eq!(split_whole(&[s, a, b, None]), 2);
     }
 
+    /// `grey` as a BGR frame (every channel the grey level).
+    fn bgr_of(grey: &Mat) -> Mat {
+        let mut bgr = Mat::default();
+        imgproc::cvt_color_def(grey, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        bgr
+    }
+
     /// The same places and scores, to float rounding (places that tie, a patch and its exact
     /// copy, may come in either order).
     fn same_places(a: &[(Vector2<f64>, f64)], b: &[(Vector2<f64>, f64)]) {
@@ -1104,8 +1099,7 @@ mod tests {
     #[test]
     fn the_shared_transform_finds_what_one_match_after_another_does() {
         let grey = texture(640, 360, 11, 1.5);
-        let mut bgr = Mat::default();
-        imgproc::cvt_color_def(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        let bgr = bgr_of(&grey);
         let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
         for (seed, shrinks) in [(BBox::new(300.0, 200.0, 15.0, 9.0), false), (BBox::new(100.0, 60.0, 60.0, 40.0), true)]
         {
@@ -1144,8 +1138,7 @@ mod tests {
             let mut dst = Mat::roi_mut(&mut grey, core::Rect::new(x, y, 20, 20)).unwrap();
             patch.copy_to(&mut dst).unwrap();
         }
-        let mut bgr = Mat::default();
-        imgproc::cvt_color_def(&grey, &mut bgr, imgproc::COLOR_GRAY2BGR).unwrap();
+        let bgr = bgr_of(&grey);
         let input = DetectInput { bgr: &bgr, grey: &grey, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
         let mut a = Appearance::new(Config::default().detector);
         a.seed(&input, &BBox::new(20.0, 20.0, 20.0, 20.0)).unwrap();
