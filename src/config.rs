@@ -409,6 +409,13 @@ pub struct TrackingConfig {
     /// `uncertain`, or after a loss), a box or more away: not a coin
     /// toss between look-alikes.
     pub restart_unique: bool,
+    /// With `restart_unique`, a restart's rival is asked of the template that vouches for it:
+    /// where the anchor scores the detection below `verify_min_score` (the target has turned or
+    /// changed since the first frame), only a place it matches at `detector.reacquire_min_score`
+    /// or more is its rival, and the learning template is asked as the anchor is (a place a box
+    /// or more away within `verify_margin` of its score at the detection, with colours the
+    /// target could have). false: the anchor alone, always.
+    pub restart_rival_vouching: bool,
     /// While `uncertain` (the set not given up for its size), a restart needs its detection
     /// consistent with the set (its strip meets the predicted set, as an update's must). Off by
     /// default: a set that followed a drifted detector (parked on a pole) would then keep the
@@ -565,6 +572,7 @@ impl Default for TrackingConfig {
             reacquire_finds: 2,
             reacquire_scales: vec![0.8, 1.25],
             restart_unique: true,
+            restart_rival_vouching: true,
             restart_within_set: false,
             restart_finds: 2,
             rival_max_colour_distance: 0.85,

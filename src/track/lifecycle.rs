@@ -387,9 +387,10 @@ pub trait FrontEnd {
     fn size_doubt(&self) -> f64 {
         1.0
     }
-    /// How well the memory's anchor matches at `d`, and at best anywhere in `window` (image px)
-    /// a box or more away from it: a look-alike a restart on `d` could as well be. `None` when
-    /// it cannot tell (no rival is then assumed).
+    /// How well the memory's template that vouches for `d` matches at it, and at best anywhere
+    /// in `window` (image px) a box or more away from it: a look-alike a restart on `d` could as
+    /// well be (the anchor's where it recognises `d`, `tracking.restart_rival_vouching`). `None`
+    /// when it cannot tell (no rival is then assumed).
     fn rival(&mut self, _d: &Detection, _window: &Gate, _box_size: (f64, f64)) -> Result<Option<(f64, f64)>> {
         Ok(None)
     }
@@ -1145,8 +1146,9 @@ impl Lifecycle {
     }
 
     /// With `restart_unique`: whether a restart on `d` is ambiguous — somewhere in the window
-    /// the target could be in, a box or more away from `d`, the anchor matches within
-    /// `verify_margin` of how well it matches at `d`. A restart claims the set again on `d`; a
+    /// the target could be in, a box or more away from `d`, the template that vouches for it
+    /// (the anchor, or where the anchor no longer recognises the target the learning template,
+    /// [`FrontEnd::rival`]) matches within `verify_margin` of how well it matches at `d`. A restart claims the set again on `d`; a
     /// look-alike as good elsewhere (a second small truck on the road) makes that claim a coin
     /// toss. While the set is vouched for (a reset on repeated outliers) the window is this
     /// frame's gate and `also`, widened by the box on each side; once it is not (`uncertain`),

@@ -526,7 +526,7 @@ impl FrontEnd for Eyes<'_, '_> {
     }
 
     fn rival(&mut self, d: &Detection, window: &Gate, box_size: (f64, f64)) -> Result<Option<(f64, f64)>> {
-        self.memory.rival(self.input, d, window, box_size)
+        self.memory.restart_rival(self.detector, self.input, d, window, box_size)
     }
 
     fn start(&mut self, b: &BBox, status: TrackStatus, box_size: (f64, f64)) -> Result<()> {

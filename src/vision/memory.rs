@@ -227,9 +227,11 @@ impl Memory {
         Ok(Some(ExtentEvidence { offset, size: Vector2::new(e.bbox.w, e.bbox.h) }))
     }
 
-    /// A restart's rival: the anchor (the first frame's target, never learning) matched over
+    /// The anchor's rival: the anchor (the first frame's target, never learning) matched over
     /// `window`, its score at `d` and its best score a box or more away from `d` (a look-alike
-    /// the restart could as well be taken for). `None` when the window holds no match.
+    /// the restart could as well be taken for). `None` when the window holds no match. A
+    /// restart asks [`Self::restart_rival`]; a re-acquisition asks this where the anchor
+    /// recognises its find.
     pub fn rival(
         &mut self,
         input: &DetectInput<'_>,
@@ -244,35 +246,51 @@ impl Memory {
         // Only a place scoring within verify_margin of the detection makes it ambiguous, and only
         // one whose colours could be the target's: one past rival_max_colour_distance from the
         // first frame's (a white building beside an orange truck) is not where the target is.
-        // The look-alikes are taken best first, each once, until one is a rival or scores below.
         let floor = at - self.tracking.verify_margin;
-        let mut taken = Vec::new();
-        while let Some((c, score)) = self.anchor.best_place_away_from(d.centre, box_size, &taken) {
-            if taken.len() == RIVAL_PLACES || self.stands_as_rival(input, (c, score), floor, box_size)? {
-                return Ok(Some((at, score)));
-            }
-            taken.push(c);
-        }
-        Ok(None)
+        Ok(look_alike(&self.anchor, &mut self.colour, &self.tracking, input, d.centre, floor, box_size)?
+            .map(|away| (at, away)))
     }
 
-    /// Whether a look-alike, taken best first, is the one a rival check reports: it scores below
-    /// `floor` (the best left, no rival), colours never rule a rival out
-    /// (`rival_max_colour_distance` = 1), or its box (`size` at its centre) has colours the target
-    /// could have (within the bar, or unknown).
-    fn stands_as_rival(
+    /// A restart's rival, asked of the template that vouches for it. Where the anchor vouches
+    /// for `d` itself (at least `verify_min_score` there) it is [`Self::rival`]. Where it does
+    /// not (the target has turned or changed since the first frame: car16_2's car, which the
+    /// anchor scores 0.0–0.15, while its best place elsewhere in the frame, background, scores
+    /// 0.55–0.65), the anchor's map says nothing about `d`'s being unique, only about where else
+    /// the first frame's target could be: a place it recognises as strongly as a re-acquisition
+    /// needs (`detector.reacquire_min_score`) is still a rival. Otherwise the learning template,
+    /// whose match vouched for `d`, is matched over `window`: a place a box or more away within
+    /// `verify_margin` of its score at `d`, with colours the target could have, is the rival.
+    pub fn restart_rival(
         &mut self,
+        detector: &mut dyn Detector,
         input: &DetectInput<'_>,
-        (c, score): (Vector2<f64>, f64),
-        floor: f64,
-        size: (f64, f64),
-    ) -> Result<bool> {
-        let most = self.tracking.rival_max_colour_distance;
-        if score < floor || most >= 1.0 {
-            return Ok(true);
+        d: &Detection,
+        window: &Gate,
+        box_size: (f64, f64),
+    ) -> Result<Option<(f64, f64)>> {
+        let anchor = self.rival(input, d, window, box_size)?;
+        let Some(at) = self.anchor.score_at(d.centre) else { return Ok(anchor) };
+        if !self.tracking.restart_rival_vouching || at >= self.tracking.verify_min_score {
+            return Ok(anchor);
         }
-        let b = BBox::from_centre(c.x, c.y, size.0, size.1);
-        Ok(self.colour.distance(input.bgr, &b)?.is_none_or(|x| x <= most))
+        let strong = self.reacquire_min_score;
+        if let Some(away) =
+            look_alike(&self.anchor, &mut self.colour, &self.tracking, input, d.centre, strong, box_size)?
+                .filter(|&away| away >= strong)
+        {
+            return Ok(Some((at, away)));
+        }
+        let own = match detector.template() {
+            Some(t) => t,
+            None => &mut self.own,
+        };
+        if own.locate(input.grey, window)?.is_none() {
+            return Ok(anchor);
+        }
+        let Some(own_at) = own.score_at(d.centre) else { return Ok(anchor) };
+        let floor = own_at - self.tracking.verify_margin;
+        Ok(look_alike(own, &mut self.colour, &self.tracking, input, d.centre, floor, box_size)?
+            .map(|away| (own_at, away)))
     }
 
     /// True when `b` has the first frame's colours: their Bhattacharyya distance is at most
@@ -304,7 +322,7 @@ impl Memory {
         let found = self.template(detector).found_away_from(d.centre, size);
         let floor = d.score - self.tracking.verify_margin;
         for place in found {
-            if self.stands_as_rival(input, place, floor, size)? {
+            if stands_as_rival(&mut self.colour, &self.tracking, input, place, floor, size)? {
                 return Ok(Some(place.1));
             }
         }
@@ -369,6 +387,50 @@ impl Memory {
         self.own.follow_size(box_size);
         self.anchor.follow(input, d.centre, box_size)
     }
+}
+
+/// The look-alike a rival check reports from `t`'s last match: the places a box (`size`) or more
+/// away from `centre`, taken best first, each once, until one stands as a rival
+/// ([`stands_as_rival`]: it scores below `floor`, the best left, or has colours the target could
+/// have) or [`RIVAL_PLACES`] were looked at (the next one then, whatever its colours): its score.
+/// None when the map holds no place that far away.
+fn look_alike(
+    t: &Appearance,
+    colour: &mut ColourModel,
+    tracking: &TrackingConfig,
+    input: &DetectInput<'_>,
+    centre: Vector2<f64>,
+    floor: f64,
+    size: (f64, f64),
+) -> Result<Option<f64>> {
+    let mut taken = Vec::new();
+    while let Some((c, score)) = t.best_place_away_from(centre, size, &taken) {
+        if taken.len() == RIVAL_PLACES || stands_as_rival(colour, tracking, input, (c, score), floor, size)? {
+            return Ok(Some(score));
+        }
+        taken.push(c);
+    }
+    Ok(None)
+}
+
+/// Whether a look-alike, taken best first, is the one a rival check reports: it scores below
+/// `floor` (the best left, no rival), colours never rule a rival out
+/// (`rival_max_colour_distance` = 1), or its box (`size` at its centre) has colours the target
+/// could have (within the bar, or unknown).
+fn stands_as_rival(
+    colour: &mut ColourModel,
+    tracking: &TrackingConfig,
+    input: &DetectInput<'_>,
+    (c, score): (Vector2<f64>, f64),
+    floor: f64,
+    size: (f64, f64),
+) -> Result<bool> {
+    let most = tracking.rival_max_colour_distance;
+    if score < floor || most >= 1.0 {
+        return Ok(true);
+    }
+    let b = BBox::from_centre(c.x, c.y, size.0, size.1);
+    Ok(colour.distance(input.bgr, &b)?.is_none_or(|x| x <= most))
 }
 
 #[cfg(test)]
@@ -545,6 +607,63 @@ mod tests {
         let (_, g) = at(60);
         let (peak, _) = memory.own.locate(&g, &gate).unwrap().expect("the template matches");
         (seen, peak - truth)
+    }
+
+    /// A restart's rival is asked of the template that vouches for it. The first frame's target
+    /// is a red square crossed by a vertical stripe; the track restarted on it crossed by a
+    /// horizontal one (it turned: the learning template starts again from it, the anchor keeps
+    /// the first). The anchor scores the turned square 0 and the grey road 0 too, so on its own
+    /// the road a box away is a rival; asked of the template that vouches, there is none. A
+    /// second turned square is the learning template's rival, and the first frame's square (the
+    /// anchor recognises it at 1) is the anchor's; with `restart_rival_vouching` off, the anchor
+    /// alone decides, as before.
+    #[test]
+    fn a_restart_s_rival_is_asked_of_the_template_that_vouches() {
+        let red = (0.0, 0.0, 255.0);
+        let dark = (0.0, 0.0, 128.0);
+        // A 160×120 grey frame with red 20×20 squares at `at`, each striped vertically or not.
+        let scene = |squares: &[((i32, i32), bool)]| {
+            let mut m =
+                Mat::new_rows_cols_with_default(120, 160, CV_8UC3, Scalar::new(160.0, 160.0, 160.0, 0.0)).unwrap();
+            for &((x, y), vertical) in squares {
+                let stripe = if vertical { Rect::new(x + 7, y, 6, 20) } else { Rect::new(x, y + 7, 20, 6) };
+                for (r, (b, g, rd)) in [(Rect::new(x, y, 20, 20), red), (stripe, dark)] {
+                    imgproc::rectangle(&mut m, r, Scalar::new(b, g, rd, 0.0), -1, imgproc::LINE_8, 0).unwrap();
+                }
+            }
+            m
+        };
+        let size = (20.0, 20.0);
+        let b = BBox::new(30.0, 40.0, 20.0, 20.0);
+        let d = Detection { bbox: b, centre: Vector2::new(40.0, 50.0), score: 1.0 };
+        let whole = Gate { centre: Vector2::new(80.0, 60.0), half: Vector2::new(80.0, 60.0) };
+        // (the anchor alone, the restart's check) ambiguous, with `others` beside the detection.
+        let check = |cfg: &Config, others: &[((i32, i32), bool)]| {
+            let mut detector = build("dcf", &cfg.detector).unwrap();
+            let mut memory = Memory::new(cfg);
+            for (f, status) in
+                [(scene(&[((30, 40), true)]), TrackStatus::Init), (scene(&[((30, 40), false)]), TrackStatus::Reset)]
+            {
+                let g = grey(&f);
+                let input = DetectInput { bgr: &f, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+                memory.start(detector.as_mut(), &input, &b, status, size).unwrap();
+            }
+            let f = scene(&[&[((30, 40), false)], others].concat());
+            let g = grey(&f);
+            let input = DetectInput { bgr: &f, grey: &g, image_from_prev: Affine2::default(), roll_from_prev: 0.0 };
+            let anchor = memory.rival(&input, &d, &whole, size).unwrap();
+            let (at, _) = anchor.expect("the anchor matched the frame");
+            assert!(at.abs() < 0.05, "the anchor does not recognise the turned square: {at}");
+            let restart = memory.restart_rival(detector.as_mut(), &input, &d, &whole, size).unwrap();
+            (premise::ambiguous(&cfg.tracking, anchor), premise::ambiguous(&cfg.tracking, restart))
+        };
+        let cfg = Config::default();
+        assert_eq!(check(&cfg, &[]), (true, false), "the road is the anchor's rival only");
+        assert_eq!(check(&cfg, &[((110, 60), false)]), (true, true), "a second turned square");
+        assert_eq!(check(&cfg, &[((110, 60), true)]), (true, true), "the first frame's square");
+        let mut off = Config::default();
+        off.tracking.restart_rival_vouching = false;
+        assert_eq!(check(&off, &[]), (true, true), "the anchor alone");
     }
 
     /// The anchor (the first frame's template, which never learns appearance) disputes the
