@@ -74,10 +74,7 @@ impl Memory {
 
     /// The learning template: the detector's own when it is a template matcher.
     fn template<'a>(&'a mut self, detector: &'a mut dyn Detector) -> &'a mut Appearance {
-        match detector.template() {
-            Some(t) => t,
-            None => &mut self.own,
-        }
+        learning(&mut self.own, detector)
     }
 
     /// True once the memory holds a template of the target.
@@ -280,10 +277,7 @@ impl Memory {
         {
             return Ok(Some((at, away)));
         }
-        let own = match detector.template() {
-            Some(t) => t,
-            None => &mut self.own,
-        };
+        let own = learning(&mut self.own, detector);
         if own.locate(input.grey, window)?.is_none() {
             return Ok(anchor);
         }
@@ -386,6 +380,15 @@ impl Memory {
         self.disputed.clear();
         self.own.follow_size(box_size);
         self.anchor.follow(input, d.centre, box_size)
+    }
+}
+
+/// The learning template: the detector's own when it is a template matcher, else `own` (a
+/// borrow of the memory's field alone, so its other fields stay free).
+fn learning<'a>(own: &'a mut Appearance, detector: &'a mut dyn Detector) -> &'a mut Appearance {
+    match detector.template() {
+        Some(t) => t,
+        None => own,
     }
 }
 

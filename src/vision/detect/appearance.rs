@@ -372,15 +372,15 @@ impl Appearance {
     /// the frame, builds its integral images and allocates its buffers on every call: a small
     /// template over 1280 × 720 took tens of ms a scale. Scales whose templates round to one
     /// size share its map (so they tie exactly, as the same match twice does). The scores are
-    /// OpenCV's to float rounding (`Ncc`: 10⁻⁴).
-    fn match_whole_all(&mut self, grey: &Mat, scales: &[f64]) -> Result<Vec<Option<Place>>> {
-        let sizes: Vec<Option<(i32, i32)>> = scales.iter().map(|&s| self.full_resolution(grey, s)).collect();
-        let mut distinct: Vec<(i32, i32)> = Vec::new();
-        for z in sizes.iter().flatten() {
-            if !distinct.contains(z) {
-                distinct.push(*z);
-            }
-        }
+    /// OpenCV's to float rounding (`Ncc`: 10⁻⁴). `sizes[i]` is [`Self::full_resolution`] of
+    /// `scales[i]` (the caller has them: it splits the scales by them).
+    fn match_whole_all(
+        &mut self,
+        grey: &Mat,
+        scales: &[f64],
+        sizes: &[Option<(i32, i32)>],
+    ) -> Result<Vec<Option<Place>>> {
+        let distinct = distinct_sizes(sizes);
         let mut maps: Vec<Mat> = Vec::with_capacity(distinct.len());
         if !distinct.is_empty() {
             grey.convert_to(&mut self.roi_f, CV_32F, 1.0, 0.0).cv("appearance: whole frame")?;
@@ -488,19 +488,21 @@ impl Appearance {
         // taken in order.
         let sizes: Vec<Option<(i32, i32)>> =
             rels.iter().map(|&r| self.full_resolution(input.grey, self.scale * r)).collect();
-        let (theirs, ours) = rels.split_at(split_whole(&sizes));
+        let split = split_whole(&sizes);
+        let (theirs, ours) = rels.split_at(split);
+        let (their_sizes, our_sizes) = sizes.split_at(split);
         let grey = input.grey;
         let mut helper = self.matcher();
         let (first, rest) = std::thread::scope(|scope| {
             let job = (!theirs.is_empty()).then(|| {
                 scope.spawn(|| -> Result<(Vec<_>, Vec<_>)> {
                     let scales: Vec<f64> = theirs.iter().map(|&rel| helper.scale * rel).collect();
-                    let found = helper.match_whole_all(grey, &scales)?;
+                    let found = helper.match_whole_all(grey, &scales, their_sizes)?;
                     Ok((found, std::mem::take(&mut helper.whole_peaks)))
                 })
             });
             let scales: Vec<f64> = ours.iter().map(|&rel| self.scale * rel).collect();
-            let rest = self.match_whole_all(grey, &scales);
+            let rest = self.match_whole_all(grey, &scales, our_sizes);
             let first = match job {
                 Some(j) => j.join().unwrap_or_else(|e| std::panic::resume_unwind(e)),
                 None => Ok((Vec::new(), Vec::new())),
@@ -855,12 +857,7 @@ fn match_window(gate: &Gate, margin: f64, (tw, th): (i32, i32), img: &Mat) -> Op
 /// last scale always here (this matcher's state after the search is the last scale's).
 fn split_whole(sizes: &[Option<(i32, i32)>]) -> usize {
     let cost = |part: &[Option<(i32, i32)>]| {
-        let mut distinct: Vec<(i32, i32)> = Vec::new();
-        for z in part.iter().flatten() {
-            if !distinct.contains(z) {
-                distinct.push(*z);
-            }
-        }
+        let distinct = distinct_sizes(part);
         let transforms = if distinct.is_empty() { 0 } else { 1 + distinct.len().div_ceil(2) };
         10 * transforms + part.iter().filter(|z| z.is_none()).count()
     };
@@ -872,6 +869,17 @@ fn split_whole(sizes: &[Option<(i32, i32)>]) -> usize {
             (theirs.max(ours), theirs + ours, k.abs_diff(n / 2))
         })
         .unwrap_or(0)
+}
+
+/// The full-resolution template sizes among `sizes`, each once, in order of first appearance.
+fn distinct_sizes(sizes: &[Option<(i32, i32)>]) -> Vec<(i32, i32)> {
+    let mut distinct: Vec<(i32, i32)> = Vec::new();
+    for z in sizes.iter().flatten() {
+        if !distinct.contains(z) {
+            distinct.push(*z);
+        }
+    }
+    distinct
 }
 
 /// [`match_window`] for a template of `tw × th` image px that is matched shrunk (its sides not
@@ -1108,7 +1116,8 @@ mod tests {
             let mut b = a.matcher();
             let scales = [0.8, 0.97, 1.0, 1.03, 1.25];
             assert_eq!(a.full_resolution(&grey, 1.0).is_none(), shrinks, "{seed}");
-            let together = a.match_whole_all(&grey, &scales).unwrap();
+            let sizes: Vec<_> = scales.iter().map(|&s| a.full_resolution(&grey, s)).collect();
+            let together = a.match_whole_all(&grey, &scales, &sizes).unwrap();
             let alone: Vec<_> = scales.iter().map(|&s| b.match_whole(&grey, s).unwrap()).collect();
             for (t, o) in together.iter().zip(&alone) {
                 let (t, o) = (t.expect("a match"), o.expect("a match"));
